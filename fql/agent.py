@@ -1,0 +1,105 @@
+"""Fuzzy Q-learning (Glorennec & Jouffe; the paper's section 2), for many agents at once.
+
+Read top to bottom, the methods follow the paper's equations: the rule strengths (eq. 2) come
+from :mod:`fql.fis`; :meth:`BatchFQL.act` picks a local action per firing rule by
+epsilon-greedy and forms the global action and its Q (eqs. 3-4); :meth:`BatchFQL.learn`
+forms the TD error with ``V(t+1)`` (eqs. 5-6) and updates the chosen cells (eq. 7).
+
+Arrays of firing rules are corner-major, ``(R, n_agents)`` (numpy reduces fastest along the
+first axis of such small arrays); ``q`` is ``(n_agents, n_rules, n_actions)``.
+Exploration draws are passed in (three uniforms per firing rule: explore-or-not, which random
+action, which of tied best actions), so that every agent can use its own random stream and a
+scalar reference can be fed the very same draws.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fql.config import FQLConfig
+from fql.fis import RuleBase, paper_rule_base
+
+
+def rule_base_for(config: FQLConfig) -> RuleBase:
+    return paper_rule_base(config.v_sets, config.v_range, config.d_sets, config.d_range)
+
+
+def pick_tied(best: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Index along axis 0 of one ``True`` of ``best`` ``(A, ...)``, uniformly chosen by ``u``.
+
+    ``u`` in [0, 1) has the shape of ``best[0]``; the ``floor(u * count)``-th tie is taken.
+    (Running counts by a small matrix product: much faster than ``cumsum`` on tiny axes.)
+    """
+    n = best.shape[0]
+    flat = best.reshape(n, -1).astype(float)
+    rank = _lower_ones(n) @ flat  # rank[a] = number of ties among actions 0..a
+    count = rank[-1]
+    target = np.minimum(np.floor(u.reshape(-1) * count), count - 1) + 1.0
+    chosen = np.arange(n, dtype=float) @ (flat * (rank == target))
+    return chosen.astype(np.int64).reshape(best.shape[1:])
+
+
+def _lower_ones(n: int) -> np.ndarray:
+    if n not in _LOWER:
+        _LOWER[n] = np.tril(np.ones((n, n)))
+    return _LOWER[n]
+
+
+_LOWER: dict[int, np.ndarray] = {}
+
+
+class BatchFQL:
+    """``n_agents`` independent FQL agents sharing one rule base and set of candidate actions."""
+
+    def __init__(self, config: FQLConfig, n_agents: int) -> None:
+        self.config = config
+        self.rule_base = rule_base_for(config)
+        self.actions = np.asarray(config.actions, dtype=float)
+        self.q = np.zeros((n_agents, self.rule_base.n_rules, self.actions.size))
+        self._q_flat = self.q.reshape(-1)  # a view: flat cell = (agent * rules + rule) * A + a
+        self._agent_base = (np.arange(n_agents) * self.rule_base.n_rules)[None, :]
+        self._action_offset = np.arange(self.actions.size)[:, None, None]
+
+    def observe(self, d_obs: np.ndarray, v_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. (2): firing rules and strengths ``(R, n)`` of the states ``(d_obs, v_obs)``."""
+        return self.rule_base.fire_columns(v_obs, d_obs)
+
+    def _cells(self, rules: np.ndarray) -> np.ndarray:
+        return (self._agent_base + rules) * self.actions.size  # flat index of action 0
+
+    def act(self, rules: np.ndarray, alpha: np.ndarray, u_explore: np.ndarray,
+            u_action: np.ndarray, u_tie: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Epsilon-greedy local actions, then eqs. (3) and (4).
+
+        Returns the chosen action index per firing rule ``(R, n)``, the global action ``Y``
+        (m) and its quality ``Q`` per agent.
+        """
+        cells = self._cells(rules)
+        q_fire = self._q_flat[cells[None] + self._action_offset]  # (A, R, n)
+        greedy = pick_tied(q_fire == q_fire.max(axis=0), u_tie)
+        random = np.minimum((u_action * self.actions.size).astype(np.int64), self.actions.size - 1)
+        local = np.where(u_explore < self.config.p_greedy, greedy, random)
+        y = np.sum(alpha * self.actions[local], axis=0)  # eq. (3)
+        q = np.sum(alpha * self._q_flat[cells + local], axis=0)  # eq. (4)
+        return local, y, q
+
+    def value(self, rules: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+        """Eq. (6): ``V(t+1) = sum_k alpha_k(t+1) max_l q_k^l``."""
+        q_fire = self._q_flat[self._cells(rules)[None] + self._action_offset]
+        return np.sum(alpha * q_fire.max(axis=0), axis=0)
+
+    def learn(self, rules: np.ndarray, alpha: np.ndarray, local: np.ndarray, q: np.ndarray,
+              reward: np.ndarray, v_next: np.ndarray, terminal: np.ndarray,
+              active: np.ndarray) -> np.ndarray:
+        """Eqs. (5) and (7) for the agents in ``active``; returns the TD error per agent."""
+        if not self.config.terminal_bootstrap:
+            v_next = np.where(terminal, 0.0, v_next)
+        td = reward + self.config.gamma * v_next - q
+        dq = np.where(active, self.config.beta * td, 0.0)  # eq. (5)
+        self._q_flat[self._cells(rules) + local] += dq * alpha  # eq. (7): dq_k^l = dQ alpha_k
+        return td
+
+    def greedy_steps(self) -> np.ndarray:
+        """Step length (m) of every rule's best action, first best on ties: (n, rules)."""
+        return self.actions[np.argmax(self.q, axis=-1)]

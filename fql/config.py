@@ -1,0 +1,197 @@
+"""One frozen configuration for the learner and the paper's protocols.
+
+The default instance is the paper preset (Sabourin et al. 2008, with the gaps filled by
+``SPEC.md``).  Every field is validated in ``__post_init__``, before any work starts; an invalid
+value raises ``ValueError`` naming the field, the value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+# Physical limits of the model (SPEC section 1), named once.
+MAX_OBSTACLE_SIZE = 0.4  # m
+STEP_MIN = 0.1  # m, shortest step the robot can make
+STEP_MAX = 0.5  # m, longest step
+PAPER_SIZES = (0.1, 0.2, 0.3, 0.4)  # m, Table 1
+EPS_READINGS = ("greedy", "explore")
+
+
+def _fail(name: str, value: Any, allowed: str) -> None:
+    raise ValueError(f"{name}={value!r} is invalid: allowed {allowed}")
+
+
+@dataclass(frozen=True)
+class FQLConfig:
+    """Learner, fuzzy partition and protocol parameters (units: metres, seconds).
+
+    Fuzzy inference (SPEC 3): ``v_sets`` triangles over ``v_range`` (m/s), ``d_sets`` over
+    ``d_range`` (m), strong partitions with shoulders at both ends.
+
+    Learner (SPEC 4): candidate ``actions`` (m) of every rule, ``p_eps`` with its reading
+    ``eps_reading`` ("greedy": ``p_eps`` is the probability of the rule's best action, the
+    paper's reading; "explore": ``p_eps`` is the probability of a random action), learning rate
+    ``beta`` and discount ``gamma`` (eq. 5); ``terminal_bootstrap`` keeps ``V(t+1)`` (eq. 6) at
+    the end of an episode instead of 0.
+
+    Protocols (SPEC 5): ``episodes`` per agent, training velocities ``U[train_v_low,
+    train_v_high]`` (m/s), the start gap ``initial_distance`` (m), the step cap ``max_steps``,
+    ``obstacle_sizes`` (m) and ``n_seeds`` agents per size, ``n_test_velocities`` evenly spaced
+    over ``[test_v_low, test_v_high]`` (m/s), and the root ``seed`` every random stream is
+    derived from.
+    """
+
+    # fuzzy inference system
+    v_sets: int = 6
+    v_range: tuple[float, float] = (0.0, 0.4)
+    d_sets: int = 11
+    d_range: tuple[float, float] = (0.0, 2.5)
+    # learner
+    actions: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5)
+    p_eps: float = 0.1
+    eps_reading: str = "greedy"
+    beta: float = 0.1
+    gamma: float = 0.8
+    terminal_bootstrap: bool = False
+    # protocols
+    episodes: int = 10_000
+    train_v_low: float = 0.0
+    train_v_high: float = 0.4
+    initial_distance: float = 2.5
+    max_steps: int = 100
+    obstacle_sizes: tuple[float, ...] = PAPER_SIZES
+    n_seeds: int = 30
+    n_test_velocities: int = 1000
+    test_v_low: float = 0.0
+    test_v_high: float = 0.4
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        # normalise sequences to tuples of floats so that the hash and equality are stable
+        for name in ("v_range", "d_range", "actions", "obstacle_sizes"):
+            val = getattr(self, name)
+            try:
+                tup = tuple(float(x) for x in val)
+            except TypeError:
+                _fail(name, val, "a sequence of numbers")
+            object.__setattr__(self, name, tup)
+        for name in ("v_sets", "d_sets", "episodes", "max_steps", "n_seeds",
+                     "n_test_velocities", "seed"):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, int):
+                _fail(name, val, "an integer")
+        self._check_numbers()
+
+    def _check_numbers(self) -> None:
+        def finite(name: str, val: float) -> None:
+            if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val):
+                _fail(name, val, "a finite number")
+
+        for name in ("p_eps", "beta", "gamma", "train_v_low", "train_v_high",
+                     "initial_distance", "test_v_low", "test_v_high"):
+            finite(name, getattr(self, name))
+        if self.v_sets < 2:
+            _fail("v_sets", self.v_sets, "an integer >= 2")
+        if self.d_sets < 2:
+            _fail("d_sets", self.d_sets, "an integer >= 2")
+        for name in ("v_range", "d_range"):
+            lo_hi = getattr(self, name)
+            if len(lo_hi) != 2 or not all(math.isfinite(x) for x in lo_hi) or lo_hi[0] < 0 \
+                    or lo_hi[0] >= lo_hi[1]:
+                _fail(name, lo_hi, "(low, high) with 0 <= low < high")
+        if len(self.actions) < 1 or any(not (STEP_MIN <= a <= STEP_MAX) for a in self.actions):
+            _fail("actions", self.actions, f"one or more step lengths in [{STEP_MIN}, {STEP_MAX}] m")
+        if not 0.0 <= self.p_eps <= 1.0:
+            _fail("p_eps", self.p_eps, "[0, 1]")
+        if self.eps_reading not in EPS_READINGS:
+            _fail("eps_reading", self.eps_reading, f"one of {EPS_READINGS}")
+        if not 0.0 < self.beta <= 1.0:
+            _fail("beta", self.beta, "(0, 1]")
+        if not 0.0 <= self.gamma <= 1.0:
+            _fail("gamma", self.gamma, "[0, 1]")
+        if not isinstance(self.terminal_bootstrap, bool):
+            _fail("terminal_bootstrap", self.terminal_bootstrap, "True or False")
+        if self.episodes < 1:
+            _fail("episodes", self.episodes, "an integer >= 1")
+        check_velocity_bounds("train_v_low", "train_v_high", self.train_v_low, self.train_v_high)
+        check_velocity_bounds("test_v_low", "test_v_high", self.test_v_low, self.test_v_high)
+        if self.initial_distance <= 0:
+            _fail("initial_distance", self.initial_distance, "> 0 m")
+        if self.max_steps < 1:
+            _fail("max_steps", self.max_steps, "an integer >= 1")
+        if len(self.obstacle_sizes) < 1:
+            _fail("obstacle_sizes", self.obstacle_sizes, "at least one size")
+        for size in self.obstacle_sizes:
+            check_obstacle_size(size, "obstacle_sizes")
+        if self.n_seeds < 1:
+            _fail("n_seeds", self.n_seeds, "an integer >= 1")
+        if self.n_test_velocities < 1:
+            _fail("n_test_velocities", self.n_test_velocities, "an integer >= 1")
+        if self.seed < 0:
+            _fail("seed", self.seed, "an integer >= 0")
+
+    # -- derived quantities -----------------------------------------------------------------
+    @property
+    def p_greedy(self) -> float:
+        """Probability that a firing rule takes its best action during training."""
+        return self.p_eps if self.eps_reading == "greedy" else 1.0 - self.p_eps
+
+    @property
+    def n_rules(self) -> int:
+        return self.v_sets * self.d_sets
+
+    def replace(self, **changes: Any) -> FQLConfig:
+        """A copy with some fields changed (validated like a new instance)."""
+        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(self)})
+        if unknown:
+            raise ValueError(f"unknown configuration field(s): {', '.join(unknown)}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> FQLConfig:
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown configuration field(s): {', '.join(unknown)}")
+        return cls(**d)
+
+    def learner_dict(self) -> dict[str, Any]:
+        """The fields that change what one trained agent is (not the test protocol)."""
+        keys = ("v_sets", "v_range", "d_sets", "d_range", "actions", "p_eps", "eps_reading",
+                "beta", "gamma", "terminal_bootstrap", "episodes", "train_v_low",
+                "train_v_high", "initial_distance", "max_steps", "seed")
+        full = self.to_dict()
+        return {k: full[k] for k in keys}
+
+    def learner_hash(self) -> str:
+        """Short, stable hash of :meth:`learner_dict` (keys trained models on disk)."""
+        blob = json.dumps(self.learner_dict(), sort_keys=True).encode()
+        return hashlib.sha256(blob).hexdigest()[:12]
+
+
+def check_obstacle_size(size: float, name: str = "obstacle_size") -> float:
+    """Return ``size`` as float, or raise if it is not in (0, 0.4] m."""
+    if isinstance(size, bool) or not isinstance(size, (int, float)) or not math.isfinite(size) \
+            or not 0.0 < size <= MAX_OBSTACLE_SIZE:
+        _fail(name, size, f"(0, {MAX_OBSTACLE_SIZE}] m")
+    return float(size)
+
+
+def check_velocity_bounds(name_low: str, name_high: str, low: float, high: float) -> None:
+    """Raise unless ``0 <= low <= high`` (m/s)."""
+    if low < 0:
+        _fail(name_low, low, ">= 0 m/s")
+    if high < low:
+        _fail(name_high, high, f">= {name_low}={low} m/s")
+
+
+PAPER = FQLConfig()

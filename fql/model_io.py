@@ -1,0 +1,91 @@
+"""Trained q-tables on disk: ``.npz`` files that carry their full configuration.
+
+Files are written to a temporary name and renamed, so an interrupted save leaves no partial
+model. Loading checks the format, the shapes and (when given) the expected configuration, and
+raises ``ValueError`` rather than return a wrong model. No pickles (``allow_pickle=False``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fql.config import FQLConfig
+
+FORMAT = "fql-qtables-v1"
+
+
+@dataclass
+class SavedModels:
+    """q-tables ``(n_sizes, n_seeds, rules, actions)`` with their sizes (m) and seed indices."""
+
+    q: np.ndarray
+    sizes: np.ndarray
+    seeds: np.ndarray
+    config: FQLConfig
+
+
+def atomic_write(path: Path, write) -> None:
+    """Call ``write(tmp_path)`` then rename onto ``path`` (same folder, so the rename is atomic)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def save_models(path: Path, models: SavedModels) -> None:
+    cfg = models.config
+    q = np.asarray(models.q, dtype=float)
+    expect = (len(models.sizes), len(models.seeds), cfg.n_rules, len(cfg.actions))
+    if q.shape != expect:
+        raise ValueError(f"q has shape {q.shape}: allowed {expect} for this configuration")
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, format=np.array(FORMAT), config=np.array(json.dumps(cfg.to_dict(),
+                                                                                sort_keys=True)),
+                     q=q, sizes=np.asarray(models.sizes, dtype=float),
+                     seeds=np.asarray(models.seeds, dtype=np.int64))
+
+    atomic_write(Path(path), write)
+
+
+def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
+    """Load a file written by :func:`save_models`; ``expected`` must match its configuration."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            fmt = str(z["format"])
+            cfg_json = str(z["config"])
+            q, sizes, seeds = z["q"], z["sizes"], z["seeds"]
+    except FileNotFoundError:
+        raise
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"model file {path} is damaged or not an fql model: {exc}") from exc
+    if fmt != FORMAT:
+        raise ValueError(f"model file {path} has format {fmt!r}: allowed {FORMAT!r}")
+    try:
+        cfg = FQLConfig.from_dict(json.loads(cfg_json))
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"model file {path} holds an invalid configuration: {exc}") from exc
+    expect = (sizes.size, seeds.size, cfg.n_rules, len(cfg.actions))
+    if q.shape != expect or not np.all(np.isfinite(q)):
+        raise ValueError(f"model file {path} is damaged: q has shape {q.shape}, "
+                         f"expected {expect} with finite values")
+    if expected is not None and expected.learner_dict() != cfg.learner_dict():
+        diff = sorted(k for k, v in cfg.learner_dict().items() if expected.learner_dict()[k] != v)
+        raise ValueError(f"model file {path} was trained with another configuration "
+                         f"(fields differ: {', '.join(diff)})")
+    return SavedModels(q=q, sizes=sizes, seeds=seeds, config=cfg)

@@ -1,0 +1,69 @@
+"""Every path the project writes, in one place (the showyourwork way).
+
+``Paths()`` is the full run under ``results/``; ``Paths("results/quick")`` the quick one.
+Notebooks take the output folder as a parameter and ask this module for everything inside it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+NOTEBOOKS = ROOT / "notebooks"
+RESULTS = ROOT / "results"
+
+
+@dataclass(frozen=True)
+class Paths:
+    """Folders of one run: ``figures``, ``tables``, ``models``, ``notebooks``, ``rerun``,
+    ``sections`` (report fragments) and the report ``README.md``."""
+
+    root: Path = RESULTS
+
+    def __post_init__(self) -> None:
+        root = Path(self.root)
+        object.__setattr__(self, "root", root if root.is_absolute() else ROOT / root)
+
+    @property
+    def figures(self) -> Path:
+        return self.root / "figures"
+
+    @property
+    def tables(self) -> Path:
+        return self.root / "tables"
+
+    @property
+    def models(self) -> Path:
+        return self.root / "models"
+
+    @property
+    def notebooks(self) -> Path:
+        return self.root / "notebooks"
+
+    @property
+    def rerun(self) -> Path:
+        return self.root / "rerun"
+
+    @property
+    def sections(self) -> Path:
+        return self.root / "sections"
+
+    @property
+    def report(self) -> Path:
+        return self.root / "README.md"
+
+    def figure(self, name: str, ext: str = "png") -> Path:
+        return self.figures / f"{name}.{ext}"
+
+    def table(self, name: str, ext: str = "csv") -> Path:
+        return self.tables / f"{name}.{ext}"
+
+    def model(self, key: str) -> Path:
+        return self.models / f"{key}.npz"
+
+    def make(self) -> Paths:
+        for p in (self.figures, self.tables, self.models, self.notebooks, self.rerun,
+                  self.sections):
+            p.mkdir(parents=True, exist_ok=True)
+        return self

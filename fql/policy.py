@@ -1,0 +1,104 @@
+"""Greedy (test-time) FQL policies: one decision, a batch of decisions, whole test episodes.
+
+At test time there is no exploration: every firing rule takes its best action, the first best
+(shortest step) on ties, and the step is eq. (3) over those.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fql.agent import rule_base_for
+from fql.config import FQLConfig
+from fql.env import RUNNING, BatchStepOverEnv
+from fql.velocity import ConstantVelocity, VelocityProcess
+
+
+def greedy_table(q: np.ndarray, config: FQLConfig) -> np.ndarray:
+    """Step length (m) of each rule's best action: ``q (..., rules, A) -> (..., rules)``."""
+    q = np.asarray(q, dtype=float)
+    if q.shape[-2:] != (config.n_rules, len(config.actions)):
+        raise ValueError(f"q has shape {q.shape}: allowed (..., {config.n_rules}, "
+                         f"{len(config.actions)}) for this configuration")
+    return np.asarray(config.actions)[np.argmax(q, axis=-1)]
+
+
+class GreedyPlanner:
+    """A trained planner: maps ``(d_obs (m), v_obs (m/s))`` to a step length (m)."""
+
+    def __init__(self, q: np.ndarray, config: FQLConfig) -> None:
+        self.config = config
+        self.table = greedy_table(q, config)
+        self.rule_base = rule_base_for(config)
+        self._rows = self.table.tolist()
+        self._v = (config.v_range[0], (config.v_sets - 1) / (config.v_range[1] - config.v_range[0]),
+                   config.v_sets)
+        self._d = (config.d_range[0], (config.d_sets - 1) / (config.d_range[1] - config.d_range[0]),
+                   config.d_sets)
+
+    @staticmethod
+    def _bracket(x: float, low: float, scale: float, n: int) -> tuple[int, float]:
+        p = min(max((x - low) * scale, 0.0), n - 1.0)
+        i = min(int(p), n - 2)
+        return i, p - i
+
+    def decide(self, d_obs: float, v_obs: float) -> float:
+        """One greedy decision in plain Python (eqs. 2-3 over the four firing rules)."""
+        iv, wv = self._bracket(v_obs, *self._v)
+        jd, wd = self._bracket(d_obs, *self._d)
+        t, n_d = self._rows, self._d[2]
+        k = iv * n_d + jd
+        return ((1.0 - wv) * ((1.0 - wd) * t[k] + wd * t[k + 1])
+                + wv * ((1.0 - wd) * t[k + n_d] + wd * t[k + n_d + 1]))
+
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
+        """Greedy decisions for arrays of states (same shape), vectorised."""
+        rules, alpha = self.rule_base.fire_columns(np.ravel(v_obs), np.ravel(d_obs))
+        return np.sum(alpha * self.table[rules], axis=0).reshape(np.shape(d_obs))
+
+
+def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
+               config: FQLConfig, uniforms: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Run one greedy episode per row: ``tables (n, rules)``, ``sizes (n,)`` (m).
+
+    ``uniforms (n, max_steps + 1)`` feed the velocity process (column 0: the second before the
+    first step; column k: step k); constant velocities need none. Returns the final outcome
+    codes and the number of steps per episode.
+    """
+    tables = np.asarray(tables, dtype=float)
+    n = tables.shape[0]
+    if uniforms is None:
+        uniforms = np.zeros((n, config.max_steps + 1))
+    rb = rule_base_for(config)
+    env = BatchStepOverEnv(n, sizes, velocity, config.initial_distance, config.max_steps)
+    env.reset_rows(np.arange(n), uniforms[:, 0], uniforms[:, 0])
+    outcome = np.zeros(n, dtype=np.int64)
+    n_steps = np.zeros(n, dtype=np.int64)
+    live = np.arange(n)
+    flat = tables.reshape(-1)
+    offset = np.arange(n) * tables.shape[1]
+    k = 0
+    while live.size:
+        k += 1
+        rules, alpha = rb.fire_columns(env.v_obs[live], env.x_obs[live] - env.x_rob[live])
+        y = np.sum(alpha * flat[offset[live] + rules], axis=0)  # eq. (3), greedy
+        _, out, trunc, _ = env.advance(y, uniforms[live, k], rows=live)
+        n_steps[live] += 1
+        done = (out != RUNNING) | trunc
+        outcome[live[done]] = out[done]
+        live = live[~done]
+    return outcome, n_steps
+
+
+def evaluate_constant(tables: np.ndarray, sizes: np.ndarray, velocities: np.ndarray,
+                      config: FQLConfig) -> np.ndarray:
+    """Outcome codes ``(n, m)``: greedy table ``i`` with size ``sizes[i]`` at each velocity."""
+    tables = np.asarray(tables, dtype=float)
+    velocities = np.asarray(velocities, dtype=float)
+    n, m = tables.shape[0], velocities.size
+    rows = np.repeat(np.arange(n), m)
+    vel = np.tile(velocities, n)
+    out, _ = run_greedy(tables[rows], np.asarray(sizes, dtype=float)[rows],
+                        ConstantVelocity(vel), config)
+    return out.reshape(n, m)

@@ -1,0 +1,153 @@
+"""The paper's experiment protocols (SPEC 5) as functions.
+
+- :func:`train_agents`: one agent per (obstacle size, seed), trained in one batch;
+- :func:`evaluate_agents`: greedy policies at constant test velocities (Table 1, Figure 3);
+- :func:`random_velocity_trials`: greedy policies against ``v_k = base + U[-a, a]`` (Table 3);
+- :func:`trace_episode`: one episode step by step (Tables 2 and 3, Figures 4 and 5).
+
+All randomness comes from :mod:`fql.seeding` streams derived from ``config.seed``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from fql.agent import rule_base_for
+from fql.config import FQLConfig, check_obstacle_size
+from fql.env import OUTCOMES, RUNNING, SUCCESS, step_physics
+from fql.policy import evaluate_constant, greedy_table, run_greedy
+from fql.seeding import generator
+from fql.train import train_batch
+from fql.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
+
+
+@dataclass
+class TrainedAgents:
+    """q-tables ``(n_sizes, n_seeds, rules, actions)`` for ``sizes`` (m) x ``seeds`` (indices).
+
+    With ``snapshot_every``: ``snapshots (n_snap, n_sizes, n_seeds, rules, actions)`` after
+    every ``snapshot_every`` episodes and the mean |TD error| per block ``td_abs
+    (n_blocks, n_sizes, n_seeds)``.
+    """
+
+    q: np.ndarray
+    sizes: np.ndarray
+    seeds: np.ndarray
+    config: FQLConfig
+    snapshots: np.ndarray | None = None
+    td_abs: np.ndarray | None = None
+    snapshot_every: int | None = None
+
+
+def train_agents(config: FQLConfig, sizes: tuple[float, ...] | None = None,
+                 seeds: tuple[int, ...] | None = None, snapshot_every: int | None = None,
+                 progress: bool | None = None) -> TrainedAgents:
+    """Train ``sizes x seeds`` agents (default: ``config.obstacle_sizes`` x ``range(n_seeds)``)."""
+    sizes_a = np.asarray(config.obstacle_sizes if sizes is None else sizes, dtype=float)
+    seeds_a = np.asarray(range(config.n_seeds) if seeds is None else seeds, dtype=np.int64)
+    for s in sizes_a:
+        check_obstacle_size(float(s), "sizes")
+    if seeds_a.size < 1 or np.any(seeds_a < 0):
+        raise ValueError(f"seeds={seeds_a.tolist()} is invalid: allowed one or more indices >= 0")
+    ns, nr = sizes_a.size, seeds_a.size
+    res = train_batch(config, np.repeat(sizes_a, nr), np.tile(seeds_a, ns), snapshot_every,
+                      progress)
+    shape = (ns, nr) + res.q.shape[1:]
+    snaps = None if res.snapshots is None else res.snapshots.reshape(
+        (res.snapshots.shape[0],) + shape)
+    td = None if res.td_abs is None else res.td_abs.reshape((res.td_abs.shape[0], ns, nr))
+    return TrainedAgents(res.q.reshape(shape), sizes_a, seeds_a, config, snaps, td,
+                         snapshot_every)
+
+
+def test_velocities(config: FQLConfig) -> np.ndarray:
+    """The test velocities (m/s): ``linspace(test_v_low, test_v_high, n_test_velocities)``."""
+    return np.linspace(config.test_v_low, config.test_v_high, config.n_test_velocities)
+
+
+def evaluate_agents(q: np.ndarray, sizes: np.ndarray, config: FQLConfig,
+                    velocities: np.ndarray | None = None) -> np.ndarray:
+    """Outcome codes ``(n_sizes, n_seeds, n_velocities)`` of greedy policies ``q``.
+
+    ``q`` is ``(n_sizes, n_seeds, rules, actions)``, agent ``[i, j]`` tested with ``sizes[i]``.
+    """
+    q = np.asarray(q, dtype=float)
+    vel = test_velocities(config) if velocities is None else np.asarray(velocities, dtype=float)
+    ns, nr = q.shape[:2]
+    tables = greedy_table(q, config).reshape(ns * nr, -1)
+    out = evaluate_constant(tables, np.repeat(np.asarray(sizes, dtype=float), nr), vel, config)
+    return out.reshape(ns, nr, vel.size)
+
+
+def success_rate(outcomes: np.ndarray) -> np.ndarray:
+    """Percentage of successes along the last axis."""
+    return 100.0 * np.mean(np.asarray(outcomes) == SUCCESS, axis=-1)
+
+
+def random_velocity_uniforms(config: FQLConfig, n_trials: int) -> np.ndarray:
+    """The trials' uniforms ``(n_trials, max_steps + 1)``: column 0 for the second before the
+    first step, column ``k`` for step ``k``. Shared by every planner tested (common numbers)."""
+    if n_trials < 1:
+        raise ValueError(f"n_trials={n_trials!r} is invalid: allowed an integer >= 1")
+    return generator(config.seed, "random_velocity").random((n_trials, config.max_steps + 1))
+
+
+def random_velocity_trials(q: np.ndarray, size: float, config: FQLConfig,
+                           base: float = 0.1, amplitude: float = 0.1, n_trials: int = 1000
+                           ) -> np.ndarray:
+    """Outcome codes ``(n_agents, n_trials)`` of greedy policies ``q (n_agents, rules, A)``
+    against a velocity redrawn every second, ``v_k = base + U[-amplitude, amplitude]`` m/s."""
+    size = check_obstacle_size(size, "size")
+    q = np.asarray(q, dtype=float)
+    u = random_velocity_uniforms(config, n_trials)
+    n = q.shape[0]
+    tables = np.repeat(greedy_table(q, config), n_trials, axis=0)
+    out, _ = run_greedy(tables, np.full(n * n_trials, size), NoisyVelocity(base, amplitude),
+                        config, np.tile(u, (n, 1)))
+    return out.reshape(n, n_trials)
+
+
+def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
+                  velocity: VelocityProcess | float, uniforms: np.ndarray | None = None
+                  ) -> pd.DataFrame:
+    """One greedy episode, one row per step.
+
+    ``velocity`` is a process or a constant (m/s); ``uniforms`` as in
+    :func:`random_velocity_uniforms` (one row). Columns: ``step``, ``d_obs`` and ``v_obs``
+    (observed before the step), ``v`` (during it), ``step_length``, ``x_rob``, ``x_obs`` and
+    ``d_after`` (after it), ``reward``, ``q_value`` (eq. 4 of the greedy choice),
+    ``outcome``, and per firing rule ``rules``, ``alpha``, ``local_steps`` (lists).
+    """
+    size = check_obstacle_size(size, "size")
+    process = ConstantVelocity(float(velocity)) if np.isscalar(velocity) else velocity
+    u = np.zeros(config.max_steps + 1) if uniforms is None else np.asarray(uniforms, dtype=float)
+    q = np.asarray(q, dtype=float)
+    rb = rule_base_for(config)
+    actions = np.asarray(config.actions)
+    best = np.argmax(q, axis=-1)
+    base = process.episode_base(u[:1], np.array([0]))
+    v_obs = float(process.step_velocity(base, u[:1])[0])
+    x_rob, x_obs = 0.0, config.initial_distance
+    rows = []
+    for k in range(1, config.max_steps + 1):
+        rules, alpha = rb.fire_columns(np.array([v_obs]), np.array([x_obs - x_rob]))
+        rules, alpha = rules[:, 0], alpha[:, 0]
+        local = best[rules]
+        y = float(np.sum(alpha * actions[local]))  # eq. (3)
+        qv = float(np.sum(alpha * q[rules, local]))  # eq. (4)
+        v = float(process.step_velocity(base, u[k:k + 1])[0])
+        d_obs = x_obs - x_rob
+        xr, xo, r, o = step_physics(x_rob, x_obs, y, v, size)
+        x_rob, x_obs = float(xr), float(xo)
+        rows.append({"step": k, "d_obs": d_obs, "v_obs": v_obs, "v": v, "step_length": y,
+                     "x_rob": x_rob, "x_obs": x_obs, "d_after": x_obs - x_rob,
+                     "reward": float(r), "q_value": qv, "outcome": OUTCOMES[int(o)],
+                     "rules": rules.tolist(), "alpha": alpha.tolist(),
+                     "local_steps": actions[local].tolist()})
+        v_obs = v
+        if int(o) != RUNNING:
+            break
+    return pd.DataFrame(rows)

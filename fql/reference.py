@@ -1,0 +1,92 @@
+"""A short scalar reference of the same model and equations, in plain Python, for the tests.
+
+It shares no code with the batched path beyond the configuration: memberships by the triangle
+formula, the collision rules and the reward written out again. Fed the same draws (see
+:mod:`fql.train` for their order), it must produce the same q-table as :func:`train_batch`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fql.config import FQLConfig
+
+N_FIRE = 4  # firing rules of a two-input strong partition
+
+
+def triangles(x: float, low: float, high: float, n: int) -> list[float]:
+    """Memberships of ``x`` in ``n`` triangles centred evenly on [low, high], shoulders at ends."""
+    x = min(max(x, low), high)
+    width = (high - low) / (n - 1)
+    return [max(0.0, 1.0 - abs(x - (low + j * width)) / width) for j in range(n)]
+
+
+def bracket(x: float, low: float, high: float, n: int) -> int:
+    """Lower of the two sets whose centres enclose ``x`` (the firing pair, SPEC 3)."""
+    x = min(max(x, low), high)
+    return min(int(math.floor((x - low) / (high - low) * (n - 1))), n - 2)
+
+
+def firing(cfg: FQLConfig, d_obs: float, v_obs: float) -> list[tuple[int, float]]:
+    """The four (rule, alpha) pairs of the enclosing cell, ascending rule index (eq. 2)."""
+    mv = triangles(v_obs, *cfg.v_range, cfg.v_sets)
+    md = triangles(d_obs, *cfg.d_range, cfg.d_sets)
+    iv, jd = bracket(v_obs, *cfg.v_range, cfg.v_sets), bracket(d_obs, *cfg.d_range, cfg.d_sets)
+    return [(a * cfg.d_sets + b, mv[a] * md[b]) for a in (iv, iv + 1) for b in (jd, jd + 1)]
+
+
+def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float
+            ) -> tuple[float, float, float, str]:
+    """One step of SPEC 1: new positions, reward (eqs. 8-9), outcome."""
+    x_rob2, x_obs2 = x_rob + s, x_obs - v
+    if x_obs2 <= x_rob:
+        return x_rob2, x_obs2, -2.0, "crash_stance"
+    if x_rob2 > x_obs2 + size:
+        return x_rob2, x_obs2, 2.0, "success"
+    if x_rob2 >= x_obs2:
+        return x_rob2, x_obs2, -2.0, "crash_landing"
+    gap = x_obs2 - x_rob2
+    r = 0.0 if gap >= 1.2 * v else (1.0 if gap >= 1.1 * v else -1.0)
+    return x_rob2, x_obs2, r, "running"
+
+
+def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np.ndarray:
+    """Train one agent for ``cfg.episodes`` episodes, drawing from ``rng`` in the trainer's order."""
+    n_a = len(cfg.actions)
+    q = [[0.0] * n_a for _ in range(cfg.n_rules)]
+    lo, hi = cfg.train_v_low, cfg.train_v_high
+    u0 = rng.random(2)
+    v = lo + (hi - lo) * u0[0]
+    x_rob, x_obs, v_obs, n_steps, episode = 0.0, cfg.initial_distance, v, 0, 0
+    while episode < cfg.episodes:
+        u = rng.random(3 * N_FIRE + 3)  # explore, action, tie per rule; step, base, pre
+        fire = firing(cfg, x_obs - x_rob, v_obs)
+        chosen, y, big_q = [], 0.0, 0.0
+        for slot, (k, a) in enumerate(fire):
+            best = max(q[k])
+            ties = [j for j in range(n_a) if q[k][j] == best]
+            if u[slot] < cfg.p_greedy:
+                j = ties[min(int(u[2 * N_FIRE + slot] * len(ties)), len(ties) - 1)]
+            else:
+                j = min(int(u[N_FIRE + slot] * n_a), n_a - 1)
+            chosen.append((k, j, a))
+            y += a * cfg.actions[j]  # eq. (3)
+            big_q += a * q[k][j]  # eq. (4)
+        x_rob, x_obs, r, out = outcome(x_rob, x_obs, y, v, size)
+        n_steps += 1
+        v_obs = v
+        end = out != "running"
+        truncated = not end and n_steps >= cfg.max_steps
+        v_next = sum(a * max(q[k]) for k, a in firing(cfg, x_obs - x_rob, v_obs))  # eq. (6)
+        if end and not cfg.terminal_bootstrap:
+            v_next = 0.0
+        dq = cfg.beta * (r + cfg.gamma * v_next - big_q)  # eq. (5)
+        for k, j, a in chosen:
+            q[k][j] += dq * a  # eq. (7)
+        if end or truncated:
+            episode += 1
+            v = lo + (hi - lo) * u[3 * N_FIRE + 1]
+            x_rob, x_obs, v_obs, n_steps = 0.0, cfg.initial_distance, v, 0
+    return np.array(q)

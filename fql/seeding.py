@@ -1,0 +1,31 @@
+"""Every random stream of the project, derived from one root seed with ``SeedSequence``.
+
+A stream is named by its purpose and keys, never by its position in a batch, so an agent's
+stream (and so its q-table) does not depend on which other agents are trained beside it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+PURPOSES = {"train": 1, "random_velocity": 2, "trace": 3, "dp": 4, "baseline": 5}
+
+
+def size_key(size: float) -> int:
+    """Obstacle size (m) as an integer key, in tenths of a millimetre."""
+    return int(round(float(size) * 10_000))
+
+
+def seed_sequence(root: int, purpose: str, *keys: int) -> np.random.SeedSequence:
+    if purpose not in PURPOSES:
+        raise ValueError(f"purpose={purpose!r} is invalid: allowed one of {sorted(PURPOSES)}")
+    return np.random.SeedSequence(int(root), spawn_key=(PURPOSES[purpose], *map(int, keys)))
+
+
+def generator(root: int, purpose: str, *keys: int) -> np.random.Generator:
+    return np.random.Generator(np.random.PCG64(seed_sequence(root, purpose, *keys)))
+
+
+def agent_generator(root: int, size: float, seed_index: int) -> np.random.Generator:
+    """The training stream of the agent for obstacle ``size`` (m) and seed ``seed_index``."""
+    return generator(root, "train", size_key(size), seed_index)

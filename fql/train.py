@@ -1,0 +1,141 @@
+"""Batched training: N independent FQL agents in lock-step, each on its own episodes and stream.
+
+Every loop iteration takes one step in every agent's episode; an episode that ends is replaced
+at once by the agent's next one, so all agents consume their streams at the same rate.
+
+Draws of one agent, in order: two uniforms for its first episode (base velocity, velocity of the
+second before the first step), then ``3 R + 3`` uniforms per step (``R`` = number of firing
+rules): ``R`` explore-or-not, ``R`` random-action, ``R`` tie-break, one for the velocity during
+the step, and two for the next episode should this step end the current one.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+from fql.agent import BatchFQL
+from fql.config import FQLConfig, check_obstacle_size
+from fql.env import RUNNING, BatchStepOverEnv
+from fql.seeding import agent_generator
+from fql.velocity import UniformConstantVelocity
+
+BLOCK = 512  # steps of uniforms drawn per refill (does not change any result)
+
+
+def draws_per_step(n_firing: int) -> int:
+    return 3 * n_firing + 3
+
+
+@dataclass
+class TrainResult:
+    """q-tables ``(n, rules, actions)``; optional snapshots ``(n_snap, n, rules, actions)``
+    taken after every ``snapshot_every`` episodes; mean |TD error| per block of
+    ``snapshot_every`` episodes ``(n_blocks, n)``; steps taken per agent."""
+
+    q: np.ndarray
+    snapshots: np.ndarray | None
+    td_abs: np.ndarray | None
+    steps: np.ndarray
+    snapshot_every: int | None
+
+
+def _progress(total: int, enabled: bool | None):
+    if enabled is None:
+        enabled = sys.stderr.isatty() and not os.environ.get("CI")
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc="training", unit="episode")
+
+
+def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
+                snapshot_every: int | None = None, progress: bool | None = None,
+                generators: list[np.random.Generator] | None = None) -> TrainResult:
+    """Train one agent per ``(sizes[i], seed_indices[i])`` for ``config.episodes`` episodes.
+
+    ``generators`` replaces the agents' streams (tests); by default agent ``i`` draws from
+    :func:`fql.seeding.agent_generator` ``(config.seed, sizes[i], seed_indices[i])``.
+    """
+    sizes = np.asarray(sizes, dtype=float).ravel()
+    seed_indices = np.asarray(seed_indices, dtype=np.int64).ravel()
+    if sizes.shape != seed_indices.shape or sizes.size == 0:
+        raise ValueError("sizes and seed_indices must be non-empty and of the same length")
+    for s in np.unique(sizes):
+        check_obstacle_size(float(s), "sizes")
+    if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
+        raise ValueError(f"snapshot_every={snapshot_every!r} is invalid: allowed "
+                         f"[1, episodes={config.episodes}]")
+    n = sizes.size
+    gens = generators or [agent_generator(config.seed, s, i)
+                          for s, i in zip(sizes, seed_indices, strict=True)]
+    agent = BatchFQL(config, n)
+    env = BatchStepOverEnv(n, sizes, UniformConstantVelocity(config.train_v_low, config.train_v_high),
+                           config.initial_distance, config.max_steps)
+    n_fire = agent.rule_base.n_firing
+    k = draws_per_step(n_fire)
+    first = np.array([g.random(2) for g in gens])
+    env.reset_rows(np.arange(n), first[:, 0], first[:, 1])
+
+    every = snapshot_every
+    n_blocks = config.episodes // every if every else 0
+    snaps = np.zeros((n_blocks, *agent.q.shape)) if every else None
+    td_sum = np.zeros((max(n_blocks, 1), n))
+    td_cnt = np.zeros((max(n_blocks, 1), n))
+    episodes = np.zeros(n, dtype=np.int64)
+    steps = np.zeros(n, dtype=np.int64)
+    active = np.ones(n, dtype=bool)
+    rows = np.arange(n)
+    buf = np.empty((BLOCK, k, n))
+    t = BLOCK
+    bar = _progress(n * config.episodes, progress)
+
+    rules, alpha = agent.observe(env.x_obs - env.x_rob, env.v_obs)
+    while active.any():
+        if t == BLOCK:
+            for i, g in enumerate(gens):
+                buf[:, :, i] = g.random((BLOCK, k))
+            t = 0
+        u = buf[t]
+        t += 1
+        local, y, q = agent.act(rules, alpha, u[:n_fire], u[n_fire:2 * n_fire],
+                                u[2 * n_fire:3 * n_fire])
+        reward, outcome, truncated, _ = env.advance(y, u[-3])
+        terminal = outcome != RUNNING
+        ended = terminal | truncated
+        idx = np.flatnonzero(ended)
+        # V(t+1) (eq. 6) is needed from the state before the reset only where an episode was
+        # truncated, or bootstraps at its end; elsewhere it is 0 for ended episodes.
+        pre = truncated | terminal if config.terminal_bootstrap else truncated
+        v_pre = agent.value(*agent.observe(env.x_obs - env.x_rob, env.v_obs)) if pre.any() else None
+        if idx.size:
+            env.reset_rows(idx, u[-2, idx], u[-1, idx])
+        rules2, alpha2 = agent.observe(env.x_obs - env.x_rob, env.v_obs)
+        v_next = agent.value(rules2, alpha2)
+        if v_pre is not None:
+            v_next = np.where(pre, v_pre, v_next)
+        td = agent.learn(rules, alpha, local, q, reward, v_next, terminal, active)
+        if every:
+            block = np.minimum(episodes // every, n_blocks - 1)
+            td_sum[block, rows] += np.where(active, np.abs(td), 0.0)
+            td_cnt[block, rows] += active
+        steps += active
+        if idx.size:
+            idx = idx[active[idx]]
+            episodes[idx] += 1
+            if every:
+                snap = idx[episodes[idx] % every == 0]
+                if snap.size:
+                    snaps[episodes[snap] // every - 1, snap] = agent.q[snap]
+            active = episodes < config.episodes
+            if bar is not None:
+                bar.update(idx.size)
+        rules, alpha = rules2, alpha2
+    if bar is not None:
+        bar.close()
+    td_abs = td_sum / np.maximum(td_cnt, 1) if every else None
+    return TrainResult(agent.q, snaps, td_abs, steps, every)

@@ -1,0 +1,82 @@
+"""Velocity processes of the obstacle (m/s), as small interchangeable objects.
+
+A process turns uniforms in [0, 1) into velocities, so the same process serves a single
+environment (drawing from its own ``numpy.random.Generator``) and the batched trainer (which
+feeds every agent's uniforms from that agent's own stream). Two calls make an episode:
+
+- ``episode_base(u, rows)``: the base velocity of the episodes starting in batch ``rows``
+  (indices), drawn once at reset;
+- ``step_velocity(base, u)``: the velocity during one second (one step), drawn every second,
+  including the second before the first step that gives the first ``v_obs`` (SPEC 2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fql.config import check_velocity_bounds
+
+
+@dataclass(frozen=True)
+class ConstantVelocity:
+    """The obstacle moves at ``velocity`` m/s for the whole episode (scalar or one per row)."""
+
+    velocity: float | np.ndarray
+
+    def __post_init__(self) -> None:
+        v = np.asarray(self.velocity, dtype=float)
+        if not np.all(np.isfinite(v)) or np.any(v < 0):
+            raise ValueError(f"velocity={self.velocity!r} is invalid: allowed finite values >= 0 m/s")
+
+    def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        v = np.asarray(self.velocity, dtype=float)
+        return np.full(np.shape(u), float(v)) if v.ndim == 0 else v[rows]
+
+    def step_velocity(self, base: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return np.asarray(base, dtype=float).copy()
+
+
+@dataclass(frozen=True)
+class UniformConstantVelocity:
+    """A velocity drawn from U[low, high] m/s at reset, constant during the episode (training)."""
+
+    low: float = 0.0
+    high: float = 0.4
+
+    def __post_init__(self) -> None:
+        check_velocity_bounds("low", "high", self.low, self.high)
+
+    def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        return self.low + (self.high - self.low) * np.asarray(u, dtype=float)
+
+    def step_velocity(self, base: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return np.asarray(base, dtype=float).copy()
+
+
+@dataclass(frozen=True)
+class NoisyVelocity:
+    """Redrawn every second: ``v_k = base + U[-amplitude, amplitude]`` m/s (Table 3: 0.1, 0.1).
+
+    ``amplitude`` must lie in [0, base] so that the obstacle never moves away (v_k >= 0).
+    """
+
+    base: float = 0.1
+    amplitude: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.base) or self.base < 0:
+            raise ValueError(f"base={self.base!r} is invalid: allowed >= 0 m/s")
+        if not np.isfinite(self.amplitude) or not 0 <= self.amplitude <= self.base:
+            raise ValueError(
+                f"amplitude={self.amplitude!r} is invalid: allowed [0, base={self.base}] m/s")
+
+    def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        return np.full(np.shape(u), float(self.base))
+
+    def step_velocity(self, base: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return np.asarray(base, dtype=float) + self.amplitude * (2.0 * np.asarray(u, dtype=float) - 1.0)
+
+
+VelocityProcess = ConstantVelocity | UniformConstantVelocity | NoisyVelocity
