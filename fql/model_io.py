@@ -29,6 +29,9 @@ class SavedModels:
     sizes: np.ndarray
     seeds: np.ndarray
     config: FQLConfig
+    snapshots: np.ndarray | None = None  # (n_snap, n_sizes, n_seeds, rules, actions)
+    td_abs: np.ndarray | None = None  # (n_blocks, n_sizes, n_seeds)
+    snapshot_every: int = 0  # 0: no snapshots
 
 
 def atomic_write(path: Path, write) -> None:
@@ -52,12 +55,18 @@ def save_models(path: Path, models: SavedModels) -> None:
     if q.shape != expect:
         raise ValueError(f"q has shape {q.shape}: allowed {expect} for this configuration")
 
+    extra = {}
+    if models.snapshot_every:
+        extra = {"snapshots": np.asarray(models.snapshots, dtype=float),
+                 "td_abs": np.asarray(models.td_abs, dtype=float)}
+
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as fh:
             np.savez(fh, format=np.array(FORMAT), config=np.array(json.dumps(cfg.to_dict(),
                                                                                 sort_keys=True)),
                      q=q, sizes=np.asarray(models.sizes, dtype=float),
-                     seeds=np.asarray(models.seeds, dtype=np.int64))
+                     seeds=np.asarray(models.seeds, dtype=np.int64),
+                     snapshot_every=np.array(int(models.snapshot_every)), **extra)
 
     atomic_write(Path(path), write)
 
@@ -70,6 +79,9 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
             fmt = str(z["format"])
             cfg_json = str(z["config"])
             q, sizes, seeds = z["q"], z["sizes"], z["seeds"]
+            every = int(z["snapshot_every"])
+            snaps = z["snapshots"] if every else None
+            td = z["td_abs"] if every else None
     except FileNotFoundError:
         raise
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
@@ -88,4 +100,8 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
         diff = sorted(k for k, v in cfg.learner_dict().items() if expected.learner_dict()[k] != v)
         raise ValueError(f"model file {path} was trained with another configuration "
                          f"(fields differ: {', '.join(diff)})")
-    return SavedModels(q=q, sizes=sizes, seeds=seeds, config=cfg)
+    if every and (snaps.shape[1:] != q.shape or td.shape != snaps.shape[:3]):
+        raise ValueError(f"model file {path} is damaged: snapshots {snaps.shape} and td_abs "
+                         f"{td.shape} do not match q {q.shape}")
+    return SavedModels(q=q, sizes=sizes, seeds=seeds, config=cfg, snapshots=snaps, td_abs=td,
+                       snapshot_every=every)

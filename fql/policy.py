@@ -6,11 +6,13 @@ At test time there is no exploration: every firing rule takes its best action, t
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from fql.agent import rule_base_for
 from fql.config import FQLConfig
-from fql.env import RUNNING, BatchStepOverEnv
+from fql.env import RUNNING, BatchStepOverEnv, check_step_lengths
 from fql.velocity import ConstantVelocity, VelocityProcess
 
 
@@ -57,38 +59,50 @@ class GreedyPlanner:
         return np.sum(alpha * self.table[rules], axis=0).reshape(np.shape(d_obs))
 
 
-def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
-               config: FQLConfig, uniforms: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """Run one greedy episode per row: ``tables (n, rules)``, ``sizes (n,)`` (m).
+def run_policy(decide: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray], n: int,
+               sizes: np.ndarray | float, velocity: VelocityProcess, config: FQLConfig,
+               uniforms: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Run one episode per row with any planner, vectorised over rows.
 
-    ``uniforms (n, max_steps + 1)`` feed the velocity process (column 0: the second before the
-    first step; column k: step k); constant velocities need none. Returns the final outcome
-    codes and the number of steps per episode.
+    ``decide(rows, d_obs, v_obs) -> step lengths (m)`` is called with the indices of the
+    episodes still running and their observations. ``uniforms (n, max_steps + 1)`` feed the
+    velocity process (column 0: the second before the first step; column k: step k); constant
+    velocities need none. Returns the final outcome codes and the number of steps per episode.
     """
-    tables = np.asarray(tables, dtype=float)
-    n = tables.shape[0]
     if uniforms is None:
         uniforms = np.zeros((n, config.max_steps + 1))
-    rb = rule_base_for(config)
     env = BatchStepOverEnv(n, sizes, velocity, config.initial_distance, config.max_steps)
     env.reset_rows(np.arange(n), uniforms[:, 0], uniforms[:, 0])
     outcome = np.zeros(n, dtype=np.int64)
     n_steps = np.zeros(n, dtype=np.int64)
     live = np.arange(n)
-    flat = tables.reshape(-1)
-    offset = np.arange(n) * tables.shape[1]
     k = 0
     while live.size:
         k += 1
-        rules, alpha = rb.fire_columns(env.v_obs[live], env.x_obs[live] - env.x_rob[live])
-        y = np.sum(alpha * flat[offset[live] + rules], axis=0)  # eq. (3), greedy
+        y = check_step_lengths(decide(live, env.x_obs[live] - env.x_rob[live], env.v_obs[live]),
+                               "decide(...)")
         _, out, trunc, _ = env.advance(y, uniforms[live, k], rows=live)
         n_steps[live] += 1
         done = (out != RUNNING) | trunc
         outcome[live[done]] = out[done]
         live = live[~done]
     return outcome, n_steps
+
+
+def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
+               config: FQLConfig, uniforms: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`run_policy` with greedy FQL tables ``(n, rules)`` (one per row)."""
+    tables = np.asarray(tables, dtype=float)
+    rb = rule_base_for(config)
+    flat = tables.reshape(-1)
+    offset = np.arange(tables.shape[0]) * tables.shape[1]
+
+    def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> np.ndarray:
+        rules, alpha = rb.fire_columns(v, d)
+        return np.sum(alpha * flat[offset[rows] + rules], axis=0)  # eq. (3), greedy
+
+    return run_policy(decide, tables.shape[0], sizes, velocity, config, uniforms)
 
 
 def evaluate_constant(tables: np.ndarray, sizes: np.ndarray, velocities: np.ndarray,

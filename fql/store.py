@@ -1,0 +1,62 @@
+"""Trained agents on disk, keyed by what they are: reuse when the key matches, else train.
+
+The key hashes the learner configuration, the sizes, the seeds and the snapshot interval, so
+a change of any of them trains anew, and a test-protocol change (test velocities) does not.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+from fql.config import FQLConfig
+from fql.model_io import SavedModels, load_models, save_models
+from fql.paths import Paths
+from fql.protocols import TrainedAgents, train_agents
+
+
+def model_key(config: FQLConfig, sizes: tuple[float, ...], seeds: tuple[int, ...],
+              snapshot_every: int | None) -> str:
+    blob = json.dumps({"learner": config.learner_dict(), "sizes": [float(s) for s in sizes],
+                       "seeds": [int(s) for s in seeds], "snapshot_every": snapshot_every or 0},
+                      sort_keys=True).encode()
+    return "fql-" + hashlib.sha256(blob).hexdigest()[:16]
+
+
+def load_or_train(config: FQLConfig, paths: Paths, sizes: tuple[float, ...] | None = None,
+                  seeds: tuple[int, ...] | None = None, snapshot_every: int | None = None,
+                  progress: bool | None = None) -> TrainedAgents:
+    """The agents for ``sizes x seeds`` (defaults from ``config``): loaded if a file with the
+    same key exists under ``paths.models``, trained and saved (atomically) otherwise."""
+    sizes = tuple(float(s) for s in (config.obstacle_sizes if sizes is None else sizes))
+    seeds = tuple(int(s) for s in (range(config.n_seeds) if seeds is None else seeds))
+    path = paths.model(model_key(config, sizes, seeds, snapshot_every))
+    if path.exists():
+        m = load_models(path, expected=config)
+        if tuple(m.sizes.tolist()) == sizes and tuple(m.seeds.tolist()) == seeds:
+            return TrainedAgents(m.q, m.sizes, m.seeds, config, m.snapshots, m.td_abs,
+                                 m.snapshot_every or None)
+    t = train_agents(config, sizes, seeds, snapshot_every, progress)
+    save_models(path, SavedModels(t.q, t.sizes, t.seeds, config, t.snapshots, t.td_abs,
+                                  snapshot_every or 0))
+    return t
+
+
+__all__ = ["load_or_train", "model_key"]
+
+
+QUICK = {"episodes": 2000, "n_seeds": 4, "n_test_velocities": 200}  # make reproduce QUICK=1
+SNAPSHOTS = 20  # learning-curve points per training run
+
+
+def experiment_config(quick: bool = False, **changes) -> FQLConfig:
+    """The paper preset with ``changes``; in quick mode with fewer episodes, seeds, velocities."""
+    base = FQLConfig(**QUICK) if quick else FQLConfig()
+    return base.replace(**changes) if changes else base
+
+
+def paper_agents(config: FQLConfig, paths: Paths, progress: bool | None = None) -> TrainedAgents:
+    """The agents every notebook shares: ``config.obstacle_sizes x range(n_seeds)``, with a
+    learning-curve snapshot every ``episodes / SNAPSHOTS`` episodes. Trained once, then loaded."""
+    every = max(1, config.episodes // SNAPSHOTS)
+    return load_or_train(config, paths, snapshot_every=every, progress=progress)
