@@ -1,0 +1,528 @@
+"""Rerun recordings (rerun-sdk 0.41): episodes played back step by step, and training curves.
+
+An episode recording is built from a trace (:func:`fql.protocols.trace_episode`, one row per
+step) and has two timelines: ``step`` (sequence; 0 is the start, ``k`` the step in progress
+during ``(k-1, k]`` s and the double support that ends it) and ``time`` (duration, s). Within
+every step the swing foot's arc and the obstacle are sampled every :data:`SAMPLE_DT` s, so
+playback shows motion; the planner's decision for step ``k`` is logged at ``time = k - 1``
+(the double support where it is taken), its reward at ``time = k``.
+
+Entities (:data:`EPISODE_ENTITIES`):
+
+- ``world/ground``, ``world/obstacle`` (``Boxes2D``), ``world/feet/left`` and
+  ``world/feet/right`` (``Points2D``, two colours), ``world/swing_path`` (``LineStrips2D``, the
+  swing foot's path so far in the current step), ``world/footprints`` (every landing so far).
+  Rerun's 2-D view has its y axis pointing down (an image convention that 0.41 cannot change),
+  so heights are logged as ``y = -height``; the ground is ``y = 0``. The obstacle is flat in
+  the model; it is drawn :data:`OBSTACLE_HEIGHT` m high, the swing arc
+  :data:`SWING_HEIGHT` m high, both for the picture only.
+- ``planner/rule_strengths`` (``Tensor`` ``v_sets x d_sets``, eq. 2), ``planner/local_actions``
+  (``Tensor``: the local step length of each firing rule, 0 elsewhere), ``planner/firing_rules``
+  (``TextDocument``), and ``Scalars`` ``planner/step_length`` (eq. 3), ``planner/reward``
+  (eqs. 8-9), ``planner/q`` (eq. 4), ``planner/d_obs``, ``planner/v_obs``.
+- ``events/steps`` and ``events/outcome`` (``TextLog``; the outcome event's text starts with the
+  outcome name, e.g. ``crash_landing:``), ``description`` (static ``TextDocument``).
+
+Determinism: no ``log_time``/``log_tick`` timelines, recording ids derived from the name
+(:func:`recording_id`), no recording properties (they carry a wall-clock start time), so two
+writes of the same data compare identical with ``rerun rrd compare``. Nothing here spawns a
+viewer.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from collections.abc import Callable
+from datetime import timedelta
+from pathlib import Path
+
+os.environ.setdefault("RERUN_ANALYTICS", "false")
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import rerun as rr  # noqa: E402
+import rerun.blueprint as rrb  # noqa: E402
+
+from fql.config import MAX_OBSTACLE_SIZE, STEP_MAX, FQLConfig, check_obstacle_size  # noqa: E402
+from fql.env import DT, SUCCESS  # noqa: E402
+from fql.model_io import atomic_write  # noqa: E402
+from fql.protocols import TrainedAgents, evaluate_agents, success_rate, test_velocities  # noqa: E402
+
+APP_EPISODES = "fql-episodes"  # one application id per blueprint: the viewer keeps one
+APP_TRAINING = "fql-training"  # default blueprint per application id
+MAX_BYTES = 5 * 1024 * 1024  # every .rrd must stay below 5 MB (issue 4)
+SAMPLE_DT = 0.05  # s, sampling of the motion within one step
+SUBSTEPS = int(round(DT / SAMPLE_DT))  # samples per step
+SWING_HEIGHT = 0.10  # m, apex of the drawn swing arc (picture only)
+OBSTACLE_HEIGHT = 0.05  # m, drawn height of the flat obstacle (picture only)
+NS = 1_000_000_000  # nanoseconds per second
+
+LEFT, RIGHT = "left", "right"
+COLORS = {LEFT: (31, 119, 180), RIGHT: (255, 127, 14), "obstacle": (200, 40, 40),
+          "ground": (120, 120, 120), "path": (90, 90, 90), "footprint": (160, 160, 160)}
+SCALARS = {  # entity -> (legend name, colour)
+    "planner/step_length": ("step length (m)", (31, 119, 180)),
+    "planner/d_obs": ("d_obs before the step (m)", (44, 160, 44)),
+    "planner/v_obs": ("v_obs before the step (m/s)", (148, 103, 189)),
+    "planner/reward": ("reward", (214, 39, 40)),
+    "planner/q": ("Q of the greedy choice (eq. 4)", (255, 127, 14)),
+}
+EPISODE_ENTITIES = (
+    "/description", "/world/ground", "/world/obstacle", "/world/feet/left", "/world/feet/right",
+    "/world/swing_path", "/world/footprints", "/planner/rule_strengths", "/planner/local_actions",
+    "/planner/firing_rules", *(f"/{e}" for e in SCALARS), "/events/steps", "/events/outcome",
+)
+OUTCOME_TEXT = {
+    "success": "the swing foot landed beyond the obstacle's far side",
+    "crash_stance": "the obstacle reached the stance foot during the step",
+    "crash_landing": "the swing foot landed on the obstacle",
+    "running": "truncated: the step cap was reached before the episode ended",
+}
+
+
+def recording_id(name: str) -> str:
+    """The fixed recording id of recording ``name`` (a UUID5 of the name)."""
+    return str(uuid.uuid5(uuid.NAMESPACE_URL, f"fql/rerun/{name}"))
+
+
+def _ns(seconds: float) -> np.timedelta64:
+    return np.timedelta64(int(round(seconds * NS)), "ns")
+
+
+def _check_trace(trace: pd.DataFrame) -> None:
+    need = {"step", "d_obs", "v_obs", "v", "step_length", "x_rob", "x_obs", "reward", "q_value",
+            "outcome", "rules", "alpha", "local_steps"}
+    missing = sorted(need - set(trace.columns))
+    if missing or len(trace) == 0:
+        raise ValueError(f"trace is invalid (missing columns {missing}, {len(trace)} rows): "
+                         "allowed a non-empty DataFrame from fql.protocols.trace_episode")
+    if list(trace["step"]) != list(range(1, len(trace) + 1)):
+        raise ValueError(f"trace['step']={list(trace['step'])} is invalid: allowed 1, 2, ...")
+
+
+# -- the episode's motion, sampled (pure: tests compare it with the trace) ---------------------
+
+def swing_foot(k: int) -> str:
+    """The foot that swings during step ``k`` (1-based): right on odd steps, left on even."""
+    return RIGHT if k % 2 == 1 else LEFT
+
+
+def episode_samples(trace: pd.DataFrame, config: FQLConfig) -> pd.DataFrame:
+    """The motion of feet and obstacle, one row per sample: step 0 at ``t = 0``, then
+    :data:`SUBSTEPS` samples per step ``k`` at ``t = k - 1 + j * SAMPLE_DT`` (``j = 1..``).
+
+    Columns: ``step``, ``j``, ``t`` (s), ``t_ns``, ``x_left``, ``y_left``, ``x_right``,
+    ``y_right`` (m; ``y`` is the height, positive up), ``x_obs`` (near side, m), ``swing``
+    (the foot in the air, or ``""``), ``swing_from`` and ``swing_to`` (m). At ``j =
+    SUBSTEPS`` the feet are at the trace's positions: swing foot at ``x_rob`` after the step.
+    """
+    _check_trace(trace)
+    feet = {LEFT: 0.0, RIGHT: 0.0}
+    x_obs = float(config.initial_distance)
+    rows = [{"step": 0, "j": 0, "t_ns": 0, "x_left": 0.0, "y_left": 0.0, "x_right": 0.0,
+             "y_right": 0.0, "x_obs": x_obs, "swing": "", "swing_from": 0.0, "swing_to": 0.0}]
+    for r in trace.itertuples(index=False):
+        k, foot = int(r.step), swing_foot(int(r.step))
+        start, end, v = feet[foot], float(r.x_rob), float(r.v)
+        for j in range(1, SUBSTEPS + 1):
+            s = j / SUBSTEPS  # phase of the swing, 0..1
+            pos = dict(feet)
+            pos[foot] = end if j == SUBSTEPS else start + (end - start) * s
+            height = {LEFT: 0.0, RIGHT: 0.0}
+            height[foot] = SWING_HEIGHT * float(np.sin(np.pi * s)) if j < SUBSTEPS else 0.0
+            xo = float(r.x_obs) if j == SUBSTEPS else x_obs - v * DT * s
+            rows.append({"step": k, "j": j, "t_ns": (k - 1) * NS + j * (NS // SUBSTEPS),
+                         "x_left": pos[LEFT], "y_left": height[LEFT], "x_right": pos[RIGHT],
+                         "y_right": height[RIGHT], "x_obs": xo, "swing": foot,
+                         "swing_from": start, "swing_to": end})
+        feet[foot] = end
+        x_obs = float(r.x_obs)
+    out = pd.DataFrame(rows)
+    out.insert(2, "t", out["t_ns"] / NS)
+    return out
+
+
+def _arc(start: float, end: float, j: int) -> np.ndarray:
+    """Points of the swing arc from phase 0 to ``j / SUBSTEPS``, display coordinates."""
+    s = np.arange(j + 1) / SUBSTEPS
+    return np.stack([start + (end - start) * s, -SWING_HEIGHT * np.sin(np.pi * s)], axis=1)
+
+
+def rule_grid(rules: list[int], values: list[float], config: FQLConfig) -> np.ndarray:
+    """Dense ``(v_sets, d_sets)`` grid with ``values`` at the firing ``rules`` (k = i_v * d_sets
+    + i_d, :func:`fql.fis.paper_rule_base`), 0 elsewhere."""
+    grid = np.zeros(config.n_rules)
+    grid[np.asarray(rules, dtype=np.int64)] = np.asarray(values, dtype=float)
+    return grid.reshape(config.v_sets, config.d_sets)
+
+
+# -- writing -----------------------------------------------------------------------------------
+
+def _batch_all() -> rr.ChunkBatcherConfig:
+    """Batch everything until the final flush: chunking then does not depend on timing."""
+    return rr.ChunkBatcherConfig(flush_tick=timedelta(days=1), flush_num_bytes=2**62,
+                                 flush_num_rows=2**62)
+
+
+def _stable_ids(blueprint: rrb.Blueprint, key: str) -> rrb.Blueprint:
+    """Replace the random ids of the blueprint's containers and views by ids derived from
+    ``key`` and their position (depth first), so the blueprint is the same on every run."""
+    stack, i = [blueprint.root_container], 0
+    while stack:
+        part = stack.pop(0)
+        part.id = uuid.uuid5(uuid.NAMESPACE_URL, f"fql/rerun/{key}/blueprint/{i}")
+        i += 1
+        if isinstance(part, rrb.Container):
+            stack[:0] = list(part.contents)
+    return blueprint
+
+
+def write_rrd(path: Path, name: str, application_id: str, blueprint: rrb.Blueprint | None,
+              fill: Callable[[rr.RecordingStream], None]) -> Path:
+    """Write recording ``name`` to ``path`` atomically: ``fill(rec)`` logs into a fresh stream
+    with a fixed id, no wall-clock timelines and no properties. Raises if the file exceeds
+    :data:`MAX_BYTES`."""
+    path = Path(path)
+    if blueprint is not None:
+        blueprint = _stable_ids(blueprint, application_id)
+
+    def write(tmp: Path) -> None:
+        rec = rr.RecordingStream(application_id, recording_id=recording_id(name),
+                                 send_properties=False, batcher_config=_batch_all())
+        rec.set_log_time_enabled(False)
+        rec.set_log_tick_enabled(False)
+        rec.save(tmp, default_blueprint=blueprint)
+        fill(rec)
+        rec.flush()
+        rec.disconnect()
+        os.chmod(tmp, 0o644)  # readable like the other results (mkstemp makes it private)
+        size = tmp.stat().st_size
+        if size > MAX_BYTES:
+            raise RuntimeError(f"recording {name!r} is {size} bytes: allowed <= {MAX_BYTES}")
+
+    atomic_write(path, write)
+    return path
+
+
+def episode_blueprint(config: FQLConfig) -> rrb.Blueprint:
+    """The 2-D world, the time series and the rule strengths side by side; time panel on
+    ``time``. The same for every episode (the viewer keeps one per application id)."""
+    x_max = float(config.initial_distance) + MAX_OBSTACLE_SIZE + STEP_MAX + 0.1
+    world = rrb.Spatial2DView(
+        origin="world", name="world (x in m; y axis points down)",
+        visual_bounds=rrb.VisualBounds2D(x_range=(-0.25, x_max), y_range=(-0.6, 0.25)))
+    series = rrb.Vertical(
+        rrb.TimeSeriesView(name="step length, d_obs (m)",
+                           contents=["/planner/step_length", "/planner/d_obs"]),
+        rrb.TimeSeriesView(name="v_obs (m/s)", contents=["/planner/v_obs"]),
+        rrb.TimeSeriesView(name="reward, Q", contents=["/planner/reward", "/planner/q"]))
+    rules = rrb.Vertical(
+        rrb.TensorView(origin="planner/rule_strengths", name="rule strengths (v_obs x d_obs sets)"),
+        rrb.TensorView(origin="planner/local_actions", name="local action of each firing rule (m)"),
+        rrb.TextDocumentView(origin="planner/firing_rules", name="firing rules"))
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(world, rrb.Tabs(rrb.TextLogView(origin="events", name="events"),
+                                         rrb.TextDocumentView(origin="description",
+                                                              name="description")),
+                         row_shares=[3, 2]),
+            series, rules, column_shares=[5, 3, 3]),
+        rrb.TimePanel(timeline="time", expanded=True),
+        rrb.SelectionPanel(state="collapsed"),
+        collapse_panels=False)
+
+
+def _describe(name: str, title: str, trace: pd.DataFrame, size: float, notes: str) -> str:
+    last = trace.iloc[-1]
+    lines = [f"# {title or name}", "", f"Obstacle {size:.2f} m; outcome **{last['outcome']}** "
+             f"after {len(trace)} steps ({OUTCOME_TEXT[str(last['outcome'])]}).", ""]
+    if notes:
+        lines += [notes, ""]
+    lines += ["| step | d_obs (m) | v_obs (m/s) | v (m/s) | L_step (m) | reward | Q |",
+              "|---|---|---|---|---|---|---|"]
+    for r in trace.itertuples(index=False):
+        lines.append(f"| {r.step} | {r.d_obs:.3f} | {r.v_obs:.3f} | {r.v:.3f} | "
+                     f"{r.step_length:.3f} | {r.reward:+.0f} | {r.q_value:.4f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _firing_text(r, config: FQLConfig) -> str:
+    lines = [f"Step {r.step}: d_obs = {r.d_obs:.3f} m, v_obs = {r.v_obs:.3f} m/s", "",
+             "| rule | v set | d set | alpha | local step (m) |", "|---|---|---|---|---|"]
+    for k, a, s in zip(r.rules, r.alpha, r.local_steps, strict=True):
+        lines.append(f"| {k} | {k // config.d_sets} | {k % config.d_sets} | {a:.4f} | {s:.1f} |")
+    lines += ["", f"Y = sum alpha * local step = {r.step_length:.4f} m (eq. 3); "
+              f"Q = {r.q_value:.4f} (eq. 4)"]
+    return "\n".join(lines) + "\n"
+
+
+def _reward_event(r) -> tuple[str, str]:
+    if r.outcome != "running":
+        return f"step {r.step}: episode ends, reward {r.reward:+.0f}", rr.TextLogLevel.INFO
+    if r.reward > 0:
+        return f"step {r.step}: ready to step over next (reward +1, eq. 8)", rr.TextLogLevel.INFO
+    if r.reward < 0:
+        return f"step {r.step}: too close (reward -1, eq. 8)", rr.TextLogLevel.WARN
+    return f"step {r.step}: still far (reward 0, eq. 8)", rr.TextLogLevel.DEBUG
+
+
+def _outcome_event(r) -> tuple[float, str, str]:
+    """Time (s), text and level of the outcome event of the trace's last row ``r``."""
+    k, out = int(r.step), str(r.outcome)
+    text = f"{out}: {OUTCOME_TEXT[out]} (step {k}, obstacle near side at {r.x_obs:.3f} m, " \
+           f"front foot at {r.x_rob:.3f} m)"
+    if out == "success":
+        return float(k), text, rr.TextLogLevel.INFO
+    if out == "crash_stance":  # contact when the near side reaches the stance foot
+        t = (k - 1) + min(max(float(r.d_obs) / float(r.v), 0.0), DT) if r.v > 0 else float(k)
+        return t, text, rr.TextLogLevel.ERROR
+    if out == "crash_landing":
+        return float(k), text, rr.TextLogLevel.ERROR
+    return float(k), text, rr.TextLogLevel.WARN
+
+
+def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig, size: float,
+                name: str = "episode", title: str = "", notes: str = "") -> None:
+    """Log one traced episode (obstacle ``size`` m) into ``rec``; see the module docstring."""
+    _check_trace(trace)
+    size = check_obstacle_size(size, "size")
+    samples = episode_samples(trace, config)
+
+    def at(step: int, seconds: float | None = None, t_ns: int | None = None) -> None:
+        rec.set_time("step", sequence=step)
+        rec.set_time("time", duration=np.timedelta64(t_ns, "ns") if t_ns is not None
+                     else _ns(seconds))
+
+    rec.log("description", rr.TextDocument(_describe(name, title, trace, size, notes),
+                                           media_type=rr.MediaType.MARKDOWN), static=True)
+    x_end = max(float(config.initial_distance) + size, float(trace["x_rob"].max())) + 0.5
+    rec.log("world/ground", rr.LineStrips2D([[[-0.5, 0.0], [x_end, 0.0]]], colors=COLORS["ground"],
+                                            labels="ground", radii=0.004), static=True)
+    for ent, (label, color) in SCALARS.items():
+        rec.log(ent, rr.SeriesLines(names=label, colors=color, widths=2.0), static=True)
+        rec.log(ent, rr.SeriesPoints(names=label, colors=color, marker_sizes=4.0), static=True)
+
+    # the world, sample by sample
+    landed: list[list[float]] = [[0.0, 0.0]]
+    for s in samples.itertuples(index=False):
+        at(int(s.step), t_ns=int(s.t_ns))
+        rec.log("world/obstacle", rr.Boxes2D(
+            mins=[[s.x_obs, -OBSTACLE_HEIGHT]], sizes=[[size, OBSTACLE_HEIGHT]],
+            colors=COLORS["obstacle"], labels=f"obstacle {size:.2f} m"))
+        for foot in (LEFT, RIGHT):
+            x, y = getattr(s, f"x_{foot}"), getattr(s, f"y_{foot}")
+            rec.log(f"world/feet/{foot}", rr.Points2D(
+                [[x, -y]], colors=COLORS[foot], radii=0.03, labels=f"{foot} foot"))
+        if s.step > 0:
+            rec.log("world/swing_path", rr.LineStrips2D(
+                [_arc(s.swing_from, s.swing_to, int(s.j))], colors=COLORS["path"], radii=0.005,
+                labels=f"{s.swing} swing"))
+        if s.step == 0 or s.j == SUBSTEPS:
+            if s.step > 0:
+                landed.append([s.swing_to, 0.0])
+            rec.log("world/footprints", rr.Points2D(landed, colors=COLORS["footprint"],
+                                                    radii=0.012))
+
+    # the planner's decisions and the events
+    at(0, 0.0)
+    rec.log("events/steps", rr.TextLog(
+        f"start: obstacle {size:.2f} m, near side at {config.initial_distance:.2f} m, "
+        f"first v_obs {float(trace['v_obs'].iloc[0]):.3f} m/s", level=rr.TextLogLevel.INFO))
+    for r in trace.itertuples(index=False):
+        k = int(r.step)
+        at(k, float(k - 1))
+        rec.log("planner/rule_strengths", rr.Tensor(rule_grid(r.rules, r.alpha, config),
+                                                    dim_names=["v_obs set", "d_obs set"],
+                                                    value_range=(0.0, 1.0)))
+        rec.log("planner/local_actions", rr.Tensor(rule_grid(r.rules, r.local_steps, config),
+                                                   dim_names=["v_obs set", "d_obs set"],
+                                                   value_range=(0.0, max(config.actions))))
+        rec.log("planner/firing_rules", rr.TextDocument(_firing_text(r, config),
+                                                        media_type=rr.MediaType.MARKDOWN))
+        rec.log("planner/step_length", rr.Scalars(float(r.step_length)))
+        rec.log("planner/q", rr.Scalars(float(r.q_value)))
+        rec.log("planner/d_obs", rr.Scalars(float(r.d_obs)))
+        rec.log("planner/v_obs", rr.Scalars(float(r.v_obs)))
+        rec.log("events/steps", rr.TextLog(
+            f"step {k}: d_obs {r.d_obs:.3f} m, v_obs {r.v_obs:.3f} m/s -> step "
+            f"{r.step_length:.3f} m with the {swing_foot(k)} foot", level=rr.TextLogLevel.DEBUG))
+        at(k, float(k))
+        rec.log("planner/reward", rr.Scalars(float(r.reward)))
+        text, level = _reward_event(r)
+        rec.log("events/steps", rr.TextLog(text, level=level))
+    last = trace.iloc[-1]
+    t, text, level = _outcome_event(last)
+    at(int(last["step"]), t)
+    rec.log("events/outcome", rr.TextLog(text, level=level))
+
+
+def record_episode(path: Path, trace: pd.DataFrame, config: FQLConfig, size: float,
+                   name: str | None = None, title: str = "", notes: str = "") -> Path:
+    """Write the episode ``trace`` (obstacle ``size`` m) to ``path`` (``.rrd``) with its
+    default blueprint; the recording is named after the file unless ``name`` is given."""
+    _check_trace(trace)
+    size = check_obstacle_size(size, "size")
+    name = name or Path(path).stem
+    return write_rrd(path, name, APP_EPISODES, episode_blueprint(config),
+                     lambda rec: log_episode(rec, trace, config, size, name, title, notes))
+
+
+# -- training ----------------------------------------------------------------------------------
+
+def size_entity(size: float) -> str:
+    """Entity-path part for obstacle ``size`` (m), e.g. ``L_0.20``."""
+    return f"L_{size:.2f}"
+
+
+def training_curves(agents: TrainedAgents, config: FQLConfig) -> pd.DataFrame:
+    """Per obstacle size and block of episodes: the greedy success rate (%) of the snapshot
+    taken after the block (mean and sd over seeds, on the test velocities of ``config``) and the
+    mean |TD error| over the block (mean over seeds). Columns ``obstacle_size``, ``episodes``,
+    ``success_rate``, ``success_rate_sd``, ``td_error``."""
+    if agents.snapshots is None or agents.td_abs is None or not agents.snapshot_every:
+        raise ValueError("agents has no snapshots: allowed agents trained with snapshot_every "
+                         "(fql.store.paper_agents)")
+    rows = []
+    n_snap = agents.snapshots.shape[0]
+    rates = np.stack([success_rate(evaluate_agents(agents.snapshots[b], agents.sizes, config))
+                      for b in range(n_snap)])  # (n_snap, n_sizes, n_seeds)
+    for i, size in enumerate(agents.sizes):
+        for b in range(n_snap):
+            sr = rates[b, i]
+            rows.append({"obstacle_size": float(size), "episodes": (b + 1) * agents.snapshot_every,
+                         "success_rate": float(np.mean(sr)),
+                         "success_rate_sd": float(np.std(sr, ddof=1)) if sr.size > 1 else 0.0,
+                         "td_error": float(np.mean(agents.td_abs[b, i]))})
+    return pd.DataFrame(rows)
+
+
+TRAINING_ENTITIES = ("/description", "/training/success_rate", "/training/td_error")
+
+
+def log_training(rec: rr.RecordingStream, curves: pd.DataFrame, config: FQLConfig,
+                 n_seeds: int) -> None:
+    """Log :func:`training_curves` on the ``episode`` timeline (sequence: episodes trained)."""
+    sizes = sorted(curves["obstacle_size"].unique())
+    palette = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+               (140, 86, 75)]
+    text = ["# Training curves", "",
+            f"Mean over {n_seeds} seeds per obstacle size, {config.episodes} episodes per agent. "
+            "Success rate: greedy policy of the snapshot taken after each block, constant "
+            f"velocities linspace({config.test_v_low}, {config.test_v_high}, "
+            f"{config.n_test_velocities}). TD error: mean |r + gamma V(t+1) - Q(t)| (eq. 5 "
+            "without beta) over the block's steps.", ""]
+    for i, size in enumerate(sizes):
+        color = palette[i % len(palette)]
+        part = size_entity(size)
+        rec.log(f"training/success_rate/{part}", rr.SeriesLines(
+            names=f"L = {size:.2f} m: success rate (%)", colors=color), static=True)
+        rec.log(f"training/td_error/{part}", rr.SeriesLines(
+            names=f"L = {size:.2f} m: mean |TD error|", colors=color), static=True)
+        c = curves[curves["obstacle_size"] == size].sort_values("episodes")
+        eps = c["episodes"].to_numpy(dtype=np.int64)
+        rec.send_columns(f"training/success_rate/{part}", indexes=[rr.TimeColumn("episode", sequence=eps)],
+                         columns=rr.Scalars.columns(scalars=c["success_rate"].to_numpy(dtype=float)))
+        rec.send_columns(f"training/td_error/{part}", indexes=[rr.TimeColumn("episode", sequence=eps)],
+                         columns=rr.Scalars.columns(scalars=c["td_error"].to_numpy(dtype=float)))
+        last = c.iloc[-1]
+        text.append(f"- L = {size:.2f} m: success rate after {int(last['episodes'])} episodes "
+                    f"{last['success_rate']:.1f} % (sd {last['success_rate_sd']:.1f}), "
+                    f"mean |TD error| {last['td_error']:.4f}")
+    rec.log("description", rr.TextDocument("\n".join(text) + "\n",
+                                           media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def training_blueprint() -> rrb.Blueprint:
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.TimeSeriesView(origin="training/success_rate", name="greedy success rate (%)"),
+            rrb.TimeSeriesView(origin="training/td_error", name="mean |TD error| per block"),
+            rrb.TextDocumentView(origin="description", name="description"),
+            column_shares=[3, 3, 2]),
+        rrb.TimePanel(timeline="episode", expanded=True),
+        rrb.SelectionPanel(state="collapsed"))
+
+
+def record_training(path: Path, curves: pd.DataFrame, config: FQLConfig, n_seeds: int,
+                    name: str | None = None) -> Path:
+    """Write the training curves (:func:`training_curves`) to ``path`` (``.rrd``)."""
+    need = {"obstacle_size", "episodes", "success_rate", "success_rate_sd", "td_error"}
+    if not need <= set(curves.columns) or len(curves) == 0:
+        raise ValueError(f"curves has columns {list(curves.columns)}: allowed a non-empty "
+                         f"DataFrame with {sorted(need)} (fql.recording.training_curves)")
+    name = name or Path(path).stem
+    return write_rrd(path, name, APP_TRAINING, training_blueprint(),
+                     lambda rec: log_training(rec, curves, config, n_seeds))
+
+
+# -- which test episodes are recorded (a rule, not a hand pick) ----------------------------------
+
+def sweep_examples(agents: TrainedAgents, config: FQLConfig, seed: int = 0) -> pd.DataFrame:
+    """For every obstacle size, the first success and the first failure of agent ``seed`` in
+    the constant-velocity test sweep (:func:`fql.protocols.test_velocities`, in order).
+
+    Columns ``obstacle_size``, ``kind`` ("success" / "failure"), ``index`` (into the test
+    velocities, -1 if there is none), ``velocity`` (m/s, NaN if none), ``outcome``."""
+    seeds = [int(s) for s in agents.seeds]
+    if seed not in seeds:
+        raise ValueError(f"seed={seed!r} is invalid: allowed one of the agents' seeds {seeds}")
+    j = seeds.index(seed)
+    vel = test_velocities(config)
+    out = evaluate_agents(agents.q[:, j:j + 1], agents.sizes, config, vel)[:, 0]
+    names = ("running", "success", "crash_stance", "crash_landing")
+    rows = []
+    for i, size in enumerate(agents.sizes):
+        for kind, hit in (("success", out[i] == SUCCESS), ("failure", out[i] != SUCCESS)):
+            idx = int(np.argmax(hit)) if hit.any() else -1
+            rows.append({"obstacle_size": float(size), "kind": kind, "index": idx,
+                         "velocity": float(vel[idx]) if idx >= 0 else float("nan"),
+                         "outcome": names[int(out[i, idx])] if idx >= 0 else ""})
+    return pd.DataFrame(rows)
+
+
+def sweep_name(size: float, kind: str) -> str:
+    """File stem of a sweep recording, e.g. ``sweep_L0.20_first_failure``."""
+    return f"sweep_L{size:.2f}_first_{kind}"
+
+
+# -- reading back (tests, notebook checks) -----------------------------------------------------
+
+def read_recording(path: Path) -> dict[str, pd.DataFrame]:
+    """Every entity of the first recording in ``path`` as a DataFrame: one row per logged row,
+    the timelines (``step``, ``time`` in s, ``episode``; absent for static rows) and the
+    component columns (e.g. ``Points2D:positions``), sorted by the timelines present."""
+    from rerun.chunk import RrdReader
+
+    parts: dict[str, list[pd.DataFrame]] = {}
+    for chunk in RrdReader(str(path)).store().stream():
+        d = chunk.to_record_batch().to_pydict()
+        d.pop("rerun.controls.RowId", None)
+        df = pd.DataFrame(d)
+        if "time" in df:
+            df["time"] = df["time"].map(lambda x: pd.Timedelta(x).value / NS)
+        df["static"] = chunk.is_static
+        parts.setdefault(chunk.entity_path, []).append(df)
+    out = {}
+    for ent, dfs in parts.items():
+        df = pd.concat(dfs, ignore_index=True)
+        keys = [c for c in ("step", "time", "episode") if c in df]
+        out[ent] = df.sort_values(keys, kind="stable").reset_index(drop=True) if keys else df
+    return out
+
+
+def read_blueprint(path: Path) -> dict[str, dict[str, list]]:
+    """The default blueprint stored in ``path``: blueprint entity path (``/viewport``,
+    ``/view/<id>``, ``/container/<id>``, ``/time_panel`` ...) -> component -> values."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(str(path))
+    out: dict[str, dict[str, list]] = {}
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            d = chunk.to_record_batch().to_pydict()
+            comps = out.setdefault(chunk.entity_path, {})
+            for k, v in d.items():
+                if ":" in k:  # components, not row ids or timelines
+                    comps[k] = v[-1]
+    return out
