@@ -1,0 +1,106 @@
+import numpy as np
+import pytest
+
+from fql.baselines import (
+    SearchPlanner,
+    TabularGrid,
+    TabularPlanner,
+    search_constant,
+    search_random,
+    tabular_constant,
+    tabular_random,
+    train_tabular,
+)
+from fql.bound import feasible_discrete, witness_discrete
+from fql.config import PAPER
+from fql.env import SUCCESS, simulate_sequence
+from fql.protocols import random_velocity_uniforms, test_velocities
+
+SIZES = (0.1, 0.2, 0.3, 0.4)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_search_succeeds_exactly_where_the_discrete_bound_is_feasible(size):
+    v = np.concatenate([test_velocities(PAPER), np.linspace(0.4, 1.3, 200)])
+    out = search_constant(size, v, PAPER)
+    np.testing.assert_array_equal(out == SUCCESS, feasible_discrete(v, size, PAPER))
+
+
+def test_search_plan_is_shortest_and_valid():
+    for size in SIZES:
+        planner = SearchPlanner(size)
+        for v in np.linspace(0.003, 0.397, 23):  # off the exact ties (margins of 1e-16 m)
+            plan = planner.plan(2.5, float(v))
+            wit = witness_discrete(float(v), size)
+            assert (plan is None) == (wit is None)
+            if plan is None:
+                continue
+            assert len(plan) == len(wit)  # A* with an admissible heuristic: fewest steps
+            assert simulate_sequence(plan, float(v), size)["outcome"].iloc[-1] == "success"
+
+
+def test_search_falls_back_to_the_shortest_step_when_no_plan_exists():
+    planner = SearchPlanner(0.4)
+    assert planner.plan(2.5, 0.0) is None  # an exact tie (see fql.bound)
+    assert planner.decide_one(2.5, 0.0) == 0.1
+    assert planner.plan(0.05, 0.1) is None  # the obstacle reaches the stance foot
+
+
+def test_search_random_velocity_runs_and_is_deterministic():
+    u = random_velocity_uniforms(PAPER, 50)
+    a = search_random(0.1, PAPER, u)
+    b = search_random(0.1, PAPER, u)
+    np.testing.assert_array_equal(a, b)
+    assert a.shape == (50,) and np.any(a == SUCCESS)
+
+
+def test_grid_cells():
+    g = TabularGrid(11, 6)
+    assert g.n_cells == 66 and g.label == "11x6"
+    np.testing.assert_array_equal(g.cell(np.array([0.0, 0.25, 2.5, 9.0, -1.0]),
+                                         np.array([0.0, 0.08, 0.4, 9.0, -1.0])),
+                                  [0, 1 + 11, 10 + 55, 10 + 55, 0])
+    assert TabularGrid.like_fis(PAPER, 2).label == "21x11"
+    with pytest.raises(ValueError, match="n_d"):
+        TabularGrid(1, 6)
+    with pytest.raises(ValueError, match="v_range"):
+        TabularGrid(11, 6, v_range=(0.4, 0.0))
+
+
+def test_tabular_is_deterministic_per_seed_and_independent_of_the_batch():
+    cfg = PAPER.replace(episodes=300)
+    grid = TabularGrid.like_fis(cfg)
+    batch = train_tabular(cfg, np.array([0.1, 0.2, 0.2]), np.array([0, 3, 4]), grid)
+    alone = train_tabular(cfg, np.array([0.2]), np.array([3]), grid)
+    again = train_tabular(cfg, np.array([0.1, 0.2, 0.2]), np.array([0, 3, 4]), grid)
+    assert batch.q.shape == (3, 66, 5)
+    np.testing.assert_array_equal(batch.q, again.q)
+    np.testing.assert_array_equal(batch.q[1], alone.q[0])
+    assert not np.array_equal(batch.q[1], batch.q[2])  # another seed, another stream
+    assert np.abs(batch.q).max() > 0.1
+    assert np.all(batch.steps >= cfg.episodes)
+
+
+def test_tabular_evaluation_shapes_and_planner_agree():
+    cfg = PAPER.replace(episodes=400)
+    grid = TabularGrid.like_fis(cfg)
+    res = train_tabular(cfg, np.array([0.2, 0.2]), np.array([0, 1]), grid)
+    v = np.linspace(0.0, 0.4, 30)
+    out = tabular_constant(res.q, grid, res.sizes, v, cfg)
+    assert out.shape == (2, 30)
+    u = random_velocity_uniforms(cfg, 20)
+    assert tabular_random(res.q, grid, 0.2, cfg, u).shape == (2, 20)
+    planner = TabularPlanner(res.q[0], grid, cfg)
+    d = np.linspace(0.0, 2.6, 40)
+    vv = np.linspace(0.0, 0.45, 40)
+    np.testing.assert_array_equal([planner.decide_one(a, b) for a, b in zip(d, vv, strict=True)],
+                                  planner.decide(np.arange(40), d, vv))
+
+
+def test_bad_input_raises():
+    with pytest.raises(ValueError, match="size"):
+        SearchPlanner(0.5)
+    with pytest.raises(ValueError, match="clearance_weight"):
+        SearchPlanner(0.1, clearance_weight=-1.0)
+    with pytest.raises(ValueError, match="sizes"):
+        train_tabular(PAPER, np.array([0.1]), np.array([0, 1]))

@@ -1,0 +1,174 @@
+import itertools
+
+import numpy as np
+import pytest
+
+from fql.bound import (
+    bound_success_rate,
+    feasible_continuous,
+    feasible_discrete,
+    reachable_sums,
+    witness_continuous,
+    witness_discrete,
+)
+from fql.config import PAPER
+from fql.env import RUNNING, SUCCESS, simulate_sequence, step_physics
+from fql.protocols import test_velocities
+
+SIZES = (0.1, 0.2, 0.3, 0.4)
+
+
+def brute_force_discrete(v: float, size: float, distance: float, actions=PAPER.actions) -> bool:
+    """Every step sequence through the simulator itself (depth-first, no deduplication)."""
+    def go(x_rob: float, x_obs: float) -> bool:
+        for a in actions:
+            xr, xo, _, out = step_physics(x_rob, x_obs, a, v, size)
+            if out == SUCCESS or out == RUNNING and go(float(xr), float(xo)):
+                return True
+        return False
+
+    return go(0.0, distance)
+
+
+def brute_force_grid(v: float, size: float, distance: float, steps: np.ndarray, depth: int) -> bool:
+    """Every sequence of up to ``depth`` steps from a grid, vectorised through the simulator."""
+    for n in range(1, depth + 1):
+        seqs = np.array(list(itertools.product(steps, repeat=n)))
+        x_rob, x_obs = np.zeros(len(seqs)), np.full(len(seqs), distance)
+        alive = np.ones(len(seqs), dtype=bool)
+        for k in range(n):
+            x_rob, x_obs, _, out = step_physics(x_rob, x_obs, seqs[:, k], v, size)
+            if k == n - 1 and np.any(alive & (out == SUCCESS)):
+                return True
+            alive &= out == RUNNING
+    return False
+
+
+def interval_reachability(v: float, size: float, distance: float, s_min=0.1, s_max=0.5) -> bool:
+    """Independent form: reachable gaps after k steps as an interval [lo, hi], step by step."""
+    lo, hi = distance, distance
+    while hi > 0:
+        if hi > v and lo < s_max + v - size:  # meets the success window (v, s_max + v - L)
+            return True
+        if hi - v - s_min <= 0:
+            return False
+        lo, hi = max(lo - v - s_max, 0.0), hi - v - s_min
+    return False
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_discrete_matches_brute_force_enumeration(size):
+    rng = np.random.default_rng(1)
+    distance = 1.2
+    cfg = PAPER.replace(initial_distance=distance)
+    v = rng.uniform(0.0, 1.3, 40)
+    exact = feasible_discrete(v, size, cfg)
+    brute = np.array([brute_force_discrete(float(x), size, distance) for x in v])
+    np.testing.assert_array_equal(exact, brute)
+    assert exact.any() and not exact.all()  # the sample covers both answers
+
+
+def test_discrete_matches_brute_force_for_a_sparse_step_set():
+    rng = np.random.default_rng(5)
+    distance, actions = 1.5, (0.1, 0.35, 0.5)
+    cfg = PAPER.replace(initial_distance=distance, actions=actions)
+    v = rng.uniform(0.0, 0.6, 60)
+    for size in (0.1, 0.3, 0.4):
+        exact = feasible_discrete(v, size, cfg)
+        brute = np.array([brute_force_discrete(float(x), size, distance, actions) for x in v])
+        np.testing.assert_array_equal(exact, brute)
+        cont = feasible_continuous(v, size, cfg)
+        assert not np.any(exact & ~cont)
+    assert np.any(cont & ~exact)  # a sparse step set loses velocities
+
+
+def test_discrete_matches_brute_force_at_the_paper_start_for_fast_obstacles():
+    rng = np.random.default_rng(2)
+    v = rng.uniform(0.3, 0.8, 12)
+    for size in (0.2, 0.4):
+        exact = feasible_discrete(v, size, PAPER)
+        brute = [brute_force_discrete(float(x), size, 2.5) for x in v]
+        np.testing.assert_array_equal(exact, brute)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_continuous_matches_interval_reachability(size):
+    v = np.random.default_rng(3).uniform(0.0, 2.6, 400)
+    exact = feasible_continuous(v, size, PAPER)
+    other = np.array([interval_reachability(float(x), size, 2.5) for x in v])
+    np.testing.assert_array_equal(exact, other)
+    assert exact.any() and not exact.all()
+
+
+def test_continuous_bound_against_a_fine_grid_and_its_witnesses():
+    distance = 0.8
+    cfg = PAPER.replace(initial_distance=distance)
+    steps = np.round(np.arange(0.1, 0.5001, 0.02), 10)
+    v = np.random.default_rng(4).uniform(0.15, 0.9, 25)
+    for size in (0.1, 0.4):
+        exact = feasible_continuous(v, size, cfg)
+        for x, ok in zip(v, exact, strict=True):
+            grid = brute_force_grid(float(x), size, distance, steps, depth=3)
+            assert ok or not grid  # a success on the grid is a success in the continuum
+            if ok:
+                w = witness_continuous(float(x), size, cfg)
+                assert simulate_sequence(w, float(x), size, distance)["outcome"].iloc[-1] == "success"
+
+
+def test_witnesses_succeed_in_the_simulator_at_the_test_velocities():
+    v = test_velocities(PAPER)[::37]
+    for size in SIZES:
+        for x in v:
+            for w in (witness_continuous(float(x), size), witness_discrete(float(x), size)):
+                if w is not None:
+                    trace = simulate_sequence(w, float(x), size)
+                    assert trace["outcome"].tolist() == ["running"] * (len(w) - 1) + ["success"]
+
+
+def test_hand_cases():
+    # a static obstacle: continuous steps always succeed; discrete steps (multiples of 0.1 m)
+    # leave gaps that are multiples of 0.1 m, and L = 0.4 needs a gap strictly inside (0, 0.1)
+    assert feasible_continuous(0.0, 0.4).item()
+    assert [feasible_discrete(0.0, s).item() for s in SIZES] == [True, True, True, False]
+    # one 0.5 m step lands beyond an obstacle 0.2 m ahead after it moved 2.3 m
+    assert feasible_continuous(2.3, 0.1).item() and feasible_discrete(2.3, 0.1).item()
+    assert witness_discrete(2.3, 0.1) == [0.5]
+    # the obstacle reaches the standing robot within the first second
+    for v in (2.5, 3.0):
+        assert not feasible_continuous(v, 0.1).item() and not feasible_discrete(v, 0.1).item()
+    # too fast: a 0.4 m obstacle at 2 m/s, gaps after k steps can never sit in (v, v + 0.1)
+    assert not feasible_continuous(np.array([2.2]), 0.4).any()
+
+
+def test_discrete_is_contained_in_continuous_and_rates():
+    v = np.linspace(0.0, 1.5, 3001)
+    for size in SIZES:
+        d, c = feasible_discrete(v, size), feasible_continuous(v, size)
+        assert not np.any(d & ~c)
+    # with steps in tenths only L = 0.4 loses velocities: ties, where the last gap would have
+    # to lie strictly inside an interval of width 0.1 with ends on the 0.1 m lattice
+    assert np.any(c & ~feasible_discrete(v, 0.4))
+    assert not np.any(feasible_continuous(v, 0.3) & ~feasible_discrete(v, 0.3))
+    for size in SIZES:
+        for disc in (False, True):
+            r = bound_success_rate(size, PAPER, disc)
+            assert 0.0 <= r <= 100.0
+    assert bound_success_rate(0.4, PAPER, True) < bound_success_rate(0.4, PAPER, False)
+
+
+def test_reachable_sums_are_exact_integers():
+    sums, den = reachable_sums((0.1, 0.2, 0.3, 0.4, 0.5), 3)
+    assert den == 10
+    assert sums[0].tolist() == [0] and sums[1].tolist() == [1, 2, 3, 4, 5]
+    assert sums[3].tolist() == list(range(3, 16))
+    sums, den = reachable_sums((0.25, 0.5), 2)
+    assert den == 4 and sums[2].tolist() == [2, 3, 4]
+
+
+def test_bad_input_raises():
+    with pytest.raises(ValueError, match="size"):
+        feasible_continuous(0.1, 0.5)
+    with pytest.raises(ValueError, match="v="):
+        feasible_discrete(-0.1, 0.2)
+    with pytest.raises(ValueError, match="step_range"):
+        feasible_continuous(0.1, 0.2, PAPER, (0.5, 0.1))
