@@ -11,7 +11,7 @@ export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
-.PHONY: venv reproduce test lint bench lab view clean-quick
+.PHONY: venv reproduce test lint bench lab view view-web
 
 $(STAMP): environment.txt
 	rm -rf $(VENV)
@@ -22,9 +22,10 @@ $(STAMP): environment.txt
 
 venv: $(STAMP)
 
-## make reproduce [QUICK=1]: run every notebook that is out of date, then write the report.
+## make reproduce [QUICK=1] [ONLY="03_table1 ..."] [ARGS='-p NAME VALUE --force ...']: run every
+## notebook that is out of date (all of notebooks/*.ipynb, in name order), then write the report.
 reproduce: venv
-	$(PY) -m fql.reproduce $(if $(QUICK),--quick,)
+	$(PY) -m fql.reproduce $(if $(QUICK),--quick,) $(if $(ONLY),--only $(ONLY),) $(ARGS)
 
 ## make test: lint, the whole test suite, then the quick reproduction.
 test: venv lint
@@ -37,11 +38,15 @@ lint: venv
 ## make bench: throughput and latency figures (not a test).
 bench: venv
 	$(PY) bench/bench.py
+	@if [ -f bench/bench_baselines.py ]; then $(PY) bench/bench_baselines.py; fi
 
 ## make lab: open the notebooks in JupyterLab.
 lab: venv
 	$(VENV)/bin/jupyter lab notebooks
 
-## make view: open the rerun recordings in the viewer.
+## make view [QUICK=1]: open the rerun recordings in the native viewer; make view-web: in the browser.
 view: venv
-	$(VENV)/bin/rerun results/rerun/*.rrd
+	$(VENV)/bin/rerun $(if $(QUICK),results/quick,results)/rerun/*.rrd
+
+view-web: venv
+	$(VENV)/bin/rerun --web-viewer $(if $(QUICK),results/quick,results)/rerun/*.rrd

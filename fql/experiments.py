@@ -1,0 +1,399 @@
+"""What the notebooks compute: the paper's tables and the arrays behind its figures.
+
+Each function takes trained agents (:class:`fql.protocols.TrainedAgents`) or outcome codes and
+returns a ``pandas.DataFrame`` (or arrays), so the notebooks only wire calls and plotting
+(:mod:`fql.plotting`) never simulates. Success rates are in percent, velocities in m/s,
+positions and lengths in metres. The paper's own numbers (SPEC section 6) are named here once.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from fql.config import FQLConfig, check_obstacle_size
+from fql.env import OUTCOMES, SUCCESS, simulate_sequence
+from fql.fis import StrongPartition
+from fql.protocols import (
+    TrainedAgents,
+    evaluate_agents,
+    random_velocity_trials,
+    random_velocity_uniforms,
+    success_rate,
+    trace_episode,
+)
+from fql.stats import percentile_of, summarize
+from fql.store import experiment_config
+from fql.velocity import NoisyVelocity
+
+# ---- the paper's numbers (SPEC section 6) ------------------------------------------------
+PAPER_TABLE1 = {0.1: 65.6, 0.2: 31.3, 0.3: 21.7, 0.4: 4.8}  # success rate (%) per L_obs (m)
+PAPER_THRESHOLD = 0.12  # m/s: Figure 3, no success above it for L_obs = 0.2 m
+PAPER_THRESHOLD_SIZE = 0.2  # m
+TABLE2_SIZE, TABLE2_V = 0.2, 0.1  # m, m/s
+PAPER_TABLE2_STEPS = (0.50, 0.22, 0.50, 0.45, 0.13, 0.50)  # m
+TABLE3_SIZE, TABLE3_BASE, TABLE3_AMPLITUDE = 0.1, 0.1, 0.1  # m, m/s, m/s
+PAPER_TABLE3_V = (0.14, 0.05, 0.16, 0.10, 0.16, 0.04)  # m/s, v_obs per step
+PAPER_TABLE3_STEPS = (0.50, 0.23, 0.37, 0.44, 0.10, 0.50)  # m
+PAPER_RANDOM_SUCCESS = 85.0  # %, 1000 random-velocity trials, L_obs = 0.1 m
+
+SUMMARY_COLUMNS = ["seeds", "mean", "sd", "ci_low", "ci_high", "min", "max"]
+
+
+def config_from(quick: bool, **params: Any) -> FQLConfig:
+    """The experiment configuration (:func:`fql.store.experiment_config`) with the notebook
+    parameters that are not ``None``; lists become tuples. Raises ``ValueError`` on bad input."""
+    changes = {k: tuple(v) if isinstance(v, list) else v for k, v in params.items()
+               if v is not None}
+    return experiment_config(bool(quick), **changes)
+
+
+def size_index(agents: TrainedAgents, size: float, name: str = "size") -> int:
+    """Index of obstacle ``size`` (m) in ``agents.sizes``; ``ValueError`` if not trained."""
+    size = check_obstacle_size(size, name)
+    hits = np.flatnonzero(np.isclose(agents.sizes, size, rtol=0, atol=1e-9))
+    if hits.size == 0:
+        raise ValueError(f"{name}={size!r} is invalid: allowed one of the trained sizes "
+                         f"{[float(s) for s in agents.sizes]} m")
+    return int(hits[0])
+
+
+def seed_index(agents: TrainedAgents, seed: int, name: str = "seed") -> int:
+    """Index of seed ``seed`` in ``agents.seeds``; ``ValueError`` if not trained."""
+    hits = np.flatnonzero(agents.seeds == seed)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or hits.size == 0:
+        raise ValueError(f"{name}={seed!r} is invalid: allowed one of the trained seeds "
+                         f"{int(agents.seeds.min())}..{int(agents.seeds.max())}")
+    return int(hits[0])
+
+
+def _summary_row(values: np.ndarray) -> dict[str, float]:
+    s = summarize(values)
+    return {"seeds": int(s["n"]), "mean": s["mean"], "sd": s["sd"], "ci_low": s["ci_low"],
+            "ci_high": s["ci_high"], "min": s["min"], "max": s["max"]}
+
+
+# ---- Figure 2 ----------------------------------------------------------------------------
+def membership_curves(config: FQLConfig, points: int = 801) -> dict[str, dict[str, np.ndarray]]:
+    """Memberships of both inputs on a grid spanning each range: ``{"v_obs": {"x", "mu",
+    "centres"}, "d_obs": ...}`` with ``mu`` of shape ``(points, n_sets)`` (SPEC 3)."""
+    out = {}
+    for name, (lo, hi), n in (("v_obs", config.v_range, config.v_sets),
+                              ("d_obs", config.d_range, config.d_sets)):
+        part = StrongPartition.uniform(lo, hi, n)
+        x = np.linspace(lo, hi, points)
+        out[name] = {"x": x, "mu": part.memberships(x), "centres": part.centres}
+    return out
+
+
+def membership_sets(config: FQLConfig) -> pd.DataFrame:
+    """One row per fuzzy set: ``input``, ``set`` (1-based), ``low``, ``centre``, ``high``
+    (where the membership is 0, 1, 0; an end set is a shoulder: 1 beyond its centre)."""
+    rows = []
+    for name, unit, (lo, hi), n in (("v_obs", "m/s", config.v_range, config.v_sets),
+                                    ("d_obs", "m", config.d_range, config.d_sets)):
+        c = np.linspace(lo, hi, n)
+        for i in range(n):
+            rows.append({"input": name, "unit": unit, "set": i + 1,
+                         "low": float(c[max(i - 1, 0)]), "centre": float(c[i]),
+                         "high": float(c[min(i + 1, n - 1)]),
+                         "shape": "shoulder" if i in (0, n - 1) else "triangle"})
+    return pd.DataFrame(rows)
+
+
+# ---- learning curves (notebook 02) -------------------------------------------------------
+def learning_curve(agents: TrainedAgents, velocities: np.ndarray) -> pd.DataFrame:
+    """Greedy success rate (%) of every snapshot, long format: ``size``, ``episode``, ``seed``,
+    ``success``. Episode 0 is the untrained table (all q = 0: every rule takes the shortest
+    step); then one row per snapshot, taken every ``agents.snapshot_every`` episodes."""
+    if agents.snapshots is None or not agents.snapshot_every:
+        raise ValueError("agents has no snapshots: train with snapshot_every (fql.store.paper_agents)")
+    cfg = agents.config
+    vel = np.asarray(velocities, dtype=float)
+    snaps = np.concatenate([np.zeros((1,) + agents.q.shape), agents.snapshots])
+    n_snap, ns, nr = snaps.shape[:3]
+    # all snapshots of one size in one batch: (n_snap * n_seeds) agents per size row
+    q = snaps.transpose(1, 0, 2, 3, 4).reshape(ns, n_snap * nr, *snaps.shape[3:])
+    rate = success_rate(evaluate_agents(q, agents.sizes, cfg, vel)).reshape(ns, n_snap, nr)
+    episodes = np.arange(n_snap) * agents.snapshot_every
+    rows = [{"size": float(agents.sizes[i]), "episode": int(episodes[k]),
+             "seed": int(agents.seeds[j]), "success": float(rate[i, k, j])}
+            for i in range(ns) for k in range(n_snap) for j in range(nr)]
+    return pd.DataFrame(rows)
+
+
+def curve_summary(curve: pd.DataFrame) -> pd.DataFrame:
+    """Per ``size`` and ``episode``: seeds, mean, sd, 95% CI, min, max of ``success`` (%)."""
+    rows = []
+    for (size, episode), g in curve.groupby(["size", "episode"], sort=True):
+        rows.append({"size": float(size), "episode": int(episode),
+                     **_summary_row(g["success"].to_numpy())})
+    return pd.DataFrame(rows)
+
+
+# ---- Table 1 (notebook 03) ---------------------------------------------------------------
+def seed_success(agents: TrainedAgents, outcomes: np.ndarray) -> pd.DataFrame:
+    """Success rate (%) of every agent: ``size``, ``seed``, ``success``, from outcome codes
+    ``(n_sizes, n_seeds, n_velocities)``."""
+    rate = success_rate(outcomes)
+    return pd.DataFrame([{"size": float(s), "seed": int(r), "success": float(rate[i, j])}
+                         for i, s in enumerate(agents.sizes) for j, r in enumerate(agents.seeds)])
+
+
+def table1(per_seed: pd.DataFrame, paper: dict[float, float] | None = None) -> pd.DataFrame:
+    """Table 1, paper beside ours: per ``size``, the paper's rate, our seeds, mean, sd, 95% CI,
+    min, max (%) and ``paper_percentile``: where the paper's value falls among our seeds
+    (percentage of seeds below it, ties half)."""
+    paper = PAPER_TABLE1 if paper is None else paper
+    rows = []
+    for size, g in per_seed.groupby("size", sort=True):
+        x = g["success"].to_numpy()
+        p = _paper_value(paper, float(size))
+        rows.append({"size": float(size), "paper": p, **_summary_row(x),
+                     "paper_percentile": percentile_of(p, x) if np.isfinite(p) else np.nan})
+    return pd.DataFrame(rows)
+
+
+def _paper_value(paper: dict[float, float], size: float) -> float:
+    for k, v in paper.items():
+        if abs(k - size) < 1e-9:
+            return float(v)
+    return float("nan")
+
+
+# ---- Figure 3 (notebook 04) --------------------------------------------------------------
+def success_probability(agents: TrainedAgents, outcomes: np.ndarray,
+                        velocities: np.ndarray) -> pd.DataFrame:
+    """Share of seeds that step over, per ``size`` and test velocity ``v``: ``successes``,
+    ``seeds``, ``probability`` (0-1)."""
+    ok = np.asarray(outcomes) == SUCCESS
+    n = ok.sum(axis=1)
+    rows = [{"size": float(s), "v": float(v), "successes": int(n[i, k]), "seeds": ok.shape[1],
+             "probability": float(n[i, k] / ok.shape[1])}
+            for i, s in enumerate(agents.sizes) for k, v in enumerate(velocities)]
+    return pd.DataFrame(rows)
+
+
+def success_edges(agents: TrainedAgents, outcomes: np.ndarray, velocities: np.ndarray,
+                  above: float = PAPER_THRESHOLD) -> pd.DataFrame:
+    """Per agent: ``v_max_success``, the highest test velocity it steps over (NaN if none), and
+    ``success_above``: its success rate (%) over the test velocities above ``above`` m/s."""
+    ok = np.asarray(outcomes) == SUCCESS
+    vel = np.asarray(velocities, dtype=float)
+    hi = vel > above
+    rows = []
+    for i, s in enumerate(agents.sizes):
+        for j, r in enumerate(agents.seeds):
+            wins = vel[ok[i, j]]
+            rows.append({"size": float(s), "seed": int(r),
+                         "v_max_success": float(wins.max()) if wins.size else np.nan,
+                         "success_above": float(100.0 * ok[i, j, hi].mean()) if hi.any() else np.nan})
+    return pd.DataFrame(rows)
+
+
+def threshold_table(edges: pd.DataFrame, shown_seed: int) -> pd.DataFrame:
+    """Figure 3's threshold, paper beside ours, per ``size``: the paper's 0.12 m/s (for 0.2 m),
+    the shown seed's highest successful velocity, its mean, 95% CI, min and max over the
+    seeds that succeed at all, and the mean success rate (%) above 0.12 m/s."""
+    rows = []
+    for size, g in edges.groupby("size", sort=True):
+        v = g["v_max_success"].dropna().to_numpy()
+        shown = g.loc[g["seed"] == shown_seed, "v_max_success"]
+        s = _summary_row(v) if v.size else {k: np.nan for k in SUMMARY_COLUMNS}
+        rows.append({"size": float(size),
+                     "paper": PAPER_THRESHOLD if abs(size - PAPER_THRESHOLD_SIZE) < 1e-9 else np.nan,
+                     "shown_seed": int(shown_seed),
+                     "shown": float(shown.iloc[0]) if len(shown) else np.nan,
+                     "seeds": int(len(g)), "seeds_with_success": int(v.size),
+                     **{k: s[k] for k in ("mean", "ci_low", "ci_high", "min", "max")},
+                     "success_above_paper_threshold": float(g["success_above"].mean())})
+    return pd.DataFrame(rows)
+
+
+# ---- Figures 4 and 5: feet and obstacle at every step ------------------------------------
+def footsteps(x_rob: np.ndarray, x_obs: np.ndarray, outcomes: list[str] | None = None
+              ) -> pd.DataFrame:
+    """Both feet and the obstacle's near side at the start and after every step.
+
+    ``x_rob``/``x_obs`` (m) are the front foot and the near side after each step (as in
+    :func:`fql.protocols.trace_episode` and :func:`fql.env.simulate_sequence`). Both feet start
+    at 0; the right foot swings first, then the feet alternate (the swing foot becomes the
+    front foot). Columns: ``step`` (0 = start), ``left``, ``right``, ``swing`` ("right"/"left",
+    the foot that moved in this step), ``x_obs``, ``outcome``.
+    """
+    x_rob = np.asarray(x_rob, dtype=float)
+    x_obs = np.asarray(x_obs, dtype=float)
+    rows = [{"step": 0, "left": 0.0, "right": 0.0, "swing": "", "x_obs": np.nan,
+             "outcome": "start"}]
+    left = right = 0.0
+    for k in range(x_rob.size):
+        if k % 2 == 0:
+            right = float(x_rob[k])
+        else:
+            left = float(x_rob[k])
+        rows.append({"step": k + 1, "left": left, "right": right,
+                     "swing": "right" if k % 2 == 0 else "left", "x_obs": float(x_obs[k]),
+                     "outcome": outcomes[k] if outcomes is not None else ""})
+    return pd.DataFrame(rows)
+
+
+def footsteps_of(trace: pd.DataFrame, initial_distance: float) -> pd.DataFrame:
+    """:func:`footsteps` of a trace or replay, with the near side at the start filled in."""
+    f = footsteps(trace["x_rob"].to_numpy(), trace["x_obs"].to_numpy(),
+                  trace["outcome"].tolist())
+    f.loc[0, "x_obs"] = float(initial_distance)
+    return f
+
+
+# ---- Table 2 / Figure 4 (notebook 05) ----------------------------------------------------
+def paper_table2_replay(config: FQLConfig) -> pd.DataFrame:
+    """The paper's Table 2 steps replayed through the model (SPEC 1) at v = 0.1, L = 0.2."""
+    return simulate_sequence(PAPER_TABLE2_STEPS, TABLE2_V, TABLE2_SIZE, config.initial_distance)
+
+
+def trace_constant(agents: TrainedAgents, size: float, seed: int, v: float) -> pd.DataFrame:
+    """Greedy episode of agent (``size``, ``seed``) at constant velocity ``v`` (m/s)."""
+    i, j = size_index(agents, size), seed_index(agents, seed)
+    return trace_episode(agents.q[i, j], size, agents.config, float(v))
+
+
+def steps_side_by_side(paper_steps: tuple[float, ...], replay: pd.DataFrame, ours: pd.DataFrame,
+                       paper_v: tuple[float, ...] | None = None) -> pd.DataFrame:
+    """One row per step: the paper's step (and v_obs), the gap before it and the outcome of
+    the paper's sequence replayed through the model, and our agent's v_obs, gap, step and
+    outcome. Steps one sequence does not reach are NaN / empty."""
+    n = max(len(paper_steps), len(ours))
+    rows = []
+    for k in range(n):
+        row: dict[str, Any] = {"step": k + 1}
+        if paper_v is not None:
+            row["paper_v_obs"] = paper_v[k] if k < len(paper_v) else np.nan
+        row["paper_step"] = paper_steps[k] if k < len(paper_steps) else np.nan
+        row["replay_d_before"] = float(replay["d_before"].iloc[k]) if k < len(replay) else np.nan
+        row["replay_outcome"] = str(replay["outcome"].iloc[k]) if k < len(replay) else ""
+        if paper_v is not None:
+            row["ours_v_obs"] = float(ours["v_obs"].iloc[k]) if k < len(ours) else np.nan
+        row["ours_d_before"] = float(ours["d_obs"].iloc[k]) if k < len(ours) else np.nan
+        row["ours_step"] = float(ours["step_length"].iloc[k]) if k < len(ours) else np.nan
+        row["ours_outcome"] = str(ours["outcome"].iloc[k]) if k < len(ours) else ""
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def outcomes_at(agents: TrainedAgents, size: float, v: float) -> pd.DataFrame:
+    """Every seed's greedy outcome at one constant velocity: ``seed``, ``outcome``, ``steps``."""
+    i = size_index(agents, size)
+    out = evaluate_agents(agents.q[i:i + 1], agents.sizes[i:i + 1], agents.config,
+                          np.array([float(v)]))[0, :, 0]
+    return pd.DataFrame({"seed": agents.seeds.astype(int),
+                         "outcome": [OUTCOMES[int(o)] for o in out]})
+
+
+def outcome_counts(per_seed: pd.DataFrame) -> pd.DataFrame:
+    """How many seeds end in each outcome (all outcomes listed, fixed order)."""
+    counts = per_seed["outcome"].value_counts()
+    names = [o for o in OUTCOMES if o != "running"] + ["running"]
+    rows = [{"outcome": o, "seeds": int(counts.get(o, 0))} for o in names
+            if o != "running" or counts.get(o, 0)]
+    return pd.DataFrame(rows)
+
+
+# ---- Table 3 / Figure 5 (notebook 06) ----------------------------------------------------
+def paper_table3_replay(config: FQLConfig) -> pd.DataFrame:
+    """The paper's Table 3 steps replayed with its stated v_obs as the velocity of each step."""
+    return simulate_sequence(PAPER_TABLE3_STEPS, PAPER_TABLE3_V, TABLE3_SIZE,
+                             config.initial_distance)
+
+
+def trace_random(agents: TrainedAgents, size: float, seed: int, trial: int,
+                 n_trials: int, base: float = TABLE3_BASE,
+                 amplitude: float = TABLE3_AMPLITUDE) -> pd.DataFrame:
+    """Greedy episode of agent (``size``, ``seed``) against ``v_k = base + U[-a, a]``, on the
+    velocity draws of trial ``trial`` of the random-velocity protocol (common numbers)."""
+    if isinstance(trial, bool) or not isinstance(trial, (int, np.integer)) or not 0 <= trial < n_trials:
+        raise ValueError(f"trial={trial!r} is invalid: allowed an integer in [0, {n_trials - 1}]")
+    i, j = size_index(agents, size), seed_index(agents, seed)
+    u = random_velocity_uniforms(agents.config, n_trials)[trial]
+    return trace_episode(agents.q[i, j], size, agents.config, NoisyVelocity(base, amplitude), u)
+
+
+def random_velocity_success(agents: TrainedAgents, size: float, n_trials: int,
+                            base: float = TABLE3_BASE, amplitude: float = TABLE3_AMPLITUDE
+                            ) -> pd.DataFrame:
+    """Every seed's success rate (%) over ``n_trials`` random-velocity trials: ``seed``,
+    ``success``, and the count of each way of failing."""
+    i = size_index(agents, size)
+    out = random_velocity_trials(agents.q[i], size, agents.config, base, amplitude, n_trials)
+    rows = []
+    for j, r in enumerate(agents.seeds):
+        row = {"seed": int(r), "success": float(success_rate(out[j]))}
+        for code, name in enumerate(OUTCOMES):
+            if name != "success":
+                row[name] = int(np.sum(out[j] == code))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def paper_beside_ours(values: np.ndarray, paper: float, what: str) -> pd.DataFrame:
+    """One row: ``what``, the paper's value, our summary over seeds and the paper's percentile."""
+    x = np.asarray(values, dtype=float)
+    return pd.DataFrame([{"what": what, "paper": float(paper), **_summary_row(x),
+                          "paper_percentile": percentile_of(paper, x)}])
+
+
+# ---- small helpers the notebooks use -----------------------------------------------------
+def positive_int(value: Any, name: str) -> int:
+    """``value`` if it is an integer >= 1, else ``ValueError`` naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name}={value!r} is invalid: allowed an integer >= 1")
+    return int(value)
+
+
+def curve_milestones(summary: pd.DataFrame, fractions: tuple[float, ...] = (0, 0.25, 0.5, 0.75, 1.0)
+                     ) -> pd.DataFrame:
+    """Mean success (%) per size at a few points of training (nearest snapshot to each
+    fraction of the episodes): one row per size, one column ``episode <n>`` per point."""
+    episodes = np.sort(summary["episode"].unique())
+    picks = []
+    for f in fractions:
+        e = int(episodes[np.argmin(np.abs(episodes - f * episodes[-1]))])
+        if e not in picks:
+            picks.append(e)
+    rows = []
+    for size, g in summary.groupby("size", sort=True):
+        m = dict(zip(g["episode"].astype(int), g["mean"], strict=True))
+        rows.append({"size": float(size), **{f"episode {e}": float(m[e]) for e in picks}})
+    return pd.DataFrame(rows)
+
+
+def step_labels(trace: pd.DataFrame, with_v: bool = False) -> list[str]:
+    """Row labels for :func:`fql.plotting.footstep_sequences`: nothing at the start, then each
+    step's length (and the velocity during it), and the outcome at the last step."""
+    labels = [""]
+    for k in range(len(trace)):
+        text = f" s={trace['step_length'].iloc[k]:.2f}"
+        if with_v:
+            text += f" v={trace['v'].iloc[k]:.2f}"
+        if k == len(trace) - 1:
+            text += f" {trace['outcome'].iloc[k]}"
+        labels.append(text)
+    return labels
+
+
+def check_size(config: FQLConfig, size: float, name: str = "size") -> float:
+    """``size`` (m) if the configuration trains it, else ``ValueError`` (before any work)."""
+    size = check_obstacle_size(size, name)
+    if not any(abs(size - s) < 1e-9 for s in config.obstacle_sizes):
+        raise ValueError(f"{name}={size!r} is invalid: allowed one of obstacle_sizes "
+                         f"{list(config.obstacle_sizes)} m")
+    return size
+
+
+def check_seed(config: FQLConfig, seed: Any, name: str = "seed") -> int:
+    """``seed`` if it is one of the configuration's seed indices ``0..n_seeds-1``."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) \
+            or not 0 <= seed < config.n_seeds:
+        raise ValueError(f"{name}={seed!r} is invalid: allowed an integer in [0, {config.n_seeds - 1}]")
+    return int(seed)

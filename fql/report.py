@@ -1,0 +1,303 @@
+"""The report ``results/README.md``: a header, the model choices, every notebook's fragment.
+
+Notebooks write one Markdown fragment each, ``sections/<notebook stem>.md`` (helpers here:
+:func:`section`, :func:`formatted`, :func:`figure`, :func:`write_section`);
+:func:`write_report` concatenates them in name order between a header and a provenance
+footer. The report holds nothing that changes from run to run (no dates, no timings), so the
+same sources give the same bytes. A committed report cannot name the commit it is part of,
+so it carries a digest of the sources it was made from (``source digest:``) and the commit
+checked out when it was made (``git commit:``); ``.ci/run`` regenerates it and compares all but
+that one line.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import platform
+import re
+import subprocess
+from collections.abc import Sequence
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from fql.config import FQLConfig
+from fql.files import markdown_table, write_text
+from fql.paths import ROOT, Paths
+
+SOURCE_GLOBS = ("fql/*.py", "notebooks/*.ipynb", "environment.txt", "Makefile")
+PACKAGES = ("numpy", "pandas", "matplotlib", "papermill", "nbclient", "nbformat", "ipykernel",
+            "rerun-sdk", "tqdm", "pytest", "hypothesis")
+DASH = "–"
+
+
+# ---- fragments -------------------------------------------------------------------------------
+def formatted(df: pd.DataFrame, decimals: int | dict[str, int] = 1) -> pd.DataFrame:
+    """``df`` with floats as fixed-decimal strings (NaN as a dash), for Markdown tables.
+
+    ``decimals``: one number for every float column, or per column (others as ``%g``)."""
+    out = df.copy()
+    for col in out.columns:
+        if pd.api.types.is_float_dtype(out[col]):
+            d = decimals if isinstance(decimals, int) else decimals.get(col)
+            fmt = "{:g}" if d is None else f"{{:.{d}f}}"
+            out[col] = [DASH if not np.isfinite(x) else fmt.format(x) for x in out[col]]
+    return out
+
+
+def ci(low: float, high: float, decimals: int = 1) -> str:
+    """A confidence interval as ``[low, high]``."""
+    if not (np.isfinite(low) and np.isfinite(high)):
+        return DASH
+    return f"[{low:.{decimals}f}, {high:.{decimals}f}]"
+
+
+def table(df: pd.DataFrame, decimals: int | dict[str, int] = 1) -> str:
+    """A Markdown table of ``df`` with :func:`formatted` numbers."""
+    return markdown_table(formatted(df, decimals))
+
+
+def summary_table(df: pd.DataFrame, keys: dict[str, str], decimals: int = 1,
+                  paper: str | None = "paper") -> pd.DataFrame:
+    """Paper beside ours, for reading: the ``keys`` columns (renamed), the paper's value, our
+    mean, 95% CI, sd, min, max, seeds and (if present) the paper's percentile among seeds.
+    ``df`` has the columns of :func:`fql.experiments.table1` (``mean, sd, ci_low, ...``)."""
+    out = pd.DataFrame({new: df[old] for old, new in keys.items()})
+    if paper is not None:
+        out["paper"] = df[paper].astype(float)
+    out["ours: mean"] = df["mean"].astype(float)
+    out["95% CI"] = [ci(lo, hi, decimals) for lo, hi in zip(df["ci_low"], df["ci_high"], strict=True)]
+    for col in ("sd", "min", "max"):
+        out[col] = df[col].astype(float)
+    out["seeds"] = df["seeds"].astype(int)
+    if "paper_percentile" in df:
+        out["paper's percentile"] = df["paper_percentile"].astype(float)
+    numbers = ["paper", "ours: mean", "sd", "min", "max"]
+    return formatted(out, {**{c: decimals for c in numbers}, "paper's percentile": 0})
+
+
+def figure(name: str, caption: str) -> str:
+    """A Markdown image of ``figures/<name>.png`` (relative to the results folder)."""
+    return f"![{caption}](figures/{name}.png)\n\n*{caption}* ([SVG](figures/{name}.svg))"
+
+
+def section(title: str, *blocks: str) -> str:
+    """A fragment: ``## title`` and the blocks, separated by blank lines."""
+    parts = [f"## {title}", *(b.strip("\n") for b in blocks if b and b.strip())]
+    return "\n\n".join(parts) + "\n"
+
+
+def write_section(paths: Paths, stem: str, text: str) -> Path:
+    """Write the fragment of notebook ``stem`` to ``sections/<stem>.md`` (atomically)."""
+    if not re.fullmatch(r"[0-9A-Za-z][0-9A-Za-z_.-]*", stem):
+        raise ValueError(f"stem={stem!r} is invalid: allowed a notebook file stem such as '03_table1'")
+    return write_text(paths.sections / f"{stem}.md", text if text.endswith("\n") else text + "\n")
+
+
+# ---- provenance ------------------------------------------------------------------------------
+def source_files(root: Path = ROOT) -> list[Path]:
+    files: set[Path] = set()
+    for pattern in SOURCE_GLOBS:
+        files |= {p for p in root.glob(pattern) if p.is_file()}
+    return sorted(files)
+
+
+def source_digest(root: Path = ROOT) -> str:
+    """sha256 over the sources the results are made from (:data:`SOURCE_GLOBS`): each file's
+    path relative to ``root`` and contents, in sorted order."""
+    h = hashlib.sha256()
+    for f in source_files(root):
+        h.update(f.relative_to(root).as_posix().encode() + b"\0")
+        h.update(hashlib.sha256(f.read_bytes()).hexdigest().encode() + b"\n")
+    return h.hexdigest()
+
+
+def _git(root: Path, *args: str) -> str | None:
+    try:
+        r = subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return r.stdout.strip() if r.returncode == 0 else None
+
+
+def git_commit(root: Path = ROOT) -> str:
+    """``<HEAD sha>``, with ``+ uncommitted changes`` when a source file (:data:`SOURCE_GLOBS`)
+    differs from HEAD or is untracked; ``unknown (...)`` outside a git checkout."""
+    head = _git(root, "rev-parse", "HEAD")
+    if head is None:
+        return "unknown (not a git checkout)"
+    status = _git(root, "status", "--porcelain", "--untracked-files=all", "--", *SOURCE_GLOBS)
+    return head + (" + uncommitted changes" if status else "")
+
+
+def package_versions() -> pd.DataFrame:
+    rows = [{"package": "python", "version": platform.python_version()}]
+    for name in PACKAGES:
+        try:
+            rows.append({"package": name, "version": metadata.version(name)})
+        except metadata.PackageNotFoundError:
+            rows.append({"package": name, "version": "not installed"})
+    return pd.DataFrame(rows)
+
+
+# ---- the report ------------------------------------------------------------------------------
+def header(quick: bool) -> str:
+    what = ("**Quick run** (`make reproduce QUICK=1`): small preset (fewer episodes, seeds and "
+            "test velocities, see `fql.store.QUICK`); its numbers are a smoke test, not the "
+            "reproduction." if quick else
+            "Regenerated by `make reproduce`; do not edit by hand.")
+    return f"""# Results: *Footstep planning for biped robot based on fuzzy Q-learning approach*, reproduced
+
+{what}
+
+Every figure and table of Sabourin, Madani, Yu and Yan (ICINCO 2008) is rebuilt here by the
+notebooks in `notebooks/` (run in name order by papermill: `python -m fql.reproduce`), each set
+against the paper's own number. The paper reports one run per number; here every learned number
+is given over independent seeds: mean, standard deviation, a 95% confidence interval for the
+mean (Student t), min and max, and where the paper's value falls among the seeds (its
+percentile). Figures are in `figures/` (PNG and SVG), tables in `tables/` (CSV and
+Markdown), executed notebooks in `notebooks/` (not committed).
+
+Same sources, same bytes: training, tests and trials draw from fixed seeds, and this file holds
+no date or timing. `.ci/run` runs `make reproduce` on a clean clone and fails if the committed
+`results/tables/` or this file differ from what the code gives, ignoring only the `git commit:`
+line below (a committed report cannot contain the commit it is committed in; the
+`source digest:` line pins the sources instead).
+"""
+
+
+def model_choices(config: FQLConfig) -> str:
+    """The choices that fill the paper's gaps (SPEC.md), with the configuration's values."""
+    c = config
+    return f"""## Model choices where the paper is silent
+
+From `SPEC.md`; each is a field of `fql.FQLConfig` or a rule of `fql.env.step_physics`.
+
+- **Collision rules**, checked with the positions before (`x_rob`, `x_obs`) and after a step
+  (exact, since motion is linear and the obstacle flat): *stance-leg crash* if the obstacle
+  reaches the stance foot, `x_obs' <= x_rob`; *landing crash* if the swing foot lands on it,
+  `x_obs' <= x_rob' <= x_obs' + L_obs`; *success* if it lands beyond the far side,
+  `x_rob' > x_obs' + L_obs`; otherwise eq. (8) on the gap `x_obs' - x_rob'`. Rewards +2 / -2
+  (eq. 9). A step lasts 1 s; an episode is cut after {c.max_steps} steps (never reached).
+- **Start and v_obs**: both feet at 0, the obstacle's near side at {c.initial_distance:g} m.
+  `v_obs` is the distance the obstacle covered in the previous second; before the first step
+  the obstacle has already moved one second with the episode's velocity process (so at
+  constant velocity `v_obs = v` always).
+- **Membership functions** (Figure 2 is missing from the text): {c.v_sets} triangles with
+  centres equally spaced over [{c.v_range[0]:g}, {c.v_range[1]:g}] m/s for `v_obs`,
+  {c.d_sets} over [{c.d_range[0]:g}, {c.d_range[1]:g}] m for `d_obs`; strong partitions
+  (memberships sum to 1), the end sets are shoulders; rule strength = product (eq. 2).
+- **P_eps**: `P_eps = {c.p_eps:g}` is the probability of the greedy choice
+  (`eps_reading = "{c.eps_reading}"`), as the paper says ("random exploration is privileged");
+  ties among a rule's best actions are broken at random during training.
+- **Greedy tie-break at test time**: every firing rule takes its first best action, the
+  shortest step (an untrained rule, all q = 0, steps {min(c.actions):g} m).
+- **End of an episode**: `V(t+1) = 0` after a success or a crash
+  (`terminal_bootstrap = {c.terminal_bootstrap}`); eq. (7) is read as
+  `q_k^l += dQ * alpha_k` (the printed equation drops the Delta).
+- **Learner and protocols**: actions {list(c.actions)} m, beta = {c.beta:g}, gamma =
+  {c.gamma:g}, q initialised to 0; {c.episodes} training episodes with `v ~ U[{c.train_v_low:g},
+  {c.train_v_high:g}]` m/s constant per episode; test: greedy, one episode at each of
+  {c.n_test_velocities} velocities `linspace({c.test_v_low:g}, {c.test_v_high:g})`;
+  {c.n_seeds} seeds per obstacle size, one agent per size.
+"""
+
+
+def _csv(paths: Paths, name: str) -> pd.DataFrame | None:
+    f = paths.table(name)
+    return pd.read_csv(f) if f.exists() else None
+
+
+def glance(paths: Paths) -> str:
+    """The paper's headline numbers beside ours, read from the tables the paper notebooks
+    wrote (rows whose table is missing are left out)."""
+    rows = []
+    t1 = _csv(paths, "table1")
+    if t1 is not None:
+        for r in t1.itertuples():
+            rows.append((f"Table 1: success rate, L_obs = {r.size:g} m (%)", f"{r.paper:.1f}",
+                         f"{r.mean:.1f} {ci(r.ci_low, r.ci_high)}", f"{r.seeds}"))
+    f3 = _csv(paths, "figure3_threshold")
+    if f3 is not None:
+        for r in f3[np.isfinite(f3["paper"])].itertuples():
+            rows.append((f"Figure 3, L_obs = {r.size:g} m: success above {r.paper:g} m/s (%)",
+                         "0 (no success above it)",
+                         f"{r.success_above_paper_threshold:.1f} (mean over seeds)", f"{r.seeds}"))
+    t2, s2 = _csv(paths, "table2"), _csv(paths, "table2_seeds")
+    if t2 is not None and s2 is not None:
+        replay = t2["replay_outcome"].fillna("").astype(str)
+        replay = replay[replay != ""]
+        ok = int(s2.loc[s2["outcome"] == "success", "seeds"].sum())
+        rows.append(("Table 2 (v = 0.1 m/s, L_obs = 0.2 m): episode",
+                     f"{replay.iloc[-1]} at step {len(replay)} (replayed in our model)",
+                     f"{ok} of {int(s2['seeds'].sum())} seeds step over", f"{int(s2['seeds'].sum())}"))
+    t3 = _csv(paths, "table3_random_velocity")
+    if t3 is not None:
+        for r in t3.itertuples():
+            rows.append((f"Table 3: {r.what}", f"{r.paper:g} (about)",
+                         f"{r.mean:.1f} {ci(r.ci_low, r.ci_high)}", f"{r.seeds}"))
+    if not rows:
+        return ""
+    df = pd.DataFrame(rows, columns=["what", "paper", "ours (mean [95% CI] over seeds)", "seeds"])
+    return ("## At a glance\n\nThe paper's numbers beside ours (details in the sections below).\n\n"
+            + markdown_table(df))
+
+
+def _slug(title: str) -> str:
+    s = re.sub(r"[^\w\- ]", "", title.strip().lower())
+    return s.replace(" ", "-")
+
+
+def fragments(paths: Paths, stems: Sequence[str] | None = None) -> list[Path]:
+    """The fragments ``sections/*.md`` in name order; with ``stems``, only those of the
+    notebooks named (a fragment of a removed notebook is left out)."""
+    files = sorted(paths.sections.glob("*.md"))
+    if stems is not None:
+        keep = set(stems)
+        files = [f for f in files if f.stem in keep]
+    return files
+
+
+def build_report(paths: Paths, stems: Sequence[str] | None = None, quick: bool = False,
+                 root: Path = ROOT, config: FQLConfig | None = None) -> str:
+    """The report text: header, contents, model choices, fragments, provenance."""
+    from fql.store import experiment_config
+
+    cfg = experiment_config(quick) if config is None else config
+    texts = [f.read_text(encoding="utf-8").strip("\n") for f in fragments(paths, stems)]
+    titles = []
+    for t in texts:
+        m = re.search(r"^#+\s+(.+)$", t, flags=re.M)
+        if m:
+            titles.append(m.group(1).strip())
+    contents = "\n".join(f"- [{t}](#{_slug(t)})" for t in titles)
+    versions = markdown_table(package_versions())
+    provenance = f"""## Provenance
+
+Generated by `make reproduce` (`python -m fql.reproduce{' --quick' if quick else ''}`) with
+these packages (pinned in `environment.txt`):
+
+{versions}
+
+The source digest is sha256 over {', '.join(f'`{g}`' for g in SOURCE_GLOBS)} (each file's path
+and contents, sorted by path); the commit is the one checked out when the report was written.
+`.ci/run` compares everything in this file except the `git commit:` line.
+
+```
+source digest: sha256:{source_digest(root)}
+git commit: {git_commit(root)}
+```
+"""
+    parts = [header(quick).strip("\n"), glance(paths),
+             "## Contents\n\n" + (contents or "(no sections yet)"),
+             model_choices(cfg).strip("\n"), *texts, provenance.strip("\n")]
+    parts = [p for p in parts if p]
+    return "\n\n".join(parts) + "\n"
+
+
+def write_report(paths: Paths, stems: Sequence[str] | None = None, quick: bool = False,
+                 root: Path = ROOT) -> Path:
+    """Write :func:`build_report` to ``paths.report`` (atomically)."""
+    return write_text(paths.report, build_report(paths, stems, quick, root))

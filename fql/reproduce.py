@@ -1,0 +1,468 @@
+"""``make reproduce``: run every notebook that is out of date through papermill, then the report.
+
+    python -m fql.reproduce [--quick] [--only NAME ...] [-p NAME VALUE ...] [--force]
+
+- Notebooks ``notebooks/*.ipynb`` run in name order with kernel ``python3`` (papermill's Python
+  API), each given ``output_dir`` ("results", or "results/quick" with ``--quick``) and
+  ``quick``; the executed copies go to ``<output>/notebooks/``.
+- Parameters given with ``-p NAME VALUE`` (VALUE read as JSON or a Python literal, else a
+  string) are checked against ``papermill.inspect_notebook`` before anything runs: an unknown
+  name stops the run with an error naming it (papermill itself only warns).
+- A notebook reruns only when it is out of date: its stamp ``<output>/.stamps/<stem>.json``
+  holds a hash of the notebook's source, the package (``fql/*.py``), ``environment.txt``, its
+  parameters and its declared inputs (notebook metadata ``{"fql": {"inputs": [globs relative
+  to the output folder]}}``), and the hash of every file the notebook wrote; a change of any of
+  them, or a missing or changed output, reruns it. A notebook writes all its outputs on every
+  run; a file it wrote last time and not this time (a renamed figure) is deleted. Trained
+  models are not outputs: they are a cache keyed by configuration hash (:mod:`fql.store`).
+- Interruption safety: a notebook executes into a temporary copy renamed on success, every
+  result file is written atomically (:mod:`fql.files`), and the stamp is written last. On
+  Ctrl-C or SIGTERM the kernel is killed and temporary files are removed; the next run starts
+  again where the stamps say.
+- At the end ``<output>/README.md`` is written from the notebooks' report fragments
+  (:mod:`fql.report`).
+
+Exit codes: 0 success, 1 a notebook failed, 2 bad command line or parameters, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import contextlib
+import difflib
+import fcntl
+import hashlib
+import json
+import os
+import signal
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fql.paths import NOTEBOOKS, ROOT, Paths
+
+PACKAGE = ROOT / "fql"
+ENVIRONMENT = ROOT / "environment.txt"
+RESERVED = ("output_dir", "quick")  # given by the pipeline to every notebook
+PASSED_IF_DECLARED = ("progress",)  # given when the notebook declares it; not in the stamp
+NOT_OUTPUTS = ("notebooks", ".stamps", "models", "README.md")  # top-level names under <output>
+RUNNING_SUFFIX = ".running.ipynb"
+FAILED_SUFFIX = ".failed.ipynb"
+
+
+class ParameterError(ValueError):
+    """A parameter the notebook does not declare, or one the pipeline sets itself."""
+
+
+# ---- hashing ---------------------------------------------------------------------------------
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def files_digest(files: Sequence[Path], root: Path = ROOT) -> str:
+    """sha256 over the files' paths (relative to ``root``) and contents, in sorted order."""
+    h = hashlib.sha256()
+    for f in sorted(Path(p) for p in files):
+        h.update(f.relative_to(root).as_posix().encode() + b"\0")
+        h.update(sha256_file(f).encode() + b"\n")
+    return h.hexdigest()
+
+
+def package_digest(package: Path = PACKAGE) -> str:
+    return files_digest(sorted(package.glob("*.py")), package.parent)
+
+
+def environment_digest(environment: Path = ENVIRONMENT) -> str:
+    return sha256_file(environment) if environment.exists() else "missing"
+
+
+# ---- notebooks and parameters ----------------------------------------------------------------
+def discover(folder: Path = NOTEBOOKS) -> list[Path]:
+    """Every notebook of ``folder`` in name order (hidden files skipped)."""
+    return sorted(p for p in Path(folder).glob("*.ipynb") if not p.name.startswith("."))
+
+
+def select(notebooks: list[Path], only: Sequence[str] | None) -> list[Path]:
+    """The notebooks named in ``only`` (stem, file name or unique prefix such as ``03``)."""
+    if not only:
+        return notebooks
+    chosen = []
+    for name in only:
+        stem = Path(name).name.removesuffix(".ipynb")
+        hits = [p for p in notebooks if p.stem == stem] or [p for p in notebooks
+                                                             if p.stem.startswith(stem)]
+        if len(hits) != 1:
+            raise ParameterError(f"--only {name!r} matches {len(hits)} notebooks: allowed one of "
+                                 f"{[p.stem for p in notebooks]}")
+        if hits[0] not in chosen:
+            chosen.append(hits[0])
+    return [p for p in notebooks if p in chosen]
+
+
+def parse_value(text: str) -> Any:
+    """A ``-p`` value: JSON (``[0.1, 0.2]``, ``3``, ``true``, ``null``), else a Python
+    literal (``(0.1,)``, ``True``, ``None``), else the string itself."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        pass
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+
+
+def declared_parameters(notebook: Path) -> dict[str, dict]:
+    import papermill
+
+    return papermill.inspect_notebook(str(notebook))
+
+
+def check_parameters(notebook: Path, extra: dict[str, Any]) -> dict[str, dict]:
+    """Raise :class:`ParameterError` naming any parameter of ``extra`` that ``notebook``'s
+    ``parameters`` cell does not declare (with the closest declared name), any reserved one,
+    or a notebook that lacks ``output_dir``/``quick``. Returns the declared parameters."""
+    declared = declared_parameters(notebook)
+    missing = [r for r in RESERVED if r not in declared]
+    if missing:
+        raise ParameterError(f"notebook {notebook.stem} does not declare {', '.join(missing)} in a "
+                             f"cell tagged 'parameters' (every notebook must)")
+    for name in extra:
+        if name in RESERVED:
+            raise ParameterError(f"parameter {name!r} is set by the pipeline: use "
+                                 f"{'--output' if name == 'output_dir' else '--quick'}")
+        if name not in declared:
+            close = difflib.get_close_matches(name, list(declared), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ParameterError(f"unknown parameter {name!r} for notebook {notebook.stem}{hint}: "
+                                 f"it declares {', '.join(sorted(declared))}")
+    return declared
+
+
+def notebook_inputs(notebook: Path) -> list[str]:
+    """The notebook's declared inputs: metadata ``fql.inputs``, globs relative to the output."""
+    meta = json.loads(notebook.read_text(encoding="utf-8")).get("metadata", {})
+    inputs = meta.get("fql", {}).get("inputs", [])
+    if not isinstance(inputs, list) or not all(isinstance(i, str) for i in inputs):
+        raise ParameterError(f"notebook {notebook.stem}: metadata fql.inputs must be a list of "
+                             f"glob strings, got {inputs!r}")
+    return inputs
+
+
+def inputs_digest(patterns: list[str], output: Path) -> dict[str, str]:
+    out = {}
+    for pat in patterns:
+        files = sorted(p for p in output.glob(pat) if p.is_file())
+        if not files:
+            out[pat] = "missing"
+        for f in files:
+            out[f.relative_to(output).as_posix()] = sha256_file(f)
+    return out
+
+
+def stamp_key(notebook: Path, params: dict[str, Any], output: Path,
+              package: str | None = None, environment: str | None = None) -> str:
+    """The hash a notebook's stamp must hold for it to be up to date."""
+    blob = {"notebook": sha256_file(notebook),
+            "package": package_digest() if package is None else package,
+            "environment": environment_digest() if environment is None else environment,
+            "parameters": {k: v for k, v in params.items() if k not in PASSED_IF_DECLARED},
+            "inputs": inputs_digest(notebook_inputs(notebook), output)}
+    return hashlib.sha256(json.dumps(blob, sort_keys=True, default=str).encode()).hexdigest()
+
+
+# ---- outputs and stamps ----------------------------------------------------------------------
+def _is_temp(path: Path) -> bool:
+    n = path.name
+    return (n.startswith(".") and n.endswith(".tmp")) or n.endswith(RUNNING_SUFFIX)
+
+
+def file_states(output: Path) -> dict[str, tuple[int, int, int]]:
+    """``{relative path: (mtime_ns, size, inode)}`` of the files that can be outputs."""
+    states = {}
+    if not output.exists():
+        return states
+    for p in output.rglob("*"):
+        rel = p.relative_to(output)
+        if rel.parts[0] in NOT_OUTPUTS or not p.is_file() or _is_temp(p):
+            continue
+        st = p.stat()
+        states[rel.as_posix()] = (st.st_mtime_ns, st.st_size, st.st_ino)
+    return states
+
+
+def stamp_path(paths: Paths, notebook: Path) -> Path:
+    return paths.root / ".stamps" / f"{notebook.stem}.json"
+
+
+def executed_path(paths: Paths, notebook: Path, suffix: str = ".ipynb") -> Path:
+    return paths.notebooks / f"{notebook.stem}{suffix}"
+
+
+def read_stamp(path: Path) -> dict | None:
+    try:
+        stamp = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return stamp if isinstance(stamp, dict) else None
+
+
+def up_to_date(paths: Paths, notebook: Path, key: str) -> bool:
+    """Stamp present with ``key``, executed copy present, every recorded output unchanged."""
+    stamp = read_stamp(stamp_path(paths, notebook))
+    if stamp is None or stamp.get("key") != key or not executed_path(paths, notebook).exists():
+        return False
+    for rel, digest in stamp.get("outputs", {}).items():
+        f = paths.root / rel
+        if not f.is_file() or sha256_file(f) != digest:
+            return False
+    return True
+
+
+def remove_temporaries(output: Path) -> list[Path]:
+    """Delete temporary files left under ``output`` by an interrupted write."""
+    removed = []
+    if output.exists():
+        for p in output.rglob("*"):
+            if p.is_file() and _is_temp(p):
+                with contextlib.suppress(OSError):
+                    p.unlink()
+                    removed.append(p)
+    return removed
+
+
+@contextlib.contextmanager
+def output_lock(paths: Paths) -> Iterator[None]:
+    """One pipeline at a time per output folder."""
+    lock = paths.root / ".stamps" / ".lock"
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "w") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ParameterError(f"another reproduce run is using {paths.root}") from None
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _kill_children() -> None:
+    """Kill the processes this pipeline started (the kernel), by id."""
+    import psutil
+
+    for child in psutil.Process().children(recursive=True):
+        with contextlib.suppress(psutil.Error):
+            child.kill()
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    def handler(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+# ---- running ---------------------------------------------------------------------------------
+@dataclass
+class Outcome:
+    notebook: str
+    status: str  # "ran", "up to date", "failed"
+    seconds: float = 0.0
+    message: str = ""
+
+
+def _relative(path: Path) -> str:
+    path = Path(path).resolve()
+    try:
+        return path.relative_to(ROOT).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def execute(notebook: Path, paths: Paths, params: dict[str, Any], progress: bool) -> None:
+    """Run one notebook into a temporary copy, renamed to ``<output>/notebooks/<stem>.ipynb``
+    on success (``<stem>.failed.ipynb`` keeps the copy of a failed run)."""
+    import papermill
+
+    paths.notebooks.mkdir(parents=True, exist_ok=True)
+    tmp = paths.notebooks / f".{notebook.stem}{RUNNING_SUFFIX}"
+    failed = executed_path(paths, notebook, FAILED_SUFFIX)
+    try:
+        papermill.execute_notebook(
+            str(notebook), str(tmp), parameters=params, kernel_name="python3",
+            progress_bar={"desc": notebook.stem, "leave": False} if progress else False,
+            log_output=False, cwd=str(ROOT), start_timeout=120,
+            extra_arguments=["--log-level=CRITICAL"])  # the kernel's own start-up warnings
+    except papermill.PapermillExecutionError:
+        os.replace(tmp, failed)
+        raise
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    os.replace(tmp, executed_path(paths, notebook))
+    with contextlib.suppress(OSError):
+        failed.unlink()
+
+
+def run_one(notebook: Path, paths: Paths, params: dict[str, Any], progress: bool,
+            force: bool, key: str) -> Outcome:
+    if not force and up_to_date(paths, notebook, key):
+        return Outcome(notebook.stem, "up to date")
+    t0 = time.perf_counter()
+    before = file_states(paths.root)
+    old = read_stamp(stamp_path(paths, notebook)) or {}
+    execute(notebook, paths, params, progress)
+    after = file_states(paths.root)
+    written = sorted(rel for rel, st in after.items() if before.get(rel) != st)
+    outputs = {rel: sha256_file(paths.root / rel) for rel in written}
+    _remove_obsolete(paths, notebook, old.get("outputs", {}), outputs)
+    from fql.files import write_text
+
+    write_text(stamp_path(paths, notebook),  # last: the notebook is done only when this exists
+               json.dumps({"key": key, "notebook": notebook.name,
+                           "parameters": {k: v for k, v in params.items()
+                                          if k not in PASSED_IF_DECLARED},
+                           "outputs": outputs}, indent=1, sort_keys=True, default=str) + "\n")
+    return Outcome(notebook.stem, "ran", time.perf_counter() - t0)
+
+
+def _remove_obsolete(paths: Paths, notebook: Path, old: dict[str, str], new: dict[str, str]) -> None:
+    """Delete files this notebook wrote last time but not this time (renamed figures ...),
+    unless another notebook's stamp claims them or they were changed since."""
+    others = set()
+    for s in (paths.root / ".stamps").glob("*.json"):
+        if s.stem != notebook.stem:
+            others |= set((read_stamp(s) or {}).get("outputs", {}))
+    for rel, digest in old.items():
+        f = paths.root / rel
+        if rel not in new and rel not in others and f.is_file() and sha256_file(f) == digest:
+            f.unlink()
+
+
+def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] | None = None,
+        force: bool = False, progress: bool | None = None, report: bool = True,
+        all_notebooks: list[Path] | None = None, log=print) -> list[Outcome]:
+    """Check every notebook's parameters, then run those out of date, then write the report.
+
+    Raises :class:`ParameterError` before any run on a bad parameter, and
+    ``papermill.PapermillExecutionError`` when a notebook fails.
+    """
+    extra = dict(extra or {})
+    if progress is None:
+        progress = sys.stderr.isatty() and not os.environ.get("CI")
+    plans = []
+    for nb in notebooks:
+        declared = check_parameters(nb, extra)
+        params: dict[str, Any] = {"output_dir": _relative(paths.root), "quick": bool(quick)}
+        params.update(extra)
+        for name in PASSED_IF_DECLARED:
+            if name in declared and name not in extra:
+                params[name] = bool(progress)
+        plans.append((nb, params))
+    outcomes = []
+    paths.make()
+    package, environment = package_digest(), environment_digest()
+    with output_lock(paths), sigterm_as_interrupt():
+        remove_temporaries(paths.root)
+        try:
+            for i, (nb, params) in enumerate(plans, start=1):
+                key = stamp_key(nb, params, paths.root, package, environment)
+                log(f"[{i}/{len(plans)}] {nb.stem} ...", end=" ", flush=True)
+                try:
+                    out = run_one(nb, paths, params, progress, force, key)
+                except Exception:
+                    failed = executed_path(paths, nb, FAILED_SUFFIX)
+                    log("FAILED" + (f" (executed copy: {_relative(failed)})" if failed.exists()
+                                    else ""), flush=True)
+                    raise
+                log(out.status + (f" ({out.seconds:.1f} s)" if out.status == "ran" else ""),
+                    flush=True)
+                outcomes.append(out)
+        except BaseException:
+            _kill_children()
+            remove_temporaries(paths.root)
+            raise
+        if report:
+            from fql.report import write_report
+
+            stems = [p.stem for p in (all_notebooks if all_notebooks is not None else notebooks)]
+            log(f"report: {_relative(write_report(paths, stems, quick))}", flush=True)
+    return outcomes
+
+
+def _print_failure(exc: Exception) -> None:
+    ename = getattr(exc, "ename", type(exc).__name__)
+    evalue = getattr(exc, "evalue", str(exc))
+    cell = getattr(exc, "exec_count", None)
+    where = f" in cell [{cell}]" if cell is not None else ""
+    print(f"error: notebook failed{where}: {ename}: {evalue}", file=sys.stderr)
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="python -m fql.reproduce", description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small preset, into results/quick")
+    ap.add_argument("--only", nargs="+", metavar="NAME", help="run only these notebooks "
+                    "(stem, file name or unique prefix); the report still covers all")
+    ap.add_argument("-p", "--parameter", nargs=2, action="append", default=[],
+                    metavar=("NAME", "VALUE"), help="extra notebook parameter (JSON or Python literal)")
+    ap.add_argument("--force", action="store_true", help="rerun even when up to date")
+    ap.add_argument("--output", help="output folder (default results, or results/quick)")
+    ap.add_argument("--notebooks", default=str(NOTEBOOKS), help="folder of the notebooks")
+    ap.add_argument("--no-report", action="store_true", help="do not write README.md")
+    ap.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                    help="progress bars (default: on a terminal unless CI is set)")
+    return ap.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    for k, v in (("MPLBACKEND", "Agg"), ("RERUN_ANALYTICS", "false"), ("PYTHONHASHSEED", "0")):
+        os.environ.setdefault(k, v)
+    t0 = time.perf_counter()
+    try:
+        extra: dict[str, Any] = {}
+        for name, value in args.parameter:
+            if name in extra:
+                raise ParameterError(f"parameter {name!r} given twice")
+            extra[name] = parse_value(value)
+        every = discover(Path(args.notebooks))
+        if not every:
+            raise ParameterError(f"no notebooks in {args.notebooks}")
+        chosen = select(every, args.only)
+        paths = Paths(args.output or ("results/quick" if args.quick else "results"))
+        run(chosen, paths, args.quick, extra, args.force, args.progress, not args.no_report,
+            all_notebooks=every)
+    except ParameterError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\ninterrupted: no partial results kept; rerun to finish", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a notebook failed (papermill) or the kernel died
+        _print_failure(exc)
+        return 1
+    print(f"done in {time.perf_counter() - t0:.1f} s", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
