@@ -55,8 +55,10 @@ class BatchFQL:
         self.config = config
         self.rule_base = rule_base_for(config)
         self.actions = np.asarray(config.actions, dtype=float)
-        self.q = np.zeros((n_agents, self.rule_base.n_rules, self.actions.size))
+        self.q = np.full((n_agents, self.rule_base.n_rules, self.actions.size), config.q_init)
         self._q_flat = self.q.reshape(-1)  # a view: flat cell = (agent * rules + rule) * A + a
+        # eligibility traces over the rule-action cells (only with trace_lambda > 0)
+        self.trace = np.zeros_like(self.q) if config.trace_lambda > 0 else None
         self._agent_base = (np.arange(n_agents) * self.rule_base.n_rules)[None, :]
         self._action_offset = np.arange(self.actions.size)[:, None, None]
 
@@ -68,18 +70,20 @@ class BatchFQL:
         return (self._agent_base + rules) * self.actions.size  # flat index of action 0
 
     def act(self, rules: np.ndarray, alpha: np.ndarray, u_explore: np.ndarray,
-            u_action: np.ndarray, u_tie: np.ndarray
+            u_action: np.ndarray, u_tie: np.ndarray, p_greedy: np.ndarray | float | None = None
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Epsilon-greedy local actions, then eqs. (3) and (4).
 
+        ``p_greedy`` (per agent, or one number) overrides ``config.p_greedy`` (schedules).
         Returns the chosen action index per firing rule ``(R, n)``, the global action ``Y``
         (m) and its quality ``Q`` per agent.
         """
+        p_greedy = self.config.p_greedy if p_greedy is None else p_greedy
         cells = self._cells(rules)
         q_fire = self._q_flat[cells[None] + self._action_offset]  # (A, R, n)
         greedy = pick_tied(q_fire == q_fire.max(axis=0), u_tie)
         random = np.minimum((u_action * self.actions.size).astype(np.int64), self.actions.size - 1)
-        local = np.where(u_explore < self.config.p_greedy, greedy, random)
+        local = np.where(u_explore < p_greedy, greedy, random)
         y = np.sum(alpha * self.actions[local], axis=0)  # eq. (3)
         q = np.sum(alpha * self._q_flat[cells + local], axis=0)  # eq. (4)
         return local, y, q
@@ -91,14 +95,31 @@ class BatchFQL:
 
     def learn(self, rules: np.ndarray, alpha: np.ndarray, local: np.ndarray, q: np.ndarray,
               reward: np.ndarray, v_next: np.ndarray, terminal: np.ndarray,
-              active: np.ndarray) -> np.ndarray:
-        """Eqs. (5) and (7) for the agents in ``active``; returns the TD error per agent."""
+              active: np.ndarray, beta: np.ndarray | float | None = None) -> np.ndarray:
+        """Eqs. (5) and (7) for the agents in ``active``; returns the TD error per agent.
+
+        ``beta`` (per agent, or one number) overrides ``config.beta`` (schedules). With
+        ``trace_lambda > 0`` eq. (7) is generalised to eligibility traces: every cell's trace
+        decays by ``gamma lambda``, the chosen cells gain ``alpha_k``, and every cell moves by
+        ``dQ e``; call :meth:`reset_traces` when an episode ends.
+        """
         if not self.config.terminal_bootstrap:
             v_next = np.where(terminal, 0.0, v_next)
         td = reward + self.config.gamma * v_next - q
-        dq = np.where(active, self.config.beta * td, 0.0)  # eq. (5)
-        self._q_flat[self._cells(rules) + local] += dq * alpha  # eq. (7): dq_k^l = dQ alpha_k
+        beta = self.config.beta if beta is None else beta
+        dq = np.where(active, beta * td, 0.0)  # eq. (5)
+        if self.trace is None:
+            self._q_flat[self._cells(rules) + local] += dq * alpha  # eq. (7): dq_k^l = dQ alpha_k
+        else:
+            self.trace *= self.config.gamma * self.config.trace_lambda
+            self.trace.reshape(-1)[self._cells(rules) + local] += alpha
+            self.q += dq[:, None, None] * self.trace
         return td
+
+    def reset_traces(self, rows: np.ndarray) -> None:
+        """Clear the eligibility traces of agents ``rows`` (their episode ended)."""
+        if self.trace is not None:
+            self.trace[rows] = 0.0
 
     def greedy_steps(self) -> np.ndarray:
         """Step length (m) of every rule's best action, first best on ties: (n, rules)."""

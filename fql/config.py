@@ -14,12 +14,19 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 # Physical limits of the model (SPEC section 1), named once.
 MAX_OBSTACLE_SIZE = 0.4  # m
 STEP_MIN = 0.1  # m, shortest step the robot can make
 STEP_MAX = 0.5  # m, longest step
 PAPER_SIZES = (0.1, 0.2, 0.3, 0.4)  # m, Table 1
 EPS_READINGS = ("greedy", "explore")
+V_OBS_MODES = ("previous", "current")
+# optional learner fields added beyond the paper (defaults = the paper preset); learner_dict()
+# lists them only when they differ from the default, so the paper preset's model keys stay put
+EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lambda": 0.0,
+                          "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0}
 
 
 def _fail(name: str, value: Any, allowed: str) -> None:
@@ -44,6 +51,17 @@ class FQLConfig:
     ``obstacle_sizes`` (m) and ``n_seeds`` agents per size, ``n_test_velocities`` evenly spaced
     over ``[test_v_low, test_v_high]`` (m/s), and the root ``seed`` every random stream is
     derived from.
+
+    Optional changes beyond the paper (the defaults keep the paper preset bit-identical):
+    ``p_greedy_final`` moves the probability of the greedy local action linearly from
+    :attr:`p_greedy` (first episode) to this value (last episode); ``beta_final`` likewise for
+    the learning rate; ``trace_lambda`` adds accumulating eligibility traces over the
+    rule-action cells (eq. 7 generalised: ``e <- gamma lambda e + alpha_k`` on the chosen
+    cells, ``q += dQ e``; 0 = the paper's one-step update); ``q_init`` is the initial value of
+    every q-cell; ``v_obs_mode`` "previous" (SPEC 2: the distance covered in the previous
+    second) or "current" (the velocity during the coming step); ``train_noise`` (m/s) redraws
+    the training velocity every step as ``base + U[-train_noise, train_noise]`` (clipped at 0)
+    around the episode's base velocity.
     """
 
     # fuzzy inference system
@@ -58,6 +76,13 @@ class FQLConfig:
     beta: float = 0.1
     gamma: float = 0.8
     terminal_bootstrap: bool = False
+    # optional changes beyond the paper (see the class docstring)
+    p_greedy_final: float | None = None
+    beta_final: float | None = None
+    trace_lambda: float = 0.0
+    q_init: float = 0.0
+    v_obs_mode: str = "previous"
+    train_noise: float = 0.0
     # protocols
     episodes: int = 10_000
     train_v_low: float = 0.0
@@ -76,10 +101,17 @@ class FQLConfig:
         for name in ("v_range", "d_range", "actions", "obstacle_sizes"):
             val = getattr(self, name)
             try:
+                if isinstance(val, (str, bytes)) or any(isinstance(x, (str, bytes, bool)) for x in val):
+                    raise TypeError(name)
                 tup = tuple(float(x) for x in val)
-            except TypeError:
+            except (TypeError, ValueError):
                 _fail(name, val, "a sequence of numbers")
             object.__setattr__(self, name, tup)
+        # ints given for float fields become floats (1 and 1.0: same config, same hash)
+        for f in dataclasses.fields(self):
+            val = getattr(self, f.name)
+            if f.type in ("float", "float | None") and isinstance(val, int) and not isinstance(val, bool):
+                object.__setattr__(self, f.name, float(val))
         for name in ("v_sets", "d_sets", "episodes", "max_steps", "n_seeds",
                      "n_test_velocities", "seed"):
             val = getattr(self, name)
@@ -116,6 +148,7 @@ class FQLConfig:
             _fail("gamma", self.gamma, "[0, 1]")
         if not isinstance(self.terminal_bootstrap, bool):
             _fail("terminal_bootstrap", self.terminal_bootstrap, "True or False")
+        self._check_extras(finite)
         if self.episodes < 1:
             _fail("episodes", self.episodes, "an integer >= 1")
         check_velocity_bounds("train_v_low", "train_v_high", self.train_v_low, self.train_v_high)
@@ -134,6 +167,33 @@ class FQLConfig:
             _fail("n_test_velocities", self.n_test_velocities, "an integer >= 1")
         if self.seed < 0:
             _fail("seed", self.seed, "an integer >= 0")
+
+    def _check_extras(self, finite) -> None:
+        if self.p_greedy_final is not None:
+            finite("p_greedy_final", self.p_greedy_final)
+            if not 0.0 <= self.p_greedy_final <= 1.0:
+                _fail("p_greedy_final", self.p_greedy_final, "None or [0, 1]")
+        if self.beta_final is not None:
+            finite("beta_final", self.beta_final)
+            if not 0.0 < self.beta_final <= 1.0:
+                _fail("beta_final", self.beta_final, "None or (0, 1]")
+        for name in ("trace_lambda", "q_init", "train_noise"):
+            finite(name, getattr(self, name))
+        if not 0.0 <= self.trace_lambda <= 1.0:
+            _fail("trace_lambda", self.trace_lambda, "[0, 1]")
+        if self.v_obs_mode not in V_OBS_MODES:
+            _fail("v_obs_mode", self.v_obs_mode, f"one of {V_OBS_MODES}")
+        if not 0.0 <= self.train_noise <= MAX_OBSTACLE_SIZE:
+            _fail("train_noise", self.train_noise, f"[0, {MAX_OBSTACLE_SIZE}] m/s")
+
+    def p_greedy_at(self, episode):
+        """Probability of the greedy local action in (0-based) ``episode`` (scalar or array):
+        :attr:`p_greedy`, moved linearly to ``p_greedy_final`` over the training episodes."""
+        return _schedule(self.p_greedy, self.p_greedy_final, episode, self.episodes)
+
+    def beta_at(self, episode):
+        """Learning rate in (0-based) ``episode``: ``beta``, moved linearly to ``beta_final``."""
+        return _schedule(self.beta, self.beta_final, episode, self.episodes)
 
     # -- derived quantities -----------------------------------------------------------------
     @property
@@ -170,12 +230,23 @@ class FQLConfig:
                 "beta", "gamma", "terminal_bootstrap", "episodes", "train_v_low",
                 "train_v_high", "initial_distance", "max_steps", "seed")
         full = self.to_dict()
-        return {k: full[k] for k in keys}
+        out = {k: full[k] for k in keys}
+        out.update({k: full[k] for k, default in EXTRA_LEARNER_DEFAULTS.items()
+                    if full[k] != default})
+        return out
 
     def learner_hash(self) -> str:
         """Short, stable hash of :meth:`learner_dict` (keys trained models on disk)."""
         blob = json.dumps(self.learner_dict(), sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()[:12]
+
+
+def _schedule(start: float, final: float | None, episode, episodes: int):
+    """Linear move from ``start`` (episode 0) to ``final`` (episode ``episodes - 1``)."""
+    if final is None:
+        return start
+    frac = np.minimum(1.0, np.asarray(episode, dtype=float) / max(episodes - 1, 1))
+    return start + (final - start) * frac
 
 
 def check_obstacle_size(size: float, name: str = "obstacle_size") -> float:

@@ -76,11 +76,20 @@ class BatchStepOverEnv:
     Same model as :class:`StepOverEnv`; ``obstacle_size`` may be one size or one per episode.
     ``reset``/``step`` draw from the environment's own generator. The trainer uses
     ``reset_rows``/``advance`` instead, with uniforms from each agent's own stream.
+
+    ``v_obs_mode`` "previous" (SPEC 2): ``v_obs`` is the velocity of the second just past;
+    "current" (a named variant): ``v_obs`` is the velocity during the coming step, drawn one
+    step ahead (the reset's second uniform gives the first step's velocity, each step's uniform
+    the next step's), so the draws are the same in number and order in both modes.
     """
 
     def __init__(self, n: int, obstacle_size: float | np.ndarray,
                  velocity: VelocityProcess | None = None,
-                 initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS) -> None:
+                 initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
+                 v_obs_mode: str = "previous") -> None:
+        if v_obs_mode not in ("previous", "current"):
+            raise ValueError(f"v_obs_mode={v_obs_mode!r} is invalid: allowed 'previous' or 'current'")
+        self.v_obs_mode = v_obs_mode
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise ValueError(f"n={n!r} is invalid: allowed an integer >= 1")
         sizes = np.broadcast_to(np.asarray(obstacle_size, dtype=float), (n,)).copy()
@@ -121,18 +130,21 @@ class BatchStepOverEnv:
 
         Returns ``(reward, outcome, truncated, v)`` for the rows stepped. No reset.
         """
+        current = self.v_obs_mode == "current"
         if rows is None:
-            v = self.velocity.step_velocity(self.base, u_step)
+            drawn = self.velocity.step_velocity(self.base, u_step)
+            v = self.v_obs.copy() if current else drawn
             self.x_rob, self.x_obs, reward, outcome = step_physics(
                 self.x_rob, self.x_obs, step_length, v, self.obstacle_size)
-            self.v_obs = v
+            self.v_obs = drawn
             self.steps += 1
             steps = self.steps
         else:
-            v = self.velocity.step_velocity(self.base[rows], u_step)
+            drawn = self.velocity.step_velocity(self.base[rows], u_step)
+            v = self.v_obs[rows] if current else drawn
             self.x_rob[rows], self.x_obs[rows], reward, outcome = step_physics(
                 self.x_rob[rows], self.x_obs[rows], step_length, v, self.obstacle_size[rows])
-            self.v_obs[rows] = v
+            self.v_obs[rows] = drawn
             self.steps[rows] += 1
             steps = self.steps[rows]
         truncated = (outcome == RUNNING) & (steps >= self.max_steps)
@@ -184,6 +196,7 @@ class StepOverEnv:
     def __init__(self, obstacle_size: float = 0.2, velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS) -> None:
         self._batch = BatchStepOverEnv(1, obstacle_size, velocity, initial_distance, max_steps)
+        self.velocity = self._batch.velocity  # the process used when reset() gets no velocity
         self.obstacle_size = float(self._batch.obstacle_size[0])
         self._done = True
 
@@ -197,9 +210,12 @@ class StepOverEnv:
 
     def reset(self, seed: int | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict]:
-        """Start an episode; ``options={"velocity": v}`` fixes a constant velocity (m/s)."""
+        """Start an episode; ``options={"velocity": v}`` fixes a constant velocity (m/s) for this
+        episode only (later resets without it use the environment's velocity process again)."""
         if options and "velocity" in options:
             self._batch.velocity = ConstantVelocity(float(options["velocity"]))
+        else:
+            self._batch.velocity = self.velocity
         obs, _ = self._batch.reset(seed=seed)
         self._done = False
         return obs[0], {"v_obs": float(obs[0, 1])}

@@ -97,11 +97,13 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
         raise ValueError(f"model file {path} is damaged: q has shape {q.shape}, "
                          f"expected {expect} with finite values")
     if expected is not None and expected.learner_dict() != cfg.learner_dict():
-        diff = sorted(k for k, v in cfg.learner_dict().items() if expected.learner_dict()[k] != v)
+        have, want = cfg.learner_dict(), expected.learner_dict()
+        diff = sorted(k for k in set(have) | set(want) if have.get(k) != want.get(k))
         raise ValueError(f"model file {path} was trained with another configuration "
                          f"(fields differ: {', '.join(diff)})")
-    if every and (snaps.shape[1:] != q.shape or td.shape != snaps.shape[:3]):
+    if every and (snaps.shape[1:] != q.shape or td.shape != snaps.shape[:3]
+                  or not np.all(np.isfinite(snaps)) or not np.all(np.isfinite(td))):
         raise ValueError(f"model file {path} is damaged: snapshots {snaps.shape} and td_abs "
-                         f"{td.shape} do not match q {q.shape}")
+                         f"{td.shape} must match q {q.shape} and be finite")
     return SavedModels(q=q, sizes=sizes, seeds=seeds, config=cfg, snapshots=snaps, td_abs=td,
                        snapshot_every=every)

@@ -71,7 +71,8 @@ def run_policy(decide: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray
     """
     if uniforms is None:
         uniforms = np.zeros((n, config.max_steps + 1))
-    env = BatchStepOverEnv(n, sizes, velocity, config.initial_distance, config.max_steps)
+    env = BatchStepOverEnv(n, sizes, velocity, config.initial_distance, config.max_steps,
+                           config.v_obs_mode)
     env.reset_rows(np.arange(n), uniforms[:, 0], uniforms[:, 0])
     outcome = np.zeros(n, dtype=np.int64)
     n_steps = np.zeros(n, dtype=np.int64)

@@ -68,6 +68,9 @@ def test_velocities(config: FQLConfig) -> np.ndarray:
     return np.linspace(config.test_v_low, config.test_v_high, config.n_test_velocities)
 
 
+test_velocities.__test__ = False  # not a test, though pytest would collect it when imported
+
+
 def evaluate_agents(q: np.ndarray, sizes: np.ndarray, config: FQLConfig,
                     velocities: np.ndarray | None = None) -> np.ndarray:
     """Outcome codes ``(n_sizes, n_seeds, n_velocities)`` of greedy policies ``q``.
@@ -76,7 +79,11 @@ def evaluate_agents(q: np.ndarray, sizes: np.ndarray, config: FQLConfig,
     """
     q = np.asarray(q, dtype=float)
     vel = test_velocities(config) if velocities is None else np.asarray(velocities, dtype=float)
+    if q.ndim != 4:
+        raise ValueError(f"q has shape {q.shape}: allowed (n_sizes, n_seeds, rules, actions)")
     ns, nr = q.shape[:2]
+    if np.size(sizes) != ns:
+        raise ValueError(f"sizes has {np.size(sizes)} values: allowed one per row of q ({ns})")
     tables = greedy_table(q, config).reshape(ns * nr, -1)
     out = evaluate_constant(tables, np.repeat(np.asarray(sizes, dtype=float), nr), vel, config)
     return out.reshape(ns, nr, vel.size)
@@ -102,6 +109,8 @@ def random_velocity_trials(q: np.ndarray, size: float, config: FQLConfig,
     against a velocity redrawn every second, ``v_k = base + U[-amplitude, amplitude]`` m/s."""
     size = check_obstacle_size(size, "size")
     q = np.asarray(q, dtype=float)
+    if q.ndim != 3:
+        raise ValueError(f"q has shape {q.shape}: allowed (n_agents, rules, actions)")
     u = random_velocity_uniforms(config, n_trials)
     n = q.shape[0]
     tables = np.repeat(greedy_table(q, config), n_trials, axis=0)
@@ -138,7 +147,8 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
         local = best[rules]
         y = float(np.sum(alpha * actions[local]))  # eq. (3)
         qv = float(np.sum(alpha * q[rules, local]))  # eq. (4)
-        v = float(process.step_velocity(base, u[k:k + 1])[0])
+        drawn = float(process.step_velocity(base, u[k:k + 1])[0])
+        v = v_obs if config.v_obs_mode == "current" else drawn  # velocity during the step
         d_obs = x_obs - x_rob
         xr, xo, r, o = step_physics(x_rob, x_obs, y, v, size)
         x_rob, x_obs = float(xr), float(xo)
@@ -147,7 +157,7 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
                      "reward": float(r), "q_value": qv, "outcome": OUTCOMES[int(o)],
                      "rules": rules.tolist(), "alpha": alpha.tolist(),
                      "local_steps": actions[local].tolist()})
-        v_obs = v
+        v_obs = drawn
         if int(o) != RUNNING:
             break
     return pd.DataFrame(rows)

@@ -18,9 +18,13 @@ N_FIRE = 4  # firing rules of a two-input strong partition
 
 def triangles(x: float, low: float, high: float, n: int) -> list[float]:
     """Memberships of ``x`` in ``n`` triangles centred evenly on [low, high], shoulders at ends."""
-    x = min(max(x, low), high)
-    width = (high - low) / (n - 1)
-    return [max(0.0, 1.0 - abs(x - (low + j * width)) / width) for j in range(n)]
+    # position t in units of the spacing; the two sets around it get 1 - w and w, w = t - floor(t)
+    # (written so that a membership is exactly 0 where it should be: a 1e-17 membership would
+    # nudge an untouched q-cell and break exact ties between its actions)
+    t = min(max((x - low) / (high - low) * (n - 1), 0.0), n - 1.0)
+    i = min(int(math.floor(t)), n - 2)
+    w = t - i
+    return [1.0 - w if j == i else (w if j == i + 1 else 0.0) for j in range(n)]
 
 
 def bracket(x: float, low: float, high: float, n: int) -> int:
@@ -52,41 +56,74 @@ def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float
     return x_rob2, x_obs2, r, "running"
 
 
+def velocity_draw(cfg: FQLConfig, base: float, u: float) -> float:
+    """Velocity (m/s) of one second: the base, or ``max(base + U[-a, a], 0)`` with noise ``a``."""
+    a = cfg.train_noise
+    return max(base + a * (2.0 * u - 1.0), 0.0) if a > 0 else base
+
+
+def schedule(start: float, final: float | None, episode: int, episodes: int) -> float:
+    """Linear move from ``start`` (first episode) to ``final`` (last), or ``start`` if None."""
+    if final is None:
+        return start
+    return start + (final - start) * min(1.0, episode / max(episodes - 1, 1))
+
+
 def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np.ndarray:
     """Train one agent for ``cfg.episodes`` episodes, drawing from ``rng`` in the trainer's order."""
     n_a = len(cfg.actions)
-    q = [[0.0] * n_a for _ in range(cfg.n_rules)]
+    q = [[cfg.q_init] * n_a for _ in range(cfg.n_rules)]
+    lam = cfg.trace_lambda
+    trace = [[0.0] * n_a for _ in range(cfg.n_rules)]
+    current = cfg.v_obs_mode == "current"
     lo, hi = cfg.train_v_low, cfg.train_v_high
     u0 = rng.random(2)
-    v = lo + (hi - lo) * u0[0]
-    x_rob, x_obs, v_obs, n_steps, episode = 0.0, cfg.initial_distance, v, 0, 0
+    base = lo + (hi - lo) * u0[0]
+    v_obs = velocity_draw(cfg, base, u0[1])
+    x_rob, x_obs, n_steps, episode = 0.0, cfg.initial_distance, 0, 0
     while episode < cfg.episodes:
         u = rng.random(3 * N_FIRE + 3)  # explore, action, tie per rule; step, base, pre
+        p_greedy = schedule(cfg.p_greedy, cfg.p_greedy_final, episode, cfg.episodes)
+        beta = schedule(cfg.beta, cfg.beta_final, episode, cfg.episodes)
         fire = firing(cfg, x_obs - x_rob, v_obs)
         chosen, y, big_q = [], 0.0, 0.0
         for slot, (k, a) in enumerate(fire):
             best = max(q[k])
             ties = [j for j in range(n_a) if q[k][j] == best]
-            if u[slot] < cfg.p_greedy:
+            if u[slot] < p_greedy:
                 j = ties[min(int(u[2 * N_FIRE + slot] * len(ties)), len(ties) - 1)]
             else:
                 j = min(int(u[N_FIRE + slot] * n_a), n_a - 1)
             chosen.append((k, j, a))
             y += a * cfg.actions[j]  # eq. (3)
             big_q += a * q[k][j]  # eq. (4)
+        drawn = velocity_draw(cfg, base, u[3 * N_FIRE])
+        v = v_obs if current else drawn  # velocity during this step
         x_rob, x_obs, r, out = outcome(x_rob, x_obs, y, v, size)
         n_steps += 1
-        v_obs = v
+        v_obs = drawn
         end = out != "running"
         truncated = not end and n_steps >= cfg.max_steps
         v_next = sum(a * max(q[k]) for k, a in firing(cfg, x_obs - x_rob, v_obs))  # eq. (6)
         if end and not cfg.terminal_bootstrap:
             v_next = 0.0
-        dq = cfg.beta * (r + cfg.gamma * v_next - big_q)  # eq. (5)
-        for k, j, a in chosen:
-            q[k][j] += dq * a  # eq. (7)
+        dq = beta * (r + cfg.gamma * v_next - big_q)  # eq. (5)
+        if lam == 0:
+            for k, j, a in chosen:
+                q[k][j] += dq * a  # eq. (7)
+        else:  # eq. (7) with eligibility traces: e <- gamma lambda e + alpha, q += dQ e
+            for row in trace:
+                for j in range(n_a):
+                    row[j] *= cfg.gamma * lam
+            for k, j, a in chosen:
+                trace[k][j] += a
+            for k in range(cfg.n_rules):
+                for j in range(n_a):
+                    q[k][j] += dq * trace[k][j]
         if end or truncated:
             episode += 1
-            v = lo + (hi - lo) * u[3 * N_FIRE + 1]
-            x_rob, x_obs, v_obs, n_steps = 0.0, cfg.initial_distance, v, 0
+            base = lo + (hi - lo) * u[3 * N_FIRE + 1]
+            v_obs = velocity_draw(cfg, base, u[3 * N_FIRE + 2])
+            x_rob, x_obs, n_steps = 0.0, cfg.initial_distance, 0
+            trace = [[0.0] * n_a for _ in range(cfg.n_rules)]
     return np.array(q)

@@ -43,4 +43,6 @@ def summarize(values: np.ndarray) -> dict[str, float]:
 def percentile_of(value: float, sample: np.ndarray) -> float:
     """Percentage of the sample below ``value``, ties counting half (0-100)."""
     x = np.asarray(sample, dtype=float).ravel()
+    if x.size == 0:
+        raise ValueError("sample is empty: allowed one or more numbers")
     return float(100.0 * (np.sum(x < value) + 0.5 * np.sum(x == value)) / x.size)

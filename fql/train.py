@@ -21,7 +21,7 @@ from fql.agent import BatchFQL
 from fql.config import FQLConfig, check_obstacle_size
 from fql.env import RUNNING, BatchStepOverEnv
 from fql.seeding import agent_generator
-from fql.velocity import UniformConstantVelocity
+from fql.velocity import NoisyUniformVelocity, UniformConstantVelocity
 
 BLOCK = 512  # steps of uniforms drawn per refill (does not change any result)
 
@@ -74,8 +74,12 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     gens = generators or [agent_generator(config.seed, s, i)
                           for s, i in zip(sizes, seed_indices, strict=True)]
     agent = BatchFQL(config, n)
-    env = BatchStepOverEnv(n, sizes, UniformConstantVelocity(config.train_v_low, config.train_v_high),
-                           config.initial_distance, config.max_steps)
+    if config.train_noise > 0:
+        velocity = NoisyUniformVelocity(config.train_v_low, config.train_v_high, config.train_noise)
+    else:
+        velocity = UniformConstantVelocity(config.train_v_low, config.train_v_high)
+    env = BatchStepOverEnv(n, sizes, velocity, config.initial_distance, config.max_steps,
+                           config.v_obs_mode)
     n_fire = agent.rule_base.n_firing
     k = draws_per_step(n_fire)
     first = np.array([g.random(2) for g in gens])
@@ -102,8 +106,10 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
             t = 0
         u = buf[t]
         t += 1
+        p_now = None if config.p_greedy_final is None else config.p_greedy_at(episodes)
+        beta_now = None if config.beta_final is None else config.beta_at(episodes)
         local, y, q = agent.act(rules, alpha, u[:n_fire], u[n_fire:2 * n_fire],
-                                u[2 * n_fire:3 * n_fire])
+                                u[2 * n_fire:3 * n_fire], p_now)
         reward, outcome, truncated, _ = env.advance(y, u[-3])
         terminal = outcome != RUNNING
         ended = terminal | truncated
@@ -118,7 +124,9 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
         v_next = agent.value(rules2, alpha2)
         if v_pre is not None:
             v_next = np.where(pre, v_pre, v_next)
-        td = agent.learn(rules, alpha, local, q, reward, v_next, terminal, active)
+        td = agent.learn(rules, alpha, local, q, reward, v_next, terminal, active, beta_now)
+        if idx.size:
+            agent.reset_traces(idx)
         if every:
             block = np.minimum(episodes // every, n_blocks - 1)
             td_sum[block, rows] += np.where(active, np.abs(td), 0.0)

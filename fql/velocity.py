@@ -79,4 +79,26 @@ class NoisyVelocity:
         return np.asarray(base, dtype=float) + self.amplitude * (2.0 * np.asarray(u, dtype=float) - 1.0)
 
 
-VelocityProcess = ConstantVelocity | UniformConstantVelocity | NoisyVelocity
+@dataclass(frozen=True)
+class NoisyUniformVelocity:
+    """Training with noise: base ``~ U[low, high]`` m/s drawn at reset, then every second
+    ``v_k = max(base + U[-amplitude, amplitude], 0)`` m/s (``FQLConfig.train_noise``)."""
+
+    low: float = 0.0
+    high: float = 0.4
+    amplitude: float = 0.1
+
+    def __post_init__(self) -> None:
+        check_velocity_bounds("low", "high", self.low, self.high)
+        if not np.isfinite(self.amplitude) or self.amplitude < 0:
+            raise ValueError(f"amplitude={self.amplitude!r} is invalid: allowed >= 0 m/s")
+
+    def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        return self.low + (self.high - self.low) * np.asarray(u, dtype=float)
+
+    def step_velocity(self, base: np.ndarray, u: np.ndarray) -> np.ndarray:
+        v = np.asarray(base, dtype=float) + self.amplitude * (2.0 * np.asarray(u, dtype=float) - 1.0)
+        return np.maximum(v, 0.0)
+
+
+VelocityProcess = ConstantVelocity | UniformConstantVelocity | NoisyVelocity | NoisyUniformVelocity

@@ -1,0 +1,297 @@
+"""Named changes to the learner and to the choices SPEC had to make, and the runner that
+trains and tests them (issue 5, parts 3 and 4).
+
+A :class:`Variant` is a named set of :class:`fql.config.FQLConfig` changes. Two registries:
+
+- :data:`IMPROVEMENTS`, in ablation order: the changes that take fuzzy Q-learning towards the
+  bound of :mod:`fql.bound` (the paper's reward is kept throughout);
+- :data:`NOT_KEPT`: changes that were tried and did not help (shown beside the ablation);
+- :data:`SPEC_CHOICES`: the other readings of what the paper left open (SPEC 2-4).
+
+:func:`ablation_configs` adds improvements one at a time; :func:`evaluate_variants` trains (or
+loads, via :func:`fql.store.load_or_train`) ``sizes x seeds`` agents per configuration and
+tests them on the paper's two protocols (Table 1: constant velocities; Table 3: 1000 trials
+of ``v_k = 0.1 + U[-0.1, 0.1]`` m/s), returning one row per configuration and protocol with
+the mean, sd, 95% CI, min and max over the seeds (success rates in %).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from fql.config import FQLConfig
+from fql.paths import Paths
+from fql.protocols import TrainedAgents, evaluate_agents, random_velocity_trials, success_rate
+from fql.stats import summarize
+from fql.store import SNAPSHOTS, load_or_train
+
+PAPER_TABLE1 = {0.1: 65.6, 0.2: 31.3, 0.3: 21.7, 0.4: 4.8}  # %, the paper's Table 1
+PAPER_RANDOM = 85.0  # %, the paper's random-velocity success rate (L_obs = 0.1 m)
+RANDOM_SIZE = 0.1  # m, obstacle of the random-velocity protocol (Table 3)
+RANDOM = "random"  # the protocol label of random-velocity rows
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A named change: ``changes`` (FQLConfig fields) and ``episodes_factor`` (the number of
+    training episodes is multiplied by it, so that quick runs scale down with the preset)."""
+
+    name: str
+    label: str
+    changes: dict[str, Any] = field(default_factory=dict)
+    episodes_factor: int = 1
+    why: str = ""
+
+    def apply(self, config: FQLConfig) -> FQLConfig:
+        """``config`` with this change (validated)."""
+        changes = dict(self.changes)
+        if self.episodes_factor != 1:
+            changes["episodes"] = config.episodes * self.episodes_factor
+        return config.replace(**changes) if changes else config
+
+    def describe(self) -> str:
+        parts = [f"{k}={_fmt(v)}" for k, v in sorted(self.changes.items())]
+        if self.episodes_factor != 1:
+            parts.append(f"episodes x{self.episodes_factor}")
+        return ", ".join(parts) if parts else "(none)"
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, tuple):
+        return "[" + ", ".join(f"{x:g}" for x in v) + "]"
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+IMPROVEMENTS: tuple[Variant, ...] = (
+    Variant("explore_schedule", "exploration schedule", {"p_greedy_final": 1.0},
+            why="P_greedy rises linearly from 0.1 to 1.0 over training: random exploration first, "
+                "then the greedy policy's own trajectories are learnt, which is what the test runs"),
+    Variant("finer_d", "41 distance sets", {"d_sets": 41},
+            why="the last two steps need the gap to within a few cm; 11 sets 0.25 m apart cannot "
+                "place the step that precisely (41 sets: 6.25 cm apart)"),
+    Variant("finer_v", "11 velocity sets", {"v_sets": 11},
+            why="the window of good gaps before the last step moves with v; 11 sets (0.04 m/s "
+                "apart) follow it more closely than 6"),
+    Variant("greedier_start", "P_greedy starts at 0.7", {"p_eps": 0.7},
+            why="a mostly greedy start visits the states near the obstacle that the greedy policy "
+                "reaches more often than 90% random local actions do; it pays off with the longer "
+                "training of the next row (alone, at the preset's episodes, it explores less)"),
+    Variant("more_episodes", "5x episodes", episodes_factor=5,
+            why="451 rules x 5 actions need more visits than 66 x 5"),
+    Variant("noisy_training", "train on the random-velocity process",
+            {"train_noise": 0.1, "train_v_low": 0.1, "train_v_high": 0.1,
+             "obstacle_sizes": (RANDOM_SIZE,)},
+            why="for the random-velocity protocol only (L_obs = 0.1 m agents): training episodes "
+                "redraw v every second as 0.1 + U[-0.1, 0.1] m/s, the test's process, so the "
+                "policy learns margins against the velocity it cannot see (it no longer learns "
+                "the constant-velocity task, whose column this row leaves out)"),
+)
+
+FINAL_CONSTANT = "more_episodes"  # the last improvement of the constant-velocity task
+FINAL_RANDOM = "noisy_training"  # the last improvement, for the random-velocity protocol
+
+NOT_KEPT: tuple[Variant, ...] = (
+    Variant("traces", "eligibility traces, lambda = 0.5", {"trace_lambda": 0.5},
+            why="Q(lambda) over the rule-action cells (eq. 7 generalised) spreads the final "
+                "reward back over the approach steps"),
+    Variant("optimistic_init", "optimistic initial q = 1", {"q_init": 1.0},
+            why="untried actions look better than tried ones, which drives systematic exploration"),
+    Variant("beta_schedule", "learning rate 0.1 -> 0.01", {"beta_final": 0.01},
+            why="a decaying learning rate averages out the noise of the late updates"),
+)
+
+SPEC_CHOICES: tuple[Variant, ...] = (
+    Variant("paper", "SPEC preset", {}, why="SPEC 2-4 as written"),
+    Variant("eps_explore", "P_eps = P(explore)", {"eps_reading": "explore"},
+            why="P_eps = 0.1 read as the probability of a random action (SPEC 4's other reading)"),
+    Variant("d_range_1.0", "d range [0, 1.0]", {"d_range": (0.0, 1.0)},
+            why="the 11 distance sets squeezed onto the last metre (Figure 2(b) is not in the text)"),
+    Variant("d_range_1.5", "d range [0, 1.5]", {"d_range": (0.0, 1.5)}, why="as above, 1.5 m"),
+    Variant("d_range_2.0", "d range [0, 2.0]", {"d_range": (0.0, 2.0)}, why="as above, 2.0 m"),
+    Variant("d_range_3.0", "d range [0, 3.0]", {"d_range": (0.0, 3.0)}, why="as above, 3.0 m"),
+    Variant("v_obs_current", "v_obs = current velocity", {"v_obs_mode": "current"},
+            why="v_obs is the velocity during the coming step instead of the previous second; "
+                "identical at constant velocity, differs only in the random-velocity protocol"),
+    Variant("terminal_bootstrap", "bootstrap at episode end", {"terminal_bootstrap": True},
+            why="V(t+1) of eq. (6) kept at the end of an episode instead of 0"),
+    Variant("bootstrap_d_3.0", "bootstrap + d range [0, 3.0]",
+            {"terminal_bootstrap": True, "d_range": (0.0, 3.0)},
+            why="bootstrapping at the end of an episode and the widest distance range, together"),
+)
+
+
+def registry() -> dict[str, Variant]:
+    """Every named variant by name (improvements and SPEC choices)."""
+    out: dict[str, Variant] = {}
+    for v in (*IMPROVEMENTS, *NOT_KEPT, *SPEC_CHOICES):
+        if v.name in out:
+            raise ValueError(f"variant name {v.name!r} is used twice")
+        out[v.name] = v
+    return out
+
+
+def get(name: str) -> Variant:
+    """The variant called ``name``; ``ValueError`` listing the names otherwise."""
+    reg = registry()
+    if name not in reg:
+        raise ValueError(f"variant={name!r} is invalid: allowed one of {sorted(reg)}")
+    return reg[name]
+
+
+def ablation_configs(base: FQLConfig, improvements: Sequence[Variant] = IMPROVEMENTS
+                     ) -> list[tuple[str, str, FQLConfig]]:
+    """``(name, label, config)`` for the base and then each improvement added to the previous
+    row (cumulative), in order."""
+    rows = [("paper", "paper preset", base)]
+    cfg = base
+    for v in improvements:
+        cfg = v.apply(cfg)
+        rows.append((v.name, "+ " + v.label, cfg))
+    return rows
+
+
+def improved_config(base: FQLConfig, upto: str = FINAL_CONSTANT) -> FQLConfig:
+    """The base with the improvements up to and including ``upto`` (cumulative)."""
+    names = [v.name for v in IMPROVEMENTS]
+    if upto not in names:
+        raise ValueError(f"upto={upto!r} is invalid: allowed one of {names}")
+    return ablation_configs(base, IMPROVEMENTS[:names.index(upto) + 1])[-1][2]
+
+
+def choice_configs(base: FQLConfig, choices: Sequence[Variant] = SPEC_CHOICES
+                   ) -> list[tuple[str, str, FQLConfig]]:
+    """``(name, label, config)`` for each SPEC choice applied alone to ``base``."""
+    return [(v.name, v.label, v.apply(base)) for v in choices]
+
+
+def not_kept_configs(base: FQLConfig, upto: str = "finer_v", variants: Sequence[Variant] = NOT_KEPT
+                     ) -> list[tuple[str, str, FQLConfig]]:
+    """The ablation row ``upto`` (cumulative improvements) and each change that was tried and
+    not kept, applied alone on top of it: ``(name, label, config)``."""
+    row = improved_config(base, upto)
+    label = [lab for name, lab, _ in ablation_configs(base) if name == upto][0]
+    return [(upto, label, row)] + [(v.name, f"{label} + {v.label}", v.apply(row)) for v in variants]
+
+
+def snapshot_interval(config: FQLConfig) -> int:
+    """The learning-curve snapshot interval every notebook uses (so trained agents are shared
+    through :func:`fql.store.load_or_train`): ``episodes / SNAPSHOTS``."""
+    return max(1, config.episodes // SNAPSHOTS)
+
+
+def train_or_load(config: FQLConfig, paths: Paths, snapshots: bool = True,
+                  progress: bool | None = None) -> TrainedAgents:
+    """``config.obstacle_sizes x range(n_seeds)`` agents, with learning-curve snapshots every
+    :func:`snapshot_interval` episodes if ``snapshots`` (the paper preset's agents then are
+    those of :func:`fql.store.paper_agents`)."""
+    every = snapshot_interval(config) if snapshots else None
+    return load_or_train(config, paths, snapshot_every=every, progress=progress)
+
+
+def agent_rates(agents: TrainedAgents, n_trials: int = 1000,
+                random_size: float = RANDOM_SIZE) -> dict[Any, np.ndarray]:
+    """Per-seed success rates (%): ``{size: (n_seeds,)}`` at the constant test velocities of
+    ``agents.config`` (not for agents trained on a noisy velocity), and ``{"random":
+    (n_seeds,)}`` over ``n_trials`` random-velocity trials for the agents trained for
+    ``random_size`` (left out if that size was not trained)."""
+    cfg = agents.config
+    out: dict[Any, np.ndarray] = {}
+    if cfg.train_noise == 0:  # agents trained on a noisy velocity are not tested on Table 1
+        rates = success_rate(evaluate_agents(agents.q, agents.sizes, cfg))
+        out = {float(s): rates[i] for i, s in enumerate(agents.sizes)}
+    hit = np.flatnonzero(np.isclose(agents.sizes, random_size))
+    if hit.size and n_trials > 0:
+        out[RANDOM] = success_rate(random_velocity_trials(agents.q[hit[0]], random_size, cfg,
+                                                          n_trials=n_trials))
+    return out
+
+
+def evaluate_variants(configs: Sequence[tuple[str, str, FQLConfig]], paths: Paths,
+                      n_trials: int = 1000, snapshot_names: Sequence[str] = ("paper",),
+                      progress: bool | None = None) -> pd.DataFrame:
+    """Train/load and test every ``(name, label, config)``; long format, one row per
+    configuration and protocol: ``variant, label, protocol`` (size in m as text, or
+    "random"), ``n, mean, sd, ci_low, ci_high, min, max`` (%). The configurations named in
+    ``snapshot_names`` are trained with learning-curve snapshots (shared with other notebooks)."""
+    rows = []
+    for order, (name, label, cfg) in enumerate(configs):
+        agents = train_or_load(cfg, paths, name in snapshot_names, progress)
+        rates = agent_rates(agents, n_trials)
+        for key, values in rates.items():
+            protocol = RANDOM if key == RANDOM else f"{key:g}"
+            rows.append({"order": order, "variant": name, "label": label, "protocol": protocol,
+                         **summarize(values)})
+    return pd.DataFrame(rows)
+
+
+def wide(results: pd.DataFrame, value: str = "mean") -> pd.DataFrame:
+    """One row per variant, one column per protocol (sizes, then "random"), of ``value``."""
+    t = results.pivot_table(index=["order", "variant", "label"], columns="protocol",
+                            values=value, sort=True)
+    cols = sorted([c for c in t.columns if c != RANDOM], key=float) + \
+        ([RANDOM] if RANDOM in t.columns else [])
+    return t[cols].reset_index().drop(columns="order")
+
+
+def display_table(results: pd.DataFrame, reference_rows: Sequence[tuple[str, dict[str, float]]] = (),
+                  decimals: int = 1) -> pd.DataFrame:
+    """For reading: one row per variant, one column per protocol holding ``mean [95% CI]``
+    (%), after the ``reference_rows`` ``(label, {protocol: value})`` (e.g. the paper, the
+    bound); a dash where a row has no value for a protocol."""
+    means, lows, highs = (wide(results, v) for v in ("mean", "ci_low", "ci_high"))
+    protocols = [c for c in means.columns if c not in ("variant", "label")]
+    header = {p: (_protocol_header(p)) for p in protocols}
+    rows = []
+    for label, values in reference_rows:
+        rows.append({"configuration": label, **{header[p]: (f"{values[p]:.{decimals}f}" if p in values
+                                                            else "–") for p in protocols}})
+    for i in range(len(means)):
+        row = {"configuration": str(means.loc[i, "label"])}
+        for p in protocols:
+            m, lo, hi = means.loc[i, p], lows.loc[i, p], highs.loc[i, p]
+            row[header[p]] = "–" if not np.isfinite(m) else (
+                f"{m:.{decimals}f} [{lo:.{decimals}f}, {hi:.{decimals}f}]" if np.isfinite(lo)
+                else f"{m:.{decimals}f}")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _protocol_header(protocol: str) -> str:
+    return "random v, L = 0.1 m" if protocol == RANDOM else f"L = {protocol} m"
+
+
+def paper_distance(results: pd.DataFrame) -> pd.DataFrame:
+    """Per variant: the root-mean-square and the largest gap (percentage points) between its
+    mean Table 1 rates and the paper's, over the sizes the paper reports."""
+    rows = []
+    for (_order, name, label), g in results.groupby(["order", "variant", "label"], sort=True):
+        g = g[g["protocol"] != RANDOM]
+        diffs = [float(r["mean"]) - PAPER_TABLE1[float(r["protocol"])] for _, r in g.iterrows()
+                 if float(r["protocol"]) in PAPER_TABLE1]
+        d = np.asarray(diffs)
+        rows.append({"variant": name, "label": label,
+                     "rms gap to paper (pp)": float(np.sqrt(np.mean(d ** 2))) if d.size else np.nan,
+                     "largest gap (pp)": float(np.max(np.abs(d))) if d.size else np.nan})
+    return pd.DataFrame(rows)
+
+
+def gaps_to_target(results: pd.DataFrame, targets: dict[str, float]) -> pd.DataFrame:
+    """Per variant and protocol: ``target - mean`` (percentage points short of the target;
+    negative = above it) for the protocols in ``targets`` (e.g. the bound per size, the DP
+    policy for "random")."""
+    out = results[results["protocol"].isin(list(targets))].copy()
+    out["target"] = [float(targets[p]) for p in out["protocol"]]
+    out["short by (pp)"] = out["target"] - out["mean"]
+    return out[["variant", "label", "protocol", "target", "mean", "ci_low", "ci_high",
+                "short by (pp)"]].reset_index(drop=True)
+
+
+__all__ = ["FINAL_CONSTANT", "FINAL_RANDOM", "IMPROVEMENTS", "NOT_KEPT", "SPEC_CHOICES", "Variant",
+           "ablation_configs", "agent_rates", "choice_configs", "display_table",
+           "evaluate_variants", "gaps_to_target", "get", "improved_config", "not_kept_configs",
+           "paper_distance", "registry", "snapshot_interval", "train_or_load", "wide"]
