@@ -46,8 +46,9 @@ import rerun.blueprint as rrb  # noqa: E402
 
 from fql.config import MAX_OBSTACLE_SIZE, STEP_MAX, FQLConfig, check_obstacle_size  # noqa: E402
 from fql.env import DT, SUCCESS  # noqa: E402
+from fql.experiments import learning_curve  # noqa: E402
 from fql.model_io import atomic_write  # noqa: E402
-from fql.protocols import TrainedAgents, evaluate_agents, success_rate, test_velocities  # noqa: E402
+from fql.protocols import TrainedAgents, evaluate_agents, test_velocities  # noqa: E402
 
 APP_EPISODES = "fql-episodes"  # one application id per blueprint: the viewer keeps one
 APP_TRAINING = "fql-training"  # default blueprint per application id
@@ -383,14 +384,15 @@ def training_curves(agents: TrainedAgents, config: FQLConfig) -> pd.DataFrame:
     if agents.snapshots is None or agents.td_abs is None or not agents.snapshot_every:
         raise ValueError("agents has no snapshots: allowed agents trained with snapshot_every "
                          "(fql.store.paper_agents)")
+    # the same greedy evaluation as notebook 02's learning curves
+    curve = learning_curve(agents, test_velocities(config))
     rows = []
-    n_snap = agents.snapshots.shape[0]
-    rates = np.stack([success_rate(evaluate_agents(agents.snapshots[b], agents.sizes, config))
-                      for b in range(n_snap)])  # (n_snap, n_sizes, n_seeds)
     for i, size in enumerate(agents.sizes):
-        for b in range(n_snap):
-            sr = rates[b, i]
-            rows.append({"obstacle_size": float(size), "episodes": (b + 1) * agents.snapshot_every,
+        for b in range(agents.snapshots.shape[0]):
+            episodes = (b + 1) * agents.snapshot_every
+            sr = curve.loc[(curve["size"] == float(size)) & (curve["episode"] == episodes),
+                           "success"].to_numpy()
+            rows.append({"obstacle_size": float(size), "episodes": episodes,
                          "success_rate": float(np.mean(sr)),
                          "success_rate_sd": float(np.std(sr, ddof=1)) if sr.size > 1 else 0.0,
                          "td_error": float(np.mean(agents.td_abs[b, i]))})

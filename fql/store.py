@@ -45,7 +45,7 @@ def load_or_train(config: FQLConfig, paths: Paths, sizes: tuple[float, ...] | No
 __all__ = ["load_or_train", "model_key"]
 
 
-QUICK = {"episodes": 2000, "n_seeds": 4, "n_test_velocities": 200}  # make reproduce QUICK=1
+QUICK = {"episodes": 1000, "n_seeds": 4, "n_test_velocities": 200}  # make reproduce QUICK=1
 SNAPSHOTS = 20  # learning-curve points per training run
 
 
