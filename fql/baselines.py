@@ -255,7 +255,8 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     ``Q(c, a) += beta (r + gamma max_a' Q(c', a') - Q(c, a))`` with ``max Q = 0`` after a
     success or crash (bootstrapped from the pre-reset state on truncation). Its stream:
     :func:`tabular_generator` (the grid does not change the draws). The observation follows
-    ``cfg.v_obs_mode``; the FQL-only extras (schedules, traces, training noise) are not used.
+    ``cfg.v_obs_mode``, the initial value ``cfg.q_init``; the FQL-only extras (schedules,
+    traces, training noise) are not used.
     """
     sizes = np.asarray(sizes, dtype=float).ravel()
     seeds = np.asarray(seed_indices, dtype=np.int64).ravel()
@@ -272,7 +273,7 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
                            cfg.initial_distance, cfg.max_steps, cfg.v_obs_mode)
     first = np.array([g.random(2) for g in gens])
     env.reset_rows(np.arange(n), first[:, 0], first[:, 1])
-    q = np.full((n, grid.n_cells, n_a), float(getattr(cfg, "q_init", 0.0)))
+    q = np.full((n, grid.n_cells, n_a), cfg.q_init)
     qf = q.reshape(-1)
     base = np.arange(n) * grid.n_cells
     a_off = np.arange(n_a)[:, None]

@@ -19,6 +19,9 @@ So the success set is: some ``n >= 1`` and an achievable ``S`` in the open inter
 - discrete: a sum of ``n-1`` actions strictly inside ``(X + L - s_max, X)``; sums are
   enumerated exactly as integers in units of the actions' common decimal denominator.
 
+Only ``n <= cfg.max_steps`` counts: the simulator truncates an episode after ``max_steps``
+steps (never binding for the paper's 100 steps, since ``n <= D / s_min + 1 = 26``).
+
 Exactness: the tests run vectorised in floating point; wherever a comparison is within
 ``1e-9`` of a tie it is redone in exact rational arithmetic, reading every number (``v``,
 ``L``, ``D``, the steps) as the decimal it prints as. The simulator works in floating point,
@@ -53,9 +56,10 @@ def _check_v(v: np.ndarray | float) -> np.ndarray:
     return v.ravel()
 
 
-def _n_max(distance: float, s_min: float) -> int:
-    # s_min (n-1) < D - n v <= D  =>  n < D / s_min + 1
-    return int(math.floor(distance / s_min)) + 2
+def _n_max(distance: float, s_min: float, max_steps: int) -> int:
+    # s_min (n-1) < D - n v <= D  =>  n < D / s_min + 1; an episode also ends (truncated,
+    # not a success) after max_steps steps, so a success needs n <= max_steps
+    return min(int(math.floor(distance / s_min)) + 2, int(max_steps))
 
 
 def feasible_continuous(v: np.ndarray | float, size: float, cfg: FQLConfig = PAPER,
@@ -72,7 +76,7 @@ def feasible_continuous(v: np.ndarray | float, size: float, cfg: FQLConfig = PAP
     if not size < s_max:
         return np.zeros(shape, dtype=bool)
     out = np.zeros(v.shape, dtype=bool)
-    for n in range(1, _n_max(dist, s_min) + 1):
+    for n in range(1, _n_max(dist, s_min, cfg.max_steps) + 1):
         x = dist - n * v
         a = x - s_min * (n - 1)                  # > 0 needed
         b = s_max * (n - 1) - (x + size - s_max)  # > 0 needed
@@ -119,7 +123,7 @@ def feasible_discrete(v: np.ndarray | float, size: float, cfg: FQLConfig = PAPER
         raise ValueError(f"actions={actions!r} is invalid: allowed one or more lengths > 0 m")
     dist = cfg.initial_distance
     s_max = max(actions)
-    n_max = _n_max(dist, min(actions))
+    n_max = _n_max(dist, min(actions), cfg.max_steps)
     sums, den = reachable_sums(actions, n_max - 1)
     out = np.zeros(v.shape, dtype=bool)
     for n in range(1, n_max + 1):
@@ -152,7 +156,7 @@ def witness_continuous(v: float, size: float, cfg: FQLConfig = PAPER,
         return None
     s_min, s_max = (_dec(x) for x in step_range)
     dist, vv, size_ = _dec(cfg.initial_distance), _dec(v), _dec(size)
-    for n in range(1, _n_max(cfg.initial_distance, float(s_min)) + 1):  # exact arithmetic
+    for n in range(1, _n_max(cfg.initial_distance, float(s_min), cfg.max_steps) + 1):  # exact
         x = dist - n * vv
         if n == 1:
             if x + size_ - s_max < 0 < x:
@@ -173,7 +177,7 @@ def witness_discrete(v: float, size: float, cfg: FQLConfig = PAPER,
         return None
     units, den = _action_units(actions)
     s_max = max(actions)
-    n_max = _n_max(cfg.initial_distance, min(actions))
+    n_max = _n_max(cfg.initial_distance, min(actions), cfg.max_steps)
     sums, _ = reachable_sums(actions, n_max - 1)
     for n in range(1, n_max + 1):
         x = _dec(cfg.initial_distance) - n * _dec(v)

@@ -106,13 +106,14 @@ def membership_sets(config: FQLConfig) -> pd.DataFrame:
 # ---- learning curves (notebook 02) -------------------------------------------------------
 def learning_curve(agents: TrainedAgents, velocities: np.ndarray) -> pd.DataFrame:
     """Greedy success rate (%) of every snapshot, long format: ``size``, ``episode``, ``seed``,
-    ``success``. Episode 0 is the untrained table (all q = 0: every rule takes the shortest
-    step); then one row per snapshot, taken every ``agents.snapshot_every`` episodes."""
+    ``success``. Episode 0 is the untrained table (every q = ``q_init``, 0 in the paper: every
+    rule takes the shortest step); then one row per snapshot, every ``agents.snapshot_every``
+    episodes."""
     if agents.snapshots is None or not agents.snapshot_every:
         raise ValueError("agents has no snapshots: train with snapshot_every (fql.store.paper_agents)")
     cfg = agents.config
     vel = np.asarray(velocities, dtype=float)
-    snaps = np.concatenate([np.zeros((1,) + agents.q.shape), agents.snapshots])
+    snaps = np.concatenate([np.full((1,) + agents.q.shape, cfg.q_init), agents.snapshots])
     n_snap, ns, nr = snaps.shape[:3]
     # all snapshots of one size in one batch: (n_snap * n_seeds) agents per size row
     q = snaps.transpose(1, 0, 2, 3, 4).reshape(ns, n_snap * nr, *snaps.shape[3:])

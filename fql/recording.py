@@ -45,7 +45,7 @@ import rerun as rr  # noqa: E402
 import rerun.blueprint as rrb  # noqa: E402
 
 from fql.config import MAX_OBSTACLE_SIZE, STEP_MAX, FQLConfig, check_obstacle_size  # noqa: E402
-from fql.env import DT, SUCCESS  # noqa: E402
+from fql.env import DT, OUTCOMES, SUCCESS  # noqa: E402
 from fql.experiments import learning_curve  # noqa: E402
 from fql.model_io import atomic_write  # noqa: E402
 from fql.protocols import TrainedAgents, evaluate_agents, test_velocities  # noqa: E402
@@ -472,14 +472,13 @@ def sweep_examples(agents: TrainedAgents, config: FQLConfig, seed: int = 0) -> p
     j = seeds.index(seed)
     vel = test_velocities(config)
     out = evaluate_agents(agents.q[:, j:j + 1], agents.sizes, config, vel)[:, 0]
-    names = ("running", "success", "crash_stance", "crash_landing")
     rows = []
     for i, size in enumerate(agents.sizes):
         for kind, hit in (("success", out[i] == SUCCESS), ("failure", out[i] != SUCCESS)):
             idx = int(np.argmax(hit)) if hit.any() else -1
             rows.append({"obstacle_size": float(size), "kind": kind, "index": idx,
                          "velocity": float(vel[idx]) if idx >= 0 else float("nan"),
-                         "outcome": names[int(out[i, idx])] if idx >= 0 else ""})
+                         "outcome": OUTCOMES[int(out[i, idx])] if idx >= 0 else ""})
     return pd.DataFrame(rows)
 
 

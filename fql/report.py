@@ -12,7 +12,6 @@ that one line.
 
 from __future__ import annotations
 
-import hashlib
 import platform
 import re
 import subprocess
@@ -106,12 +105,10 @@ def source_files(root: Path = ROOT) -> list[Path]:
 
 def source_digest(root: Path = ROOT) -> str:
     """sha256 over the sources the results are made from (:data:`SOURCE_GLOBS`): each file's
-    path relative to ``root`` and contents, in sorted order."""
-    h = hashlib.sha256()
-    for f in source_files(root):
-        h.update(f.relative_to(root).as_posix().encode() + b"\0")
-        h.update(hashlib.sha256(f.read_bytes()).hexdigest().encode() + b"\n")
-    return h.hexdigest()
+    path relative to ``root`` and contents, in sorted order (the stamps' digest)."""
+    from fql.reproduce import files_digest
+
+    return files_digest(source_files(root), root)
 
 
 def _git(root: Path, *args: str) -> str | None:

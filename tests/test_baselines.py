@@ -104,3 +104,49 @@ def test_bad_input_raises():
         SearchPlanner(0.1, clearance_weight=-1.0)
     with pytest.raises(ValueError, match="sizes"):
         train_tabular(PAPER, np.array([0.1]), np.array([0, 1]))
+
+
+def reference_tabular(cfg, size, seed_index, grid):
+    """Plain-Python Watkins Q-learning for one agent on the same draws as ``train_tabular``."""
+    from fql.baselines import DRAWS, tabular_generator
+    from fql.env import RUNNING, step_physics
+
+    gen = tabular_generator(cfg.seed, size, seed_index)
+    low, high = cfg.train_v_low, cfg.train_v_high
+    acts, n_a = list(cfg.actions), len(cfg.actions)
+    first = gen.random(2)
+    v = low + (high - low) * first[0]
+    x_rob, x_obs, steps, episodes = 0.0, cfg.initial_distance, 0, 0
+    q = np.full((grid.n_cells, n_a), cfg.q_init)
+    block, t = None, 512
+
+    def cell(d, vo):
+        return int(grid.cell(np.array([d]), np.array([vo]))[0])
+
+    while episodes < cfg.episodes:
+        if t == 512:
+            block, t = gen.random((512, DRAWS)), 0
+        u, t = block[t], t + 1
+        c = cell(x_obs - x_rob, v)  # constant velocity: v_obs = v
+        ties = np.flatnonzero(q[c] == q[c].max())
+        greedy = int(ties[min(int(np.floor(u[2] * ties.size)), ties.size - 1)])
+        a = greedy if u[0] < cfg.p_greedy else min(int(u[1] * n_a), n_a - 1)
+        xr, xo, r, out = step_physics(x_rob, x_obs, acts[a], v, size)
+        steps += 1
+        terminal = int(out) != RUNNING
+        v_next = 0.0 if terminal else float(q[cell(float(xo) - float(xr), v)].max())
+        q[c, a] += cfg.beta * (float(r) + cfg.gamma * v_next - q[c, a])
+        if terminal or steps >= cfg.max_steps:
+            v = low + (high - low) * u[4]
+            x_rob, x_obs, steps, episodes = 0.0, cfg.initial_distance, 0, episodes + 1
+        else:
+            x_rob, x_obs = float(xr), float(xo)
+    return q
+
+
+@pytest.mark.parametrize("size", (0.1, 0.4))
+def test_tabular_equals_a_plain_python_watkins_q(size):
+    cfg = PAPER.replace(episodes=150)
+    grid = TabularGrid.like_fis(cfg)
+    res = train_tabular(cfg, np.array([size]), np.array([2]), grid)
+    np.testing.assert_allclose(res.q[0], reference_tabular(cfg, size, 2, grid), rtol=0, atol=1e-12)

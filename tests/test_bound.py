@@ -172,3 +172,14 @@ def test_bad_input_raises():
         feasible_discrete(-0.1, 0.2)
     with pytest.raises(ValueError, match="step_range"):
         feasible_continuous(0.1, 0.2, PAPER, (0.5, 0.1))
+
+
+def test_the_step_cap_counts():
+    # static obstacle, L = 0.1: the front foot must reach (2.1, 2.5) m first, >= 5 steps of
+    # at most 0.5 m, so success takes 6 steps; with episodes cut after 5 steps none succeeds
+    capped = PAPER.replace(max_steps=5)
+    assert feasible_continuous(0.0, 0.1).item() and feasible_discrete(0.0, 0.1).item()
+    assert not feasible_continuous(0.0, 0.1, capped).item()
+    assert not feasible_discrete(0.0, 0.1, capped).item()
+    assert witness_continuous(0.0, 0.1, capped) is None and witness_discrete(0.0, 0.1, capped) is None
+    assert feasible_discrete(0.0, 0.1, PAPER.replace(max_steps=6)).item()
