@@ -21,6 +21,7 @@ from fql.fis import RuleBase, paper_rule_base
 
 
 def rule_base_for(config: FQLConfig) -> RuleBase:
+    """The two-input rule base ``(v_obs, d_obs)`` of ``config``'s partitions (SPEC 3)."""
     return paper_rule_base(config.v_sets, config.v_range, config.d_sets, config.d_range)
 
 
@@ -52,6 +53,8 @@ class BatchFQL:
     """``n_agents`` independent FQL agents sharing one rule base and set of candidate actions."""
 
     def __init__(self, config: FQLConfig, n_agents: int) -> None:
+        if isinstance(n_agents, bool) or not isinstance(n_agents, (int, np.integer)) or n_agents < 1:
+            raise ValueError(f"n_agents={n_agents!r} is invalid: allowed an integer >= 1")
         self.config = config
         self.rule_base = rule_base_for(config)
         self.actions = np.asarray(config.actions, dtype=float)

@@ -12,7 +12,7 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -21,6 +21,7 @@ MAX_OBSTACLE_SIZE = 0.4  # m
 STEP_MIN = 0.1  # m, shortest step the robot can make
 STEP_MAX = 0.5  # m, longest step
 PAPER_SIZES = (0.1, 0.2, 0.3, 0.4)  # m, Table 1
+MAX_TRAIN_NOISE = 0.4  # m/s, widest training-velocity noise (the width of the velocity range)
 EPS_READINGS = ("greedy", "explore")
 V_OBS_MODES = ("previous", "current")
 # optional learner fields added beyond the paper (defaults = the paper preset); learner_dict()
@@ -29,7 +30,7 @@ EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lam
                           "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0}
 
 
-def _fail(name: str, value: Any, allowed: str) -> None:
+def _fail(name: str, value: Any, allowed: str) -> NoReturn:
     raise ValueError(f"{name}={value!r} is invalid: allowed {allowed}")
 
 
@@ -107,11 +108,15 @@ class FQLConfig:
             except (TypeError, ValueError):
                 _fail(name, val, "a sequence of numbers")
             object.__setattr__(self, name, tup)
-        # ints given for float fields become floats (1 and 1.0: same config, same hash)
+        # ints given for float fields become floats (1 and 1.0: same config, same hash), numpy
+        # scalars become Python numbers (so that the JSON of learner_dict() is the same)
         for f in dataclasses.fields(self):
             val = getattr(self, f.name)
-            if f.type in ("float", "float | None") and isinstance(val, int) and not isinstance(val, bool):
+            if f.type in ("float", "float | None") and isinstance(val, (int, np.integer, np.floating)) \
+                    and not isinstance(val, bool):
                 object.__setattr__(self, f.name, float(val))
+            elif f.type == "int" and isinstance(val, np.integer):
+                object.__setattr__(self, f.name, int(val))
         for name in ("v_sets", "d_sets", "episodes", "max_steps", "n_seeds",
                      "n_test_velocities", "seed"):
             val = getattr(self, name)
@@ -183,15 +188,15 @@ class FQLConfig:
             _fail("trace_lambda", self.trace_lambda, "[0, 1]")
         if self.v_obs_mode not in V_OBS_MODES:
             _fail("v_obs_mode", self.v_obs_mode, f"one of {V_OBS_MODES}")
-        if not 0.0 <= self.train_noise <= MAX_OBSTACLE_SIZE:
-            _fail("train_noise", self.train_noise, f"[0, {MAX_OBSTACLE_SIZE}] m/s")
+        if not 0.0 <= self.train_noise <= MAX_TRAIN_NOISE:
+            _fail("train_noise", self.train_noise, f"[0, {MAX_TRAIN_NOISE}] m/s")
 
-    def p_greedy_at(self, episode):
+    def p_greedy_at(self, episode: int | np.ndarray) -> float | np.ndarray:
         """Probability of the greedy local action in (0-based) ``episode`` (scalar or array):
         :attr:`p_greedy`, moved linearly to ``p_greedy_final`` over the training episodes."""
         return _schedule(self.p_greedy, self.p_greedy_final, episode, self.episodes)
 
-    def beta_at(self, episode):
+    def beta_at(self, episode: int | np.ndarray) -> float | np.ndarray:
         """Learning rate in (0-based) ``episode``: ``beta``, moved linearly to ``beta_final``."""
         return _schedule(self.beta, self.beta_final, episode, self.episodes)
 
@@ -203,6 +208,7 @@ class FQLConfig:
 
     @property
     def n_rules(self) -> int:
+        """Number of fuzzy rules, one per pair of sets (66 in the paper preset)."""
         return self.v_sets * self.d_sets
 
     def replace(self, **changes: Any) -> FQLConfig:
@@ -213,11 +219,13 @@ class FQLConfig:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field, tuples as lists (JSON-ready; :meth:`from_dict` reads it back)."""
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> FQLConfig:
+        """The configuration of :meth:`to_dict`; unknown keys raise ``ValueError``."""
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
@@ -258,11 +266,11 @@ def check_obstacle_size(size: float, name: str = "obstacle_size") -> float:
 
 
 def check_velocity_bounds(name_low: str, name_high: str, low: float, high: float) -> None:
-    """Raise unless ``0 <= low <= high`` (m/s)."""
-    if low < 0:
-        _fail(name_low, low, ">= 0 m/s")
-    if high < low:
-        _fail(name_high, high, f">= {name_low}={low} m/s")
+    """Raise unless ``0 <= low <= high`` (m/s), both finite (a NaN fails every comparison)."""
+    if not math.isfinite(low) or low < 0:
+        _fail(name_low, low, "a finite number >= 0 m/s")
+    if not math.isfinite(high) or high < low:
+        _fail(name_high, high, f"a finite number >= {name_low}={low} m/s")
 
 
 PAPER = FQLConfig()

@@ -12,12 +12,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fql.config import STEP_MAX, STEP_MIN, check_obstacle_size
+from fql.config import PAPER, STEP_MAX, STEP_MIN, V_OBS_MODES, check_obstacle_size
 from fql.velocity import ConstantVelocity, UniformConstantVelocity, VelocityProcess
 
 DT = 1.0  # s, duration of one step (single support + instantaneous double support)
-INITIAL_DISTANCE = 2.5  # m, gap between the front foot and the obstacle's near side at start
-MAX_STEPS = 100  # steps before an episode is truncated (never reached in the paper's settings)
+INITIAL_DISTANCE = PAPER.initial_distance  # m (2.5), front foot to the near side at the start
+MAX_STEPS = PAPER.max_steps  # steps (100) before truncation (never reached in the paper's settings)
 
 # outcome codes of a step
 RUNNING, SUCCESS, CRASH_STANCE, CRASH_LANDING = 0, 1, 2, 3
@@ -63,6 +63,8 @@ def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, 
 
 
 def check_step_lengths(step_length: Any, name: str = "step_length") -> np.ndarray:
+    """``step_length`` as a float array, or ``ValueError`` naming ``name`` unless every value is
+    finite and in [STEP_MIN, STEP_MAX] m (1e-12 m of slack for eq. 3's rounding)."""
     s = np.asarray(step_length, dtype=float)
     if not np.all(np.isfinite(s)) or np.any(s < STEP_MIN - 1e-12) or np.any(s > STEP_MAX + 1e-12):
         bad = s[~(np.isfinite(s) & (s >= STEP_MIN - 1e-12) & (s <= STEP_MAX + 1e-12))]
@@ -87,8 +89,8 @@ class BatchStepOverEnv:
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  v_obs_mode: str = "previous") -> None:
-        if v_obs_mode not in ("previous", "current"):
-            raise ValueError(f"v_obs_mode={v_obs_mode!r} is invalid: allowed 'previous' or 'current'")
+        if v_obs_mode not in V_OBS_MODES:
+            raise ValueError(f"v_obs_mode={v_obs_mode!r} is invalid: allowed one of {V_OBS_MODES}")
         self.v_obs_mode = v_obs_mode
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise ValueError(f"n={n!r} is invalid: allowed an integer >= 1")
@@ -97,7 +99,7 @@ class BatchStepOverEnv:
             check_obstacle_size(float(s))
         if not initial_distance > 0:
             raise ValueError(f"initial_distance={initial_distance!r} is invalid: allowed > 0 m")
-        if max_steps < 1:
+        if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
             raise ValueError(f"max_steps={max_steps!r} is invalid: allowed an integer >= 1")
         self.n = int(n)
         self.obstacle_size = sizes
@@ -112,7 +114,8 @@ class BatchStepOverEnv:
         self.np_random = np.random.default_rng()
 
     def observation(self) -> np.ndarray:
-        """``(n, 2)`` array of ``(d_obs, v_obs)``: gap to the near side (m), last velocity (m/s)."""
+        """``(n, 2)`` array of ``(d_obs, v_obs)``: gap to the near side (m), and the velocity
+        of the second just past (m/s; of the coming step with ``v_obs_mode="current"``)."""
         return np.stack([self.x_obs - self.x_rob, self.v_obs], axis=1)
 
     def reset_rows(self, rows: np.ndarray, u_base: np.ndarray, u_pre: np.ndarray) -> None:
@@ -236,14 +239,16 @@ def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
     """Replay a given sequence of steps; one row per step actually taken.
 
     ``velocities`` (m/s) is one constant or one value per step (the velocity during that
-    step). Columns: ``step`` (1-based), ``v``, ``step_length``, ``d_before`` (gap before the
-    step), ``x_rob``, ``x_obs``, ``d_obs`` (positions and gap after it), ``reward``,
-    ``outcome``. Stops at the step that ends the episode.
+    step). Columns: ``step`` (1-based), ``v`` (m/s), ``step_length`` (m), ``d_before`` (gap
+    before the step, m), ``x_rob``, ``x_obs``, ``d_obs`` (positions and gap after it, m),
+    ``reward``, ``outcome``. Stops at the step that ends the episode.
     """
     steps = check_step_lengths(np.atleast_1d(step_lengths), "step_lengths")
     size = check_obstacle_size(obstacle_size)
     vel = np.asarray(velocities, dtype=float)
     vel = np.full(len(steps), float(vel)) if vel.ndim == 0 else vel
+    if not initial_distance > 0:
+        raise ValueError(f"initial_distance={initial_distance!r} is invalid: allowed > 0 m")
     if vel.shape != steps.shape:
         raise ValueError(f"velocities has {vel.size} values: allowed one, or one per step "
                          f"({steps.size})")

@@ -94,6 +94,8 @@ class RuleBase:
 
     def fire_columns(self, *columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`fire` with one 1-D array per input, results corner-major ``(2**n_inputs, batch)``."""
+        if len(columns) != self.n_inputs:
+            raise ValueError(f"columns has {len(columns)} arrays: allowed one per input ({self.n_inputs})")
         base, alpha = 0, None
         for j, p in enumerate(self.partitions):
             i, w = p.bracket(columns[j])

@@ -57,8 +57,15 @@ def save_models(path: Path, models: SavedModels) -> None:
 
     extra = {}
     if models.snapshot_every:
-        extra = {"snapshots": np.asarray(models.snapshots, dtype=float),
-                 "td_abs": np.asarray(models.td_abs, dtype=float)}
+        if models.snapshots is None or models.td_abs is None:
+            raise ValueError(f"snapshot_every={models.snapshot_every!r} needs snapshots and td_abs: "
+                             "allowed snapshot_every=0 without them")
+        snaps = np.asarray(models.snapshots, dtype=float)
+        td = np.asarray(models.td_abs, dtype=float)
+        if snaps.shape[1:] != q.shape or td.shape != snaps.shape[:3]:
+            raise ValueError(f"snapshots {snaps.shape} and td_abs {td.shape}: allowed "
+                             f"(n_snap, *{q.shape}) and (n_snap, {q.shape[0]}, {q.shape[1]})")
+        extra = {"snapshots": snaps, "td_abs": td}
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as fh:

@@ -66,11 +66,16 @@ def run_policy(decide: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray
 
     ``decide(rows, d_obs, v_obs) -> step lengths (m)`` is called with the indices of the
     episodes still running and their observations. ``uniforms (n, max_steps + 1)`` feed the
-    velocity process (column 0: the second before the first step; column k: step k); constant
-    velocities need none. Returns the final outcome codes and the number of steps per episode.
+    velocity process (column 0: the episode's base and the second before the first step;
+    column k: step k); constant velocities need none. Returns the final outcome codes and the
+    number of steps per episode.
     """
     if uniforms is None:
         uniforms = np.zeros((n, config.max_steps + 1))
+    uniforms = np.asarray(uniforms, dtype=float)
+    if uniforms.ndim != 2 or uniforms.shape[0] != n or uniforms.shape[1] < config.max_steps + 1:
+        raise ValueError(f"uniforms has shape {uniforms.shape}: allowed (n={n}, >= max_steps + 1 = "
+                         f"{config.max_steps + 1})")
     env = BatchStepOverEnv(n, sizes, velocity, config.initial_distance, config.max_steps,
                            config.v_obs_mode)
     env.reset_rows(np.arange(n), uniforms[:, 0], uniforms[:, 0])
@@ -93,7 +98,7 @@ def run_policy(decide: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray
 def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
                config: FQLConfig, uniforms: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`run_policy` with greedy FQL tables ``(n, rules)`` (one per row)."""
+    """:func:`run_policy` with greedy FQL tables ``(n, rules)`` of step lengths (m), one per row."""
     tables = np.asarray(tables, dtype=float)
     rb = rule_base_for(config)
     flat = tables.reshape(-1)
@@ -108,7 +113,8 @@ def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
 
 def evaluate_constant(tables: np.ndarray, sizes: np.ndarray, velocities: np.ndarray,
                       config: FQLConfig) -> np.ndarray:
-    """Outcome codes ``(n, m)``: greedy table ``i`` with size ``sizes[i]`` at each velocity."""
+    """Outcome codes ``(n, m)``: greedy table ``i`` with size ``sizes[i]`` (m) at each constant
+    velocity (m/s)."""
     tables = np.asarray(tables, dtype=float)
     velocities = np.asarray(velocities, dtype=float)
     n, m = tables.shape[0], velocities.size

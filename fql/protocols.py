@@ -45,7 +45,8 @@ class TrainedAgents:
 def train_agents(config: FQLConfig, sizes: tuple[float, ...] | None = None,
                  seeds: tuple[int, ...] | None = None, snapshot_every: int | None = None,
                  progress: bool | None = None) -> TrainedAgents:
-    """Train ``sizes x seeds`` agents (default: ``config.obstacle_sizes`` x ``range(n_seeds)``)."""
+    """Train ``sizes`` (m) x ``seeds`` (indices) agents (default: ``config.obstacle_sizes`` x
+    ``range(n_seeds)``)."""
     sizes_a = np.asarray(config.obstacle_sizes if sizes is None else sizes, dtype=float)
     seeds_a = np.asarray(range(config.n_seeds) if seeds is None else seeds, dtype=np.int64)
     for s in sizes_a:
@@ -75,7 +76,8 @@ def evaluate_agents(q: np.ndarray, sizes: np.ndarray, config: FQLConfig,
                     velocities: np.ndarray | None = None) -> np.ndarray:
     """Outcome codes ``(n_sizes, n_seeds, n_velocities)`` of greedy policies ``q``.
 
-    ``q`` is ``(n_sizes, n_seeds, rules, actions)``, agent ``[i, j]`` tested with ``sizes[i]``.
+    ``q`` is ``(n_sizes, n_seeds, rules, actions)``, agent ``[i, j]`` tested with ``sizes[i]``
+    (m) at each constant velocity (m/s; default :func:`test_velocities`).
     """
     q = np.asarray(q, dtype=float)
     vel = test_velocities(config) if velocities is None else np.asarray(velocities, dtype=float)
@@ -97,7 +99,7 @@ def success_rate(outcomes: np.ndarray) -> np.ndarray:
 def random_velocity_uniforms(config: FQLConfig, n_trials: int) -> np.ndarray:
     """The trials' uniforms ``(n_trials, max_steps + 1)``: column 0 for the second before the
     first step, column ``k`` for step ``k``. Shared by every planner tested (common numbers)."""
-    if n_trials < 1:
+    if isinstance(n_trials, bool) or not isinstance(n_trials, (int, np.integer)) or n_trials < 1:
         raise ValueError(f"n_trials={n_trials!r} is invalid: allowed an integer >= 1")
     return generator(config.seed, "random_velocity").random((n_trials, config.max_steps + 1))
 
@@ -125,15 +127,21 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
     """One greedy episode, one row per step.
 
     ``velocity`` is a process or a constant (m/s); ``uniforms`` as in
-    :func:`random_velocity_uniforms` (one row). Columns: ``step``, ``d_obs`` and ``v_obs``
-    (observed before the step), ``v`` (during it), ``step_length``, ``x_rob``, ``x_obs`` and
-    ``d_after`` (after it), ``reward``, ``q_value`` (eq. 4 of the greedy choice),
-    ``outcome``, and per firing rule ``rules``, ``alpha``, ``local_steps`` (lists).
+    :func:`random_velocity_uniforms` (one row). Columns: ``step``, ``d_obs`` (m) and ``v_obs``
+    (m/s) observed before the step, ``v`` (m/s, during it), ``step_length`` (m), ``x_rob``,
+    ``x_obs`` and ``d_after`` (m, after it), ``reward``, ``q_value`` (eq. 4 of the greedy
+    choice), ``outcome``, and per firing rule ``rules``, ``alpha``, ``local_steps`` (m) (lists).
     """
     size = check_obstacle_size(size, "size")
     process = ConstantVelocity(float(velocity)) if np.isscalar(velocity) else velocity
     u = np.zeros(config.max_steps + 1) if uniforms is None else np.asarray(uniforms, dtype=float)
+    if u.ndim != 1 or u.size < config.max_steps + 1:
+        raise ValueError(f"uniforms has shape {u.shape}: allowed one row of >= max_steps + 1 = "
+                         f"{config.max_steps + 1} values")
     q = np.asarray(q, dtype=float)
+    if q.shape != (config.n_rules, len(config.actions)):
+        raise ValueError(f"q has shape {q.shape}: allowed ({config.n_rules}, {len(config.actions)}) "
+                         "(one agent's table)")
     rb = rule_base_for(config)
     actions = np.asarray(config.actions)
     best = np.argmax(q, axis=-1)

@@ -1,24 +1,38 @@
 """Trained agents on disk, keyed by what they are: reuse when the key matches, else train.
 
-The key hashes the learner configuration, the sizes, the seeds and the snapshot interval, so
-a change of any of them trains anew, and a test-protocol change (test velocities) does not.
+The key hashes the learner configuration, the sizes, the seeds, the snapshot interval and the
+source of the modules that training runs through (``TRAINING_SOURCES``), so a change of any of
+them trains anew, and a test-protocol change (test velocities) does not.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+from pathlib import Path
 
 from fql.config import FQLConfig
 from fql.model_io import SavedModels, load_models, save_models
 from fql.paths import Paths
 from fql.protocols import TrainedAgents, train_agents
 
+TRAINING_SOURCES = ("config.py", "env.py", "velocity.py", "fis.py", "agent.py", "train.py",
+                    "seeding.py")
+
+
+def training_code_digest() -> str:
+    """sha256 of the modules a training run executes: an edit there makes stored models stale."""
+    h = hashlib.sha256()
+    for name in TRAINING_SOURCES:
+        h.update(name.encode() + b"\0" + (Path(__file__).parent / name).read_bytes() + b"\0")
+    return h.hexdigest()
+
 
 def model_key(config: FQLConfig, sizes: tuple[float, ...], seeds: tuple[int, ...],
               snapshot_every: int | None) -> str:
     blob = json.dumps({"learner": config.learner_dict(), "sizes": [float(s) for s in sizes],
-                       "seeds": [int(s) for s in seeds], "snapshot_every": snapshot_every or 0},
+                       "seeds": [int(s) for s in seeds], "snapshot_every": snapshot_every or 0,
+                       "code": training_code_digest()},
                       sort_keys=True).encode()
     return "fql-" + hashlib.sha256(blob).hexdigest()[:16]
 
@@ -42,9 +56,6 @@ def load_or_train(config: FQLConfig, paths: Paths, sizes: tuple[float, ...] | No
     return t
 
 
-__all__ = ["load_or_train", "model_key"]
-
-
 QUICK = {"episodes": 1000, "n_seeds": 4, "n_test_velocities": 200}  # make reproduce QUICK=1
 SNAPSHOTS = 20  # learning-curve points per training run
 
@@ -57,6 +68,15 @@ def experiment_config(quick: bool = False, **changes) -> FQLConfig:
 
 def paper_agents(config: FQLConfig, paths: Paths, progress: bool | None = None) -> TrainedAgents:
     """The agents every notebook shares: ``config.obstacle_sizes x range(n_seeds)``, with a
-    learning-curve snapshot every ``episodes / SNAPSHOTS`` episodes. Trained once, then loaded."""
-    every = max(1, config.episodes // SNAPSHOTS)
-    return load_or_train(config, paths, snapshot_every=every, progress=progress)
+    learning-curve snapshot every :func:`snapshot_interval` episodes. Trained once, then loaded."""
+    return load_or_train(config, paths, snapshot_every=snapshot_interval(config), progress=progress)
+
+
+def snapshot_interval(config: FQLConfig) -> int:
+    """The learning-curve snapshot interval every notebook uses (so that trained agents are
+    shared through :func:`load_or_train`): ``episodes // SNAPSHOTS``, at least 1 episode."""
+    return max(1, config.episodes // SNAPSHOTS)
+
+
+__all__ = ["QUICK", "SNAPSHOTS", "experiment_config", "load_or_train", "model_key", "paper_agents",
+           "snapshot_interval"]

@@ -71,8 +71,10 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
         raise ValueError(f"snapshot_every={snapshot_every!r} is invalid: allowed "
                          f"[1, episodes={config.episodes}]")
     n = sizes.size
-    gens = generators or [agent_generator(config.seed, s, i)
-                          for s, i in zip(sizes, seed_indices, strict=True)]
+    if generators is not None and len(generators) != n:
+        raise ValueError(f"generators has {len(generators)} streams: allowed one per agent ({n})")
+    gens = generators if generators is not None else [
+        agent_generator(config.seed, s, i) for s, i in zip(sizes, seed_indices, strict=True)]
     agent = BatchFQL(config, n)
     if config.train_noise > 0:
         velocity = NoisyUniformVelocity(config.train_v_low, config.train_v_high, config.train_noise)

@@ -1,7 +1,7 @@
 """Named changes to the learner and to the choices SPEC had to make, and the runner that
 trains and tests them (issue 5, parts 3 and 4).
 
-A :class:`Variant` is a named set of :class:`fql.config.FQLConfig` changes. Two registries:
+A :class:`Variant` is a named set of :class:`fql.config.FQLConfig` changes. Three registries:
 
 - :data:`IMPROVEMENTS`, in ablation order: the changes that take fuzzy Q-learning towards the
   bound of :mod:`fql.bound` (the paper's reward is kept throughout);
@@ -28,7 +28,7 @@ from fql.config import FQLConfig
 from fql.paths import Paths
 from fql.protocols import TrainedAgents, evaluate_agents, random_velocity_trials, success_rate
 from fql.stats import summarize
-from fql.store import SNAPSHOTS, load_or_train
+from fql.store import load_or_train, snapshot_interval
 
 PAPER_TABLE1 = {0.1: 65.6, 0.2: 31.3, 0.3: 21.7, 0.4: 4.8}  # %, the paper's Table 1
 PAPER_RANDOM = 85.0  # %, the paper's random-velocity success rate (L_obs = 0.1 m)
@@ -126,7 +126,7 @@ SPEC_CHOICES: tuple[Variant, ...] = (
 
 
 def registry() -> dict[str, Variant]:
-    """Every named variant by name (improvements and SPEC choices)."""
+    """Every named variant by name (improvements, changes not kept and SPEC choices)."""
     out: dict[str, Variant] = {}
     for v in (*IMPROVEMENTS, *NOT_KEPT, *SPEC_CHOICES):
         if v.name in out:
@@ -176,12 +176,6 @@ def not_kept_configs(base: FQLConfig, upto: str = "finer_v", variants: Sequence[
     row = improved_config(base, upto)
     label = [lab for name, lab, _ in ablation_configs(base) if name == upto][0]
     return [(upto, label, row)] + [(v.name, f"{label} + {v.label}", v.apply(row)) for v in variants]
-
-
-def snapshot_interval(config: FQLConfig) -> int:
-    """The learning-curve snapshot interval every notebook uses (so trained agents are shared
-    through :func:`fql.store.load_or_train`): ``episodes / SNAPSHOTS``."""
-    return max(1, config.episodes // SNAPSHOTS)
 
 
 def train_or_load(config: FQLConfig, paths: Paths, snapshots: bool = True,
@@ -245,7 +239,7 @@ def display_table(results: pd.DataFrame, reference_rows: Sequence[tuple[str, dic
     bound); a dash where a row has no value for a protocol."""
     means, lows, highs = (wide(results, v) for v in ("mean", "ci_low", "ci_high"))
     protocols = [c for c in means.columns if c not in ("variant", "label")]
-    header = {p: (_protocol_header(p)) for p in protocols}
+    header = {p: _protocol_header(p) for p in protocols}
     rows = []
     for label, values in reference_rows:
         rows.append({"configuration": label, **{header[p]: (f"{values[p]:.{decimals}f}" if p in values

@@ -132,6 +132,12 @@ def test_learn_leaves_inactive_agents_alone_and_agents_apart():
     assert np.count_nonzero(agent.q) == 8
 
 
+@pytest.mark.parametrize("n", [0, -1, 2.0, True])
+def test_n_agents_is_validated(n):
+    with pytest.raises(ValueError, match="n_agents="):
+        BatchFQL(PAPER, n)
+
+
 def test_greedy_steps_first_best_on_ties():
     agent = hand_agent()
     steps = agent.greedy_steps()[0]

@@ -1,8 +1,8 @@
 """The configuration object: paper preset, validation of every field (issue 2 section 4)."""
 
 import dataclasses
-import re
 
+import numpy as np
 import pytest
 
 from fql.config import PAPER, FQLConfig, check_obstacle_size
@@ -50,6 +50,10 @@ def test_dict_round_trip_and_hash():
 def test_numbers_given_as_int_or_float_are_the_same_configuration():
     a, b = PAPER.replace(gamma=1, beta=1, p_eps=0), PAPER.replace(gamma=1.0, beta=1.0, p_eps=0.0)
     assert a == b and a.learner_hash() == b.learner_hash()
+    # numpy scalars (e.g. from a grid of values) are the same configuration too
+    c = PAPER.replace(gamma=np.float32(0.5), seed=np.int64(3), d_sets=np.int32(11))
+    assert c == PAPER.replace(gamma=float(np.float32(0.5)), seed=3)
+    assert type(c.seed) is int and type(c.gamma) is float and c.learner_hash()
 
 
 # (field, bad value, text the message must contain: the allowed range)
@@ -117,7 +121,7 @@ def test_every_invalid_field_raises_naming_field_value_and_range(field, value, a
         FQLConfig(**{field: value})
     msg = str(err.value)
     assert msg.startswith(f"{field}="), msg
-    assert re.escape(allowed) and allowed in msg, msg
+    assert allowed in msg, msg
     assert "allowed" in msg
     with pytest.raises(ValueError, match=f"^{field}="):
         PAPER.replace(**{field: value})

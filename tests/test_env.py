@@ -127,6 +127,8 @@ def test_simulate_sequence_stops_at_the_end_and_validates():
         simulate_sequence([0.5], -0.1, 0.2)
     with pytest.raises(ValueError, match="obstacle_size"):
         simulate_sequence([0.5], 0.1, 0.5)
+    with pytest.raises(ValueError, match="initial_distance"):
+        simulate_sequence([0.5], 0.1, 0.2, initial_distance=-1.0)
 
 
 # ---- StepOverEnv API ---------------------------------------------------------------------
@@ -208,7 +210,7 @@ def test_env_options_velocity_applies_to_that_reset_only():
 
 
 @pytest.mark.parametrize("kw", [{"obstacle_size": 0.0}, {"obstacle_size": 0.41},
-                                {"initial_distance": 0.0}, {"max_steps": 0}])
+                                {"initial_distance": 0.0}, {"max_steps": 0}, {"max_steps": 2.5}])
 def test_env_constructor_validates(kw):
     with pytest.raises(ValueError, match=next(iter(kw))):
         StepOverEnv(**{"obstacle_size": 0.2, **kw})
@@ -291,7 +293,8 @@ def test_velocity_processes():
     assert const.episode_base(u[:2], np.array([2, 0])).tolist() == [0.3, 0.1]
     for bad in (lambda: ConstantVelocity(-0.1), lambda: UniformConstantVelocity(0.3, 0.2),
                 lambda: UniformConstantVelocity(-0.1, 0.2), lambda: NoisyVelocity(0.1, 0.2),
-                lambda: NoisyVelocity(-0.1, 0.0)):
+                lambda: NoisyVelocity(-0.1, 0.0), lambda: UniformConstantVelocity(0.0, float("nan")),
+                lambda: UniformConstantVelocity(float("nan"), 0.4)):
         with pytest.raises(ValueError):
             bad()
 

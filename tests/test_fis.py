@@ -78,6 +78,8 @@ def test_partition_validation():
         StrongPartition.uniform(0, 1, 1)
     with pytest.raises(ValueError, match="partitions"):
         RuleBase([])
+    with pytest.raises(ValueError, match="columns has 1 arrays"):
+        paper_rule_base().fire_columns(np.array([0.1]))
 
 
 def test_eq2_rule_strengths_by_hand():

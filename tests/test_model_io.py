@@ -197,3 +197,15 @@ def test_loading_never_unpickles(tmp_path, monkeypatch):
             arr = np.lib.format.read_array(io.BytesIO(zf.read(name)), allow_pickle=False)
             assert arr.dtype != object
     assert FORMAT in str(arrays_of(path)["format"])
+
+
+def test_save_rejects_snapshot_every_without_matching_snapshots(tmp_path):
+    m = models()
+    m.snapshot_every = 10  # but no snapshots: would store an object (pickled) array
+    with pytest.raises(ValueError, match="snapshot_every=10 needs snapshots"):
+        save_models(tmp_path / "m.npz", m)
+    m = models(snapshots=True)
+    m.td_abs = m.td_abs[:, :1]
+    with pytest.raises(ValueError, match="td_abs"):
+        save_models(tmp_path / "m.npz", m)
+    assert not list(tmp_path.iterdir())

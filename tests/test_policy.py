@@ -108,6 +108,15 @@ def test_run_policy_sees_observations_and_validates_steps():
         run_policy(lambda rows, d, v: np.full(rows.size, 0.7), 1, 0.2, ConstantVelocity(0.1), PAPER)
 
 
+def test_run_policy_rejects_uniforms_of_the_wrong_shape():
+    def decide(rows, d, v):
+        return np.full(rows.size, 0.5)
+
+    for shape in [(2, PAPER.max_steps + 1), (3, PAPER.max_steps), (3,)]:
+        with pytest.raises(ValueError, match="uniforms has shape"):
+            run_policy(decide, 3, 0.2, NoisyVelocity(0.1, 0.1), PAPER, np.full(shape, 0.5))
+
+
 def test_run_policy_truncates_at_max_steps():
     cfg = PAPER.replace(max_steps=5)
     out, n = run_policy(lambda rows, d, v: np.full(rows.size, 0.1), 1, 0.2, ConstantVelocity(0.0), cfg)

@@ -102,6 +102,8 @@ def test_random_velocity_trials_common_random_numbers():
             assert OUTCOMES[a[i, t]] == replay_outcome(step, v, 0.1)
     with pytest.raises(ValueError, match="n_trials"):
         random_velocity_uniforms(PAPER, 0)
+    with pytest.raises(ValueError, match="n_trials"):
+        random_velocity_uniforms(PAPER, 2.5)
     with pytest.raises(ValueError, match="size"):
         random_velocity_trials(q, 0.0, PAPER, n_trials=3)
     with pytest.raises(ValueError, match="q has shape"):
@@ -142,3 +144,7 @@ def test_trace_episode_of_a_hand_made_table():
     assert tr["outcome"].tolist() == ["running"] * 4 + ["crash_stance"]
     with pytest.raises(ValueError, match="size"):
         trace_episode(always(0.5)[0], 0.45, PAPER, 0.1)
+    with pytest.raises(ValueError, match="q has shape"):
+        trace_episode(always(0.5), 0.2, PAPER, 0.1)  # (1, 66, 5): a batch, not one table
+    with pytest.raises(ValueError, match="uniforms has shape"):
+        trace_episode(always(0.5)[0], 0.2, PAPER, NoisyVelocity(0.1, 0.1), np.full(10, 0.5))

@@ -123,3 +123,5 @@ def test_train_batch_validates():
         train_batch(SHORT, [0.1], [0], snapshot_every=301)
     with pytest.raises(ValueError, match="snapshot_every"):
         train_batch(SHORT, [0.1], [0], snapshot_every=0)
+    with pytest.raises(ValueError, match="generators has 1 streams"):
+        train_batch(SHORT, [0.1, 0.2], [0, 1], generators=[np.random.default_rng(0)])

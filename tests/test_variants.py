@@ -82,7 +82,7 @@ def test_defaults_keep_the_paper_preset_and_its_model_key():
     ("q_init", float("nan")), ("v_obs_mode", "next"), ("train_noise", -0.1), ("train_noise", 0.5),
 ])
 def test_bad_option_values_are_rejected_by_name(field, value):
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(ValueError, match=f"^{field}=.* is invalid: allowed "):
         FQLConfig(**{field: value})
 
 
