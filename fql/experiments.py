@@ -345,11 +345,43 @@ def paper_beside_ours(values: np.ndarray, paper: float, what: str) -> pd.DataFra
 
 
 # ---- small helpers the notebooks use -----------------------------------------------------
-def positive_int(value: Any, name: str) -> int:
-    """``value`` if it is an integer >= 1, else ``ValueError`` naming ``name``."""
+def positive_int(value: Any, name: str, allowed: str = "an integer >= 1") -> int:
+    """``value`` if it is an integer >= 1, else ``ValueError`` naming ``name`` (``allowed``
+    is the message's description of the range, e.g. "None or an integer >= 1")."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name}={value!r} is invalid: allowed an integer >= 1")
+        raise ValueError(f"{name}={value!r} is invalid: allowed {allowed}")
     return int(value)
+
+
+def nonnegative_int(value: Any, name: str) -> int:
+    """``value`` if it is an integer >= 0, else ``ValueError`` naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{name}={value!r} is invalid: allowed an integer >= 0")
+    return int(value)
+
+
+def nonnegative_number(value: Any, name: str, unit: str = "") -> float:
+    """``value`` if it is a finite real number >= 0 (in ``unit``), else ``ValueError``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(value) or value < 0:
+        raise ValueError(f"{name}={value!r} is invalid: allowed a number >= 0"
+                         + (f" ({unit})" if unit else ""))
+    return float(value)
+
+
+def check_dp_grid(grid: Any, name: str = "dp_grid") -> tuple[int, int]:
+    """A DP grid ``[n_d, n_actions]`` (gap nodes >= 3, step lengths >= 2, :func:`fql.dp.solve_dp`)
+    as a tuple of ints, else ``ValueError`` naming ``name``."""
+    if len(grid) != 2 or int(grid[0]) < 3 or int(grid[1]) < 2:
+        raise ValueError(f"{name}={grid!r} is invalid: allowed [n_d >= 3, n_actions >= 2]")
+    return int(grid[0]), int(grid[1])
+
+
+def check_dp_grids(grids: Any, name: str = "dp_grids") -> list[tuple[int, int]]:
+    """A non-empty list of DP grids (:func:`check_dp_grid`), else ``ValueError`` naming ``name``."""
+    if not grids or any(len(g) != 2 or int(g[0]) < 3 or int(g[1]) < 2 for g in grids):
+        raise ValueError(f"{name}={grids!r} is invalid: allowed a list of [n_d >= 3, n_actions >= 2]")
+    return [(int(g[0]), int(g[1])) for g in grids]
 
 
 def curve_milestones(summary: pd.DataFrame, fractions: tuple[float, ...] = (0, 0.25, 0.5, 0.75, 1.0)

@@ -24,9 +24,18 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from fql.baselines import search_random
 from fql.config import FQLConfig
+from fql.dp import simulate_dp, solve_dp
+from fql.env import SUCCESS
 from fql.paths import Paths
-from fql.protocols import TrainedAgents, evaluate_agents, random_velocity_trials, success_rate
+from fql.protocols import (
+    TrainedAgents,
+    evaluate_agents,
+    random_velocity_trials,
+    random_velocity_uniforms,
+    success_rate,
+)
 from fql.stats import summarize
 from fql.store import load_or_train, snapshot_interval
 
@@ -285,7 +294,91 @@ def gaps_to_target(results: pd.DataFrame, targets: dict[str, float]) -> pd.DataF
                 "short by (pp)"]].reset_index(drop=True)
 
 
+def noise_robustness(fql_planners: dict[str, tuple[np.ndarray, FQLConfig]], cfg: FQLConfig,
+                     amplitudes: Sequence[float], n_trials: int = 1000,
+                     dp_grid: tuple[int, int] = (2001, 161), size: float = RANDOM_SIZE,
+                     base: float = 0.1) -> pd.DataFrame:
+    """Success rate (%) against the noise amplitude ``a`` (m/s) of ``v_k = base + U[-a, a]``
+    (m/s), obstacle ``size`` (m), on the same ``n_trials`` trials for every planner and
+    amplitude (:func:`fql.protocols.random_velocity_uniforms` of ``cfg``).
+
+    Per amplitude, in order: each FQL planner of ``fql_planners`` (``label -> (q, config)``,
+    ``q (n_seeds, ...)`` the agents for ``size`` and the configuration they were trained
+    with; summary over the seeds), the A* search planner (constant-velocity prediction,
+    :func:`fql.baselines.search_random`) and the DP policy solved for that amplitude on the
+    grid ``dp_grid`` (gap nodes, step lengths; :func:`fql.dp.solve_dp`). Long format:
+    ``planner, amplitude`` and :func:`fql.stats.summarize`'s columns.
+    """
+    uniforms = random_velocity_uniforms(cfg, n_trials)
+    rows = []
+    for a in amplitudes:
+        for planner, (q, c) in fql_planners.items():
+            s = summarize(success_rate(random_velocity_trials(q, size, c, base, a, n_trials)))
+            rows.append({"planner": planner, "amplitude": float(a), **s})
+        rate = 100.0 * float(np.mean(search_random(size, cfg, uniforms, base, a) == SUCCESS))
+        rows.append({"planner": "A* search (constant-velocity prediction)", "amplitude": float(a),
+                     **summarize([rate])})
+        dp = solve_dp(size, base, a, cfg, int(dp_grid[0]), int(dp_grid[1]))
+        rate = 100.0 * float(np.mean(simulate_dp(dp, cfg, uniforms) == SUCCESS))
+        rows.append({"planner": "DP policy (solved for each a)", "amplitude": float(a), **summarize([rate])})
+    return pd.DataFrame(rows)
+
+
+def goal_verdict(results: pd.DataFrame, gaps: pd.DataFrame, labels: dict[str, str], n_trials: int,
+                 goal_constant: float = 1.0, goal_random: float = 2.0) -> str:
+    """Notebook 09's answer to "was the goal reached?" as Markdown paragraphs.
+
+    ``results`` is :func:`evaluate_variants`' table, ``gaps`` :func:`gaps_to_target`'s (the
+    bound per size, the DP policy for "random"), ``labels`` the row labels by variant name.
+    Goals, in percentage points: the :data:`FINAL_CONSTANT` row within ``goal_constant`` of
+    the bound at every size, and the :data:`FINAL_RANDOM` row within ``goal_random`` of the DP
+    policy on the ``n_trials`` random-velocity trials. Success rates in the text are in %.
+    """
+    const = gaps[(gaps["variant"] == FINAL_CONSTANT) & (gaps["protocol"] != RANDOM)]
+    worst = const.loc[const["short by (pp)"].idxmax()]
+    seed_min = results[(results["variant"] == FINAL_CONSTANT) & (results["protocol"] != RANDOM)]
+    rand = gaps[(gaps["variant"] == FINAL_RANDOM) & (gaps["protocol"] == RANDOM)].iloc[0]
+    const_ok = bool(worst["short by (pp)"] <= goal_constant)
+    rand_ok = bool(rand["short by (pp)"] <= goal_random)
+    lines = []
+    if const_ok:
+        lines.append(f"**Constant velocity: goal reached.** With every change down to "
+                     f"'{labels[FINAL_CONSTANT]}', the mean success rate is within "
+                     f"{goal_constant:g} point(s) of the bound at every size; the largest shortfall is "
+                     f"{worst['short by (pp)']:.2f} points at L = {worst['protocol']} m "
+                     f"(mean {worst['mean']:.1f}%, 95% CI [{worst['ci_low']:.1f}, {worst['ci_high']:.1f}]).")
+    else:
+        lines.append(f"**Constant velocity: goal not reached.** With every change down to "
+                     f"'{labels[FINAL_CONSTANT]}' the largest shortfall is "
+                     f"{worst['short by (pp)']:.2f} points at L = {worst['protocol']} m (goal: "
+                     f"{goal_constant:g}). The remaining failures are narrow bands of velocities where "
+                     f"the greedy step, a bilinear blend of the rules' discrete actions, misses the "
+                     f"window of gaps from which the last step clears the obstacle (0.5 - L wide: "
+                     f"0.1 m for L = 0.4 m); the shortfall column shows how far each change got.")
+    lines.append("The worst single seed of that row: " + ", ".join(
+        f"{r['min']:.1f}% (L = {r['protocol']} m)" for _, r in seed_min.iterrows()) + ".")
+    if rand_ok:
+        lines.append(f"**Random velocity: goal reached.** The agents trained on the test's velocity "
+                     f"process ('{labels[FINAL_RANDOM]}') step over in {rand['mean']:.1f}% of "
+                     f"the {n_trials} trials (95% CI [{rand['ci_low']:.1f}, {rand['ci_high']:.1f}]), "
+                     f"{rand['short by (pp)']:.2f} points below the DP policy ({rand['target']:.1f}%).")
+    else:
+        lines.append(f"**Random velocity: goal not reached.** The agents trained on the test's velocity "
+                     f"process step over in {rand['mean']:.1f}% of the trials, "
+                     f"{rand['short by (pp)']:.2f} points below the DP policy ({rand['target']:.1f}%; "
+                     f"goal {goal_random:g}).")
+    const_random = gaps[(gaps["variant"] == FINAL_CONSTANT) & (gaps["protocol"] == RANDOM)]
+    if len(const_random):
+        r = const_random.iloc[0]
+        lines.append(f"Agents trained at constant velocity only (row '{labels[FINAL_CONSTANT]}') "
+                     f"reach {r['mean']:.1f}% on the random protocol: v_obs (the previous second) says "
+                     f"nothing about the coming second's velocity, and a policy tuned to a constant "
+                     f"velocity leaves no margin for the change.")
+    return "\n\n".join(lines)
+
+
 __all__ = ["FINAL_CONSTANT", "FINAL_RANDOM", "IMPROVEMENTS", "NOT_KEPT", "SPEC_CHOICES", "Variant",
            "ablation_configs", "agent_rates", "choice_configs", "display_table",
-           "evaluate_variants", "gaps_to_target", "get", "improved_config", "not_kept_configs",
-           "paper_distance", "registry", "snapshot_interval", "train_or_load", "wide"]
+           "evaluate_variants", "gaps_to_target", "get", "goal_verdict", "improved_config",
+           "noise_robustness", "not_kept_configs", "paper_distance", "registry",
+           "snapshot_interval", "train_or_load", "wide"]

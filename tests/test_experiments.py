@@ -194,3 +194,38 @@ def test_notebook_choices_are_checked_against_the_configuration_before_training(
         ex.check_size(cfg, 0.5, "shown_size")
     with pytest.raises(ValueError, match=r"shown_seed=3 is invalid: allowed an integer in \[0, 2\]"):
         ex.check_seed(cfg, 3, "shown_seed")
+
+
+def test_positive_int_names_the_allowed_range():
+    assert ex.positive_int(3, "n") == 3
+    with pytest.raises(ValueError, match=r"^tabular_seeds=0 is invalid: allowed None or an integer >= 1$"):
+        ex.positive_int(0, "tabular_seeds", "None or an integer >= 1")
+
+
+@pytest.mark.parametrize("bad", [-1, 1.0, True, "2"])
+def test_nonnegative_int_rejects_by_name(bad):
+    assert ex.nonnegative_int(0, "random_trial") == 0
+    with pytest.raises(ValueError, match=r"^random_trial=.* is invalid: allowed an integer >= 0$"):
+        ex.nonnegative_int(bad, "random_trial")
+
+
+@pytest.mark.parametrize("bad", [-0.5, float("nan"), float("inf"), True, "1"])
+def test_nonnegative_number_rejects_by_name(bad):
+    assert ex.nonnegative_number(0, "goal") == 0.0 and ex.nonnegative_number(1.5, "goal") == 1.5
+    with pytest.raises(ValueError, match=r"^goal_random=.* is invalid: allowed a number >= 0 "
+                                         r"\(percentage points\)$"):
+        ex.nonnegative_number(bad, "goal_random", "percentage points")
+
+
+@pytest.mark.parametrize("bad", [[2, 5], [10, 1], [10], [10, 5, 3]])
+def test_check_dp_grid_rejects_small_or_malformed_grids(bad):
+    assert ex.check_dp_grid([2001, 161]) == (2001, 161)
+    with pytest.raises(ValueError, match=r"^dp_grid=.* is invalid: allowed \[n_d >= 3, n_actions >= 2\]$"):
+        ex.check_dp_grid(bad)
+
+
+def test_check_dp_grids_rejects_an_empty_list_or_one_bad_grid():
+    assert ex.check_dp_grids([[126, 21], [251, 41]]) == [(126, 21), (251, 41)]
+    for bad in ([], [[126, 21], [2, 21]]):
+        with pytest.raises(ValueError, match=r"^dp_grids=.* is invalid: allowed a list of \[n_d >= 3"):
+            ex.check_dp_grids(bad)

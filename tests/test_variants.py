@@ -2,17 +2,19 @@
 reference under each of them, the paper preset is untouched, and the variant registry works."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import fql
 from fql.config import PAPER, FQLConfig
-from fql.env import BatchStepOverEnv
+from fql.env import SUCCESS, BatchStepOverEnv
 from fql.policy import run_policy
 from fql.reference import train_reference
 from fql.seeding import agent_generator
 from fql.train import train_batch
 from fql.variants import (
     FINAL_CONSTANT,
+    FINAL_RANDOM,
     IMPROVEMENTS,
     NOT_KEPT,
     SPEC_CHOICES,
@@ -21,7 +23,9 @@ from fql.variants import (
     evaluate_variants,
     gaps_to_target,
     get,
+    goal_verdict,
     improved_config,
+    noise_robustness,
     not_kept_configs,
     paper_distance,
     registry,
@@ -166,3 +170,48 @@ def test_evaluate_variants_small_run(tmp_path):
     assert (d["rms gap to paper (pp)"] >= 0).all()
     g = gaps_to_target(res, {"0.1": 100.0, "random": 100.0})
     assert np.allclose(g["short by (pp)"], 100.0 - g["mean"])
+
+
+def test_noise_robustness_rows_per_amplitude_and_planner():
+    from fql.baselines import search_random
+    from fql.protocols import random_velocity_uniforms, train_agents
+
+    cfg = FQLConfig(episodes=30, n_seeds=2, n_test_velocities=10, obstacle_sizes=(0.1,))
+    q = train_agents(cfg).q[0]
+    out = noise_robustness({"fql": (q, cfg)}, cfg, [0.0, 0.1], n_trials=25, dp_grid=(51, 5))
+    assert list(out["planner"]) == ["fql", "A* search (constant-velocity prediction)",
+                                    "DP policy (solved for each a)"] * 2
+    assert list(out["amplitude"]) == [0.0] * 3 + [0.1] * 3
+    assert list(out["n"]) == [2, 1, 1, 2, 1, 1]
+    assert out["mean"].between(0, 100).all()
+    u = random_velocity_uniforms(cfg, 25)
+    a_star = 100.0 * float(np.mean(search_random(0.1, cfg, u, 0.1, 0.1) == SUCCESS))
+    assert out["mean"].iloc[4] == pytest.approx(a_star)
+    # at a = 0 the velocity is constant 0.1 m/s, where the A* prediction is exact and succeeds
+    assert out["mean"].iloc[1] == 100.0
+
+
+def _gaps(short_const: float, short_random: float) -> tuple[pd.DataFrame, pd.DataFrame]:
+    rows = [{"variant": FINAL_CONSTANT, "protocol": p, "mean": 90.0, "ci_low": 88.0, "ci_high": 92.0,
+             "min": 80.0 + i} for i, p in enumerate(("0.1", "0.4"))]
+    rows.append({"variant": FINAL_RANDOM, "protocol": "random", "mean": 95.0, "ci_low": 94.0,
+                 "ci_high": 96.0, "min": 93.0})
+    results = pd.DataFrame(rows)
+    gaps = results.copy()
+    gaps["target"] = [90.0 + short_const, 90.0, 95.0 + short_random]
+    gaps["short by (pp)"] = gaps["target"] - gaps["mean"]
+    return results, gaps
+
+
+def test_goal_verdict_says_whether_each_goal_was_reached():
+    labels = {FINAL_CONSTANT: "+ 5x episodes", FINAL_RANDOM: "+ noisy"}
+    text = goal_verdict(*_gaps(0.5, 1.0), labels, 1000, 1.0, 2.0)
+    paras = text.split("\n\n")
+    assert len(paras) == 3
+    assert paras[0].startswith("**Constant velocity: goal reached.**") and "'+ 5x episodes'" in paras[0]
+    assert "0.50 points at L = 0.1 m" in paras[0]
+    assert paras[1] == "The worst single seed of that row: 80.0% (L = 0.1 m), 81.0% (L = 0.4 m)."
+    assert paras[2].startswith("**Random velocity: goal reached.**") and "1000 trials" in paras[2]
+    text = goal_verdict(*_gaps(1.5, 3.0), labels, 1000, 1.0, 2.0)
+    assert "goal not reached.** With every change" in text and "goal: 1)" in text
+    assert "**Random velocity: goal not reached.**" in text and "goal 2)" in text
