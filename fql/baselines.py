@@ -23,7 +23,7 @@ from fql.agent import pick_tied
 from fql.config import PAPER, FQLConfig, check_obstacle_size
 from fql.env import RUNNING, BatchStepOverEnv
 from fql.policy import run_policy
-from fql.seeding import generator, size_key
+from fql.seeding import DrawBuffer, generator, size_key
 from fql.stats import summarize
 from fql.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
 
@@ -281,16 +281,10 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     episodes = np.zeros(n, dtype=np.int64)
     steps = np.zeros(n, dtype=np.int64)
     active = np.ones(n, dtype=bool)
-    buf = np.empty((block, DRAWS, n))
-    t = block
+    draws = DrawBuffer(gens, DRAWS, block)
     cell = base + grid.cell(env.x_obs - env.x_rob, env.v_obs)
     while active.any():
-        if t == block:
-            for i, g in enumerate(gens):
-                buf[:, :, i] = g.random((block, DRAWS))
-            t = 0
-        u = buf[t]
-        t += 1
+        u = draws.next()
         qa = qf[cell * n_a + a_off]  # (A, n)
         greedy = pick_tied(qa == qa.max(axis=0), u[2])
         rand = np.minimum((u[1] * n_a).astype(np.int64), n_a - 1)

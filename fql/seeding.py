@@ -29,3 +29,25 @@ def generator(root: int, purpose: str, *keys: int) -> np.random.Generator:
 def agent_generator(root: int, size: float, seed_index: int) -> np.random.Generator:
     """The training stream of the agent for obstacle ``size`` (m) and seed ``seed_index``."""
     return generator(root, "train", size_key(size), seed_index)
+
+
+class DrawBuffer:
+    """Uniforms for agents stepping in lock-step: ``next()`` gives ``(k, n)``, column ``i``
+    the next ``k`` draws of ``generators[i]``. Drawn ``block`` steps at a time; the block size
+    changes no result (a generator's stream does not depend on how it is chunked)."""
+
+    def __init__(self, generators: list[np.random.Generator], k: int, block: int = 512) -> None:
+        if block < 1:
+            raise ValueError(f"block={block!r} is invalid: allowed an integer >= 1")
+        self.generators, self.k, self.block = generators, int(k), int(block)
+        self._buf = np.empty((self.block, self.k, len(generators)))
+        self._t = self.block
+
+    def next(self) -> np.ndarray:
+        """The next step's draws: a view, valid until the next call (copy it to keep it)."""
+        if self._t == self.block:
+            for i, g in enumerate(self.generators):
+                self._buf[:, :, i] = g.random((self.block, self.k))
+            self._t = 0
+        self._t += 1
+        return self._buf[self._t - 1]

@@ -20,7 +20,7 @@ import numpy as np
 from fql.agent import BatchFQL
 from fql.config import FQLConfig, check_obstacle_size
 from fql.env import RUNNING, BatchStepOverEnv
-from fql.seeding import agent_generator
+from fql.seeding import DrawBuffer, agent_generator
 from fql.velocity import NoisyUniformVelocity, UniformConstantVelocity
 
 BLOCK = 512  # steps of uniforms drawn per refill (does not change any result)
@@ -96,18 +96,12 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     steps = np.zeros(n, dtype=np.int64)
     active = np.ones(n, dtype=bool)
     rows = np.arange(n)
-    buf = np.empty((BLOCK, k, n))
-    t = BLOCK
+    draws = DrawBuffer(gens, k, BLOCK)
     bar = _progress(n * config.episodes, progress)
 
     rules, alpha = agent.observe(env.x_obs - env.x_rob, env.v_obs)
     while active.any():
-        if t == BLOCK:
-            for i, g in enumerate(gens):
-                buf[:, :, i] = g.random((BLOCK, k))
-            t = 0
-        u = buf[t]
-        t += 1
+        u = draws.next()
         p_now = None if config.p_greedy_final is None else config.p_greedy_at(episodes)
         beta_now = None if config.beta_final is None else config.beta_at(episodes)
         local, y, q = agent.act(rules, alpha, u[:n_fire], u[n_fire:2 * n_fire],

@@ -71,3 +71,15 @@ def test_model_key_follows_the_training_code(monkeypatch):
     before = store.model_key(CFG, (0.2,), (0,), None)
     monkeypatch.setattr(store, "training_code_digest", lambda: "an edited trainer")
     assert store.model_key(CFG, (0.2,), (0,), None) != before
+
+
+def test_draw_buffer_gives_each_generator_its_own_stream_whatever_the_block():
+    from fql.seeding import DrawBuffer
+
+    small = DrawBuffer([generator(0, "train", 1), generator(0, "train", 2)], k=3, block=2)
+    big = DrawBuffer([generator(0, "train", 1), generator(0, "train", 2)], k=3, block=7)
+    got = np.stack([small.next().copy() for _ in range(5)])  # (5, 3, 2): crosses two refills
+    np.testing.assert_array_equal(got, np.stack([big.next().copy() for _ in range(5)]))
+    np.testing.assert_array_equal(got[:, :, 1].ravel(), generator(0, "train", 2).random(15))
+    with pytest.raises(ValueError, match="block=0 is invalid"):
+        DrawBuffer([generator(0, "train", 1)], k=3, block=0)
