@@ -25,6 +25,7 @@ from fql.env import RUNNING, BatchStepOverEnv
 from fql.policy import run_policy
 from fql.seeding import DrawBuffer, generator, size_key
 from fql.stats import summarize
+from fql.train import agent_rows
 from fql.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
 
 # ---------------------------------------------------------------------------------------------
@@ -258,12 +259,7 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     ``cfg.v_obs_mode``, the initial value ``cfg.q_init``; the FQL-only extras (schedules,
     traces, training noise) are not used.
     """
-    sizes = np.asarray(sizes, dtype=float).ravel()
-    seeds = np.asarray(seed_indices, dtype=np.int64).ravel()
-    if sizes.shape != seeds.shape or sizes.size == 0:
-        raise ValueError("sizes and seed_indices must be non-empty and of the same length")
-    for s in np.unique(sizes):
-        check_obstacle_size(float(s), "sizes")
+    sizes, seeds = agent_rows(sizes, seed_indices)
     grid = grid or TabularGrid.like_fis(cfg)
     n = sizes.size
     acts = np.asarray(cfg.actions, dtype=float)

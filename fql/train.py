@@ -53,6 +53,17 @@ def _progress(total: int, enabled: bool | None):
     return tqdm(total=total, desc="training", unit="episode")
 
 
+def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One row per agent: obstacle sizes (m, each in (0, 0.4]) and seed indices, checked."""
+    sizes = np.asarray(sizes, dtype=float).ravel()
+    seed_indices = np.asarray(seed_indices, dtype=np.int64).ravel()
+    if sizes.shape != seed_indices.shape or sizes.size == 0:
+        raise ValueError("sizes and seed_indices must be non-empty and of the same length")
+    for s in np.unique(sizes):
+        check_obstacle_size(float(s), "sizes")
+    return sizes, seed_indices
+
+
 def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
                 snapshot_every: int | None = None, progress: bool | None = None,
                 generators: list[np.random.Generator] | None = None) -> TrainResult:
@@ -61,12 +72,7 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     ``generators`` replaces the agents' streams (tests); by default agent ``i`` draws from
     :func:`fql.seeding.agent_generator` ``(config.seed, sizes[i], seed_indices[i])``.
     """
-    sizes = np.asarray(sizes, dtype=float).ravel()
-    seed_indices = np.asarray(seed_indices, dtype=np.int64).ravel()
-    if sizes.shape != seed_indices.shape or sizes.size == 0:
-        raise ValueError("sizes and seed_indices must be non-empty and of the same length")
-    for s in np.unique(sizes):
-        check_obstacle_size(float(s), "sizes")
+    sizes, seed_indices = agent_rows(sizes, seed_indices)
     if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
         raise ValueError(f"snapshot_every={snapshot_every!r} is invalid: allowed "
                          f"[1, episodes={config.episodes}]")
