@@ -25,7 +25,7 @@ venv: $(STAMP)
 ## make reproduce [QUICK=1] [ONLY="03_table1 ..."] [ARGS='-p NAME VALUE --force ...']: run every
 ## notebook that is out of date (all of notebooks/*.ipynb, in name order), then write the report.
 reproduce: venv
-	$(PY) -m fql.reproduce $(if $(QUICK),--quick,) $(if $(ONLY),--only $(ONLY),) $(ARGS)
+	$(PY) -m fql.pipeline.reproduce $(if $(QUICK),--quick,) $(if $(ONLY),--only $(ONLY),) $(ARGS)
 
 ## make test: lint, the whole test suite, then the quick reproduction.
 test: venv lint

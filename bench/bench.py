@@ -1,9 +1,9 @@
 """Throughput of the batched trainer and latency of a trained planner (``make bench``; not a test).
 
 (a) Training: 120 agents (30 seeds x 4 obstacle sizes) x 10,000 episodes with the batched trainer
-    (``fql.train.train_batch``), and the plain-Python scalar reference (``fql.reference``) on a
+    (``fql.model.train.train_batch``), and the plain-Python scalar reference (``fql.model.reference``) on a
     few agents in the same run, both as cost per agent-episode, and their ratio.
-(b) Decision latency of a trained planner (``fql.policy.GreedyPlanner``): one ``decide`` for one
+(b) Decision latency of a trained planner (``fql.model.policy.GreedyPlanner``): one ``decide`` for one
     state, and ``decide_batch`` on 10,000 states (per state).
 
 Times are wall-clock (``time.perf_counter``), medians over repeats. Targets (issue 2): the 120
@@ -23,11 +23,11 @@ import time
 
 import numpy as np
 
-from fql.config import PAPER
-from fql.policy import GreedyPlanner
-from fql.reference import train_reference
-from fql.seeding import agent_generator
-from fql.train import train_batch
+from fql.model.config import PAPER
+from fql.model.policy import GreedyPlanner
+from fql.model.reference import train_reference
+from fql.model.seeding import agent_generator
+from fql.model.train import train_batch
 
 TARGET_TRAIN_S = 10.0  # s for 120 agents x 10,000 episodes
 TARGET_DECIDE_US = 20.0  # us for one decision

@@ -1,14 +1,14 @@
 """Per-decision time of the baselines beside the FQL planner (``make bench``; not a test).
 
 Planners, each trained or solved once here for one obstacle size (default 0.1 m):
-- FQL ``GreedyPlanner`` (paper preset, seed 0, ``fql.train.train_batch``);
-- tabular Q-learning ``TabularPlanner`` (11 x 6 cells, seed 0, ``fql.baselines.train_tabular``);
-- the DP policy (``fql.dp.solve_dp``, 2001 gaps x 321 steps; a decision is a one-step look-ahead);
+- FQL ``GreedyPlanner`` (paper preset, seed 0, ``fql.model.train.train_batch``);
+- tabular Q-learning ``TabularPlanner`` (11 x 6 cells, seed 0, ``fql.planners.baselines.train_tabular``);
+- the DP policy (``fql.planners.dp.solve_dp``, 2001 gaps x 321 steps; a decision is a one-step look-ahead);
 - the A* ``SearchPlanner`` (a fresh plan per decision, as at every double support).
 
 Every planner decides on the same states: the observations ``(d_obs, v_obs)`` met by the search
 planner in the random-velocity protocol (``v_k = 0.1 + U[-0.1, 0.1]``, the first trials of
-``fql.protocols.random_velocity_uniforms``), so the states are the ones a planner really meets.
+``fql.model.protocols.random_velocity_uniforms``), so the states are the ones a planner really meets.
 One decision (``decide_one`` / ``decide``, plain Python, one state) is timed call by call with
 ``time.perf_counter_ns``; the table gives the median over all calls of all repeats, the 90th
 percentile, and for the planners with a vectorised ``decide`` the time per state of one call on
@@ -26,13 +26,13 @@ import time
 
 import numpy as np
 
-from fql.baselines import SearchPlanner, TabularGrid, TabularPlanner, train_tabular
-from fql.config import PAPER
-from fql.dp import solve_dp
-from fql.policy import GreedyPlanner, run_policy
-from fql.protocols import random_velocity_uniforms
-from fql.train import train_batch
-from fql.velocity import NoisyVelocity
+from fql.model.config import PAPER
+from fql.model.policy import GreedyPlanner, run_policy
+from fql.model.protocols import random_velocity_uniforms
+from fql.model.train import train_batch
+from fql.model.velocity import NoisyVelocity
+from fql.planners.baselines import SearchPlanner, TabularGrid, TabularPlanner, train_tabular
+from fql.planners.dp import solve_dp
 
 
 def machine() -> str:

@@ -1,16 +1,15 @@
 """fql: footstep planning for a biped by fuzzy Q-learning (Sabourin et al., ICINCO 2008).
 
-The simulator (:mod:`fql.env`), the fuzzy inference system (:mod:`fql.fis`), the batched
-fuzzy Q-learning agent and trainer (:mod:`fql.agent`, :mod:`fql.train`), greedy policies
-(:mod:`fql.policy`) and the paper's protocols (:mod:`fql.protocols`).
+The simulator (:mod:`fql.model.env`), the fuzzy inference system (:mod:`fql.model.fis`), the batched
+fuzzy Q-learning agent and trainer (:mod:`fql.model.agent`, :mod:`fql.model.train`), greedy policies
+(:mod:`fql.model.policy`) and the paper's protocols (:mod:`fql.model.protocols`).
 """
 
-from fql.config import PAPER, FQLConfig
-from fql.env import OUTCOMES, BatchStepOverEnv, StepOverEnv, simulate_sequence
-from fql.fis import RuleBase, StrongPartition
-from fql.model_io import SavedModels, load_models, save_models
-from fql.policy import GreedyPlanner
-from fql.protocols import (
+from fql.model.config import PAPER, FQLConfig
+from fql.model.env import OUTCOMES, BatchStepOverEnv, StepOverEnv, simulate_sequence
+from fql.model.fis import RuleBase, StrongPartition
+from fql.model.policy import GreedyPlanner
+from fql.model.protocols import (
                            TrainedAgents,
                            evaluate_agents,
                            random_velocity_trials,
@@ -19,7 +18,8 @@ from fql.protocols import (
                            trace_episode,
                            train_agents,
 )
-from fql.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
+from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
+from fql.storage.model_files import SavedModels, load_models, save_models
 
 __all__ = [
     "PAPER", "FQLConfig", "OUTCOMES", "BatchStepOverEnv", "StepOverEnv", "simulate_sequence",

@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fql.agent import BatchFQL, pick_tied
-from fql.config import PAPER
+from fql.model.agent import BatchFQL, pick_tied
+from fql.model.config import PAPER
 
 # The state of test_fis.test_eq2_rule_strengths_by_hand: v = 0.1, d = 0.6 fires rules
 # 13, 14, 24, 25 with alpha 0.45, 0.30, 0.15, 0.10.

@@ -1,7 +1,10 @@
 import numpy as np
 import pytest
 
-from fql.baselines import (
+from fql.model.config import PAPER
+from fql.model.env import SUCCESS, simulate_sequence
+from fql.model.protocols import random_velocity_uniforms, test_velocities
+from fql.planners.baselines import (
     SearchPlanner,
     TabularGrid,
     TabularPlanner,
@@ -11,10 +14,7 @@ from fql.baselines import (
     tabular_random,
     train_tabular,
 )
-from fql.bound import feasible_discrete, witness_discrete
-from fql.config import PAPER
-from fql.env import SUCCESS, simulate_sequence
-from fql.protocols import random_velocity_uniforms, test_velocities
+from fql.planners.bound import feasible_discrete, witness_discrete
 
 SIZES = (0.1, 0.2, 0.3, 0.4)
 
@@ -41,7 +41,7 @@ def test_search_plan_is_shortest_and_valid():
 
 def test_search_falls_back_to_the_shortest_step_when_no_plan_exists():
     planner = SearchPlanner(0.4)
-    assert planner.plan(2.5, 0.0) is None  # an exact tie (see fql.bound)
+    assert planner.plan(2.5, 0.0) is None  # an exact tie (see fql.planners.bound)
     assert planner.decide_one(2.5, 0.0) == 0.1
     assert planner.plan(0.05, 0.1) is None  # the obstacle reaches the stance foot
 
@@ -108,8 +108,8 @@ def test_bad_input_raises():
 
 def reference_tabular(cfg, size, seed_index, grid):
     """Plain-Python Watkins Q-learning for one agent on the same draws as ``train_tabular``."""
-    from fql.baselines import DRAWS, tabular_generator
-    from fql.env import RUNNING, step_physics
+    from fql.model.env import RUNNING, step_physics
+    from fql.planners.baselines import DRAWS, tabular_generator
 
     gen = tabular_generator(cfg.seed, size, seed_index)
     low, high = cfg.train_v_low, cfg.train_v_high

@@ -3,7 +3,10 @@ import itertools
 import numpy as np
 import pytest
 
-from fql.bound import (
+from fql.model.config import PAPER
+from fql.model.env import RUNNING, SUCCESS, simulate_sequence, step_physics
+from fql.model.protocols import test_velocities
+from fql.planners.bound import (
     bound_success_rate,
     feasible_continuous,
     feasible_discrete,
@@ -11,9 +14,6 @@ from fql.bound import (
     witness_continuous,
     witness_discrete,
 )
-from fql.config import PAPER
-from fql.env import RUNNING, SUCCESS, simulate_sequence, step_physics
-from fql.protocols import test_velocities
 
 SIZES = (0.1, 0.2, 0.3, 0.4)
 

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fql.config import PAPER, FQLConfig, check_obstacle_size
+from fql.model.config import PAPER, FQLConfig, check_obstacle_size
 
 
 def test_paper_preset():

@@ -1,13 +1,13 @@
 import numpy as np
 import pytest
 
-from fql.config import PAPER
-from fql.dp import solve_dp
-from fql.env import SUCCESS
-from fql.policy import run_policy
-from fql.protocols import success_rate
-from fql.seeding import generator
-from fql.velocity import ConstantVelocity, NoisyVelocity
+from fql.model.config import PAPER
+from fql.model.env import SUCCESS
+from fql.model.policy import run_policy
+from fql.model.protocols import success_rate
+from fql.model.seeding import generator
+from fql.model.velocity import ConstantVelocity, NoisyVelocity
+from fql.planners.dp import solve_dp
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 import fql
-from fql.env import (
+from fql.model.env import (
     CRASH_LANDING,
     CRASH_STANCE,
     OUTCOMES,
@@ -17,7 +17,7 @@ from fql.env import (
     simulate_sequence,
     step_physics,
 )
-from fql.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
+from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
 
 
 def one_step(x_rob, x_obs, s, v, size):

@@ -1,4 +1,4 @@
-"""What the notebooks compute (fql.experiments) and the plots drawn from it (fql.plotting)."""
+"""What the notebooks compute (fql.studies.experiments) and the plots drawn from it (fql.views.plots)."""
 
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
-import fql.experiments as ex  # noqa: E402
-import fql.plotting as fp  # noqa: E402
-from fql.config import FQLConfig  # noqa: E402
-from fql.env import CRASH_LANDING, CRASH_STANCE, SUCCESS  # noqa: E402
-from fql.protocols import (  # noqa: E402
+import fql.studies.experiments as ex  # noqa: E402
+import fql.views.plots as fp  # noqa: E402
+from fql.model.config import FQLConfig  # noqa: E402
+from fql.model.env import CRASH_LANDING, CRASH_STANCE, SUCCESS  # noqa: E402
+from fql.model.protocols import (  # noqa: E402
     TrainedAgents,
     evaluate_agents,
     random_velocity_trials,

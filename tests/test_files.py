@@ -7,7 +7,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from fql.files import markdown_table, save_figure, write_table, write_text  # noqa: E402
+from fql.storage.files import markdown_table, save_figure, write_table, write_text  # noqa: E402
 
 
 def test_markdown_table_formats_floats_only():

@@ -6,9 +6,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from fql import reference
-from fql.config import PAPER
-from fql.fis import RuleBase, StrongPartition, paper_rule_base
+from fql.model import reference
+from fql.model.config import PAPER
+from fql.model.fis import RuleBase, StrongPartition, paper_rule_base
 
 FAST = settings(max_examples=60, deadline=None)
 

@@ -8,8 +8,8 @@ import zipfile
 import numpy as np
 import pytest
 
-from fql.config import PAPER
-from fql.model_io import FORMAT, SavedModels, load_models, save_models
+from fql.model.config import PAPER
+from fql.storage.model_files import FORMAT, SavedModels, load_models, save_models
 
 CFG = PAPER.replace(episodes=40)
 

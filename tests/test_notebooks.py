@@ -11,8 +11,8 @@ import nbformat
 import papermill
 import pytest
 
-from fql.paths import NOTEBOOKS
-from fql.reproduce import discover
+from fql.pipeline.reproduce import discover
+from fql.storage.paths import NOTEBOOKS
 
 BOOKS = discover(NOTEBOOKS)
 

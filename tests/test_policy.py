@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from fql.config import PAPER
-from fql.env import CRASH_LANDING, CRASH_STANCE, RUNNING, SUCCESS
-from fql.policy import GreedyPlanner, evaluate_constant, greedy_table, run_greedy, run_policy
-from fql.velocity import ConstantVelocity, NoisyVelocity
+from fql.model.config import PAPER
+from fql.model.env import CRASH_LANDING, CRASH_STANCE, RUNNING, SUCCESS
+from fql.model.policy import GreedyPlanner, evaluate_constant, greedy_table, run_greedy, run_policy
+from fql.model.velocity import ConstantVelocity, NoisyVelocity
 
 
 def q_for_steps(steps_per_rule, config=PAPER):

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from fql import protocols
-from fql.config import PAPER
-from fql.env import OUTCOMES, SUCCESS, simulate_sequence
-from fql.protocols import (
+from fql.model import protocols
+from fql.model.config import PAPER
+from fql.model.env import OUTCOMES, SUCCESS, simulate_sequence
+from fql.model.protocols import (
     evaluate_agents,
     random_velocity_trials,
     random_velocity_uniforms,
@@ -14,8 +14,8 @@ from fql.protocols import (
     trace_episode,
     train_agents,
 )
-from fql.train import train_batch
-from fql.velocity import NoisyVelocity
+from fql.model.train import train_batch
+from fql.model.velocity import NoisyVelocity
 
 CFG = PAPER.replace(episodes=300, n_test_velocities=50)
 

@@ -14,18 +14,18 @@ os.environ["RERUN_ANALYTICS"] = "false"
 
 from rerun.chunk import RrdReader  # noqa: E402
 
-from fql import recording as rec  # noqa: E402
-from fql.config import FQLConfig  # noqa: E402
-from fql.env import SUCCESS, simulate_sequence  # noqa: E402
-from fql.protocols import (  # noqa: E402
+from fql.model.config import FQLConfig  # noqa: E402
+from fql.model.env import SUCCESS, simulate_sequence  # noqa: E402
+from fql.model.protocols import (  # noqa: E402
     evaluate_agents,
     random_velocity_uniforms,
     success_rate,
     trace_episode,
     train_agents,
 )
-from fql.protocols import test_velocities as sweep_velocities  # noqa: E402
-from fql.velocity import NoisyVelocity  # noqa: E402
+from fql.model.protocols import test_velocities as sweep_velocities  # noqa: E402
+from fql.model.velocity import NoisyVelocity  # noqa: E402
+from fql.views import recording as rec  # noqa: E402
 
 RERUN = Path(sys.executable).with_name("rerun")
 

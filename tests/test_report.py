@@ -1,4 +1,4 @@
-"""The report (fql.report): fragments in name order, header, provenance, determinism, and the
+"""The report (fql.pipeline.report): fragments in name order, header, provenance, determinism, and the
 CI comparison that ignores only the ``git commit:`` line."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fql import report
-from fql.paths import ROOT, Paths
+from fql.pipeline import report
+from fql.storage.paths import ROOT, Paths
 
 GIT = ["git", "-c", "user.email=t@example.com", "-c", "user.name=t", "-c", "commit.gpgsign=false"]
 

@@ -1,4 +1,4 @@
-"""The pipeline (fql.reproduce): parameter checks, stamps, failures and interruptions.
+"""The pipeline (fql.pipeline.reproduce): parameter checks, stamps, failures and interruptions.
 
 Kernels are started only where a test needs one, on tiny notebooks written here.
 """
@@ -18,15 +18,15 @@ import psutil
 import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
-from fql import reproduce
-from fql.paths import NOTEBOOKS, ROOT, Paths
+from fql.pipeline import reproduce
+from fql.storage.paths import NOTEBOOKS, ROOT, Paths
 
 ENV = {**os.environ, "MPLBACKEND": "Agg", "RERUN_ANALYTICS": "false", "CI": "1"}
 
 TINY_BODY = '''import pandas as pd
-from fql.files import write_table
-from fql.paths import Paths
-from fql.report import section, write_section
+from fql.storage.files import write_table
+from fql.storage.paths import Paths
+from fql.pipeline.report import section, write_section
 paths = Paths(output_dir).make()
 write_table(pd.DataFrame({"x": [x]}), paths.table(f"tiny_{x}"))
 write_section(paths, "00_tiny", section("Tiny", f"x is {x}"))'''
@@ -34,10 +34,10 @@ write_section(paths, "00_tiny", section("Tiny", f"x is {x}"))'''
 TRAIN_BODY = '''import os, pathlib
 import numpy as np
 import pandas as pd
-from fql.config import FQLConfig
-from fql.files import write_table
-from fql.paths import Paths
-from fql.store import load_or_train
+from fql.model.config import FQLConfig
+from fql.storage.files import write_table
+from fql.storage.paths import Paths
+from fql.storage.store import load_or_train
 paths = Paths(output_dir).make()
 cfg = FQLConfig(episodes=episodes, n_seeds=2, obstacle_sizes=(0.2,))
 pathlib.Path(marker).write_text(str(os.getpid()))  # training starts now
@@ -68,7 +68,7 @@ def statuses(outcomes) -> list[str]:
 
 
 def run_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "fql.reproduce", *args], cwd=ROOT, env=ENV,
+    return subprocess.run([sys.executable, "-m", "fql.pipeline.reproduce", *args], cwd=ROOT, env=ENV,
                           capture_output=True, text=True, timeout=timeout)
 
 
@@ -188,7 +188,7 @@ def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes
                         f'output_dir = "results"\nquick = False\nepisodes = 4000\n'
                         f'marker = "{tmp_path / "marker"}"', TRAIN_BODY)
     out = tmp_path / "out"
-    args = [sys.executable, "-m", "fql.reproduce", "--notebooks", str(nb.parent),
+    args = [sys.executable, "-m", "fql.pipeline.reproduce", "--notebooks", str(nb.parent),
             "--output", str(out)]
     proc = subprocess.Popen(args, cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)

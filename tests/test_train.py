@@ -7,10 +7,10 @@ import sys
 import numpy as np
 import pytest
 
-from fql.config import PAPER
-from fql.reference import train_reference
-from fql.seeding import agent_generator
-from fql.train import BLOCK, train_batch
+from fql.model.config import PAPER
+from fql.model.reference import train_reference
+from fql.model.seeding import agent_generator
+from fql.model.train import BLOCK, train_batch
 
 SHORT = PAPER.replace(episodes=300)
 
@@ -23,7 +23,7 @@ def test_same_seed_same_q_table_bit_for_bit():
 
 
 def test_same_q_table_in_a_fresh_process():
-    code = ("import hashlib; from fql.config import PAPER; from fql.train import train_batch; "
+    code = ("import hashlib; from fql.model.config import PAPER; from fql.model.train import train_batch; "
             "q = train_batch(PAPER.replace(episodes=300), [0.2], [3]).q; "
             "print(hashlib.sha256(q.tobytes()).hexdigest())")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

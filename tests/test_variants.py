@@ -6,13 +6,14 @@ import pandas as pd
 import pytest
 
 import fql
-from fql.config import PAPER, FQLConfig
-from fql.env import SUCCESS, BatchStepOverEnv
-from fql.policy import run_policy
-from fql.reference import train_reference
-from fql.seeding import agent_generator
-from fql.train import train_batch
-from fql.variants import (
+from fql.model.config import PAPER, FQLConfig
+from fql.model.env import SUCCESS, BatchStepOverEnv
+from fql.model.policy import run_policy
+from fql.model.reference import train_reference
+from fql.model.seeding import agent_generator
+from fql.model.train import train_batch
+from fql.model.velocity import ConstantVelocity, NoisyVelocity
+from fql.studies.variants import (
     FINAL_CONSTANT,
     FINAL_RANDOM,
     IMPROVEMENTS,
@@ -31,7 +32,6 @@ from fql.variants import (
     registry,
     wide,
 )
-from fql.velocity import ConstantVelocity, NoisyVelocity
 
 OPTIONS = [
     {"p_greedy_final": 1.0},
@@ -133,7 +133,7 @@ def test_registry_and_ablation_are_cumulative():
     assert len(reg) == len(IMPROVEMENTS) + len(NOT_KEPT) + len(SPEC_CHOICES)
     with pytest.raises(ValueError, match="variant"):
         get("no-such-variant")
-    base = fql.store.experiment_config(quick=True)
+    base = fql.storage.store.experiment_config(quick=True)
     rows = ablation_configs(base)
     assert rows[0][2] == base and len(rows) == len(IMPROVEMENTS) + 1
     for (_, _, before), (name, _, after), v in zip(rows[:-1], rows[1:], IMPROVEMENTS, strict=True):
@@ -158,7 +158,7 @@ def test_evaluate_variants_small_run(tmp_path):
     base = FQLConfig(episodes=40, n_seeds=2, n_test_velocities=20, obstacle_sizes=(0.1, 0.4))
     configs = [("paper", "paper", base), ("explore_schedule", "+ schedule",
                                           get("explore_schedule").apply(base))]
-    paths = fql.paths.Paths(tmp_path).make()
+    paths = fql.storage.paths.Paths(tmp_path).make()
     res = evaluate_variants(configs, paths, n_trials=30)
     assert set(res["protocol"]) == {"0.1", "0.4", "random"}
     assert (res["n"] == 2).all() and res["mean"].between(0, 100).all()
@@ -173,8 +173,8 @@ def test_evaluate_variants_small_run(tmp_path):
 
 
 def test_noise_robustness_rows_per_amplitude_and_planner():
-    from fql.baselines import search_random
-    from fql.protocols import random_velocity_uniforms, train_agents
+    from fql.model.protocols import random_velocity_uniforms, train_agents
+    from fql.planners.baselines import search_random
 
     cfg = FQLConfig(episodes=30, n_seeds=2, n_test_velocities=10, obstacle_sizes=(0.1,))
     q = train_agents(cfg).q[0]

@@ -38,8 +38,8 @@ from functools import reduce
 import numpy as np
 import pandas as pd
 
-from fql.config import PAPER, STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
-from fql.protocols import test_velocities
+from fql.model.config import PAPER, STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
+from fql.model.protocols import test_velocities
 
 TIE = 1e-9  # comparisons closer than this (m) are redone exactly
 
@@ -203,7 +203,7 @@ def _decompose(total: int, parts: int, units: list[int]) -> list[int]:
 
 
 def bound_success_rate(size: float, cfg: FQLConfig = PAPER, discrete: bool = False) -> float:
-    """Percentage of the test velocities (``fql.protocols.test_velocities(cfg)``) at which the
+    """Percentage of the test velocities (``fql.model.protocols.test_velocities(cfg)``) at which the
     obstacle of ``size`` (m) can be stepped over: the best success rate any planner can have."""
     v = test_velocities(cfg)
     ok = feasible_discrete(v, size, cfg) if discrete else feasible_continuous(v, size, cfg)

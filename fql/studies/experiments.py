@@ -1,8 +1,8 @@
 """What the notebooks compute: the paper's tables and the arrays behind its figures.
 
-Each function takes trained agents (:class:`fql.protocols.TrainedAgents`) or outcome codes and
+Each function takes trained agents (:class:`fql.model.protocols.TrainedAgents`) or outcome codes and
 returns a ``pandas.DataFrame`` (or arrays), so the notebooks only wire calls and plotting
-(:mod:`fql.plotting`) never simulates. Success rates are in percent, velocities in m/s,
+(:mod:`fql.views.plots`) never simulates. Success rates are in percent, velocities in m/s,
 positions and lengths in metres. The paper's own numbers (SPEC section 6) are named here once.
 """
 
@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fql.config import FQLConfig, check_obstacle_size
-from fql.env import OUTCOMES, SUCCESS, simulate_sequence
-from fql.fis import StrongPartition
-from fql.protocols import (
+from fql.model.config import FQLConfig, check_obstacle_size
+from fql.model.env import OUTCOMES, SUCCESS, simulate_sequence
+from fql.model.fis import StrongPartition
+from fql.model.protocols import (
     TrainedAgents,
     evaluate_agents,
     random_velocity_trials,
@@ -24,9 +24,9 @@ from fql.protocols import (
     success_rate,
     trace_episode,
 )
-from fql.stats import percentile_of, summarize
-from fql.store import experiment_config
-from fql.velocity import NoisyVelocity
+from fql.model.stats import percentile_of, summarize
+from fql.model.velocity import NoisyVelocity
+from fql.storage.store import experiment_config
 
 # ---- the paper's numbers (SPEC section 6) ------------------------------------------------
 PAPER_TABLE1 = {0.1: 65.6, 0.2: 31.3, 0.3: 21.7, 0.4: 4.8}  # success rate (%) per L_obs (m)
@@ -43,7 +43,7 @@ SUMMARY_COLUMNS = ["seeds", "mean", "sd", "ci_low", "ci_high", "min", "max"]
 
 
 def config_from(quick: bool, **params: Any) -> FQLConfig:
-    """The experiment configuration (:func:`fql.store.experiment_config`) with the notebook
+    """The experiment configuration (:func:`fql.storage.store.experiment_config`) with the notebook
     parameters that are not ``None``; lists become tuples. Raises ``ValueError`` on bad input."""
     changes = {k: tuple(v) if isinstance(v, list) else v for k, v in params.items()
                if v is not None}
@@ -110,7 +110,8 @@ def learning_curve(agents: TrainedAgents, velocities: np.ndarray) -> pd.DataFram
     rule takes the shortest step); then one row per snapshot, every ``agents.snapshot_every``
     episodes."""
     if agents.snapshots is None or not agents.snapshot_every:
-        raise ValueError("agents has no snapshots: train with snapshot_every (fql.store.paper_agents)")
+        raise ValueError("agents has no snapshots: train with snapshot_every "
+                         "(fql.storage.store.paper_agents)")
     cfg = agents.config
     vel = np.asarray(velocities, dtype=float)
     snaps = np.concatenate([np.full((1,) + agents.q.shape, cfg.q_init), agents.snapshots])
@@ -219,7 +220,7 @@ def footsteps(x_rob: np.ndarray, x_obs: np.ndarray, outcomes: list[str] | None =
     """Both feet and the obstacle's near side at the start and after every step.
 
     ``x_rob``/``x_obs`` (m) are the front foot and the near side after each step (as in
-    :func:`fql.protocols.trace_episode` and :func:`fql.env.simulate_sequence`). Both feet start
+    :func:`fql.model.protocols.trace_episode` and :func:`fql.model.env.simulate_sequence`). Both feet start
     at 0; the right foot swings first, then the feet alternate (the swing foot becomes the
     front foot). Columns: ``step`` (0 = start), ``left``, ``right``, ``swing`` ("right"/"left",
     the foot that moved in this step), ``x_obs``, ``outcome``.
@@ -370,7 +371,7 @@ def nonnegative_number(value: Any, name: str, unit: str = "") -> float:
 
 
 def check_dp_grid(grid: Any, name: str = "dp_grid") -> tuple[int, int]:
-    """A DP grid ``[n_d, n_actions]`` (gap nodes >= 3, step lengths >= 2, :func:`fql.dp.solve_dp`)
+    """A DP grid ``[n_d, n_actions]`` (gap nodes >= 3, step lengths >= 2, :func:`fql.planners.dp.solve_dp`)
     as a tuple of ints, else ``ValueError`` naming ``name``."""
     if len(grid) != 2 or int(grid[0]) < 3 or int(grid[1]) < 2:
         raise ValueError(f"{name}={grid!r} is invalid: allowed [n_d >= 3, n_actions >= 2]")
@@ -402,7 +403,7 @@ def curve_milestones(summary: pd.DataFrame, fractions: tuple[float, ...] = (0, 0
 
 
 def step_labels(trace: pd.DataFrame, with_v: bool = False) -> list[str]:
-    """Row labels for :func:`fql.plotting.footstep_sequences`: nothing at the start, then each
+    """Row labels for :func:`fql.views.plots.footstep_sequences`: nothing at the start, then each
     step's length (and the velocity during it), and the outcome at the last step."""
     labels = [""]
     for k in range(len(trace)):

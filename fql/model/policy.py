@@ -10,10 +10,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fql.agent import rule_base_for
-from fql.config import FQLConfig
-from fql.env import RUNNING, BatchStepOverEnv, check_step_lengths
-from fql.velocity import ConstantVelocity, VelocityProcess
+from fql.model.agent import rule_base_for
+from fql.model.config import FQLConfig
+from fql.model.env import RUNNING, BatchStepOverEnv, check_step_lengths
+from fql.model.velocity import ConstantVelocity, VelocityProcess
 
 
 def greedy_table(q: np.ndarray, config: FQLConfig) -> np.ndarray:

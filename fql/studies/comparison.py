@@ -1,11 +1,11 @@
 """Notebook 08's comparison: the bound, the DP policy, the paper-preset FQL agents, the A*
 search planner and tabular Q-learning on the paper's two protocols (SPEC 5).
 
-Each function returns rows for :func:`fql.baselines.rate_row` tables (success rates in %;
+Each function returns rows for :func:`fql.planners.baselines.rate_row` tables (success rates in %;
 obstacle sizes in m, velocities in m/s): one row per protocol, obstacle size and planner, so
 the notebook only concatenates them, writes the tables and plots. Protocol 1 is Table 1's
 constant test velocities, protocol 2 Table 3's ``v_k = base + U[-a, a]`` on trials shared by
-every planner (common random numbers, :func:`fql.protocols.random_velocity_uniforms`).
+every planner (common random numbers, :func:`fql.model.protocols.random_velocity_uniforms`).
 """
 
 from __future__ import annotations
@@ -15,7 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from fql.baselines import (
+from fql.model.config import FQLConfig
+from fql.model.env import SUCCESS
+from fql.model.protocols import TrainedAgents, evaluate_agents, random_velocity_trials, success_rate
+from fql.planners.baselines import (
     TabularGrid,
     rate_row,
     search_constant,
@@ -24,11 +27,8 @@ from fql.baselines import (
     tabular_random,
     train_tabular,
 )
-from fql.bound import feasible_continuous, feasible_discrete
-from fql.config import FQLConfig
-from fql.dp import DPPolicy
-from fql.env import SUCCESS
-from fql.protocols import TrainedAgents, evaluate_agents, random_velocity_trials, success_rate
+from fql.planners.bound import feasible_continuous, feasible_discrete
+from fql.planners.dp import DPPolicy
 
 
 def protocol_labels(n_velocities: int, base: float, amplitude: float, n_trials: int) -> tuple[str, str]:
@@ -49,7 +49,7 @@ def planner_rows(agents: TrainedAgents, cfg: FQLConfig, velocities: np.ndarray, 
     ``(n_trials, max_steps + 1)``, per size of ``agents.sizes`` (m).
 
     ``dp_best[size]`` is ``(policy, convergence row)`` of the finest DP grid (notebook 08's
-    :func:`fql.dp.dp_convergence`; its ``"<n_trials> trials (%)"`` column is the policy's rate
+    :func:`fql.planners.dp.dp_convergence`; its ``"<n_trials> trials (%)"`` column is the policy's rate
     on the same trials). ``labels`` is :func:`protocol_labels`. Also returns, per size, whether
     the search planner succeeds at exactly the velocities the discrete bound allows.
     """
@@ -81,7 +81,7 @@ def planner_rows(agents: TrainedAgents, cfg: FQLConfig, velocities: np.ndarray, 
 def tabular_rows(cfg: FQLConfig, grids: Sequence[TabularGrid], n_seeds: int, velocities: np.ndarray,
                  uniforms: np.ndarray, labels: tuple[str, str], base: float = 0.1,
                  amplitude: float = 0.1) -> list[dict]:
-    """Train tabular Q-learning (:func:`fql.baselines.train_tabular`, seed indices
+    """Train tabular Q-learning (:func:`fql.planners.baselines.train_tabular`, seed indices
     ``0..n_seeds-1`` per size of ``cfg.obstacle_sizes``) on each grid and test it on both
     protocols: per grid and size, a constant-velocity row (``velocities``, m/s) and a
     random-velocity row (trials ``uniforms``, ``v_k = base + U[-amplitude, amplitude]`` m/s),

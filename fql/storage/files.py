@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from fql.model_io import atomic_write
+from fql.storage.model_files import atomic_write
 
 
 def write_text(path: Path, text: str) -> Path:

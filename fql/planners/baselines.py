@@ -6,7 +6,7 @@
   plan at every double support of which only the first step is taken.
 - Tabular Watkins Q-learning (:func:`train_tabular`) on a grid of cells over ``(d_obs,
   v_obs)``, with the paper's reward, episodes and training velocities, many agents in
-  lock-step on :class:`fql.env.BatchStepOverEnv`, one :mod:`fql.seeding` stream per agent;
+  lock-step on :class:`fql.model.env.BatchStepOverEnv`, one :mod:`fql.model.seeding` stream per agent;
   :class:`TabularPlanner` and :func:`run_tabular` use the greedy tables.
 """
 
@@ -19,14 +19,14 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from fql.agent import pick_tied
-from fql.config import PAPER, FQLConfig, check_obstacle_size
-from fql.env import RUNNING, BatchStepOverEnv
-from fql.policy import run_policy
-from fql.seeding import DrawBuffer, generator, size_key
-from fql.stats import summarize
-from fql.train import agent_rows
-from fql.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
+from fql.model.agent import pick_tied
+from fql.model.config import PAPER, FQLConfig, check_obstacle_size
+from fql.model.env import RUNNING, BatchStepOverEnv
+from fql.model.policy import run_policy
+from fql.model.seeding import DrawBuffer, generator, size_key
+from fql.model.stats import summarize
+from fql.model.train import agent_rows
+from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
 
 # ---------------------------------------------------------------------------------------------
 # search planner
@@ -152,7 +152,7 @@ class SearchPlanner:
         return p[0] if p else self.actions[0]
 
     def decide(self, rows: np.ndarray, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
-        """For :func:`fql.policy.run_policy`: one plan per row, first steps (m)."""
+        """For :func:`fql.model.policy.run_policy`: one plan per row, first steps (m)."""
         return np.array([self.decide_one(d, v) for d, v in zip(d_obs.tolist(), v_obs.tolist(),
                                                                   strict=True)])
 

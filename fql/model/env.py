@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fql.config import PAPER, STEP_MAX, STEP_MIN, V_OBS_MODES, check_obstacle_size
-from fql.velocity import ConstantVelocity, UniformConstantVelocity, VelocityProcess
+from fql.model.config import PAPER, STEP_MAX, STEP_MIN, V_OBS_MODES, check_obstacle_size
+from fql.model.velocity import ConstantVelocity, UniformConstantVelocity, VelocityProcess
 
 DT = 1.0  # s, duration of one step (single support + instantaneous double support)
 INITIAL_DISTANCE = PAPER.initial_distance  # m (2.5), front foot to the near side at the start

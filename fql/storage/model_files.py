@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fql.config import FQLConfig
+from fql.model.config import FQLConfig
 
 FORMAT = "fql-qtables-v1"
 

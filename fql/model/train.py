@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fql.agent import BatchFQL
-from fql.config import FQLConfig, check_obstacle_size
-from fql.env import RUNNING, BatchStepOverEnv
-from fql.seeding import DrawBuffer, agent_generator
-from fql.velocity import NoisyUniformVelocity, UniformConstantVelocity
+from fql.model.agent import BatchFQL
+from fql.model.config import FQLConfig, check_obstacle_size
+from fql.model.env import RUNNING, BatchStepOverEnv
+from fql.model.seeding import DrawBuffer, agent_generator
+from fql.model.velocity import NoisyUniformVelocity, UniformConstantVelocity
 
 BLOCK = 512  # steps of uniforms drawn per refill (does not change any result)
 
@@ -70,7 +70,7 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     """Train one agent per ``(sizes[i], seed_indices[i])`` for ``config.episodes`` episodes.
 
     ``generators`` replaces the agents' streams (tests); by default agent ``i`` draws from
-    :func:`fql.seeding.agent_generator` ``(config.seed, sizes[i], seed_indices[i])``.
+    :func:`fql.model.seeding.agent_generator` ``(config.seed, sizes[i], seed_indices[i])``.
     """
     sizes, seed_indices = agent_rows(sizes, seed_indices)
     if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:

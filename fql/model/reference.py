@@ -2,7 +2,7 @@
 
 It shares no code with the batched path beyond the configuration: memberships by the triangle
 formula, the collision rules and the reward written out again. Fed the same draws (see
-:mod:`fql.train` for their order), it must produce the same q-table as :func:`train_batch`.
+:mod:`fql.model.train` for their order), it must produce the same q-table as :func:`train_batch`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from fql.config import FQLConfig
+from fql.model.config import FQLConfig
 
 N_FIRE = 4  # firing rules of a two-input strong partition
 

@@ -1,7 +1,7 @@
 """The paper's figures (and ours beside them) drawn from computed tables; nothing here simulates.
 
-Every function takes arrays or DataFrames from :mod:`fql.experiments` and returns a
-``matplotlib`` figure; save it with :func:`fql.files.save_figure`. Units: metres, m/s, percent.
+Every function takes arrays or DataFrames from :mod:`fql.studies.experiments` and returns a
+``matplotlib`` figure; save it with :func:`fql.storage.files.save_figure`. Units: metres, m/s, percent.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Figures of notebooks 09-11 (ablation, SPEC choices, learning curves, noise robustness).
 
 Every function takes the tables the notebooks compute (never trains or simulates) and returns a
-matplotlib figure, to be saved with :func:`fql.files.save_figure`. Success rates in %.
+matplotlib figure, to be saved with :func:`fql.storage.files.save_figure`. Success rates in %.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from fql.variants import PAPER_RANDOM, PAPER_TABLE1, RANDOM
+from fql.studies.variants import PAPER_RANDOM, PAPER_TABLE1, RANDOM
 
 COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#7f7f7f", "#9467bd", "#8c564b")
 
@@ -86,7 +86,7 @@ def learning_curves(summaries: dict[str, pd.DataFrame], targets: dict[float, flo
                     ) -> plt.Figure:
     """Success against training episodes, one panel per obstacle size, one line per preset
     (mean over seeds, 95% CI band, min-max band). ``summaries``: preset label -> the table of
-    :func:`fql.experiments.curve_summary`."""
+    :func:`fql.studies.experiments.curve_summary`."""
     sizes = sorted(set().union(*(set(s["size"]) for s in summaries.values())))
     fig, axes = plt.subplots(1, len(sizes), figsize=(3.2 * len(sizes), 3.6), sharey=True, squeeze=False)
     for ax, size in zip(axes[0], sizes, strict=True):

@@ -1,6 +1,6 @@
 """Rerun recordings (rerun-sdk 0.41): episodes played back step by step, and training curves.
 
-An episode recording is built from a trace (:func:`fql.protocols.trace_episode`, one row per
+An episode recording is built from a trace (:func:`fql.model.protocols.trace_episode`, one row per
 step) and has two timelines: ``step`` (sequence; 0 is the start, ``k`` the step in progress
 during ``(k-1, k]`` s and the double support that ends it) and ``time`` (duration, s). Within
 every step the swing foot's arc and the obstacle are sampled every :data:`SAMPLE_DT` s, so
@@ -44,11 +44,11 @@ import pandas as pd  # noqa: E402
 import rerun as rr  # noqa: E402
 import rerun.blueprint as rrb  # noqa: E402
 
-from fql.config import MAX_OBSTACLE_SIZE, STEP_MAX, FQLConfig, check_obstacle_size  # noqa: E402
-from fql.env import DT, OUTCOMES, SUCCESS  # noqa: E402
-from fql.experiments import learning_curve  # noqa: E402
-from fql.model_io import atomic_write  # noqa: E402
-from fql.protocols import TrainedAgents, evaluate_agents, test_velocities  # noqa: E402
+from fql.model.config import MAX_OBSTACLE_SIZE, STEP_MAX, FQLConfig, check_obstacle_size  # noqa: E402
+from fql.model.env import DT, OUTCOMES, SUCCESS  # noqa: E402
+from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities  # noqa: E402
+from fql.storage.model_files import atomic_write  # noqa: E402
+from fql.studies.experiments import learning_curve  # noqa: E402
 
 APP_EPISODES = "fql-episodes"  # one application id per blueprint: the viewer keeps one
 APP_TRAINING = "fql-training"  # default blueprint per application id
@@ -97,7 +97,7 @@ def _check_trace(trace: pd.DataFrame) -> None:
     missing = sorted(need - set(trace.columns))
     if missing or len(trace) == 0:
         raise ValueError(f"trace is invalid (missing columns {missing}, {len(trace)} rows): "
-                         "allowed a non-empty DataFrame from fql.protocols.trace_episode")
+                         "allowed a non-empty DataFrame from fql.model.protocols.trace_episode")
     if list(trace["step"]) != list(range(1, len(trace) + 1)):
         raise ValueError(f"trace['step']={list(trace['step'])} is invalid: allowed 1, 2, ...")
 
@@ -152,7 +152,7 @@ def _arc(start: float, end: float, j: int) -> np.ndarray:
 
 def rule_grid(rules: list[int], values: list[float], config: FQLConfig) -> np.ndarray:
     """Dense ``(v_sets, d_sets)`` grid with ``values`` at the firing ``rules`` (k = i_v * d_sets
-    + i_d, :func:`fql.fis.paper_rule_base`), 0 elsewhere."""
+    + i_d, :func:`fql.model.fis.paper_rule_base`), 0 elsewhere."""
     grid = np.zeros(config.n_rules)
     grid[np.asarray(rules, dtype=np.int64)] = np.asarray(values, dtype=float)
     return grid.reshape(config.v_sets, config.d_sets)
@@ -383,7 +383,7 @@ def training_curves(agents: TrainedAgents, config: FQLConfig) -> pd.DataFrame:
     ``success_rate``, ``success_rate_sd``, ``td_error``."""
     if agents.snapshots is None or agents.td_abs is None or not agents.snapshot_every:
         raise ValueError("agents has no snapshots: allowed agents trained with snapshot_every "
-                         "(fql.store.paper_agents)")
+                         "(fql.storage.store.paper_agents)")
     # the same greedy evaluation as notebook 02's learning curves
     curve = learning_curve(agents, test_velocities(config))
     rows = []
@@ -452,7 +452,7 @@ def record_training(path: Path, curves: pd.DataFrame, config: FQLConfig, n_seeds
     need = {"obstacle_size", "episodes", "success_rate", "success_rate_sd", "td_error"}
     if not need <= set(curves.columns) or len(curves) == 0:
         raise ValueError(f"curves has columns {list(curves.columns)}: allowed a non-empty "
-                         f"DataFrame with {sorted(need)} (fql.recording.training_curves)")
+                         f"DataFrame with {sorted(need)} (fql.views.recording.training_curves)")
     name = name or Path(path).stem
     return write_rrd(path, name, APP_TRAINING, training_blueprint(),
                      lambda rec: log_training(rec, curves, config, n_seeds))
@@ -462,7 +462,7 @@ def record_training(path: Path, curves: pd.DataFrame, config: FQLConfig, n_seeds
 
 def sweep_examples(agents: TrainedAgents, config: FQLConfig, seed: int = 0) -> pd.DataFrame:
     """For every obstacle size, the first success and the first failure of agent ``seed`` in
-    the constant-velocity test sweep (:func:`fql.protocols.test_velocities`, in order).
+    the constant-velocity test sweep (:func:`fql.model.protocols.test_velocities`, in order).
 
     Columns ``obstacle_size``, ``kind`` ("success" / "failure"), ``index`` (into the test
     velocities, -1 if there is none), ``velocity`` (m/s, NaN if none), ``outcome``."""

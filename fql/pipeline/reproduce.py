@@ -1,6 +1,6 @@
 """``make reproduce``: run every notebook that is out of date through papermill, then the report.
 
-    python -m fql.reproduce [--quick] [--only NAME ...] [-p NAME VALUE ...] [--force]
+    python -m fql.pipeline.reproduce [--quick] [--only NAME ...] [-p NAME VALUE ...] [--force]
 
 - Notebooks ``notebooks/*.ipynb`` run in name order with kernel ``python3`` (papermill's Python
   API), each given ``output_dir`` ("results", or "results/quick" with ``--quick``) and
@@ -14,13 +14,13 @@
   to the output folder]}}``), and the hash of every file the notebook wrote; a change of any of
   them, or a missing or changed output, reruns it. A notebook writes all its outputs on every
   run; a file it wrote last time and not this time (a renamed figure) is deleted. Trained
-  models are not outputs: they are a cache keyed by configuration hash (:mod:`fql.store`).
+  models are not outputs: they are a cache keyed by configuration hash (:mod:`fql.storage.store`).
 - Interruption safety: a notebook executes into a temporary copy renamed on success, every
-  result file is written atomically (:mod:`fql.files`), and the stamp is written last. On
+  result file is written atomically (:mod:`fql.storage.files`), and the stamp is written last. On
   Ctrl-C or SIGTERM the kernel is killed and temporary files are removed; the next run starts
   again where the stamps say.
 - At the end ``<output>/README.md`` is written from the notebooks' report fragments
-  (:mod:`fql.report`).
+  (:mod:`fql.pipeline.report`).
 
 Exit codes: 0 success, 1 a notebook failed, 2 bad command line or parameters, 130 interrupted.
 """
@@ -43,9 +43,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from fql.paths import NOTEBOOKS, ROOT, Paths
+from fql.pipeline.report import write_report
+from fql.storage.digest import package_digest, sha256_file
+from fql.storage.files import write_text
+from fql.storage.paths import NOTEBOOKS, ROOT, Paths
 
-PACKAGE = ROOT / "fql"
 ENVIRONMENT = ROOT / "environment.txt"
 RESERVED = ("output_dir", "quick")  # given by the pipeline to every notebook
 PASSED_IF_DECLARED = ("progress",)  # given when the notebook declares it; not in the stamp
@@ -59,27 +61,6 @@ class ParameterError(ValueError):
 
 
 # ---- hashing ---------------------------------------------------------------------------------
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def files_digest(files: Sequence[Path], root: Path = ROOT) -> str:
-    """sha256 over the files' paths (relative to ``root``) and contents, in sorted order."""
-    h = hashlib.sha256()
-    for f in sorted(Path(p) for p in files):
-        h.update(f.relative_to(root).as_posix().encode() + b"\0")
-        h.update(sha256_file(f).encode() + b"\n")
-    return h.hexdigest()
-
-
-def package_digest(package: Path = PACKAGE) -> str:
-    return files_digest(sorted(package.glob("*.py")), package.parent)
-
-
 def environment_digest(environment: Path = ENVIRONMENT) -> str:
     return sha256_file(environment) if environment.exists() else "missing"
 
@@ -335,8 +316,6 @@ def run_one(notebook: Path, paths: Paths, params: dict[str, Any], progress: bool
     written = sorted(rel for rel, st in after.items() if before.get(rel) != st)
     outputs = {rel: sha256_file(paths.root / rel) for rel in written}
     _remove_obsolete(paths, notebook, old.get("outputs", {}), outputs)
-    from fql.files import write_text
-
     write_text(stamp_path(paths, notebook),  # last: the notebook is done only when this exists
                json.dumps({"key": key, "notebook": notebook.name,
                            "parameters": {k: v for k, v in params.items()
@@ -402,8 +381,6 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
             remove_temporaries(paths.root)
             raise
         if report:
-            from fql.report import write_report
-
             stems = [p.stem for p in (all_notebooks if all_notebooks is not None else notebooks)]
             log(f"report: {_relative(write_report(paths, stems, quick))}", flush=True)
     return outcomes
@@ -418,7 +395,7 @@ def _print_failure(exc: Exception) -> None:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
-    ap = argparse.ArgumentParser(prog="python -m fql.reproduce", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m fql.pipeline.reproduce", description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small preset, into results/quick")
     ap.add_argument("--only", nargs="+", metavar="NAME", help="run only these notebooks "
                     "(stem, file name or unique prefix); the report still covers all")

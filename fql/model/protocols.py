@@ -5,7 +5,7 @@
 - :func:`random_velocity_trials`: greedy policies against ``v_k = base + U[-a, a]`` (Table 3);
 - :func:`trace_episode`: one episode step by step (Tables 2 and 3, Figures 4 and 5).
 
-All randomness comes from :mod:`fql.seeding` streams derived from ``config.seed``.
+All randomness comes from :mod:`fql.model.seeding` streams derived from ``config.seed``.
 """
 
 from __future__ import annotations
@@ -15,13 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from fql.agent import rule_base_for
-from fql.config import FQLConfig, check_obstacle_size
-from fql.env import OUTCOMES, RUNNING, SUCCESS, step_physics
-from fql.policy import evaluate_constant, greedy_table, run_greedy
-from fql.seeding import generator
-from fql.train import train_batch
-from fql.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
+from fql.model.agent import rule_base_for
+from fql.model.config import FQLConfig, check_obstacle_size
+from fql.model.env import OUTCOMES, RUNNING, SUCCESS, step_physics
+from fql.model.policy import evaluate_constant, greedy_table, run_greedy
+from fql.model.seeding import generator
+from fql.model.train import train_batch
+from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
 
 
 @dataclass

@@ -34,10 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from fql.config import PAPER, STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
-from fql.env import SUCCESS
-from fql.policy import run_policy
-from fql.velocity import NoisyVelocity
+from fql.model.config import PAPER, STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
+from fql.model.env import SUCCESS
+from fql.model.policy import run_policy
+from fql.model.velocity import NoisyVelocity
 
 TIE_TOL = 1e-12  # look-ahead values within this of the best count as best (first = shortest)
 
@@ -130,7 +130,7 @@ class DPPolicy:
         return self.actions[np.argmax(best, axis=1)]
 
     def decide(self, rows: np.ndarray, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
-        """For :func:`fql.policy.run_policy`; ``v_obs`` carries no information (module doc)."""
+        """For :func:`fql.model.policy.run_policy`; ``v_obs`` carries no information (module doc)."""
         return self.step_for(d_obs)
 
     def decide_one(self, d_obs: float, v_obs: float) -> float:

@@ -9,22 +9,22 @@ from __future__ import annotations
 
 import hashlib
 import json
-from pathlib import Path
 
-from fql.config import FQLConfig
-from fql.model_io import SavedModels, load_models, save_models
-from fql.paths import Paths
-from fql.protocols import TrainedAgents, train_agents
+from fql.model.config import FQLConfig
+from fql.model.protocols import TrainedAgents, train_agents
+from fql.storage.digest import PACKAGE
+from fql.storage.model_files import SavedModels, load_models, save_models
+from fql.storage.paths import Paths
 
-TRAINING_SOURCES = ("config.py", "env.py", "velocity.py", "fis.py", "agent.py", "train.py",
-                    "seeding.py")
+TRAINING_SOURCES = tuple(f"model/{name}.py" for name in (
+    "config", "env", "velocity", "fis", "agent", "train", "seeding"))
 
 
 def training_code_digest() -> str:
     """sha256 of the modules a training run executes: an edit there makes stored models stale."""
     h = hashlib.sha256()
     for name in TRAINING_SOURCES:
-        h.update(name.encode() + b"\0" + (Path(__file__).parent / name).read_bytes() + b"\0")
+        h.update(name.encode() + b"\0" + (PACKAGE / name).read_bytes() + b"\0")
     return h.hexdigest()
 
 

@@ -1,7 +1,7 @@
 """Fuzzy Q-learning (Glorennec & Jouffe; the paper's section 2), for many agents at once.
 
 Read top to bottom, the methods follow the paper's equations: the rule strengths (eq. 2) come
-from :mod:`fql.fis`; :meth:`BatchFQL.act` picks a local action per firing rule by
+from :mod:`fql.model.fis`; :meth:`BatchFQL.act` picks a local action per firing rule by
 epsilon-greedy and forms the global action and its Q (eqs. 3-4); :meth:`BatchFQL.learn`
 forms the TD error with ``V(t+1)`` (eqs. 5-6) and updates the chosen cells (eq. 7).
 
@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fql.config import FQLConfig
-from fql.fis import RuleBase, paper_rule_base
+from fql.model.config import FQLConfig
+from fql.model.fis import RuleBase, paper_rule_base
 
 
 def rule_base_for(config: FQLConfig) -> RuleBase:

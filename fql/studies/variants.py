@@ -1,15 +1,15 @@
 """Named changes to the learner and to the choices SPEC had to make, and the runner that
 trains and tests them (issue 5, parts 3 and 4).
 
-A :class:`Variant` is a named set of :class:`fql.config.FQLConfig` changes. Three registries:
+A :class:`Variant` is a named set of :class:`fql.model.config.FQLConfig` changes. Three registries:
 
 - :data:`IMPROVEMENTS`, in ablation order: the changes that take fuzzy Q-learning towards the
-  bound of :mod:`fql.bound` (the paper's reward is kept throughout);
+  bound of :mod:`fql.planners.bound` (the paper's reward is kept throughout);
 - :data:`NOT_KEPT`: changes that were tried and did not help (shown beside the ablation);
 - :data:`SPEC_CHOICES`: the other readings of what the paper left open (SPEC 2-4).
 
 :func:`ablation_configs` adds improvements one at a time; :func:`evaluate_variants` trains (or
-loads, via :func:`fql.store.load_or_train`) ``sizes x seeds`` agents per configuration and
+loads, via :func:`fql.storage.store.load_or_train`) ``sizes x seeds`` agents per configuration and
 tests them on the paper's two protocols (Table 1: constant velocities; Table 3: 1000 trials
 of ``v_k = 0.1 + U[-0.1, 0.1]`` m/s), returning one row per configuration and protocol with
 the mean, sd, 95% CI, min and max over the seeds (success rates in %).
@@ -24,20 +24,20 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fql.baselines import search_random
-from fql.config import FQLConfig
-from fql.dp import simulate_dp, solve_dp
-from fql.env import SUCCESS
-from fql.paths import Paths
-from fql.protocols import (
+from fql.model.config import FQLConfig
+from fql.model.env import SUCCESS
+from fql.model.protocols import (
     TrainedAgents,
     evaluate_agents,
     random_velocity_trials,
     random_velocity_uniforms,
     success_rate,
 )
-from fql.stats import summarize
-from fql.store import load_or_train, snapshot_interval
+from fql.model.stats import summarize
+from fql.planners.baselines import search_random
+from fql.planners.dp import simulate_dp, solve_dp
+from fql.storage.paths import Paths
+from fql.storage.store import load_or_train, snapshot_interval
 
 PAPER_TABLE1 = {0.1: 65.6, 0.2: 31.3, 0.3: 21.7, 0.4: 4.8}  # %, the paper's Table 1
 PAPER_RANDOM = 85.0  # %, the paper's random-velocity success rate (L_obs = 0.1 m)
@@ -191,7 +191,7 @@ def train_or_load(config: FQLConfig, paths: Paths, snapshots: bool = True,
                   progress: bool | None = None) -> TrainedAgents:
     """``config.obstacle_sizes x range(n_seeds)`` agents, with learning-curve snapshots every
     :func:`snapshot_interval` episodes if ``snapshots`` (the paper preset's agents then are
-    those of :func:`fql.store.paper_agents`)."""
+    those of :func:`fql.storage.store.paper_agents`)."""
     every = snapshot_interval(config) if snapshots else None
     return load_or_train(config, paths, snapshot_every=every, progress=progress)
 
@@ -300,14 +300,14 @@ def noise_robustness(fql_planners: dict[str, tuple[np.ndarray, FQLConfig]], cfg:
                      base: float = 0.1) -> pd.DataFrame:
     """Success rate (%) against the noise amplitude ``a`` (m/s) of ``v_k = base + U[-a, a]``
     (m/s), obstacle ``size`` (m), on the same ``n_trials`` trials for every planner and
-    amplitude (:func:`fql.protocols.random_velocity_uniforms` of ``cfg``).
+    amplitude (:func:`fql.model.protocols.random_velocity_uniforms` of ``cfg``).
 
     Per amplitude, in order: each FQL planner of ``fql_planners`` (``label -> (q, config)``,
     ``q (n_seeds, ...)`` the agents for ``size`` and the configuration they were trained
     with; summary over the seeds), the A* search planner (constant-velocity prediction,
-    :func:`fql.baselines.search_random`) and the DP policy solved for that amplitude on the
-    grid ``dp_grid`` (gap nodes, step lengths; :func:`fql.dp.solve_dp`). Long format:
-    ``planner, amplitude`` and :func:`fql.stats.summarize`'s columns.
+    :func:`fql.planners.baselines.search_random`) and the DP policy solved for that amplitude on the
+    grid ``dp_grid`` (gap nodes, step lengths; :func:`fql.planners.dp.solve_dp`). Long format:
+    ``planner, amplitude`` and :func:`fql.model.stats.summarize`'s columns.
     """
     uniforms = random_velocity_uniforms(cfg, n_trials)
     rows = []

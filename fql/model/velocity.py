@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fql.config import check_velocity_bounds
+from fql.model.config import check_velocity_bounds
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,2 @@
+"""Views: matplotlib figures and rerun recordings of what the studies computed. Plots never
+train."""
