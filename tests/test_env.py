@@ -1,10 +1,11 @@
-"""The step-over world (SPEC 1-2): collision rules, rewards (eqs. 8-9), the environments."""
+"""The step-over world (docs/model.md §1-2): collision rules, rewards (eqs. 8-9), the environments."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
 import fql
+from fql.model import paper
 from fql.model.env import (
     CRASH_LANDING,
     CRASH_STANCE,
@@ -90,10 +91,10 @@ def test_step_physics_vectorised_matches_scalar():
     assert r.tolist() == [-2.0, -2.0, -2.0, 2.0, 0.0]
 
 
-# ---- SPEC 6: the paper's Tables 2 and 3 replayed ----------------------------------------
+# ---- the paper's Tables 2 and 3 replayed (docs/model.md §6) ----------------------------
 
-def test_table2_replay_success_at_step_6_with_spec_gaps():
-    df = simulate_sequence([0.50, 0.22, 0.50, 0.45, 0.13, 0.50], 0.1, 0.2)
+def test_table2_replay_success_at_step_6_with_the_stated_gaps():
+    df = simulate_sequence(paper.TABLE2_STEPS, paper.TABLE2_V, paper.TABLE2_SIZE)
     assert isinstance(df, pd.DataFrame)
     assert {"step", "v", "step_length", "x_rob", "x_obs", "d_obs", "reward", "outcome"} <= set(df)
     assert df["step"].tolist() == [1, 2, 3, 4, 5, 6]
@@ -106,8 +107,8 @@ def test_table2_replay_success_at_step_6_with_spec_gaps():
 
 
 def test_table3_replay_success_at_step_6():
-    v = [0.14, 0.05, 0.16, 0.10, 0.16, 0.04]
-    df = simulate_sequence([0.50, 0.23, 0.37, 0.44, 0.10, 0.50], v, 0.1)
+    v = list(paper.TABLE3_V_OBS)
+    df = simulate_sequence(paper.TABLE3_STEPS, v, paper.TABLE3_SIZE)
     assert df["outcome"].tolist() == ["running"] * 5 + ["success"]
     # x_obs: 2.36, 2.31, 2.15, 2.05, 1.89; x_rob: 0.5, 0.73, 1.10, 1.54, 1.64
     np.testing.assert_allclose(df["d_obs"][:5], [1.86, 1.58, 1.05, 0.51, 0.25], atol=1e-12)
@@ -143,7 +144,7 @@ def test_env_reset_and_step_api():
     # x_rob = 0.5, x_obs = 2.4: gap 1.9 >= 0.12 -> r = 0
     assert obs == pytest.approx([1.9, 0.1]) and r == 0.0 and not term and not trunc
     assert info["outcome"] == "running"
-    for s in (0.22, 0.50, 0.45, 0.13):
+    for s in paper.TABLE2_STEPS[1:5]:
         obs, r, term, trunc, info = env.step(s)
     assert obs[0] == pytest.approx(0.20)
     obs, r, term, trunc, info = env.step(0.5)

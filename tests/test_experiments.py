@@ -13,6 +13,7 @@ import pytest  # noqa: E402
 
 import fql.studies.experiments as ex  # noqa: E402
 import fql.views.plots as fp  # noqa: E402
+from fql.model import paper  # noqa: E402
 from fql.model.config import FQLConfig  # noqa: E402
 from fql.model.env import CRASH_LANDING, CRASH_STANCE, SUCCESS  # noqa: E402
 from fql.model.protocols import (  # noqa: E402
@@ -22,6 +23,8 @@ from fql.model.protocols import (  # noqa: E402
     success_rate,
     train_agents,
 )
+
+T1 = paper.TABLE1_SUCCESS
 
 
 @pytest.fixture(scope="module")
@@ -82,9 +85,9 @@ def test_learning_curve_starts_untrained_and_ends_at_the_final_tables(agents):
 def test_table1_summary_against_the_paper():
     per_seed = pd.DataFrame({"size": [0.1] * 4 + [0.2] * 4,
                              "seed": list(range(4)) * 2,
-                             "success": [60.0, 70.0, 80.0, 90.0, 10.0, 20.0, 31.3, 40.0]})
+                             "success": [60.0, 70.0, 80.0, 90.0, 10.0, 20.0, T1[0.2], 40.0]})
     t = ex.table1(per_seed)
-    assert t["size"].tolist() == [0.1, 0.2] and t["paper"].tolist() == [65.6, 31.3]
+    assert t["size"].tolist() == [0.1, 0.2] and t["paper"].tolist() == [T1[0.1], T1[0.2]]
     assert t["mean"].tolist() == pytest.approx([75.0, 25.325])
     assert t["seeds"].tolist() == [4, 4]
     assert t["paper_percentile"].tolist() == [25.0, 62.5]  # ties count half
@@ -99,12 +102,12 @@ def test_success_probability_edges_and_threshold(agents):
                      [SUCCESS, SUCCESS, SUCCESS, CRASH_STANCE]]])
     p = ex.success_probability(agents, out, vel)
     assert p[p["size"] == 0.1]["probability"].tolist() == [0.5, 0.5, 0.0, 0.5]
-    e = ex.success_edges(agents, out, vel, above=0.12)
+    e = ex.success_edges(agents, out, vel, above=paper.FIGURE3_THRESHOLD)
     assert e["v_max_success"].iloc[0] == 0.2 and np.isnan(e["v_max_success"].iloc[1])
     assert e["v_max_success"].tolist()[2:] == [0.05, 0.15]
     assert e["success_above"].tolist() == [50.0, 0.0, 0.0, 50.0]
     t = ex.threshold_table(e, shown_seed=0)
-    assert t["paper"].isna().tolist() == [True, False] and t["paper"].iloc[1] == 0.12
+    assert t["paper"].isna().tolist() == [True, False] and t["paper"].iloc[1] == paper.FIGURE3_THRESHOLD
     assert t["shown"].tolist() == [0.2, 0.05] and t["seeds_with_success"].tolist() == [1, 2]
 
 
@@ -125,9 +128,9 @@ def test_footsteps_alternate_feet_as_in_the_paper_replay():
 def test_side_by_side_pads_the_shorter_sequence(agents):
     replay = ex.paper_table3_replay(agents.config)
     ours = ex.trace_random(agents, 0.1, 0, trial=0, n_trials=5)
-    t = ex.steps_side_by_side(ex.PAPER_TABLE3_STEPS, replay, ours, paper_v=ex.PAPER_TABLE3_V)
+    t = ex.steps_side_by_side(paper.TABLE3_STEPS, replay, ours, paper_v=paper.TABLE3_V_OBS)
     assert len(t) == max(6, len(ours))
-    assert t["paper_step"].iloc[:6].tolist() == list(ex.PAPER_TABLE3_STEPS)
+    assert t["paper_step"].iloc[:6].tolist() == list(paper.TABLE3_STEPS)
     np.testing.assert_allclose(t["replay_d_before"].iloc[1:6], [1.86, 1.58, 1.05, 0.51, 0.25],
                                atol=1e-12)
     assert t["ours_step"].iloc[: len(ours)].tolist() == ours["step_length"].tolist()
@@ -159,8 +162,8 @@ def test_outcomes_at_one_velocity_and_counts(agents):
 
 
 def test_paper_beside_ours_row():
-    r = ex.paper_beside_ours(np.array([70.0, 72.0, 74.0]), 85.0, "rate")
-    assert r.iloc[0]["paper"] == 85.0 and r.iloc[0]["mean"] == 72.0
+    r = ex.paper_beside_ours(np.array([70.0, 72.0, 74.0]), paper.RANDOM_SUCCESS, "rate")
+    assert r.iloc[0]["paper"] == paper.RANDOM_SUCCESS and r.iloc[0]["mean"] == 72.0
     assert r.iloc[0]["paper_percentile"] == 100.0 and r.iloc[0]["seeds"] == 3
 
 
@@ -168,18 +171,18 @@ def test_plots_draw_from_computed_tables(agents):
     cfg = agents.config
     figs = [fp.membership_functions(ex.membership_curves(cfg, 51))]
     curve = ex.curve_summary(ex.learning_curve(agents, np.linspace(0, 0.4, 5)))
-    figs.append(fp.learning_curves(curve, ex.PAPER_TABLE1))
+    figs.append(fp.learning_curves(curve, paper.TABLE1_SUCCESS))
     out = evaluate_agents(agents.q, agents.sizes, cfg)
     per_seed = ex.seed_success(agents, out)
     figs.append(fp.table1_distribution(per_seed, ex.table1(per_seed)))
     vel = np.linspace(0, 0.4, cfg.n_test_velocities)
     prob = ex.success_probability(agents, out, vel)
     figs.append(fp.success_vs_velocity(vel, (out[1, 0] == SUCCESS).astype(int), "seed 0",
-                                       prob, 0.2, ex.PAPER_THRESHOLD))
+                                       prob, 0.2, paper.FIGURE3_THRESHOLD))
     replay = ex.paper_table2_replay(cfg)
     figs.append(fp.footstep_sequences([(ex.footsteps_of(replay, 2.5), "paper", ex.step_labels(replay))],
                                       0.2, "Figure 4"))
-    figs.append(fp.seed_spread(np.array([70.0, 75.0]), 85.0, "success (%)", "spread"))
+    figs.append(fp.seed_spread(np.array([70.0, 75.0]), paper.RANDOM_SUCCESS, "success (%)", "spread"))
     for f in figs:
         assert isinstance(f, plt.Figure) and f.axes
         plt.close(f)

@@ -1,5 +1,6 @@
-"""The optional learner changes of issue 5 (part 3-4): the batched trainer equals the scalar
-reference under each of them, the paper preset is untouched, and the variant registry works."""
+"""The optional learner changes and the open choices (docs/model.md §7, §8.1): the batched
+trainer equals the scalar reference under each of them, the paper preset is untouched, and the
+variant registry works."""
 
 import numpy as np
 import pandas as pd
@@ -18,7 +19,7 @@ from fql.studies.variants import (
     FINAL_RANDOM,
     IMPROVEMENTS,
     NOT_KEPT,
-    SPEC_CHOICES,
+    OPEN_CHOICES,
     ablation_configs,
     choice_configs,
     evaluate_variants,
@@ -130,7 +131,7 @@ def test_current_velocity_is_identical_at_constant_velocity():
 
 def test_registry_and_ablation_are_cumulative():
     reg = registry()
-    assert len(reg) == len(IMPROVEMENTS) + len(NOT_KEPT) + len(SPEC_CHOICES)
+    assert len(reg) == len(IMPROVEMENTS) + len(NOT_KEPT) + len(OPEN_CHOICES)
     with pytest.raises(ValueError, match="variant"):
         get("no-such-variant")
     base = fql.storage.store.experiment_config(quick=True)

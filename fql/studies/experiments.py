@@ -3,7 +3,7 @@
 Each function takes trained agents (:class:`fql.model.protocols.TrainedAgents`) or outcome codes and
 returns a ``pandas.DataFrame`` (or arrays), so the notebooks only wire calls and plotting
 (:mod:`fql.views.plots`) never simulates. Success rates are in percent, velocities in m/s,
-positions and lengths in metres. The paper's own numbers (SPEC section 6) are named here once.
+positions and lengths in metres. The paper's own numbers come from :mod:`fql.model.paper`.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from fql.model import paper as pp
 from fql.model.config import FQLConfig, check_obstacle_size
 from fql.model.env import OUTCOMES, SUCCESS, simulate_sequence
 from fql.model.fis import StrongPartition
@@ -27,17 +28,6 @@ from fql.model.protocols import (
 from fql.model.stats import percentile_of, summarize
 from fql.model.velocity import NoisyVelocity
 from fql.storage.store import experiment_config
-
-# ---- the paper's numbers (SPEC section 6) ------------------------------------------------
-PAPER_TABLE1 = {0.1: 65.6, 0.2: 31.3, 0.3: 21.7, 0.4: 4.8}  # success rate (%) per L_obs (m)
-PAPER_THRESHOLD = 0.12  # m/s: Figure 3, no success above it for L_obs = 0.2 m
-PAPER_THRESHOLD_SIZE = 0.2  # m
-TABLE2_SIZE, TABLE2_V = 0.2, 0.1  # m, m/s
-PAPER_TABLE2_STEPS = (0.50, 0.22, 0.50, 0.45, 0.13, 0.50)  # m
-TABLE3_SIZE, TABLE3_BASE, TABLE3_AMPLITUDE = 0.1, 0.1, 0.1  # m, m/s, m/s
-PAPER_TABLE3_V = (0.14, 0.05, 0.16, 0.10, 0.16, 0.04)  # m/s, v_obs per step
-PAPER_TABLE3_STEPS = (0.50, 0.23, 0.37, 0.44, 0.10, 0.50)  # m
-PAPER_RANDOM_SUCCESS = 85.0  # %, 1000 random-velocity trials, L_obs = 0.1 m
 
 SUMMARY_COLUMNS = ["seeds", "mean", "sd", "ci_low", "ci_high", "min", "max"]
 
@@ -78,7 +68,7 @@ def _summary_row(values: np.ndarray) -> dict[str, float]:
 # ---- Figure 2 ----------------------------------------------------------------------------
 def membership_curves(config: FQLConfig, points: int = 801) -> dict[str, dict[str, np.ndarray]]:
     """Memberships of both inputs on a grid spanning each range: ``{"v_obs": {"x", "mu",
-    "centres"}, "d_obs": ...}`` with ``mu`` of shape ``(points, n_sets)`` (SPEC 3)."""
+    "centres"}, "d_obs": ...}`` with ``mu`` of shape ``(points, n_sets)`` (docs/model.md §3.1)."""
     out = {}
     for name, (lo, hi), n in (("v_obs", config.v_range, config.v_sets),
                               ("d_obs", config.d_range, config.d_sets)):
@@ -148,7 +138,7 @@ def table1(per_seed: pd.DataFrame, paper: dict[float, float] | None = None) -> p
     """Table 1, paper beside ours: per ``size``, the paper's rate, our seeds, mean, sd, 95% CI,
     min, max (%) and ``paper_percentile``: where the paper's value falls among our seeds
     (percentage of seeds below it, ties half)."""
-    paper = PAPER_TABLE1 if paper is None else paper
+    paper = pp.TABLE1_SUCCESS if paper is None else paper
     rows = []
     for size, g in per_seed.groupby("size", sort=True):
         x = g["success"].to_numpy()
@@ -179,7 +169,7 @@ def success_probability(agents: TrainedAgents, outcomes: np.ndarray,
 
 
 def success_edges(agents: TrainedAgents, outcomes: np.ndarray, velocities: np.ndarray,
-                  above: float = PAPER_THRESHOLD) -> pd.DataFrame:
+                  above: float = pp.FIGURE3_THRESHOLD) -> pd.DataFrame:
     """Per agent: ``v_max_success``, the highest test velocity it steps over (NaN if none), and
     ``success_above``: its success rate (%) over the test velocities above ``above`` m/s."""
     ok = np.asarray(outcomes) == SUCCESS
@@ -196,16 +186,16 @@ def success_edges(agents: TrainedAgents, outcomes: np.ndarray, velocities: np.nd
 
 
 def threshold_table(edges: pd.DataFrame, shown_seed: int) -> pd.DataFrame:
-    """Figure 3's threshold, paper beside ours, per ``size``: the paper's 0.12 m/s (for 0.2 m),
+    """Figure 3's threshold, paper beside ours, per ``size``: the paper's threshold (for its size),
     the shown seed's highest successful velocity, its mean, 95% CI, min and max over the
-    seeds that succeed at all, and the mean success rate (%) above 0.12 m/s."""
+    seeds that succeed at all, and the mean success rate (%) above the paper's threshold."""
     rows = []
     for size, g in edges.groupby("size", sort=True):
         v = g["v_max_success"].dropna().to_numpy()
         shown = g.loc[g["seed"] == shown_seed, "v_max_success"]
         s = _summary_row(v) if v.size else {k: np.nan for k in SUMMARY_COLUMNS}
         rows.append({"size": float(size),
-                     "paper": PAPER_THRESHOLD if abs(size - PAPER_THRESHOLD_SIZE) < 1e-9 else np.nan,
+                     "paper": pp.FIGURE3_THRESHOLD if abs(size - pp.FIGURE3_SIZE) < 1e-9 else np.nan,
                      "shown_seed": int(shown_seed),
                      "shown": float(shown.iloc[0]) if len(shown) else np.nan,
                      "seeds": int(len(g)), "seeds_with_success": int(v.size),
@@ -251,8 +241,8 @@ def footsteps_of(trace: pd.DataFrame, initial_distance: float) -> pd.DataFrame:
 
 # ---- Table 2 / Figure 4 (notebook 05) ----------------------------------------------------
 def paper_table2_replay(config: FQLConfig) -> pd.DataFrame:
-    """The paper's Table 2 steps replayed through the model (SPEC 1) at v = 0.1, L = 0.2."""
-    return simulate_sequence(PAPER_TABLE2_STEPS, TABLE2_V, TABLE2_SIZE, config.initial_distance)
+    """The paper's Table 2 steps replayed through the model (docs/model.md §1.2-1.3) at v = 0.1, L = 0.2."""
+    return simulate_sequence(pp.TABLE2_STEPS, pp.TABLE2_V, pp.TABLE2_SIZE, config.initial_distance)
 
 
 def trace_constant(agents: TrainedAgents, size: float, seed: int, v: float) -> pd.DataFrame:
@@ -305,13 +295,13 @@ def outcome_counts(per_seed: pd.DataFrame) -> pd.DataFrame:
 # ---- Table 3 / Figure 5 (notebook 06) ----------------------------------------------------
 def paper_table3_replay(config: FQLConfig) -> pd.DataFrame:
     """The paper's Table 3 steps replayed with its stated v_obs as the velocity of each step."""
-    return simulate_sequence(PAPER_TABLE3_STEPS, PAPER_TABLE3_V, TABLE3_SIZE,
+    return simulate_sequence(pp.TABLE3_STEPS, pp.TABLE3_V_OBS, pp.TABLE3_SIZE,
                              config.initial_distance)
 
 
 def trace_random(agents: TrainedAgents, size: float, seed: int, trial: int,
-                 n_trials: int, base: float = TABLE3_BASE,
-                 amplitude: float = TABLE3_AMPLITUDE) -> pd.DataFrame:
+                 n_trials: int, base: float = pp.TABLE3_BASE,
+                 amplitude: float = pp.TABLE3_AMPLITUDE) -> pd.DataFrame:
     """Greedy episode of agent (``size``, ``seed``) against ``v_k = base + U[-a, a]``, on the
     velocity draws of trial ``trial`` of the random-velocity protocol (common numbers)."""
     if isinstance(trial, bool) or not isinstance(trial, (int, np.integer)) or not 0 <= trial < n_trials:
@@ -322,7 +312,7 @@ def trace_random(agents: TrainedAgents, size: float, seed: int, trial: int,
 
 
 def random_velocity_success(agents: TrainedAgents, size: float, n_trials: int,
-                            base: float = TABLE3_BASE, amplitude: float = TABLE3_AMPLITUDE
+                            base: float = pp.TABLE3_BASE, amplitude: float = pp.TABLE3_AMPLITUDE
                             ) -> pd.DataFrame:
     """Every seed's success rate (%) over ``n_trials`` random-velocity trials: ``seed``,
     ``success``, and the count of each way of failing."""

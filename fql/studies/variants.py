@@ -1,12 +1,12 @@
-"""Named changes to the learner and to the choices SPEC had to make, and the runner that
-trains and tests them (issue 5, parts 3 and 4).
+"""Named changes to the learner and to the readings of what the paper leaves open, and the
+runner that trains and tests them (docs/model.md §7 and §8.1).
 
 A :class:`Variant` is a named set of :class:`fql.model.config.FQLConfig` changes. Three registries:
 
 - :data:`IMPROVEMENTS`, in ablation order: the changes that take fuzzy Q-learning towards the
   bound of :mod:`fql.planners.bound` (the paper's reward is kept throughout);
 - :data:`NOT_KEPT`: changes that were tried and did not help (shown beside the ablation);
-- :data:`SPEC_CHOICES`: the other readings of what the paper left open (SPEC 2-4).
+- :data:`OPEN_CHOICES`: the other readings of what the paper left open (docs/model.md §7).
 
 :func:`ablation_configs` adds improvements one at a time; :func:`evaluate_variants` trains (or
 loads, via :func:`fql.storage.store.load_or_train`) ``sizes x seeds`` agents per configuration and
@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from fql.model import paper as pp
 from fql.model.config import FQLConfig
 from fql.model.env import SUCCESS
 from fql.model.protocols import (
@@ -39,9 +40,7 @@ from fql.planners.dp import simulate_dp, solve_dp
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train, snapshot_interval
 
-PAPER_TABLE1 = {0.1: 65.6, 0.2: 31.3, 0.3: 21.7, 0.4: 4.8}  # %, the paper's Table 1
-PAPER_RANDOM = 85.0  # %, the paper's random-velocity success rate (L_obs = 0.1 m)
-RANDOM_SIZE = 0.1  # m, obstacle of the random-velocity protocol (Table 3)
+RANDOM_SIZE = pp.TABLE3_SIZE  # m, obstacle of the random-velocity protocol (Table 3)
 RANDOM = "random"  # the protocol label of random-velocity rows
 
 
@@ -114,10 +113,11 @@ NOT_KEPT: tuple[Variant, ...] = (
             why="a decaying learning rate averages out the noise of the late updates"),
 )
 
-SPEC_CHOICES: tuple[Variant, ...] = (
-    Variant("paper", "SPEC preset", {}, why="SPEC 2-4 as written"),
+OPEN_CHOICES: tuple[Variant, ...] = (
+    Variant("paper", "paper preset", {}, why="the readings of docs/model.md §2-4"),
     Variant("eps_explore", "P_eps = P(explore)", {"eps_reading": "explore"},
-            why="P_eps = 0.1 read as the probability of a random action (SPEC 4's other reading)"),
+            why="P_eps = 0.1 read as the probability of a random action (the other reading, "
+                "docs/model.md §4.1)"),
     Variant("d_range_1.0", "d range [0, 1.0]", {"d_range": (0.0, 1.0)},
             why="the 11 distance sets squeezed onto the last metre (Figure 2(b) is not in the text)"),
     Variant("d_range_1.5", "d range [0, 1.5]", {"d_range": (0.0, 1.5)}, why="as above, 1.5 m"),
@@ -135,9 +135,9 @@ SPEC_CHOICES: tuple[Variant, ...] = (
 
 
 def registry() -> dict[str, Variant]:
-    """Every named variant by name (improvements, changes not kept and SPEC choices)."""
+    """Every named variant by name (improvements, changes not kept and open choices)."""
     out: dict[str, Variant] = {}
-    for v in (*IMPROVEMENTS, *NOT_KEPT, *SPEC_CHOICES):
+    for v in (*IMPROVEMENTS, *NOT_KEPT, *OPEN_CHOICES):
         if v.name in out:
             raise ValueError(f"variant name {v.name!r} is used twice")
         out[v.name] = v
@@ -172,9 +172,9 @@ def improved_config(base: FQLConfig, upto: str = FINAL_CONSTANT) -> FQLConfig:
     return ablation_configs(base, IMPROVEMENTS[:names.index(upto) + 1])[-1][2]
 
 
-def choice_configs(base: FQLConfig, choices: Sequence[Variant] = SPEC_CHOICES
+def choice_configs(base: FQLConfig, choices: Sequence[Variant] = OPEN_CHOICES
                    ) -> list[tuple[str, str, FQLConfig]]:
-    """``(name, label, config)`` for each SPEC choice applied alone to ``base``."""
+    """``(name, label, config)`` for each open choice applied alone to ``base``."""
     return [(v.name, v.label, v.apply(base)) for v in choices]
 
 
@@ -274,8 +274,8 @@ def paper_distance(results: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for (_order, name, label), g in results.groupby(["order", "variant", "label"], sort=True):
         g = g[g["protocol"] != RANDOM]
-        diffs = [float(r["mean"]) - PAPER_TABLE1[float(r["protocol"])] for _, r in g.iterrows()
-                 if float(r["protocol"]) in PAPER_TABLE1]
+        diffs = [float(r["mean"]) - pp.TABLE1_SUCCESS[float(r["protocol"])] for _, r in g.iterrows()
+                 if float(r["protocol"]) in pp.TABLE1_SUCCESS]
         d = np.asarray(diffs)
         rows.append({"variant": name, "label": label,
                      "rms gap to paper (pp)": float(np.sqrt(np.mean(d ** 2))) if d.size else np.nan,
@@ -377,7 +377,7 @@ def goal_verdict(results: pd.DataFrame, gaps: pd.DataFrame, labels: dict[str, st
     return "\n\n".join(lines)
 
 
-__all__ = ["FINAL_CONSTANT", "FINAL_RANDOM", "IMPROVEMENTS", "NOT_KEPT", "SPEC_CHOICES", "Variant",
+__all__ = ["FINAL_CONSTANT", "FINAL_RANDOM", "IMPROVEMENTS", "NOT_KEPT", "OPEN_CHOICES", "Variant",
            "ablation_configs", "agent_rates", "choice_configs", "display_table",
            "evaluate_variants", "gaps_to_target", "get", "goal_verdict", "improved_config",
            "noise_robustness", "not_kept_configs", "paper_distance", "registry",

@@ -1,4 +1,4 @@
-"""Figures of notebooks 09-11 (ablation, SPEC choices, learning curves, noise robustness).
+"""Figures of notebooks 09-11 (ablation, open choices, learning curves, noise robustness).
 
 Every function takes the tables the notebooks compute (never trains or simulates) and returns a
 matplotlib figure, to be saved with :func:`fql.storage.files.save_figure`. Success rates in %.
@@ -10,7 +10,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from fql.studies.variants import PAPER_RANDOM, PAPER_TABLE1, RANDOM
+from fql.model import paper as pp
+from fql.studies.variants import RANDOM
 
 COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#7f7f7f", "#9467bd", "#8c564b")
 
@@ -46,7 +47,7 @@ def ablation(results: pd.DataFrame, targets: dict[str, float]) -> plt.Figure:
 
 
 def open_choices(results: pd.DataFrame) -> plt.Figure:
-    """Grouped bars: the mean Table 1 rate per size under each SPEC choice (95% CI), with the
+    """Grouped bars: the mean Table 1 rate per size under each open choice (95% CI), with the
     paper's values as black bars' outlines; a second panel for the random-velocity rate."""
     labels = results.drop_duplicates("order").sort_values("order")["label"].tolist()
     sizes = sorted([p for p in results["protocol"].unique() if p != RANDOM], key=float)
@@ -59,7 +60,7 @@ def open_choices(results: pd.DataFrame) -> plt.Figure:
         g = g.set_index("protocol").loc[sizes]
         ax.bar(x + j * width, g["mean"], width, yerr=[g["mean"] - g["ci_low"], g["ci_high"] - g["mean"]],
                color=plt.cm.tab10(j % 10), label=lab, capsize=1.5, error_kw={"lw": 0.7})
-    paper = [PAPER_TABLE1.get(float(s), np.nan) for s in sizes]
+    paper = [pp.TABLE1_SUCCESS.get(float(s), np.nan) for s in sizes]
     ax.bar(x + n * width, paper, width, color="black", label="paper")
     ax.set_xticks(x + n * width / 2, [f"{s} m" for s in sizes])
     ax.set_xlabel("obstacle size")
@@ -71,13 +72,13 @@ def open_choices(results: pd.DataFrame) -> plt.Figure:
     if len(r):
         ax2.barh(np.arange(len(r)), r["mean"], xerr=[r["mean"] - r["ci_low"], r["ci_high"] - r["mean"]],
                  color=[plt.cm.tab10(j % 10) for j in range(len(r))], capsize=1.5)
-        ax2.axvline(PAPER_RANDOM, color="black", lw=1.2, label="paper (about 85%)")
+        ax2.axvline(pp.RANDOM_SUCCESS, color="black", lw=1.2, label=f"paper (about {pp.RANDOM_SUCCESS:g}%)")
         ax2.set_yticks(np.arange(len(r)), r["label"], fontsize=7)
         ax2.invert_yaxis()
         ax2.set_xlim(0, 100)
         ax2.set_xlabel("random-velocity success (%)")
         ax2.legend(fontsize=7, loc="lower left")
-    fig.suptitle("What the paper left open: each SPEC choice changed alone")
+    fig.suptitle("What the paper left open: each choice changed alone")
     fig.tight_layout()
     return fig
 
@@ -98,8 +99,9 @@ def learning_curves(summaries: dict[str, pd.DataFrame], targets: dict[float, flo
             ax.plot(g["episode"], g["mean"], color=c, lw=1.5, label=label)
         if targets and size in targets:
             ax.axhline(targets[size], color="black", ls=":", lw=0.9, label="bound")
-        if size in PAPER_TABLE1:
-            ax.plot([10_000], [PAPER_TABLE1[size]], "k*", ms=8, label="paper (10,000 episodes)")
+        if size in pp.TABLE1_SUCCESS:
+            ax.plot([pp.TRAINING_EPISODES], [pp.TABLE1_SUCCESS[size]], "k*", ms=8,
+                    label=f"paper ({pp.TRAINING_EPISODES:,} episodes)")
         ax.set_title(f"$L_{{obs}}$ = {size:g} m")
         ax.set_xlabel("training episodes")
         ax.grid(alpha=0.3)
