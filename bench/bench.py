@@ -6,7 +6,7 @@
 (b) Decision latency of a trained planner (``fql.model.policy.GreedyPlanner``): one ``decide`` for one
     state, and ``decide_batch`` on 10,000 states (per state).
 
-Times are wall-clock (``time.perf_counter``), medians over repeats. Targets (issue 2): the 120
+Times are wall-clock (``time.perf_counter``), medians over repeats. Targets: the 120
 agents in <= 10 s; one decision <= 20 us; <= 1 us per state in a batch.
 
     python bench/bench.py [--episodes N] [--repeats R] [--ref-agents A] [--ref-episodes E]

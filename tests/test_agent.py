@@ -1,4 +1,4 @@
-"""Fuzzy Q-learning (SPEC 4): eqs. (3)-(7) against numbers worked by hand."""
+"""Fuzzy Q-learning (docs/model.md §4): eqs. (3)-(7) against numbers worked by hand."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The configuration object: paper preset, validation of every field (issue 2 section 4)."""
+"""The configuration object: paper preset, validation of every field."""
 
 import dataclasses
 

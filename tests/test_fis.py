@@ -1,4 +1,4 @@
-"""Fuzzy inference (SPEC 3): strong partitions and rule strengths (eq. 2)."""
+"""Fuzzy inference (docs/model.md §3): strong partitions and rule strengths (eq. 2)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The paper's protocols (SPEC 5): train, evaluate, random-velocity trials, traced episodes."""
+"""The paper's protocols (docs/model.md §5): train, evaluate, random-velocity trials, traced episodes."""
 
 import numpy as np
 import pytest
@@ -122,7 +122,7 @@ def test_trace_episode_agrees_with_simulate_sequence(trained):
         for col in ("x_rob", "x_obs", "reward", "outcome"):
             assert replay[col].tolist() == tr[col].tolist(), col
         np.testing.assert_array_equal(replay["d_obs"], tr["d_after"])
-        # the observation before step k+1 is the state after step k (SPEC 2: v_obs = last v)
+        # the observation before step k+1 is the state after step k (docs/model.md §2.2: v_obs = last v)
         np.testing.assert_array_equal(tr["d_obs"].iloc[1:], tr["d_after"].iloc[:-1])
         np.testing.assert_array_equal(tr["v_obs"].iloc[1:], tr["v"].iloc[:-1])
         # the step is eq. (3) over the traced rules

@@ -1,7 +1,7 @@
 """One frozen configuration for the learner and the paper's protocols.
 
 The default instance is the paper preset (Sabourin et al. 2008, with the gaps filled by
-``SPEC.md``).  Every field is validated in ``__post_init__``, before any work starts; an invalid
+docs/model.md §7).  Every field is validated in ``__post_init__``, before any work starts; an invalid
 value raises ``ValueError`` naming the field, the value and the allowed range.
 """
 
@@ -16,7 +16,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-# Physical limits of the model (SPEC section 1), named once.
+# Physical limits of the model (docs/model.md §1), named once.
 MAX_OBSTACLE_SIZE = 0.4  # m
 STEP_MIN = 0.1  # m, shortest step the robot can make
 STEP_MAX = 0.5  # m, longest step
@@ -38,16 +38,16 @@ def _fail(name: str, value: Any, allowed: str) -> NoReturn:
 class FQLConfig:
     """Learner, fuzzy partition and protocol parameters (units: metres, seconds).
 
-    Fuzzy inference (SPEC 3): ``v_sets`` triangles over ``v_range`` (m/s), ``d_sets`` over
+    Fuzzy inference (docs/model.md §3): ``v_sets`` triangles over ``v_range`` (m/s), ``d_sets`` over
     ``d_range`` (m), strong partitions with shoulders at both ends.
 
-    Learner (SPEC 4): candidate ``actions`` (m) of every rule, ``p_eps`` with its reading
+    Learner (docs/model.md §4): candidate ``actions`` (m) of every rule, ``p_eps`` with its reading
     ``eps_reading`` ("greedy": ``p_eps`` is the probability of the rule's best action, the
     paper's reading; "explore": ``p_eps`` is the probability of a random action), learning rate
     ``beta`` and discount ``gamma`` (eq. 5); ``terminal_bootstrap`` keeps ``V(t+1)`` (eq. 6) at
     the end of an episode instead of 0.
 
-    Protocols (SPEC 5): ``episodes`` per agent, training velocities ``U[train_v_low,
+    Protocols (docs/model.md §5): ``episodes`` per agent, training velocities ``U[train_v_low,
     train_v_high]`` (m/s), the start gap ``initial_distance`` (m), the step cap ``max_steps``,
     ``obstacle_sizes`` (m) and ``n_seeds`` agents per size, ``n_test_velocities`` evenly spaced
     over ``[test_v_low, test_v_high]`` (m/s), and the root ``seed`` every random stream is
@@ -59,7 +59,7 @@ class FQLConfig:
     the learning rate; ``trace_lambda`` adds accumulating eligibility traces over the
     rule-action cells (eq. 7 generalised: ``e <- gamma lambda e + alpha_k`` on the chosen
     cells, ``q += dQ e``; 0 = the paper's one-step update); ``q_init`` is the initial value of
-    every q-cell; ``v_obs_mode`` "previous" (SPEC 2: the distance covered in the previous
+    every q-cell; ``v_obs_mode`` "previous" (docs/model.md §2.2: the distance covered in the previous
     second) or "current" (the velocity during the coming step); ``train_noise`` (m/s) redraws
     the training velocity every step as ``base + U[-train_noise, train_noise]`` (clipped at 0)
     around the episode's base velocity.

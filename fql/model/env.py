@@ -1,4 +1,4 @@
-"""The sagittal-plane step-over world of SPEC sections 1 and 2 (metres, seconds).
+"""The sagittal-plane step-over world of docs/model.md §1-2 (metres, seconds).
 
 ``step_physics`` is the one place where the collision rules and the reward (eqs. 8-9) live;
 :class:`StepOverEnv` (one episode, Gymnasium-style) and :class:`BatchStepOverEnv` (many
@@ -79,7 +79,7 @@ class BatchStepOverEnv:
     ``reset``/``step`` draw from the environment's own generator. The trainer uses
     ``reset_rows``/``advance`` instead, with uniforms from each agent's own stream.
 
-    ``v_obs_mode`` "previous" (SPEC 2): ``v_obs`` is the velocity of the second just past;
+    ``v_obs_mode`` "previous" (docs/model.md §2.2): ``v_obs`` is the velocity of the second just past;
     "current" (a named variant): ``v_obs`` is the velocity during the coming step, drawn one
     step ahead (the reset's second uniform gives the first step's velocity, each step's uniform
     the next step's), so the draws are the same in number and order in both modes.
@@ -170,7 +170,7 @@ class BatchStepOverEnv:
 
 
 class StepOverEnv:
-    """One biped stepping over one flat obstacle that comes towards it (SPEC 1-2).
+    """One biped stepping over one flat obstacle that comes towards it (docs/model.md §1-2).
 
     ## Observation
     ``np.array([d_obs, v_obs])``: ``d_obs`` (m) the gap between the front foot and the

@@ -1,4 +1,4 @@
-"""The paper's experiment protocols (SPEC 5) as functions.
+"""The paper's experiment protocols (docs/model.md §5) as functions.
 
 - :func:`train_agents`: one agent per (obstacle size, seed), trained in one batch;
 - :func:`evaluate_agents`: greedy policies at constant test velocities (Table 1, Figure 3);

@@ -28,7 +28,7 @@ def triangles(x: float, low: float, high: float, n: int) -> list[float]:
 
 
 def bracket(x: float, low: float, high: float, n: int) -> int:
-    """Lower of the two sets whose centres enclose ``x`` (the firing pair, SPEC 3)."""
+    """Lower of the two sets whose centres enclose ``x`` (the firing pair, docs/model.md §3.2)."""
     x = min(max(x, low), high)
     return min(int(math.floor((x - low) / (high - low) * (n - 1))), n - 2)
 
@@ -43,7 +43,7 @@ def firing(cfg: FQLConfig, d_obs: float, v_obs: float) -> list[tuple[int, float]
 
 def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float
             ) -> tuple[float, float, float, str]:
-    """One step of SPEC 1: new positions, reward (eqs. 8-9), outcome."""
+    """One step of the world (docs/model.md §1.2-1.4): new positions, reward (eqs. 8-9), outcome."""
     x_rob2, x_obs2 = x_rob + s, x_obs - v
     if x_obs2 <= x_rob:
         return x_rob2, x_obs2, -2.0, "crash_stance"

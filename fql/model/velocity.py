@@ -7,7 +7,7 @@ feeds every agent's uniforms from that agent's own stream). Two calls make an ep
 - ``episode_base(u, rows)``: the base velocity of the episodes starting in batch ``rows``
   (indices), drawn once at reset;
 - ``step_velocity(base, u)``: the velocity during one second (one step), drawn every second,
-  including the second before the first step that gives the first ``v_obs`` (SPEC 2).
+  including the second before the first step that gives the first ``v_obs`` (docs/model.md §2.3).
 """
 
 from __future__ import annotations

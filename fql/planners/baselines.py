@@ -1,4 +1,4 @@
-"""Two baselines on the paper's protocols (issue 5, part 2).
+"""Two baselines on the paper's protocols (docs/model.md §8.4-8.5).
 
 - :class:`SearchPlanner`: footstep planning by search over a discrete step set, in the manner
   of Kuffner et al. (2001) and Chestnutt et al. (2005): A* over sequences of steps, the
@@ -42,7 +42,7 @@ class SearchPlanner:
     velocity ``v`` predicted constant the future from a node depends on ``g`` only, so nodes
     are deduplicated by ``g`` (to ``GAP_QUANTUM``). From ``g`` a step ``a`` in ``actions``
     continues if ``a < g - v`` (new gap ``g - v - a``) and steps over if ``g > v`` and
-    ``a > g - v + L`` (SPEC 1 with the predicted ``v``). Path cost: 1 per step, plus
+    ``a > g - v + L`` (docs/model.md §1.3 with the predicted ``v``). Path cost: 1 per step, plus
     ``clearance_weight * (1 - c / c_max)`` on the last step, where ``c = min(g - v, a - (g - v
     + L))`` is the margin (m, equivalently m/s of velocity error) by which the last step
     escapes both crashes and ``c_max = (max(actions) - L) / 2`` its largest possible value.

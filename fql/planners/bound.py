@@ -1,6 +1,6 @@
-"""The constant-velocity bound: can ANY step sequence step over the obstacle? (issue 5, part 1)
+"""The constant-velocity bound: can ANY step sequence step over the obstacle? (docs/model.md §8.2)
 
-Model (SPEC 1): gap ``D`` (2.5 m) at the start, the obstacle comes at a constant ``v`` (m/s),
+Model (docs/model.md §1): gap ``D`` (2.5 m) at the start, the obstacle comes at a constant ``v`` (m/s),
 steps ``s_i`` in ``[s_min, s_max]`` = [0.1, 0.5] m (continuous) or in the finite set
 ``config.actions`` (discrete). The robot succeeds at step ``n`` when, with ``S = s_1 + ... +
 s_{n-1}`` the position of its front foot before that step and ``X = D - n v`` the near side

@@ -1,4 +1,4 @@
-"""The best planner against a random velocity, by dynamic programming (issue 5, part 1).
+"""The best planner against a random velocity, by dynamic programming (docs/model.md §8.3).
 
 Velocity model (Table 3): during every step ``v = base + U[-a, a]`` m/s, drawn independently
 of everything before. The planner sees ``(d_obs, v_obs)``; ``v_obs`` is the velocity of the
@@ -9,7 +9,7 @@ optimal policy, are functions of ``d`` alone (and no policy using the history ca
 since the gap is observed exactly and the velocities are i.i.d.).
 
 With the gap ``d`` (m) before a step of length ``s`` (m) and ``v`` the velocity during it
-(SPEC 1): stance crash if ``v >= d``; success if ``d - s + L < v < d``; landing crash if
+(docs/model.md §1.3): stance crash if ``v >= d``; success if ``d - s + L < v < d``; landing crash if
 ``d - s <= v <= d - s + L``; otherwise the new gap is ``d - s - v > 0``. The success
 probability ``V`` solves
 
@@ -22,7 +22,7 @@ Value iteration from ``V = 0`` increases monotonically and stops at its fixed po
 shortens the gap by at least 0.1 m, so at most ``D / 0.1 + 1`` sweeps change anything).
 The policy acts by one-step look-ahead on the converged ``V`` at the gap it observes.
 
-This is the optimum for SPEC's observation (``v_obs_mode="previous"``). Under the named variant
+This is the optimum for the model's observation (``v_obs_mode="previous"``). Under the named variant
 ``"current"`` (``v_obs`` is the coming step's velocity) ``v_obs`` is informative and this
 policy, which ignores it, is still valid but no longer optimal.
 """

@@ -1,5 +1,5 @@
 """Notebook 08's comparison: the bound, the DP policy, the paper-preset FQL agents, the A*
-search planner and tabular Q-learning on the paper's two protocols (SPEC 5).
+search planner and tabular Q-learning on the paper's two protocols (docs/model.md §5).
 
 Each function returns rows for :func:`fql.planners.baselines.rate_row` tables (success rates in %;
 obstacle sizes in m, velocities in m/s): one row per protocol, obstacle size and planner, so

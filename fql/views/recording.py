@@ -52,7 +52,7 @@ from fql.studies.experiments import learning_curve  # noqa: E402
 
 APP_EPISODES = "fql-episodes"  # one application id per blueprint: the viewer keeps one
 APP_TRAINING = "fql-training"  # default blueprint per application id
-MAX_BYTES = 5 * 1024 * 1024  # every .rrd must stay below 5 MB (issue 4)
+MAX_BYTES = 5 * 1024 * 1024  # every .rrd must stay below 5 MB
 SAMPLE_DT = 0.05  # s, sampling of the motion within one step
 SUBSTEPS = int(round(DT / SAMPLE_DT))  # samples per step
 SWING_HEIGHT = 0.10  # m, apex of the drawn swing arc (picture only)
