@@ -1,4 +1,5 @@
-"""The report ``results/README.md``: a header, the model choices, every notebook's fragment.
+"""The report ``results/README.md`` (a header, the model choices, every notebook's fragment) and
+the generated blocks of the repository's ``README.md``.
 
 Notebooks write one Markdown fragment each, ``sections/<notebook stem>.md`` (helpers here:
 :func:`section`, :func:`formatted`, :func:`figure`, :func:`write_section`);
@@ -7,7 +8,10 @@ footer. The report holds nothing that changes from run to run (no dates, no timi
 same sources give the same bytes. A committed report cannot name the commit it is part of,
 so it carries a digest of the sources it was made from (``source digest:``) and the commit
 checked out when it was made (``git commit:``); ``.ci/run`` regenerates it and compares all but
-that one line.
+that one line. The README's result numbers sit between ``<!-- generated: name -->`` and
+``<!-- /generated -->`` markers and are rendered from the committed tables
+(:data:`README_BLOCKS`), so they are never typed by hand; ``tests/test_readme.py`` fails when
+they disagree with ``results/tables``.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from fql.storage.digest import files_digest
 from fql.storage.files import markdown_table, write_text
 from fql.storage.paths import ROOT, Paths
 from fql.storage.store import experiment_config
+from fql.studies.variants import FINAL_CONSTANT, FINAL_RANDOM, RANDOM, get
 
 SOURCE_GLOBS = ("fql/**/*.py", "notebooks/*.ipynb", "environment.txt", "Makefile")
 PACKAGES = ("numpy", "pandas", "matplotlib", "papermill", "nbclient", "nbformat", "ipykernel",
@@ -167,35 +172,39 @@ line below (a committed report cannot contain the commit it is committed in; the
 
 
 def model_choices(config: FQLConfig) -> str:
-    """The choices that fill the paper's gaps (SPEC.md), with the configuration's values."""
+    """The choices that fill the paper's gaps (docs/model.md §1-5, §7), with the configuration's
+    values."""
     c = config
     return f"""## Model choices where the paper is silent
 
-From `SPEC.md`; each is a field of `fql.FQLConfig` or a rule of `fql.model.env.step_physics`.
+The model, and every choice made where the paper is silent, is written out in
+[`docs/model.md`](../docs/model.md) (each open choice with its alternatives in its §7); in short,
+with the values of this run. Each is a field of `fql.FQLConfig` or a rule of
+`fql.model.env.step_physics`.
 
-- **Collision rules**, checked with the positions before (`x_rob`, `x_obs`) and after a step
-  (exact, since motion is linear and the obstacle flat): *stance-leg crash* if the obstacle
-  reaches the stance foot, `x_obs' <= x_rob`; *landing crash* if the swing foot lands on it,
-  `x_obs' <= x_rob' <= x_obs' + L_obs`; *success* if it lands beyond the far side,
+- **Collision rules** (docs/model.md §1.3), checked with the positions before (`x_rob`, `x_obs`)
+  and after a step (exact, since motion is linear and the obstacle flat): *stance-leg crash* if
+  the obstacle reaches the stance foot, `x_obs' <= x_rob`; *landing crash* if the swing foot
+  lands on it, `x_obs' <= x_rob' <= x_obs' + L_obs`; *success* if it lands beyond the far side,
   `x_rob' > x_obs' + L_obs`; otherwise eq. (8) on the gap `x_obs' - x_rob'`. Rewards +2 / -2
   (eq. 9). A step lasts 1 s; an episode is cut after {c.max_steps} steps (never reached).
-- **Start and v_obs**: both feet at 0, the obstacle's near side at {c.initial_distance:g} m.
-  `v_obs` is the distance the obstacle covered in the previous second; before the first step
-  the obstacle has already moved one second with the episode's velocity process (so at
-  constant velocity `v_obs = v` always).
-- **Membership functions** (Figure 2 is missing from the text): {c.v_sets} triangles with
+- **Start and v_obs** (§1.1, §2): both feet at 0, the obstacle's near side at
+  {c.initial_distance:g} m. `v_obs` is the distance the obstacle covered in the previous second;
+  before the first step the obstacle has already moved one second with the episode's velocity
+  process (so at constant velocity `v_obs = v` always).
+- **Membership functions** (§3.1; Figure 2 is missing from the text): {c.v_sets} triangles with
   centres equally spaced over [{c.v_range[0]:g}, {c.v_range[1]:g}] m/s for `v_obs`,
   {c.d_sets} over [{c.d_range[0]:g}, {c.d_range[1]:g}] m for `d_obs`; strong partitions
   (memberships sum to 1), the end sets are shoulders; rule strength = product (eq. 2).
-- **P_eps**: `P_eps = {c.p_eps:g}` is the probability of the greedy choice
+- **P_eps** (§4.1): `P_eps = {c.p_eps:g}` is the probability of the greedy choice
   (`eps_reading = "{c.eps_reading}"`), as the paper says ("random exploration is privileged");
   ties among a rule's best actions are broken at random during training.
-- **Greedy tie-break at test time**: every firing rule takes its first best action, the
+- **Greedy tie-break at test time** (§4.1): every firing rule takes its first best action, the
   shortest step (an untrained rule, all q = 0, steps {min(c.actions):g} m).
-- **End of an episode**: `V(t+1) = 0` after a success or a crash
+- **End of an episode** (§4.3-4.4): `V(t+1) = 0` after a success or a crash
   (`terminal_bootstrap = {c.terminal_bootstrap}`); eq. (7) is read as
   `q_k^l += dQ * alpha_k` (the printed equation drops the Delta).
-- **Learner and protocols**: actions {list(c.actions)} m, beta = {c.beta:g}, gamma =
+- **Learner and protocols** (§4-5): actions {list(c.actions)} m, beta = {c.beta:g}, gamma =
   {c.gamma:g}, q initialised to 0; {c.episodes} training episodes with `v ~ U[{c.train_v_low:g},
   {c.train_v_high:g}]` m/s constant per episode; test: greedy, one episode at each of
   {c.n_test_velocities} velocities `linspace({c.test_v_low:g}, {c.test_v_high:g})`;
@@ -208,9 +217,9 @@ def _csv(paths: Paths, name: str) -> pd.DataFrame | None:
     return pd.read_csv(f) if f.exists() else None
 
 
-def glance(paths: Paths) -> str:
+def glance_table(paths: Paths) -> pd.DataFrame | None:
     """The paper's headline numbers beside ours, read from the tables the paper notebooks
-    wrote (rows whose table is missing are left out)."""
+    wrote (rows whose table is missing are left out; ``None`` if all are missing)."""
     rows = []
     t1 = _csv(paths, "table1")
     if t1 is not None:
@@ -237,8 +246,15 @@ def glance(paths: Paths) -> str:
             rows.append((f"Table 3: {r.what}", f"{r.paper:g} (about)",
                          f"{r.mean:.1f} {ci(r.ci_low, r.ci_high)}", f"{r.seeds}"))
     if not rows:
+        return None
+    return pd.DataFrame(rows, columns=["what", "paper", "ours (mean [95% CI] over seeds)", "seeds"])
+
+
+def glance(paths: Paths) -> str:
+    """The report's "At a glance" section: :func:`glance_table` under a heading ("" if empty)."""
+    df = glance_table(paths)
+    if df is None:
         return ""
-    df = pd.DataFrame(rows, columns=["what", "paper", "ours (mean [95% CI] over seeds)", "seeds"])
     return ("## At a glance\n\nThe paper's numbers beside ours (details in the sections below).\n\n"
             + markdown_table(df))
 
@@ -296,5 +312,159 @@ git commit: {git_commit(root)}
 
 def write_report(paths: Paths, stems: Sequence[str] | None = None, quick: bool = False,
                  root: Path = ROOT) -> Path:
-    """Write :func:`build_report` to ``paths.report`` (atomically)."""
-    return write_text(paths.report, build_report(paths, stems, quick, root))
+    """Write :func:`build_report` to ``paths.report`` (atomically); for the full run in the
+    repository's own ``results/``, also re-render the README's generated blocks
+    (:func:`write_readme`) from the same tables."""
+    out = write_text(paths.report, build_report(paths, stems, quick, root))
+    if not quick and paths.root == Paths().root and Path(root) == ROOT:
+        write_readme(paths)
+    return out
+
+
+# ---- the repository's README: blocks generated from the committed tables ---------------------
+README = ROOT / "README.md"
+BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- /generated -->)",
+                   flags=re.S)
+
+
+def _table(paths: Paths, name: str) -> pd.DataFrame:
+    df = _csv(paths, name)
+    if df is None:
+        raise FileNotFoundError(f"table {name!r} is missing from {paths.tables}: run make reproduce")
+    return df
+
+
+def _pct(x: float) -> str:
+    """A success rate (%) with one decimal, a whole number without it (100, not 100.0)."""
+    return f"{float(x):.1f}".removesuffix(".0")
+
+
+def _slashed(values) -> str:
+    return " / ".join(_pct(v) for v in values)
+
+
+def _lead(cell: str) -> float:
+    """The mean of a ``"mean [low, high]"`` cell."""
+    return float(str(cell).split()[0])
+
+
+def _column(df: pd.DataFrame, prefix: str) -> str:
+    hits = [c for c in df.columns if c.startswith(prefix)]
+    if not hits:
+        raise ValueError(f"no column starting with {prefix!r} in {list(df.columns)}")
+    return hits[0]
+
+
+def readme_glance(paths: Paths) -> str:
+    """README block ``at-a-glance``: the report's at-a-glance table."""
+    df = glance_table(paths)
+    if df is None:
+        raise FileNotFoundError(f"the paper tables are missing from {paths.tables}: run make reproduce")
+    return markdown_table(df)
+
+
+def readme_open_choices(paths: Paths) -> str:
+    """README block ``open-choices``: where the paper preset stands against the paper, and which
+    reading of the open choices (notebook 10) comes closest to the paper's Table 1."""
+    t1, t3 = _table(paths, "table1"), _table(paths, "table3_random_velocity")
+    dist = _table(paths, "10_distance_to_paper")
+    above = int((t1["mean"] > t1["paper"]).sum())
+    r3 = t3.iloc[0]
+    rand = "more" if r3["mean"] > r3["paper"] else "less"
+    best = dist.loc[dist["rms gap to paper (pp)"].idxmin()]
+    preset = dist[dist["variant"] == "paper"].iloc[0]
+    n_changes = len(get(str(best["variant"])).changes)
+    combined = (f" That row combines {n_changes} readings and was added after the single-choice "
+                "rows were seen: a reading the data suggested, not a test." if n_changes > 1 else "")
+    return (f"At constant velocity the paper preset's agents succeed more often than the paper's "
+            f"at {above} of the {len(t1)} sizes; against the random velocity {rand} often "
+            f"({_pct(r3['mean'])}% against about {r3['paper']:g}%). Notebook `10_open_choices` "
+            f"retrains the agents under each other reading of what the paper leaves open "
+            f"(docs/model.md §7): closest to the paper's Table 1 is **{best['label']}**, "
+            f"{best['rms gap to paper (pp)']:.1f} points from it (root-mean-square over the sizes), "
+            f"against {preset['rms gap to paper (pp)']:.1f} for the paper preset.{combined}\n")
+
+
+def readme_beyond(paths: Paths) -> str:
+    """README block ``beyond-the-paper``: the bound, the DP optimum, the baselines and the
+    improved FQL (notebooks 08 and 09), in one bullet each."""
+    bound, check = _table(paths, "08_bound"), _table(paths, "08_dp_check")
+    const, rand = _table(paths, "08_baselines_constant"), _table(paths, "08_baselines_random")
+    abl, short = _table(paths, "09_ablation"), _table(paths, "09_ablation_shortfall")
+    kept = _table(paths, "09_not_kept")
+    sizes = " / ".join(f"{s:g}" for s in bound["L_obs (m)"])
+    cont = bound[_column(bound, "continuous")]
+    disc = bound[_column(bound, "discrete")]
+    dp_pred, dp_pol = rand["DP optimum (predicted)"], rand["DP policy"]
+    diff = check["difference (standard errors)"].abs().max()
+    trials = int(check["trials"].iloc[0])
+    search, fql_col = const["A* search"], const[_column(const, "FQL")]
+    tab_name = _column(const, "tabular Q")
+    tab = const[tab_name].map(_lead)
+    grid = tab_name.split()[2]
+    search_text = ("reaches the discrete bound exactly" if (search == const["bound, discrete steps"]).all()
+                   else f"succeeds {_slashed(search)}%")
+    fql_mean = fql_col.map(_lead)
+    beats = ("beats the paper preset's FQL at every size" if (tab > fql_mean).all()
+             else "does not beat the paper preset's FQL at every size")
+    final = abl[(abl["variant"] == FINAL_CONSTANT) & (abl["protocol"] != RANDOM)]
+    final_short = short.loc[short["variant"] == FINAL_CONSTANT, [f"{s:g}" for s in bound["L_obs (m)"]]]
+    noisy = abl[(abl["variant"] == FINAL_RANDOM) & (abl["protocol"] == RANDOM)].iloc[0]
+    noisy_short = float(short.loc[short["variant"] == FINAL_RANDOM, RANDOM].iloc[0])
+    changes = [c.removeprefix("+ ") for c in short["change"].iloc[1:]
+               if short.loc[short["change"] == c, "variant"].iloc[0] != FINAL_RANDOM]
+    base = kept[kept["order"] == 0]
+    base_mean = base.set_index("protocol")["mean"]
+    others = kept[kept["order"] > 0]
+    delta = others["mean"].to_numpy() - base_mean.loc[others["protocol"]].to_numpy()
+    largest = max(others["protocol"][others["protocol"] != RANDOM], key=float)
+    at_largest = delta[(others["protocol"] == largest).to_numpy()]
+    tried = [lab.removeprefix(str(base["label"].iloc[0])).removeprefix(" + ")
+             for lab in others.drop_duplicates("variant")["label"]]
+    n_trials = int(re.search(r"(\d+) trials", " ".join(_table(paths, "08_dp_convergence").columns))[1])
+    worst = float(final_short.max(axis=1).iloc[0])
+    bullets = [
+        f"**The bound** (docs/model.md §8.2). At constant velocity some step sequence steps over "
+        f"the obstacle at {_slashed(cont)}% of the test velocities with continuous steps and "
+        f"{_slashed(disc)}% with the 5 discrete steps, for L_obs = {sizes} m (exact reachability, "
+        f"no sampling). Against the random velocity the best policy on (d_obs, v_obs) (value "
+        f"iteration, grid-converged; §8.3) succeeds in {_slashed(dp_pol)}% of the {n_trials} trials "
+        f"(its predicted success probability: {_slashed(dp_pred)}%; {trials:,} further trials agree "
+        f"with the prediction within {diff:.1f} standard errors).",
+        f"**Baselines.** A* over the discrete steps with a constant-velocity prediction, replanning "
+        f"each step (§8.4), {search_text}; tabular Watkins Q on the FIS's own {grid} grid (§8.5) "
+        f"{beats} ({_slashed(tab)}%).",
+        f"**An FQL that reaches the bound** (§8.1). Adding one change at a time "
+        f"({'; '.join(changes)}) gives {_slashed(final['mean'])}%, at most {worst:.1f} "
+        f"points below the bound at any size; trained on the test's velocity process it reaches "
+        f"{_pct(noisy['mean'])}% at random velocity, {noisy_short:.1f} points below the DP policy. "
+        f"Tried and not kept, each added alone to the row '{base['label'].iloc[0]}' "
+        f"({'; '.join(tried)}): at most {max(delta.max(), 0.0):.1f} points gained anywhere, "
+        f"{at_largest.min():+.1f} to {at_largest.max():+.1f} points at L_obs = {float(largest):g} m.",
+    ]
+    return "".join(f"- {b}\n" for b in bullets)
+
+
+README_BLOCKS = {"at-a-glance": readme_glance, "open-choices": readme_open_choices,
+                 "beyond-the-paper": readme_beyond}
+
+
+def render_readme(text: str, paths: Paths) -> str:
+    """``text`` (the README) with every block ``<!-- generated: name -->`` ... ``<!-- /generated
+    -->`` re-rendered from ``paths``' tables by :data:`README_BLOCKS`; every block must be
+    present once."""
+    names = [m.group("name") for m in BLOCK.finditer(text)]
+    if sorted(names) != sorted(README_BLOCKS):
+        raise ValueError(f"README blocks {names} are invalid: allowed each of "
+                         f"{sorted(README_BLOCKS)} exactly once")
+    return BLOCK.sub(lambda m: m.group(1) + README_BLOCKS[m.group("name")](paths).rstrip("\n")
+                     + "\n" + m.group(4), text)
+
+
+def write_readme(paths: Paths, readme: Path = README) -> Path:
+    """Re-render the generated blocks of ``readme`` from ``paths``' tables (atomically)."""
+    text = readme.read_text(encoding="utf-8")
+    new = render_readme(text, paths)
+    if new != text:
+        write_text(readme, new)
+    return readme
