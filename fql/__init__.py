@@ -18,6 +18,7 @@ from fql.model.protocols import (
                            trace_episode,
                            train_agents,
 )
+from fql.model.vector_env import ENV_ID, StepOverVectorEnv, register_envs
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
 from fql.storage.model_files import SavedModels, load_models, save_models
 
@@ -26,6 +27,8 @@ __all__ = [
     "RuleBase", "StrongPartition", "SavedModels", "load_models", "save_models", "GreedyPlanner",
     "TrainedAgents", "evaluate_agents", "random_velocity_trials", "success_rate",
     "test_velocities", "trace_episode", "train_agents", "ConstantVelocity", "NoisyVelocity",
-    "UniformConstantVelocity",
+    "UniformConstantVelocity", "ENV_ID", "StepOverVectorEnv",
 ]
 __version__ = "0.1.0"
+
+register_envs()  # gymnasium.make("fql/StepOver-v0", ...)

@@ -1,0 +1,267 @@
+"""The step-over world as Gymnasium environments: the checker, the spaces, the vector
+environment against SyncVectorEnv and single episodes, and planners driving them."""
+
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env, data_equivalence
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+import fql
+from fql.model.config import FQLConfig
+from fql.model.drive import PlannerPolicy, run_episode, run_episodes
+from fql.model.env import OUTCOMES, SUCCESS, StepOverEnv
+from fql.model.policy import GreedyPlanner, greedy_table, run_greedy
+from fql.model.protocols import evaluate_agents, train_agents
+from fql.model.protocols import test_velocities as sweep_velocities
+from fql.model.vector_env import ENV_ID, StepOverVectorEnv
+from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
+
+# check_env recommends a normalised action space ([-1, 1] or [0, 1]); the action here is the
+# step length in metres, [0.1, 0.5], by design. That recommendation is the only warning allowed.
+ACTION_SPACE_ADVICE = "For Box action spaces, we recommend using a symmetric and normalized"
+
+
+def checked(env) -> list[str]:
+    """Run check_env on ``env`` with every warning recorded; return their messages."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env)
+    return [str(w.message) for w in caught]
+
+
+@pytest.mark.parametrize("render_mode", [None, "ansi"])
+def test_check_env_passes_with_no_warning_but_the_action_space_advice(render_mode):
+    env = gymnasium.make(ENV_ID, obstacle_size=0.2, render_mode=render_mode)
+    messages = checked(env.unwrapped)  # unwrapped: the checker warns about wrappers otherwise
+    assert len(messages) == 1 and ACTION_SPACE_ADVICE in messages[0], messages
+    env.close()
+
+
+def test_check_env_on_other_velocity_processes_and_sizes():
+    for kw in ({"obstacle_size": 0.4, "velocity": NoisyVelocity(0.1, 0.1)},
+               {"obstacle_size": 0.1, "velocity": ConstantVelocity(0.3), "max_steps": 5},
+               {"obstacle_size": 0.3, "v_obs_mode": "current", "v_max": 0.6}):
+        messages = checked(gymnasium.make(ENV_ID, **kw).unwrapped)
+        assert len(messages) == 1 and ACTION_SPACE_ADVICE in messages[0], (kw, messages)
+
+
+def test_make_registers_on_import_and_builds_a_step_over_env():
+    assert ENV_ID in gymnasium.registry and fql.ENV_ID == ENV_ID
+    env = gymnasium.make(ENV_ID, obstacle_size=0.3)
+    assert isinstance(env.unwrapped, StepOverEnv) and env.unwrapped.obstacle_size == 0.3
+    assert env.observation_space.dtype == np.float64 and env.observation_space.shape == (2,)
+    assert env.action_space.low.tolist() == [0.1] and env.action_space.high.tolist() == [0.5]
+    assert env.observation_space.high.tolist() == [2.5, 0.4]
+    assert env.observation_space.low[0] == pytest.approx(-(0.4 + 0.5), abs=1e-8)
+    assert env.metadata["render_modes"] == ["ansi"]
+
+
+def play(env, seed, actions):
+    """Observations, rewards, flags and outcomes of ``env`` reset with ``seed`` under
+    ``actions`` (resetting after every episode end)."""
+    out = [env.reset(seed=seed)[0].tolist()]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append((obs.tolist(), r, term, trunc, info["outcome"], info["v"]))
+        if term or trunc:
+            out.append(env.reset()[0].tolist())
+    return out
+
+
+def test_seeded_runs_are_identical_and_seeds_differ():
+    actions = np.random.default_rng(5).uniform(0.1, 0.5, (80, 1))
+    a = play(gymnasium.make(ENV_ID, velocity=NoisyVelocity(0.2, 0.2)), 11, actions)
+    b = play(gymnasium.make(ENV_ID, velocity=NoisyVelocity(0.2, 0.2)), 11, actions)
+    c = play(gymnasium.make(ENV_ID, velocity=NoisyVelocity(0.2, 0.2)), 12, actions)
+    assert a == b and a != c
+    assert sum(isinstance(x, tuple) and x[2] for x in a) >= 3  # several episodes ended
+
+
+def test_every_observation_lies_in_the_observation_space():
+    # the fastest obstacles and random steps: terminal gaps reach far below zero
+    for velocity, size in ((UniformConstantVelocity(0.0, 0.4), 0.4), (NoisyVelocity(0.2, 0.2), 0.1),
+                           (ConstantVelocity(0.4), 0.2)):
+        env = StepOverEnv(size, velocity)
+        env.action_space.seed(0)
+        obs, _ = env.reset(seed=0)
+        lowest = obs[0]
+        for _ in range(3000):
+            assert obs in env.observation_space, obs
+            obs, _, term, trunc, _ = env.step(env.action_space.sample())
+            lowest = min(lowest, obs[0])
+            if term or trunc:
+                assert obs in env.observation_space, obs
+                obs, _ = env.reset()
+        assert lowest < -0.3  # the bound is exercised, not vacuous
+
+
+def test_reset_options_apply_to_one_episode_and_are_checked():
+    env = StepOverEnv(0.2)
+    obs, info = env.reset(seed=0, options={"velocity": 0.25, "obstacle_size": 0.4})
+    assert obs[1] == 0.25 and info["v_obs"] == 0.25 and env._batch.obstacle_size[0] == 0.4
+    env.reset(seed=0)
+    assert env._batch.obstacle_size[0] == 0.2 and env.velocity == UniformConstantVelocity()
+    for bad, match in (({"velocity": 0.5}, "velocity"), ({"velocity": -0.1}, "velocity"),
+                       ({"obstacle_size": 0.5}, "obstacle_size"), ({"speed": 0.1}, "speed")):
+        with pytest.raises(ValueError, match=match):
+            env.reset(options=bad)
+    assert StepOverEnv(0.2, v_max=0.8).reset(options={"velocity": 0.7})[0][1] == 0.7
+    with pytest.raises(ValueError, match="v_max"):
+        StepOverEnv(0.2, NoisyVelocity(0.3, 0.2), v_max=0.4)
+    with pytest.raises(ValueError, match="render_mode"):
+        StepOverEnv(0.2, render_mode="human")
+
+
+def test_step_takes_a_float_or_a_one_element_array():
+    a, b = StepOverEnv(0.2, ConstantVelocity(0.1)), StepOverEnv(0.2, ConstantVelocity(0.1))
+    a.reset(), b.reset()
+    assert a.step(0.3)[0].tolist() == b.step(np.array([0.3]))[0].tolist()
+    with pytest.raises(ValueError, match="step_length"):
+        a.step(np.array([0.3, 0.3]))
+    with pytest.raises(ValueError, match="step_length"):
+        a.step(np.array([0.7]))
+
+
+def test_render_ansi_is_one_line_of_text():
+    env = gymnasium.make(ENV_ID, velocity=ConstantVelocity(0.1), render_mode="ansi")
+    env.reset(seed=0)
+    env.step(np.array([0.5]))
+    text = env.render()
+    assert text == ("step 1: front foot 0.500 m, obstacle [2.400, 2.600] m, gap 1.900 m, "
+                    "v_obs 0.100 m/s")
+    assert StepOverEnv().render() is None
+
+
+# ---- the vector environment ----------------------------------------------------------------
+
+def test_vector_env_declares_next_step_autoreset_and_make_vec_builds_it():
+    env = gymnasium.make_vec(ENV_ID, num_envs=3, obstacle_size=0.1)
+    assert isinstance(env.unwrapped, StepOverVectorEnv)
+    assert env.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    assert env.observation_space.shape == (3, 2) and env.action_space.shape == (3, 1)
+    assert env.single_observation_space == StepOverEnv(0.1).observation_space
+
+
+@pytest.mark.parametrize("velocity", [UniformConstantVelocity(), NoisyVelocity(0.15, 0.1)])
+def test_vector_env_equals_sync_vector_env_of_single_envs(velocity):
+    # the same seeds, the same actions: identical observations, rewards, flags and infos, through
+    # many autoresets (next-step mode, as SyncVectorEnv by default)
+    n, size = 7, 0.2
+    ours = StepOverVectorEnv(n, size, velocity)
+    sync = SyncVectorEnv([lambda: StepOverEnv(size, velocity) for _ in range(n)])
+    assert sync.metadata["autoreset_mode"] == ours.metadata["autoreset_mode"]
+    a, b = ours.reset(seed=3), sync.reset(seed=3)
+    assert data_equivalence(a, b, exact=True)
+    actions = np.random.default_rng(1).uniform(0.1, 0.5, (120, n, 1))
+    ends = 0
+    for act in actions:
+        a, b = ours.step(act), sync.step(act)
+        assert data_equivalence(a, b, exact=True), (a, b)
+        ends += int(np.sum(a[2] | a[3]))
+    assert ends > 3 * n
+
+
+def test_vector_env_matches_single_episodes_under_the_same_velocities():
+    n = 50
+    rng = np.random.default_rng(2)
+    vel, sizes = rng.uniform(0.0, 0.4, n), rng.choice([0.1, 0.2, 0.3, 0.4], n)
+
+    def planner_step(obs):  # any deterministic planner of the observation
+        return 0.1 + 0.4 * np.abs(np.sin(3.0 * obs[..., 0] + obs[..., 1]))
+
+    env = StepOverVectorEnv(n, sizes, ConstantVelocity(vel))
+    obs, _ = env.reset(seed=0)
+    traj = [[obs[i].tolist()] for i in range(n)]
+    live = np.ones(n, dtype=bool)
+    while live.any():
+        obs, r, term, trunc, info = env.step(planner_step(obs))
+        for i in np.flatnonzero(live):
+            traj[i].append((obs[i].tolist(), float(r[i]), info["outcome"][i]))
+        live &= ~(term | trunc)
+    for i in range(n):
+        single = StepOverEnv(float(sizes[i]), ConstantVelocity(float(vel[i])))
+        o, _ = single.reset(seed=0)
+        expect = [o.tolist()]
+        while True:
+            o, r, term, trunc, info = single.step(float(planner_step(o)))
+            expect.append((o.tolist(), r, info["outcome"]))
+            if term or trunc:
+                break
+        assert traj[i] == expect, i
+
+
+def test_vector_env_options_and_validation():
+    env = StepOverVectorEnv(3, 0.2)
+    obs, _ = env.reset(seed=0, options={"velocity": [0.0, 0.1, 0.2], "obstacle_size": 0.4})
+    assert obs[:, 1].tolist() == [0.0, 0.1, 0.2] and env._batch.obstacle_size.tolist() == [0.4] * 3
+    for bad, match in (({"velocity": [0.1, 0.2]}, "velocity"), ({"velocity": 0.9}, "velocity"),
+                       ({"obstacle_size": 0.0}, "obstacle_size"), ({"speed": 1}, "speed")):
+        with pytest.raises(ValueError, match=match):
+            env.reset(options=bad)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="actions"):
+        env.step(np.array([0.3, 0.3, 0.6]))
+    with pytest.raises(ValueError, match="actions"):
+        env.step(np.array([0.3, 0.3]))
+    with pytest.raises(RuntimeError):
+        StepOverVectorEnv(2).step(np.array([0.3, 0.3]))
+
+
+# ---- planners drive the environments -------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def trained():
+    """One small FQL agent (L = 0.2 m, 400 episodes) and the 1000 test velocities."""
+    cfg = FQLConfig(episodes=400, n_seeds=1, obstacle_sizes=(0.2,))
+    return cfg, train_agents(cfg)
+
+
+def test_greedy_planner_through_gymnasium_make_equals_the_suite_runner(trained):
+    cfg, agents = trained
+    vel = sweep_velocities(cfg)
+    assert vel.size == 1000
+    ours = evaluate_agents(agents.q, agents.sizes, cfg, vel)[0, 0]
+    _, suite_steps = run_greedy(np.repeat(greedy_table(agents.q[0], cfg), vel.size, axis=0),
+                                np.full(vel.size, 0.2), ConstantVelocity(vel), cfg)
+    planner = GreedyPlanner(agents.q[0, 0], cfg)
+    env = gymnasium.make(ENV_ID, obstacle_size=0.2)
+    outcomes, steps = run_episodes(env, planner, vel)
+    assert 0 < np.sum(ours == SUCCESS) < vel.size  # both outcomes occur: a test that can fail
+    np.testing.assert_array_equal(outcomes, ours)
+    np.testing.assert_array_equal(steps, suite_steps)
+
+
+def test_greedy_planner_drives_the_vector_env_too(trained):
+    cfg, agents = trained
+    vel = sweep_velocities(cfg)[::5]
+    ours = evaluate_agents(agents.q, agents.sizes, cfg, vel)[0, 0]
+    policy = PlannerPolicy(GreedyPlanner(agents.q[0, 0], cfg))
+    env = gymnasium.make_vec(ENV_ID, num_envs=vel.size, obstacle_size=0.2,
+                             velocity=ConstantVelocity(vel))
+    obs, _ = env.reset(seed=0)
+    first = np.full(vel.size, -1)
+    while np.any(first < 0):
+        obs, _, term, trunc, info = env.step(policy(obs))
+        for i in np.flatnonzero((term | trunc) & (first < 0)):
+            first[i] = OUTCOMES.index(info["outcome"][i])
+    np.testing.assert_array_equal(first, ours)
+
+
+def test_adapter_takes_any_object_with_decide_and_checks_shapes():
+    class Longest:
+        def decide(self, d_obs: float, v_obs: float) -> float:
+            return 0.5
+
+    # v = 0.1, 0.5 m steps: gaps 1.9, 1.3, 0.7 (reward 0), 0.1 (< 1.1 v: -1), then the near
+    # side reaches the stance foot during step 5 (-2)
+    code, steps, total = run_episode(StepOverEnv(0.2, ConstantVelocity(0.1)), Longest(), seed=0)
+    assert (OUTCOMES[code], steps, total) == ("crash_stance", 5, -3.0)
+    policy = PlannerPolicy(Longest())
+    assert policy(np.zeros((3, 2))).shape == (3, 1) and policy(np.zeros(2)).shape == (1,)
+    with pytest.raises(ValueError, match="obs"):
+        policy(np.zeros(3))
+    with pytest.raises(ValueError, match="planner"):
+        PlannerPolicy(object())
