@@ -80,7 +80,7 @@ def test_every_entity_is_there_with_both_timelines(episodes):
         assert set(data) == set(rec.EPISODE_ENTITIES), path.name
         for ent, df in data.items():
             temporal = df[~df["static"]]
-            if ent in ("/description", "/world/ground"):
+            if ent in (rec.PROPERTIES, "/description", "/world", "/world/ground"):
                 assert temporal.empty
             else:
                 assert not temporal.empty, ent
@@ -138,7 +138,10 @@ def test_feet_and_obstacle_at_each_double_support_equal_the_trace(episodes):
             for k, pos in zip(df["step"], df["Points2D:positions"], strict=True):
                 swing = rec.swing_foot(int(k)) == f
                 expect = x_rob[k + 1] if swing else x_rob[k]  # swing lands; stance stays
-                assert pos[0][0] == f32(expect) and pos[0][1] == 0.0, (name, f, k)
+                # heights up; a foot that lands on the obstacle stands on its drawn top
+                on_top = swing and tr["outcome"].iloc[k - 1] == "crash_landing"
+                assert pos[0][0] == f32(expect), (name, f, k)
+                assert pos[0][1] == f32(rec.OBSTACLE_HEIGHT if on_top else 0.0), (name, f, k)
         box = end_of_steps(data["/world/obstacle"])
         near = [c[0][0] - h[0][0] for c, h in zip(box["Boxes2D:centers"], box["Boxes2D:half_sizes"],
                                                    strict=True)]
@@ -155,7 +158,7 @@ def test_motion_is_sampled_within_each_step(episodes):
     assert len(left) == len(right) == 1 + n * rec.SUBSTEPS
     np.testing.assert_allclose(np.diff(left["time"]), rec.SAMPLE_DT, atol=1e-9)
     step1 = right[right["step"] == 1]  # the right foot swings first, along an arc
-    heights = np.array([-p[0][1] for p in step1["Points2D:positions"]])
+    heights = np.array([p[0][1] for p in step1["Points2D:positions"]])
     assert heights.max() == pytest.approx(rec.SWING_HEIGHT, rel=0.02) and heights[-1] == 0.0
     xs = np.array([p[0][0] for p in step1["Points2D:positions"]])
     assert np.all(np.diff(xs) > 0)
@@ -301,13 +304,14 @@ def test_default_blueprint_shows_world_series_and_rule_strengths_side_by_side(ep
     for p, c in views.items():
         kinds.setdefault(c["ViewBlueprint:class_identifier"][0], []).append(
             (c["ViewBlueprint:space_origin"][0], bp[f"{p}/ViewContents"]["ViewContents:query"]))
-    assert [o for o, _ in kinds["2D"]] == ["world"]
+    # at the root, showing /world (whose transform turns heights upwards on screen)
+    assert [(o, q) for o, q in kinds["2D"]] == [("/", ["/world/**"])]
     assert sorted(o for o, _ in kinds["Tensor"]) == ["planner/local_actions",
                                                     "planner/rule_strengths"]
     plotted = {q for _, qs in kinds["TimeSeries"] for q in qs}
-    assert plotted == {f"/{e}" for e in rec.SCALARS}
+    assert plotted == {f"/{e}" for e in rec.SCALARS | rec.JOINTS}  # the joints beside
     assert plotted <= entities
-    for origin, _ in kinds["2D"] + kinds["Tensor"] + kinds.get("TextLog", []):
+    for origin, _ in kinds["Tensor"] + kinds.get("TextLog", []):
         assert any(e == f"/{origin}" or e.startswith(f"/{origin}/") for e in entities), origin
     # the root container is a horizontal split (kind 2) of three columns: world, series, rules
     root_id = uuid.UUID(bytes=bytes(bp["/viewport"]["ViewportBlueprint:root_container"][0]))

@@ -198,3 +198,36 @@ def seed_spread(values: np.ndarray, paper: float, xlabel: str, title: str) -> pl
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig
+
+
+def joint_trajectories(panels: list[tuple[pd.DataFrame, str]], suptitle: str) -> plt.Figure:
+    """The hip and knee angles (degrees) of both legs against time (s), one column per walk
+    (:func:`fql.views.biped.walk`), with the joint limits dashed and the double supports
+    (the end of every step) as faint vertical lines. ``panels`` are ``(walk, title)``."""
+    from fql.views.biped import HIP_LIMITS, KNEE_LIMITS
+
+    fig, axes = plt.subplots(2, len(panels), figsize=(5.2 * len(panels), 5.4), sharex=True,
+                             squeeze=False)
+    t_max = max(float(w["t"].max()) for w, _ in panels)
+    for col, (w, title) in enumerate(panels):
+        for row, (joint, limits, name) in enumerate((("hip", HIP_LIMITS, "hip angle"),
+                                                     ("knee", KNEE_LIMITS, "knee flexion"))):
+            ax = axes[row][col]
+            for foot, style in (("left", LEFT), ("right", RIGHT)):
+                ax.plot(w["t"], np.rad2deg(w[f"{joint}_{foot}"]), color=style["color"], lw=1.6,
+                        label=f"{foot} leg")
+            for lim in limits:
+                ax.axhline(np.rad2deg(lim), color="0.4", ls="--", lw=0.8)
+            for k in range(1, int(w["step"].max()) + 1):
+                ax.axvline(k, color="0.85", lw=0.6, zorder=0)
+            ax.set_xlim(0, t_max)
+            ax.set_ylabel(f"{name} (deg)")
+            ax.grid(alpha=0.3)
+            if row == 0:
+                ax.set_title(title, fontsize=9)
+            else:
+                ax.set_xlabel("time (s); one step per second")
+    axes[0][0].legend(fontsize=7, loc="upper left")
+    fig.suptitle(suptitle, fontsize=10)
+    fig.tight_layout()
+    return fig

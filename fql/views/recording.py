@@ -9,13 +9,17 @@ playback shows motion; the planner's decision for step ``k`` is logged at ``time
 
 Entities (:data:`EPISODE_ENTITIES`):
 
-- ``world/ground``, ``world/obstacle`` (``Boxes2D``), ``world/feet/left`` and
-  ``world/feet/right`` (``Points2D``, two colours), ``world/swing_path`` (``LineStrips2D``, the
+- ``world`` (a ``Transform3D`` flipping y, so that up is up in rerun's 2-D view, whose y axis
+  points down), and under it, heights positive up, the ground ``y = 0``: ``world/ground``,
+  ``world/obstacle`` (``Boxes2D``, drawn :data:`OBSTACLE_HEIGHT` m high for the picture; flat
+  in the model), ``world/feet/left`` and ``world/feet/right`` (``Points2D``, two colours),
+  ``world/legs/left`` and ``world/legs/right`` (``LineStrips2D`` hip-knee-foot) and
+  ``world/hip`` (:mod:`fql.views.biped`: a hip and two legs of 0.4 m + 0.4 m by inverse
+  kinematics, the swing foot on an arc that clears the obstacle), ``world/swing_path`` (the
   swing foot's path so far in the current step), ``world/footprints`` (every landing so far).
-  Rerun's 2-D view has its y axis pointing down (an image convention that 0.41 cannot change),
-  so heights are logged as ``y = -height``; the ground is ``y = 0``. The obstacle is flat in
-  the model; it is drawn :data:`OBSTACLE_HEIGHT` m high, the swing arc
-  :data:`SWING_HEIGHT` m high, both for the picture only.
+  A step the legs cannot reach is drawn as feet only, with a warning in ``events/steps``.
+- ``joints/hip_left``, ``joints/hip_right``, ``joints/knee_left``, ``joints/knee_right``
+  (``Scalars``, degrees, every sample): hip angle from the downward vertical, knee flexion.
 - ``planner/rule_strengths`` (``Tensor`` ``v_sets x d_sets``, eq. 2), ``planner/local_actions``
   (``Tensor``: the local step length of each firing rule, 0 elsewhere), ``planner/firing_rules``
   (``TextDocument``), and ``Scalars`` ``planner/step_length`` (eq. 3), ``planner/reward``
@@ -23,8 +27,11 @@ Entities (:data:`EPISODE_ENTITIES`):
 - ``events/steps`` and ``events/outcome`` (``TextLog``; the outcome event's text starts with the
   outcome name, e.g. ``crash_landing:``), ``description`` (static ``TextDocument``).
 
-Determinism: no ``log_time``/``log_tick`` timelines, recording ids derived from the name
-(:func:`recording_id`), no recording properties (they carry a wall-clock start time), so two
+Every recording is named after what it shows (``send_recording_name``: the episode's title,
+or "training curves ..."), stored under :data:`PROPERTIES`. Determinism: no
+``log_time``/``log_tick`` timelines, recording ids derived from the name
+(:func:`recording_id`), no automatic recording properties (they carry a wall-clock start
+time), so two
 writes of the same data compare identical with ``rerun rrd compare``. Nothing here spawns a
 viewer.
 """
@@ -49,15 +56,21 @@ from fql.model.env import DT, OUTCOMES, SUCCESS  # noqa: E402
 from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities  # noqa: E402
 from fql.storage.model_files import atomic_write  # noqa: E402
 from fql.studies.experiments import learning_curve  # noqa: E402
+from fql.views.biped import (  # noqa: E402
+    OBSTACLE_HEIGHT,
+    SAMPLE_DT,
+    SUBSTEPS,
+    SWING_HEIGHT,  # noqa: F401 (the drawing's constants, also read here)
+    UnreachableStep,
+    swing_foot,
+    walk,
+)
 
 APP_EPISODES = "fql-episodes"  # one application id per blueprint: the viewer keeps one
 APP_TRAINING = "fql-training"  # default blueprint per application id
 MAX_BYTES = 5 * 1024 * 1024  # every .rrd must stay below 5 MB (issue 4)
-SAMPLE_DT = 0.05  # s, sampling of the motion within one step
-SUBSTEPS = int(round(DT / SAMPLE_DT))  # samples per step
-SWING_HEIGHT = 0.10  # m, apex of the drawn swing arc (picture only)
-OBSTACLE_HEIGHT = 0.05  # m, drawn height of the flat obstacle (picture only)
 NS = 1_000_000_000  # nanoseconds per second
+assert SUBSTEPS == int(round(DT / SAMPLE_DT))  # the biped's sampling: SAMPLE_DT s, one step DT
 
 LEFT, RIGHT = "left", "right"
 COLORS = {LEFT: (31, 119, 180), RIGHT: (255, 127, 14), "obstacle": (200, 40, 40),
@@ -69,10 +82,20 @@ SCALARS = {  # entity -> (legend name, colour)
     "planner/reward": ("reward", (214, 39, 40)),
     "planner/q": ("Q of the greedy choice (eq. 4)", (255, 127, 14)),
 }
+JOINTS = {  # entity -> (legend name, colour): joint angles in degrees (fql.views.biped)
+    "joints/hip_left": ("left hip (deg)", (31, 119, 180)),
+    "joints/hip_right": ("right hip (deg)", (255, 127, 14)),
+    "joints/knee_left": ("left knee (deg)", (23, 190, 207)),
+    "joints/knee_right": ("right knee (deg)", (214, 39, 40)),
+}
+WORLD = "world"  # y up: the transform on it flips rerun's downward 2-D y axis
+PROPERTIES = "/__properties"  # the recording's name (RecordingInfo), shown by the viewer
 EPISODE_ENTITIES = (
-    "/description", "/world/ground", "/world/obstacle", "/world/feet/left", "/world/feet/right",
+    PROPERTIES, "/description", "/world", "/world/ground", "/world/obstacle", "/world/feet/left",
+    "/world/feet/right", "/world/legs/left", "/world/legs/right", "/world/hip",
     "/world/swing_path", "/world/footprints", "/planner/rule_strengths", "/planner/local_actions",
-    "/planner/firing_rules", *(f"/{e}" for e in SCALARS), "/events/steps", "/events/outcome",
+    "/planner/firing_rules", *(f"/{e}" for e in SCALARS), *(f"/{e}" for e in JOINTS),
+    "/events/steps", "/events/outcome",
 )
 OUTCOME_TEXT = {
     "success": "the swing foot landed beyond the obstacle's far side",
@@ -104,50 +127,17 @@ def _check_trace(trace: pd.DataFrame) -> None:
 
 # -- the episode's motion, sampled (pure: tests compare it with the trace) ---------------------
 
-def swing_foot(k: int) -> str:
-    """The foot that swings during step ``k`` (1-based): right on odd steps, left on even."""
-    return RIGHT if k % 2 == 1 else LEFT
-
-
-def episode_samples(trace: pd.DataFrame, config: FQLConfig) -> pd.DataFrame:
-    """The motion of feet and obstacle, one row per sample: step 0 at ``t = 0``, then
-    :data:`SUBSTEPS` samples per step ``k`` at ``t = k - 1 + j * SAMPLE_DT`` (``j = 1..``).
-
-    Columns: ``step``, ``j``, ``t`` (s), ``t_ns``, ``x_left``, ``y_left``, ``x_right``,
-    ``y_right`` (m; ``y`` is the height, positive up), ``x_obs`` (near side, m), ``swing``
-    (the foot in the air, or ``""``), ``swing_from`` and ``swing_to`` (m). At ``j =
-    SUBSTEPS`` the feet are at the trace's positions: swing foot at ``x_rob`` after the step.
-    """
+def episode_samples(trace: pd.DataFrame, config: FQLConfig, size: float | None = None
+                    ) -> pd.DataFrame:
+    """The feet and the obstacle, one row per sample (:func:`fql.views.biped.walk` without
+    the legs; ``size`` m the obstacle the swing foot clears, None for none): step 0 at ``t =
+    0``, then :data:`SUBSTEPS` samples per step ``k`` at ``t = k - 1 + j * SAMPLE_DT``.
+    Columns ``step``, ``j``, ``t`` (s), ``t_ns``, ``x_left``, ``y_left``, ``x_right``,
+    ``y_right`` (m; ``y`` is the height, positive up), ``x_obs`` (near side, m), ``swing``,
+    ``swing_from``, ``swing_to`` (m). At ``j = SUBSTEPS`` the feet are at the trace's
+    positions."""
     _check_trace(trace)
-    feet = {LEFT: 0.0, RIGHT: 0.0}
-    x_obs = float(config.initial_distance)
-    rows = [{"step": 0, "j": 0, "t_ns": 0, "x_left": 0.0, "y_left": 0.0, "x_right": 0.0,
-             "y_right": 0.0, "x_obs": x_obs, "swing": "", "swing_from": 0.0, "swing_to": 0.0}]
-    for r in trace.itertuples(index=False):
-        k, foot = int(r.step), swing_foot(int(r.step))
-        start, end, v = feet[foot], float(r.x_rob), float(r.v)
-        for j in range(1, SUBSTEPS + 1):
-            s = j / SUBSTEPS  # phase of the swing, 0..1
-            pos = dict(feet)
-            pos[foot] = end if j == SUBSTEPS else start + (end - start) * s
-            height = {LEFT: 0.0, RIGHT: 0.0}
-            height[foot] = SWING_HEIGHT * float(np.sin(np.pi * s)) if j < SUBSTEPS else 0.0
-            xo = float(r.x_obs) if j == SUBSTEPS else x_obs - v * DT * s
-            rows.append({"step": k, "j": j, "t_ns": (k - 1) * NS + j * (NS // SUBSTEPS),
-                         "x_left": pos[LEFT], "y_left": height[LEFT], "x_right": pos[RIGHT],
-                         "y_right": height[RIGHT], "x_obs": xo, "swing": foot,
-                         "swing_from": start, "swing_to": end})
-        feet[foot] = end
-        x_obs = float(r.x_obs)
-    out = pd.DataFrame(rows)
-    out.insert(2, "t", out["t_ns"] / NS)
-    return out
-
-
-def _arc(start: float, end: float, j: int) -> np.ndarray:
-    """Points of the swing arc from phase 0 to ``j / SUBSTEPS``, display coordinates."""
-    s = np.arange(j + 1) / SUBSTEPS
-    return np.stack([start + (end - start) * s, -SWING_HEIGHT * np.sin(np.pi * s)], axis=1)
+    return walk(trace, config.initial_distance, size, legs=None)
 
 
 def rule_grid(rules: list[int], values: list[float], config: FQLConfig) -> np.ndarray:
@@ -210,14 +200,19 @@ def episode_blueprint(config: FQLConfig) -> rrb.Blueprint:
     """The 2-D world, the time series and the rule strengths side by side; time panel on
     ``time``. The same for every episode (the viewer keeps one per application id)."""
     x_max = float(config.initial_distance) + MAX_OBSTACLE_SIZE + STEP_MAX + 0.1
+    # the view sits at the root so that the flip on /world turns heights upwards on screen
+    # (its y range is in root coordinates: height h is drawn at -h)
     world = rrb.Spatial2DView(
-        origin="world", name="world (x in m; y axis points down)",
-        visual_bounds=rrb.VisualBounds2D(x_range=(-0.25, x_max), y_range=(-0.6, 0.25)))
+        origin="/", contents=["/world/**"],
+        name="world, side view (m, up is up; blue: left leg, orange: right leg)",
+        visual_bounds=rrb.VisualBounds2D(x_range=(-0.25, x_max), y_range=(-0.95, 0.2)))
     series = rrb.Vertical(
         rrb.TimeSeriesView(name="step length, d_obs (m)",
                            contents=["/planner/step_length", "/planner/d_obs"]),
         rrb.TimeSeriesView(name="v_obs (m/s)", contents=["/planner/v_obs"]),
-        rrb.TimeSeriesView(name="reward, Q", contents=["/planner/reward", "/planner/q"]))
+        rrb.TimeSeriesView(name="reward, Q", contents=["/planner/reward", "/planner/q"]),
+        rrb.TimeSeriesView(name="joint angles (deg): hip from vertical, knee flexion",
+                           contents=[f"/{e}" for e in JOINTS]))
     rules = rrb.Vertical(
         rrb.TensorView(origin="planner/rule_strengths", name="rule strengths (v_obs x d_obs sets)"),
         rrb.TensorView(origin="planner/local_actions", name="local action of each firing rule (m)"),
@@ -288,42 +283,66 @@ def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig,
     """Log one traced episode (obstacle ``size`` m) into ``rec``; see the module docstring."""
     _check_trace(trace)
     size = check_obstacle_size(size, "size")
-    samples = episode_samples(trace, config)
+    try:
+        motion, reach_error = walk(trace, config.initial_distance, size), ""
+    except UnreachableStep as e:  # reported, never drawn with a broken leg: feet only
+        motion, reach_error = walk(trace, config.initial_distance, size, legs=None), str(e)
 
     def at(step: int, seconds: float | None = None, t_ns: int | None = None) -> None:
         rec.set_time("step", sequence=step)
         rec.set_time("time", duration=np.timedelta64(t_ns, "ns") if t_ns is not None
                      else _ns(seconds))
 
+    rec.send_recording_name(title or name)
     rec.log("description", rr.TextDocument(_describe(name, title, trace, size, notes),
                                            media_type=rr.MediaType.MARKDOWN), static=True)
+    rec.log(WORLD, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)  # y up on screen
     x_end = max(float(config.initial_distance) + size, float(trace["x_rob"].max())) + 0.5
     rec.log("world/ground", rr.LineStrips2D([[[-0.5, 0.0], [x_end, 0.0]]], colors=COLORS["ground"],
-                                            labels="ground", radii=0.004), static=True)
-    for ent, (label, color) in SCALARS.items():
+                                            radii=0.004), static=True)
+    for ent, (label, color) in (SCALARS | JOINTS).items():
         rec.log(ent, rr.SeriesLines(names=label, colors=color, widths=2.0), static=True)
+    for ent, (label, color) in SCALARS.items():
         rec.log(ent, rr.SeriesPoints(names=label, colors=color, marker_sizes=4.0), static=True)
 
-    # the world, sample by sample
+    # the world, sample by sample: labels only where they cannot overlap (the obstacle's above
+    # it, the hip's above the hip); the legs and feet are told apart by colour
     landed: list[list[float]] = [[0.0, 0.0]]
-    for s in samples.itertuples(index=False):
+    swing_path: list[list[float]] = []
+    legs = not reach_error
+    for s in motion.itertuples(index=False):
         at(int(s.step), t_ns=int(s.t_ns))
         rec.log("world/obstacle", rr.Boxes2D(
-            mins=[[s.x_obs, -OBSTACLE_HEIGHT]], sizes=[[size, OBSTACLE_HEIGHT]],
-            colors=COLORS["obstacle"], labels=f"obstacle {size:.2f} m"))
+            mins=[[s.x_obs, 0.0]], sizes=[[size, OBSTACLE_HEIGHT]], colors=COLORS["obstacle"],
+            labels=f"obstacle {size:.2f} m", show_labels=True))
         for foot in (LEFT, RIGHT):
             x, y = getattr(s, f"x_{foot}"), getattr(s, f"y_{foot}")
-            rec.log(f"world/feet/{foot}", rr.Points2D(
-                [[x, -y]], colors=COLORS[foot], radii=0.03, labels=f"{foot} foot"))
+            rec.log(f"world/feet/{foot}", rr.Points2D([[x, y]], colors=COLORS[foot], radii=0.025))
+            if legs:
+                rec.log(f"world/legs/{foot}", rr.LineStrips2D(
+                    [[[s.hip_x, s.hip_y], [getattr(s, f"knee_x_{foot}"), getattr(s, f"knee_y_{foot}")],
+                      [x, y]]], colors=COLORS[foot], radii=0.012))
+                for joint in ("hip", "knee"):
+                    rec.log(f"joints/{joint}_{foot}",
+                            rr.Scalars(float(np.rad2deg(getattr(s, f"{joint}_{foot}")))))
+        if legs:
+            rec.log("world/hip", rr.Points2D([[s.hip_x, s.hip_y]], colors=(60, 60, 60),
+                                             radii=0.03, labels="hip", show_labels=True))
         if s.step > 0:
-            rec.log("world/swing_path", rr.LineStrips2D(
-                [_arc(s.swing_from, s.swing_to, int(s.j))], colors=COLORS["path"], radii=0.005,
-                labels=f"{s.swing} swing"))
+            if s.j == 1:
+                swing_path = [[s.swing_from, 0.0]]
+            swing_path.append([getattr(s, f"x_{s.swing}"), getattr(s, f"y_{s.swing}")])
+            rec.log("world/swing_path", rr.LineStrips2D([swing_path], colors=COLORS["path"],
+                                                        radii=0.004))
         if s.step == 0 or s.j == SUBSTEPS:
             if s.step > 0:
-                landed.append([s.swing_to, 0.0])
+                landed.append([s.swing_to, getattr(s, f"y_{s.swing}")])
             rec.log("world/footprints", rr.Points2D(landed, colors=COLORS["footprint"],
                                                     radii=0.012))
+    at(0, 0.0)
+    if reach_error:
+        rec.log("events/steps", rr.TextLog(f"the legs cannot reach a step, drawn as feet only: "
+                                           f"{reach_error}", level=rr.TextLogLevel.WARN))
 
     # the planner's decisions and the events
     at(0, 0.0)
@@ -399,7 +418,7 @@ def training_curves(agents: TrainedAgents, config: FQLConfig) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-TRAINING_ENTITIES = ("/description", "/training/success_rate", "/training/td_error")
+TRAINING_ENTITIES = (PROPERTIES, "/description", "/training/success_rate", "/training/td_error")
 
 
 def log_training(rec: rr.RecordingStream, curves: pd.DataFrame, config: FQLConfig,
@@ -435,11 +454,16 @@ def log_training(rec: rr.RecordingStream, curves: pd.DataFrame, config: FQLConfi
                                            media_type=rr.MediaType.MARKDOWN), static=True)
 
 
-def training_blueprint() -> rrb.Blueprint:
+def training_blueprint(episodes: int) -> rrb.Blueprint:
+    """Both curves over the whole of training: the x axis spans episodes 0..``episodes``."""
+    whole = rrb.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(seq=0),
+                                                  end=rrb.TimeRangeBoundary.absolute(seq=episodes)))
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.TimeSeriesView(origin="training/success_rate", name="greedy success rate (%)"),
-            rrb.TimeSeriesView(origin="training/td_error", name="mean |TD error| per block"),
+            rrb.TimeSeriesView(origin="training/success_rate", name="greedy success rate (%)",
+                               axis_x=whole),
+            rrb.TimeSeriesView(origin="training/td_error", name="mean |TD error| per block",
+                               axis_x=whole),
             rrb.TextDocumentView(origin="description", name="description"),
             column_shares=[3, 3, 2]),
         rrb.TimePanel(timeline="episode", expanded=True),
@@ -454,8 +478,12 @@ def record_training(path: Path, curves: pd.DataFrame, config: FQLConfig, n_seeds
         raise ValueError(f"curves has columns {list(curves.columns)}: allowed a non-empty "
                          f"DataFrame with {sorted(need)} (fql.views.recording.training_curves)")
     name = name or Path(path).stem
-    return write_rrd(path, name, APP_TRAINING, training_blueprint(),
-                     lambda rec: log_training(rec, curves, config, n_seeds))
+    def fill(rec: rr.RecordingStream) -> None:
+        rec.send_recording_name(f"training curves ({n_seeds} seeds per size)")
+        log_training(rec, curves, config, n_seeds)
+
+    return write_rrd(path, name, APP_TRAINING, training_blueprint(int(curves["episodes"].max())),
+                     fill)
 
 
 # -- which test episodes are recorded (a rule, not a hand pick) ----------------------------------
