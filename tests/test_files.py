@@ -1,11 +1,18 @@
 """Result files: atomic text, CSV + Markdown tables, deterministic PNG + SVG figures."""
 
+import errno
+import os
+import stat
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+import pytest  # noqa: E402
 
 from fql.storage.files import markdown_table, save_figure, write_table, write_text  # noqa: E402
 
@@ -37,3 +44,34 @@ def test_save_figure_same_bytes_twice_and_closes(tmp_path):
     assert png_a.read_bytes() == png_b.read_bytes() and svg_a.read_bytes() == svg_b.read_bytes()
     assert svg_a.suffix == ".svg" and png_a.read_bytes()[:4] == b"\x89PNG"
     assert not plt.get_fignums()
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o002, 0o077])
+def test_written_files_get_the_mode_the_umask_gives(tmp_path, umask):
+    from fql.model.config import PAPER
+    from fql.storage.model_files import SavedModels, save_models
+
+    old = os.umask(umask)
+    try:
+        write_text(tmp_path / "a.md", "x\n")
+        write_table(pd.DataFrame({"x": [1]}), tmp_path / "t.csv")
+        fig, ax = plt.subplots()
+        save_figure(fig, tmp_path / "f.png")
+        q = np.zeros((1, 1, PAPER.n_rules, len(PAPER.actions)))
+        save_models(tmp_path / "m.npz", SavedModels(q, np.array([0.2]), np.array([0]), PAPER))
+    finally:
+        os.umask(old)
+    modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in tmp_path.iterdir()}
+    assert modes == dict.fromkeys(["a.md", "t.csv", "t.md", "f.png", "f.svg", "m.npz"],
+                                  0o666 & ~umask)
+
+
+def test_a_write_error_without_a_file_name_names_the_target(tmp_path, monkeypatch):
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")  # as a failing write() gives
+
+    monkeypatch.setattr(Path, "write_text", full)
+    with pytest.raises(OSError, match="No space left") as err:
+        write_text(tmp_path / "README.md", "text\n")
+    assert err.value.filename == str(tmp_path / "README.md") and err.value.errno == errno.ENOSPC
+    assert not list(tmp_path.iterdir())  # no temporary file left

@@ -7,9 +7,10 @@ raises ``ValueError`` rather than return a wrong model. No pickles (``allow_pick
 
 from __future__ import annotations
 
+import errno
 import json
 import os
-import tempfile
+import secrets
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,17 +35,37 @@ class SavedModels:
     snapshot_every: int = 0  # 0: no snapshots
 
 
+def _new_temporary(path: Path) -> Path:
+    """Create an empty ``.<name>.<random>.tmp`` beside ``path`` with the mode the umask gives
+    (``tempfile.mkstemp`` would make it owner-only, 0600, whatever the umask)."""
+    for _ in range(100):
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp"
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:
+            continue
+        return tmp
+    raise FileExistsError(errno.EEXIST, "no free temporary name", str(path))
+
+
 def atomic_write(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` then rename onto ``path`` (same folder, so the rename is atomic)."""
+    """Call ``write(tmp_path)`` then rename onto ``path`` (same folder, so the rename is atomic).
+
+    An ``OSError`` without a file name (a full disk while writing) is raised again naming
+    ``path``."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    tmp = None
     try:
-        write(Path(tmp))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = _new_temporary(path)
+        write(tmp)
         os.replace(tmp, path)
+    except OSError as exc:
+        if exc.filename is None or (tmp is not None and Path(exc.filename) == tmp):
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        raise
     finally:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.remove(tmp)
 
 
