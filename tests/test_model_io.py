@@ -209,3 +209,14 @@ def test_save_rejects_snapshot_every_without_matching_snapshots(tmp_path):
     with pytest.raises(ValueError, match="td_abs"):
         save_models(tmp_path / "m.npz", m)
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(("how", "says"), [
+    ("nan", r"q has non-finite values \(1 of 1980\): delete it to train anew"),
+    ("inf", r"q has non-finite values \(1980 of 1980\)"),
+    ("wrong_shape", r"q has shape \(2, 3, 60, 5\), expected \(2, 3, 66, 5\) for its sizes")])
+def test_a_damaged_q_says_what_is_wrong_with_it(tmp_path, how, says):
+    path = damage(tmp_path, how)
+    with pytest.raises(ValueError, match=says) as err:
+        load_models(path)
+    assert str(path) in str(err.value)

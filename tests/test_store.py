@@ -83,3 +83,57 @@ def test_draw_buffer_gives_each_generator_its_own_stream_whatever_the_block():
     np.testing.assert_array_equal(got[:, :, 1].ravel(), generator(0, "train", 2).random(15))
     with pytest.raises(ValueError, match="block=0 is invalid"):
         DrawBuffer([generator(0, "train", 1)], k=3, block=0)
+
+
+def _trained_again(monkeypatch):
+    calls = []
+    real = store.train_agents
+
+    def spy(*args, **kwargs):
+        calls.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(store, "train_agents", spy)
+    return calls
+
+
+def test_a_file_under_a_key_it_does_not_hold_is_retrained_not_loaded(tmp_path, monkeypatch):
+    """Every field of the key is stored in the file and checked: a model with another snapshot
+    interval, or from other training code, copied under this key's name, is not loaded."""
+    paths = Paths(tmp_path).make()
+    cfg = CFG.replace(obstacle_sizes=(0.2,))
+    load_or_train(cfg, paths, snapshot_every=10, progress=False)
+    (made,) = paths.models.glob("*.npz")
+    want = paths.model(model_key(cfg, (0.2,), (0, 1), 20))
+    made.rename(want)  # trained with snapshot_every=10, named as the model for 20
+    calls = _trained_again(monkeypatch)
+    got = load_or_train(cfg, paths, snapshot_every=20, progress=False)
+    assert len(calls) == 1 and got.snapshot_every == 20 and got.snapshots.shape[0] == 2
+    assert load_or_train(cfg, paths, snapshot_every=20, progress=False).snapshot_every == 20
+    assert len(calls) == 1  # the retrained file replaced the wrong one and is reused
+    # the training code's digest: a model trained by other code under today's name
+    monkeypatch.setattr(store, "training_code_digest", lambda: "other training code")
+    store.save_models(want, store.SavedModels(got.q, got.sizes, got.seeds, cfg, got.snapshots,
+                                              got.td_abs, 20, key=store.key_fields(
+                                                  cfg, (0.2,), (0, 1), 20)))
+    monkeypatch.undo()
+    calls = _trained_again(monkeypatch)
+    load_or_train(cfg, paths, snapshot_every=20, progress=False)
+    assert len(calls) == 1
+
+
+def test_prune_models_deletes_what_no_key_can_reach(tmp_path, monkeypatch):
+    paths = Paths(tmp_path).make()
+    cfg = CFG.replace(obstacle_sizes=(0.2,), n_seeds=1)
+    load_or_train(cfg, paths, progress=False)
+    (current,) = paths.models.glob("*.npz")
+    monkeypatch.setattr(store, "training_code_digest", lambda: "an older simulator")
+    load_or_train(cfg, paths, progress=False)
+    monkeypatch.undo()
+    assert len(list(paths.models.glob("*.npz"))) == 2  # the store grows with each edit
+    unnamed = paths.models / "fql-0000000000000000.npz"
+    unnamed.write_bytes(current.read_bytes())  # a file not under its key's name
+    unreachable = sorted(p for p in paths.models.glob("*.npz") if p != current)
+    assert len(unreachable) == 2 and sorted(store.prune_models(paths)) == unreachable
+    assert list(paths.models.glob("*.npz")) == [current]
+    assert store.prune_models(paths) == []

@@ -33,6 +33,7 @@ class SavedModels:
     snapshots: np.ndarray | None = None  # (n_snap, n_sizes, n_seeds, rules, actions)
     td_abs: np.ndarray | None = None  # (n_blocks, n_sizes, n_seeds)
     snapshot_every: int = 0  # 0: no snapshots
+    key: str = ""  # the cache key's fields as canonical JSON (fql.storage.store); "" for none
 
 
 def _new_temporary(path: Path) -> Path:
@@ -94,7 +95,8 @@ def save_models(path: Path, models: SavedModels) -> None:
                                                                                 sort_keys=True)),
                      q=q, sizes=np.asarray(models.sizes, dtype=float),
                      seeds=np.asarray(models.seeds, dtype=np.int64),
-                     snapshot_every=np.array(int(models.snapshot_every)), **extra)
+                     snapshot_every=np.array(int(models.snapshot_every)),
+                     key=np.array(str(models.key)), **extra)
 
     atomic_write(Path(path), write)
 
@@ -108,6 +110,7 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
             cfg_json = str(z["config"])
             q, sizes, seeds = z["q"], z["sizes"], z["seeds"]
             every = int(z["snapshot_every"])
+            key = str(z["key"]) if "key" in z.files else ""
             snaps = z["snapshots"] if every else None
             td = z["td_abs"] if every else None
     except FileNotFoundError:
@@ -121,9 +124,12 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
     except (ValueError, TypeError) as exc:
         raise ValueError(f"model file {path} holds an invalid configuration: {exc}") from exc
     expect = (sizes.size, seeds.size, cfg.n_rules, len(cfg.actions))
-    if q.shape != expect or not np.all(np.isfinite(q)):
-        raise ValueError(f"model file {path} is damaged: q has shape {q.shape}, "
-                         f"expected {expect} with finite values")
+    if q.shape != expect:
+        raise ValueError(f"model file {path} is damaged: q has shape {q.shape}, expected {expect} "
+                         f"for its sizes, seeds and configuration: delete it to train anew")
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"model file {path} is damaged: q has non-finite values "
+                         f"({int(np.sum(~np.isfinite(q)))} of {q.size}): delete it to train anew")
     if expected is not None and expected.learner_dict() != cfg.learner_dict():
         have, want = cfg.learner_dict(), expected.learner_dict()
         diff = sorted(k for k in set(have) | set(want) if have.get(k) != want.get(k))
@@ -134,4 +140,4 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
         raise ValueError(f"model file {path} is damaged: snapshots {snaps.shape} and td_abs "
                          f"{td.shape} must match q {q.shape} and be finite")
     return SavedModels(q=q, sizes=sizes, seeds=seeds, config=cfg, snapshots=snaps, td_abs=td,
-                       snapshot_every=every)
+                       snapshot_every=every, key=key)

@@ -7,8 +7,13 @@ them trains anew, and a test-protocol change (test velocities) does not.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
 
 from fql.model.config import FQLConfig
 from fql.model.protocols import TrainedAgents, train_agents
@@ -28,12 +33,18 @@ def training_code_digest() -> str:
     return h.hexdigest()
 
 
+def key_fields(config: FQLConfig, sizes: tuple[float, ...], seeds: tuple[int, ...],
+               snapshot_every: int | None) -> str:
+    """Everything a stored model must match to be reused, as canonical JSON; the file holds it
+    too, and :func:`load_or_train` reuses a file only when all of it matches."""
+    return json.dumps({"learner": config.learner_dict(), "sizes": [float(s) for s in sizes],
+                       "seeds": [int(s) for s in seeds], "snapshot_every": snapshot_every or 0,
+                       "code": training_code_digest()}, sort_keys=True)
+
+
 def model_key(config: FQLConfig, sizes: tuple[float, ...], seeds: tuple[int, ...],
               snapshot_every: int | None) -> str:
-    blob = json.dumps({"learner": config.learner_dict(), "sizes": [float(s) for s in sizes],
-                       "seeds": [int(s) for s in seeds], "snapshot_every": snapshot_every or 0,
-                       "code": training_code_digest()},
-                      sort_keys=True).encode()
+    blob = key_fields(config, sizes, seeds, snapshot_every).encode()
     return "fql-" + hashlib.sha256(blob).hexdigest()[:16]
 
 
@@ -41,19 +52,45 @@ def load_or_train(config: FQLConfig, paths: Paths, sizes: tuple[float, ...] | No
                   seeds: tuple[int, ...] | None = None, snapshot_every: int | None = None,
                   progress: bool | None = None) -> TrainedAgents:
     """The agents for ``sizes x seeds`` (defaults from ``config``): loaded if a file with the
-    same key exists under ``paths.models``, trained and saved (atomically) otherwise."""
+    same key exists under ``paths.models`` and holds that key's every field, trained and saved
+    (atomically) otherwise (a file with other fields is overwritten)."""
     sizes = tuple(float(s) for s in (config.obstacle_sizes if sizes is None else sizes))
     seeds = tuple(int(s) for s in (range(config.n_seeds) if seeds is None else seeds))
+    fields = key_fields(config, sizes, seeds, snapshot_every)
     path = paths.model(model_key(config, sizes, seeds, snapshot_every))
     if path.exists():
         m = load_models(path, expected=config)
-        if tuple(m.sizes.tolist()) == sizes and tuple(m.seeds.tolist()) == seeds:
+        if m.key == fields:  # every field of the key, as stored in the file
             return TrainedAgents(m.q, m.sizes, m.seeds, config, m.snapshots, m.td_abs,
                                  m.snapshot_every or None)
     t = train_agents(config, sizes, seeds, snapshot_every, progress)
     save_models(path, SavedModels(t.q, t.sizes, t.seeds, config, t.snapshots, t.td_abs,
-                                  snapshot_every or 0))
+                                  snapshot_every or 0, key=fields))
     return t
+
+
+def prune_models(paths: Paths) -> list[Path]:
+    """Delete the model files of ``paths.models`` that no key can reach any more: trained by
+    other training code (an edit of the simulator or the learner), without a stored key, or
+    stored under a name that is not their key's. Returns the files deleted."""
+    code = training_code_digest()
+    removed = []
+    for f in sorted(paths.models.glob("fql-*.npz")):
+        try:
+            with np.load(f, allow_pickle=False) as z:
+                fields = str(z["key"]) if "key" in z.files else ""
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+            continue  # damaged: loading it says so; not ours to judge here
+        try:
+            stale = json.loads(fields).get("code") != code
+        except (ValueError, AttributeError):
+            stale = True
+        name = "fql-" + hashlib.sha256(fields.encode()).hexdigest()[:16]
+        if stale or f.stem != name:
+            with contextlib.suppress(OSError):
+                f.unlink()
+                removed.append(f)
+    return removed
 
 
 QUICK = {"episodes": 1000, "n_seeds": 4, "n_test_velocities": 200}  # make reproduce QUICK=1
@@ -79,4 +116,4 @@ def snapshot_interval(config: FQLConfig) -> int:
 
 
 __all__ = ["QUICK", "SNAPSHOTS", "experiment_config", "load_or_train", "model_key", "paper_agents",
-           "snapshot_interval"]
+           "prune_models", "snapshot_interval"]
