@@ -5,6 +5,7 @@ Kernels are started only where a test needs one, on tiny notebooks written here.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import signal
@@ -14,11 +15,13 @@ import time
 from pathlib import Path
 
 import nbformat
+import numpy as np
 import psutil
 import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
 from fql.pipeline import reproduce
+from fql.pipeline.report import section, write_section
 from fql.storage.paths import NOTEBOOKS, ROOT, Paths
 
 ENV = {**os.environ, "MPLBACKEND": "Agg", "RERUN_ANALYTICS": "false", "CI": "1"}
@@ -182,8 +185,15 @@ def test_package_digest_changes_with_any_module(tmp_path):
 
 
 # ---- interruption ------------------------------------------------------------------------
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes(tmp_path, sig):
+INTERRUPTED = "interrupted: no partial results kept; rerun to finish\n"
+
+
+@pytest.mark.parametrize(("sig", "group"), [(signal.SIGINT, True), (signal.SIGTERM, False)],
+                         ids=["ctrl-c", "sigterm"])
+def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes(tmp_path, sig,
+                                                                                 group):
+    """Ctrl-C reaches the whole process group (the kernel too); the run prints one line on
+    stderr, nothing else (no traceback, no kernel-client log), and exits 130."""
     nb = write_notebook(tmp_path / "nb" / "00_train.ipynb",
                         f'output_dir = "results"\nquick = False\nepisodes = 4000\n'
                         f'marker = "{tmp_path / "marker"}"', TRAIN_BODY)
@@ -191,17 +201,21 @@ def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes
     args = [sys.executable, "-m", "fql.pipeline.reproduce", "--notebooks", str(nb.parent),
             "--output", str(out)]
     proc = subprocess.Popen(args, cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     marker = tmp_path / "marker"
     deadline = time.monotonic() + 120
     while not marker.exists() and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
     assert marker.exists(), proc.communicate()
     time.sleep(0.8)  # inside training (about 4 s)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    if group:
+        os.killpg(proc.pid, sig)
+    else:
+        proc.send_signal(sig)
+    out_text, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert "interrupted" in err
+    assert err == INTERRUPTED, err
+    assert out_text == "[1/1] 00_train ... \n"
     kernel = int(marker.read_text())
     for _ in range(50):
         if not psutil.pid_exists(kernel) or psutil.Process(kernel).status() == psutil.STATUS_ZOMBIE:
@@ -210,7 +224,7 @@ def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes
     else:
         pytest.fail(f"kernel {kernel} still running")
     left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
-    assert left == [".stamps/.lock"], left  # no model, table, executed notebook, temp file
+    assert left == [], left  # no model, table, executed notebook, temp file
     marker.unlink()
     r = subprocess.run(args, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
@@ -218,3 +232,125 @@ def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes
     assert len(list((out / "models").glob("*.npz"))) == 1
     assert (out / "notebooks" / "00_train.ipynb").exists()
     assert not [p for p in out.rglob("*") if reproduce._is_temp(p)]
+
+
+# ---- runs side by side, the report, messages ---------------------------------------------
+def quiet(*args, **kwargs):
+    pass
+
+
+def test_nested_output_folders_keep_their_files_and_share_one_lock(tmp_path, capsys):
+    """A full run (``results``) neither scans nor cleans a quick one nested in it
+    (``results/quick``), and a second run in the same checkout is refused before any work."""
+    nb = tiny(tmp_path)
+    outer, inner = Paths(tmp_path / "out"), Paths(tmp_path / "out" / "quick")
+    assert statuses(reproduce.run([nb], inner, True, log=quiet)) == ["ran"]
+    # a quick run still going on: its temporary files
+    running = [inner.notebooks / ".00_tiny.running.ipynb", inner.tables / ".tiny_1.csv.ab12.tmp"]
+    for f in running:
+        f.write_text("being written")
+    before = sorted(p.relative_to(inner.root) for p in inner.root.rglob("*") if p.is_file())
+    assert statuses(reproduce.run([nb], outer, False, force=True, log=quiet)) == ["ran"]
+    after = sorted(p.relative_to(inner.root) for p in inner.root.rglob("*") if p.is_file())
+    assert after == before and all(f.exists() for f in running)
+    stamp = json.loads((outer.root / ".stamps" / "00_tiny.json").read_text())
+    assert not [rel for rel in stamp["outputs"] if rel.startswith("quick/")]
+    assert "quick/tables/tiny_1.csv" not in reproduce.file_states(outer.root)
+    # one run at a time per checkout, whichever output folder it writes
+    with reproduce.checkout_lock(inner.root):
+        code = reproduce.main(["--notebooks", str(nb.parent), "--output", str(outer.root),
+                               "--force"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "another reproduce run is going on in this checkout" in err
+    assert f"pid {os.getpid()}, writing {inner.root}" in err
+
+
+def test_only_some_notebooks_leaves_the_whole_report_and_tidies_the_output(tmp_path, capsys,
+                                                                           monkeypatch):
+    """With other notebooks' report sections missing (a fresh clone), the report is left
+    whole; a full disk while writing it names the file; stamps and executed copies of a
+    notebook that is gone, and unreachable model files, are deleted."""
+    nb = tiny(tmp_path)
+    write_notebook(nb.parent / "01_other.ipynb", 'output_dir = "results"\nquick = False',
+                   "raise RuntimeError('not run here')")
+    out = Paths(tmp_path / "out").make()
+    out.report.write_text("the whole committed report\n")
+    gone = [out.root / ".stamps" / "05_gone.json", out.notebooks / "05_gone.ipynb",
+            out.notebooks / "05_gone.failed.ipynb"]
+    (out.root / ".stamps").mkdir()
+    for f in gone:
+        f.write_text("{}")
+    unreachable = out.models / "fql-0123456789abcdef.npz"
+    np.savez(unreachable, q=np.zeros(3))  # no stored key: no key reaches it
+    args = ["--notebooks", str(nb.parent), "--output", str(out.root), "--only", "00"]
+    assert reproduce.main(args) == 0
+    printed = capsys.readouterr().out
+    assert out.report.read_text() == "the whole committed report\n"
+    assert "not written (left as it was): no report section yet from 01_other" in printed
+    assert not [f for f in gone if f.exists()] and "05_gone (no such notebook)" in printed
+    assert not unreachable.exists() and "deleted 1 file(s) that no key can reach" in printed
+    # every section present: the report is written; a full disk meanwhile is named
+    write_section(out, "01_other", section("Other", "text"))
+    real = Path.write_text
+
+    def full(self, *a, **k):
+        if self.name.startswith(".README.md."):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(Path, "write_text", full)
+    assert reproduce.main(args) == 1
+    err = capsys.readouterr().err
+    assert err == (f"error: cannot write {out.report}: No space left on device: free disk space, "
+                   "then rerun (results written so far are kept)\n")
+    assert out.report.read_text() == "the whole committed report\n"
+    monkeypatch.undo()
+    assert reproduce.main(args) == 0
+    assert "## Tiny" in out.report.read_text() and "## Other" in out.report.read_text()
+
+
+def test_a_lock_file_that_cannot_be_opened_is_named_with_what_to_do(tmp_path, capsys,
+                                                                   monkeypatch):
+    nb = tiny(tmp_path)
+    lock = tmp_path / "read-only.lock"
+    monkeypatch.setattr(reproduce, "LOCK", lock)
+    real = open
+
+    def read_only(path, *a, **k):  # as a read-only file gives to a non-root user
+        if Path(path).name.endswith(".lock"):
+            raise PermissionError(errno.EACCES, "Permission denied", str(path))
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(reproduce, "open", read_only, raising=False)
+    code = reproduce.main(["--notebooks", str(nb.parent), "--output", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert err.startswith(f"error: cannot open the lock file {lock}: Permission denied: make it "
+                          "writable")
+    assert "notebook" not in err
+
+
+def test_a_truncated_notebook_is_named_and_refused_before_any_work(tmp_path, capsys):
+    nb = tiny(tmp_path)
+    nb.write_bytes(nb.read_bytes()[:200])
+    out = tmp_path / "out"
+    code = reproduce.main(["--notebooks", str(nb.parent), "--output", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert f"notebook file {nb} cannot be read as a notebook" in err
+    assert "restore it (git checkout --" in err and not out.exists()
+
+
+def test_a_failed_copy_goes_once_the_notebook_succeeds(tmp_path):
+    nb = write_notebook(tmp_path / "nb" / "00_check.ipynb",
+                        'output_dir = "results"\nquick = False\nx = 1',
+                        "assert x > 0, 'x must be positive'\n" + TINY_BODY)
+    paths = Paths(tmp_path / "out")
+    failed = paths.notebooks / "00_check.failed.ipynb"
+    assert statuses(reproduce.run([nb], paths, False, log=quiet)) == ["ran"]
+    with pytest.raises(Exception, match="x must be positive"):
+        reproduce.run([nb], paths, False, {"x": -1}, log=quiet)
+    assert failed.exists()  # the failure came before any output: the last run still stands
+    assert statuses(reproduce.run([nb], paths, False, log=quiet)) == ["up to date"]
+    assert not failed.exists()

@@ -19,10 +19,16 @@
   result file is written atomically (:mod:`fql.storage.files`), and the stamp is written last. On
   Ctrl-C or SIGTERM the kernel is killed and temporary files are removed; the next run starts
   again where the stamps say.
+- One run at a time per checkout (lock file :data:`fql.storage.paths.LOCK`): the full and the
+  quick run share ``results/``. An output folder nested in another (``results/quick`` in
+  ``results``) is outside the other's output scan and temporary-file cleanup.
 - At the end ``<output>/README.md`` is written from the notebooks' report fragments
-  (:mod:`fql.pipeline.report`).
+  (:mod:`fql.pipeline.report`), when every notebook has one (else it is left as it was, and
+  the run says so); the stamps and executed copies of notebooks that no longer exist, and
+  the model files no key can reach (:func:`fql.storage.store.prune_models`), are deleted.
 
-Exit codes: 0 success, 1 a notebook failed, 2 bad command line or parameters, 130 interrupted.
+Exit codes: 0 success, 1 a notebook failed or a file could not be written, 2 bad command line,
+parameters or notebook file, or another run in this checkout, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ import difflib
 import fcntl
 import hashlib
 import json
+import logging
 import os
 import signal
 import sys
@@ -46,7 +53,8 @@ from typing import Any
 from fql.pipeline.report import write_report
 from fql.storage.digest import package_digest, sha256_file
 from fql.storage.files import write_text
-from fql.storage.paths import NOTEBOOKS, ROOT, Paths
+from fql.storage.paths import LOCK, NOTEBOOKS, ROOT, Paths
+from fql.storage.store import prune_models
 
 ENVIRONMENT = ROOT / "environment.txt"
 RESERVED = ("output_dir", "quick")  # given by the pipeline to every notebook
@@ -58,6 +66,10 @@ FAILED_SUFFIX = ".failed.ipynb"
 
 class ParameterError(ValueError):
     """A parameter the notebook does not declare, or one the pipeline sets itself."""
+
+
+class PipelineError(RuntimeError):
+    """A failure outside any notebook; the message names the file and what to do."""
 
 
 # ---- hashing ---------------------------------------------------------------------------------
@@ -104,7 +116,17 @@ def parse_value(text: str) -> Any:
 def declared_parameters(notebook: Path) -> dict[str, dict]:
     import papermill
 
-    return papermill.inspect_notebook(str(notebook))
+    try:
+        return papermill.inspect_notebook(str(notebook))
+    except Exception as exc:  # truncated, not JSON, not a notebook
+        raise _unreadable(notebook, exc) from exc
+
+
+def _unreadable(notebook: Path, exc: Exception) -> ParameterError:
+    first = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:200]
+    return ParameterError(f"notebook file {_relative(notebook)} cannot be read as a notebook "
+                          f"({type(exc).__name__}: {first}): restore it (git checkout -- "
+                          f"{_relative(notebook)}) or remove it")
 
 
 def check_parameters(notebook: Path, extra: dict[str, Any]) -> dict[str, dict]:
@@ -130,7 +152,10 @@ def check_parameters(notebook: Path, extra: dict[str, Any]) -> dict[str, dict]:
 
 def notebook_inputs(notebook: Path) -> list[str]:
     """The notebook's declared inputs: metadata ``fql.inputs``, globs relative to the output."""
-    meta = json.loads(notebook.read_text(encoding="utf-8")).get("metadata", {})
+    try:
+        meta = json.loads(notebook.read_text(encoding="utf-8")).get("metadata", {})
+    except (OSError, ValueError, AttributeError) as exc:
+        raise _unreadable(notebook, exc) from exc
     inputs = meta.get("fql", {}).get("inputs", [])
     if not isinstance(inputs, list) or not all(isinstance(i, str) for i in inputs):
         raise ParameterError(f"notebook {notebook.stem}: metadata fql.inputs must be a list of "
@@ -166,17 +191,29 @@ def _is_temp(path: Path) -> bool:
     return (n.startswith(".") and n.endswith(".tmp")) or n.endswith(RUNNING_SUFFIX)
 
 
+def own_files(output: Path) -> Iterator[Path]:
+    """Every file under ``output``, except those of another output folder nested in it (a
+    folder with its own ``.stamps``, such as ``results/quick`` in ``results``)."""
+    for folder, dirs, files in os.walk(output):
+        if Path(folder) != Path(output):
+            dirs[:] = [d for d in dirs if not (Path(folder, d) / ".stamps").is_dir()]
+        else:
+            dirs[:] = [d for d in dirs if d == ".stamps" or not (Path(folder, d) / ".stamps").is_dir()]
+        dirs.sort()
+        for name in sorted(files):
+            yield Path(folder, name)
+
+
 def file_states(output: Path) -> dict[str, tuple[int, int, int]]:
     """``{relative path: (mtime_ns, size, inode)}`` of the files that can be outputs."""
     states = {}
-    if not output.exists():
-        return states
-    for p in output.rglob("*"):
+    for p in own_files(output):
         rel = p.relative_to(output)
-        if rel.parts[0] in NOT_OUTPUTS or not p.is_file() or _is_temp(p):
+        if rel.parts[0] in NOT_OUTPUTS or _is_temp(p):
             continue
-        st = p.stat()
-        states[rel.as_posix()] = (st.st_mtime_ns, st.st_size, st.st_ino)
+        with contextlib.suppress(FileNotFoundError):
+            st = p.stat()
+            states[rel.as_posix()] = (st.st_mtime_ns, st.st_size, st.st_ino)
     return states
 
 
@@ -211,25 +248,41 @@ def up_to_date(paths: Paths, notebook: Path, key: str) -> bool:
 def remove_temporaries(output: Path) -> list[Path]:
     """Delete temporary files left under ``output`` by an interrupted write."""
     removed = []
-    if output.exists():
-        for p in output.rglob("*"):
-            if p.is_file() and _is_temp(p):
-                with contextlib.suppress(OSError):
-                    p.unlink()
-                    removed.append(p)
+    for p in own_files(output):
+        if _is_temp(p):
+            with contextlib.suppress(OSError):
+                p.unlink()
+                removed.append(p)
     return removed
 
 
 @contextlib.contextmanager
-def output_lock(paths: Paths) -> Iterator[None]:
-    """One pipeline at a time per output folder."""
-    lock = paths.root / ".stamps" / ".lock"
-    lock.parent.mkdir(parents=True, exist_ok=True)
-    with open(lock, "w") as fh:
+def checkout_lock(what: str, lock: Path | None = None) -> Iterator[None]:
+    """One reproduce run at a time per checkout (``lock``, default :data:`LOCK`): runs into
+    ``results`` and ``results/quick`` touch nested folders. ``what`` is written into the lock
+    for the message a second run gives."""
+    lock = LOCK if lock is None else Path(lock)
+    try:
+        fh = open(lock, "a+", encoding="utf-8")  # noqa: SIM115 (held for the whole run)
+    except OSError as exc:
+        raise PipelineError(f"cannot open the lock file {lock}: {exc.strerror}: make it writable "
+                            f"(chmod u+w {lock}) or delete it, then rerun") from exc
+    with fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise ParameterError(f"another reproduce run is using {paths.root}") from None
+            fh.seek(0)
+            holder = fh.read().strip() or "a run"
+            raise ParameterError(f"another reproduce run is going on in this checkout ({holder}): "
+                                 f"wait for it to end, then rerun (lock file {lock})") from None
+        try:
+            fh.seek(0)
+            fh.truncate()
+            fh.write(f"pid {os.getpid()}, writing {_relative(what)}\n")
+            fh.flush()
+        except OSError as exc:
+            raise PipelineError(f"cannot write the lock file {lock}: {exc.strerror}: make it "
+                                f"writable (chmod u+w {lock}) or delete it, then rerun") from exc
         try:
             yield
         finally:
@@ -243,6 +296,21 @@ def _kill_children() -> None:
     for child in psutil.Process().children(recursive=True):
         with contextlib.suppress(psutil.Error):
             child.kill()
+
+
+@contextlib.contextmanager
+def signals_ignored() -> Iterator[None]:
+    """Ignore a second Ctrl-C or SIGTERM while cleaning up after the first."""
+    try:
+        previous = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
 
 
 @contextlib.contextmanager
@@ -307,6 +375,8 @@ def execute(notebook: Path, paths: Paths, params: dict[str, Any], progress: bool
 def run_one(notebook: Path, paths: Paths, params: dict[str, Any], progress: bool,
             force: bool, key: str) -> Outcome:
     if not force and up_to_date(paths, notebook, key):
+        with contextlib.suppress(FileNotFoundError):  # a failed copy of an earlier try
+            executed_path(paths, notebook, FAILED_SUFFIX).unlink()
         return Outcome(notebook.stem, "up to date")
     t0 = time.perf_counter()
     before = file_states(paths.root)
@@ -358,17 +428,21 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
                 params[name] = bool(progress)
         plans.append((nb, params))
     outcomes = []
-    paths.make()
     package, environment = package_digest(), environment_digest()
-    with output_lock(paths), sigterm_as_interrupt():
+    with checkout_lock(paths.root), sigterm_as_interrupt():
+        paths.make()
+        (paths.root / ".stamps").mkdir(exist_ok=True)  # marks an output folder (own_files)
         remove_temporaries(paths.root)
+        if all_notebooks is not None:
+            _remove_gone(paths, [p.stem for p in all_notebooks], log)
         try:
             for i, (nb, params) in enumerate(plans, start=1):
                 key = stamp_key(nb, params, paths.root, package, environment)
                 log(f"[{i}/{len(plans)}] {nb.stem} ...", end=" ", flush=True)
                 try:
                     out = run_one(nb, paths, params, progress, force, key)
-                except Exception:
+                except Exception as exc:
+                    exc.fql_notebook = nb.stem  # for the message of main()
                     failed = executed_path(paths, nb, FAILED_SUFFIX)
                     log("FAILED" + (f" (executed copy: {_relative(failed)})" if failed.exists()
                                     else ""), flush=True)
@@ -376,22 +450,69 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
                 log(out.status + (f" ({out.seconds:.1f} s)" if out.status == "ran" else ""),
                     flush=True)
                 outcomes.append(out)
-        except BaseException:
-            _kill_children()
-            remove_temporaries(paths.root)
+        except BaseException as exc:
+            with signals_ignored() if isinstance(exc, KeyboardInterrupt) else contextlib.nullcontext():
+                _kill_children()
+                remove_temporaries(paths.root)
             raise
         if report:
             stems = [p.stem for p in (all_notebooks if all_notebooks is not None else notebooks)]
-            log(f"report: {_relative(write_report(paths, stems, quick))}", flush=True)
+            missing = [s for s in stems if not (paths.sections / f"{s}.md").is_file()]
+            if missing:
+                log(f"report: {_relative(paths.report)} not written (left as it was): no report "
+                    f"section yet from {', '.join(missing)}; a run of every notebook writes it",
+                    flush=True)
+            else:
+                log(f"report: {_relative(write_report(paths, stems, quick))}", flush=True)
+        pruned = prune_models(paths)
+        if pruned:
+            log(f"models: deleted {len(pruned)} file(s) that no key can reach "
+                f"(trained by other training code) from {_relative(paths.models)}", flush=True)
     return outcomes
 
 
-def _print_failure(exc: Exception) -> None:
+def _remove_gone(paths: Paths, stems: Sequence[str], log) -> None:
+    """Delete the stamp and the executed copies of every notebook that no longer exists."""
+    for stamp in sorted((paths.root / ".stamps").glob("*.json")):
+        if stamp.stem in stems:
+            continue
+        gone = [stamp, paths.notebooks / f"{stamp.stem}.ipynb",
+                paths.notebooks / f"{stamp.stem}{FAILED_SUFFIX}"]
+        for f in gone:
+            with contextlib.suppress(FileNotFoundError):
+                f.unlink()
+        log(f"removed the stamp and executed copy of {stamp.stem} (no such notebook)", flush=True)
+
+
+def _print_failure(exc: Exception, notebook: str | None) -> None:
+    if isinstance(exc, OSError) and not hasattr(exc, "ename"):
+        print(f"error: {_os_error(exc)}", file=sys.stderr)
+        return
     ename = getattr(exc, "ename", type(exc).__name__)
     evalue = getattr(exc, "evalue", str(exc))
     cell = getattr(exc, "exec_count", None)
     where = f" in cell [{cell}]" if cell is not None else ""
-    print(f"error: notebook failed{where}: {ename}: {evalue}", file=sys.stderr)
+    name = f" {notebook}" if notebook else ""
+    if ename == "DeadKernelError":
+        print(f"error: the kernel of notebook{name} died ({evalue}): rerun; if it dies again, "
+              f"run that notebook alone (ONLY={notebook}) and check its memory use", file=sys.stderr)
+        return
+    print(f"error: notebook{name} failed{where}: {ename}: {evalue}", file=sys.stderr)
+
+
+def _os_error(exc: OSError) -> str:
+    """``cannot write <file>: <reason>: <what to do>``."""
+    import errno
+
+    target = _relative(Path(exc.filename)) if exc.filename else "a file"
+    reason = exc.strerror or str(exc)
+    if exc.errno == errno.ENOSPC:
+        todo = "free disk space, then rerun (results written so far are kept)"
+    elif exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        todo = "make it writable, then rerun"
+    else:
+        todo = "check the path, then rerun"
+    return f"cannot write {target}: {reason}: {todo}"
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -415,6 +536,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for k, v in (("MPLBACKEND", "Agg"), ("RERUN_ANALYTICS", "false"), ("PYTHONHASHSEED", "0")):
         os.environ.setdefault(k, v)
     t0 = time.perf_counter()
+    log = _Log()
     try:
         extra: dict[str, Any] = {}
         for name, value in args.parameter:
@@ -426,20 +548,42 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ParameterError(f"no notebooks in {args.notebooks}")
         chosen = select(every, args.only)
         paths = Paths(args.output or ("results/quick" if args.quick else "results"))
-        run(chosen, paths, args.quick, extra, args.force, args.progress, not args.no_report,
-            all_notebooks=every)
+        with sigterm_as_interrupt():
+            run(chosen, paths, args.quick, extra, args.force, args.progress, not args.no_report,
+                all_notebooks=every, log=log)
     except ParameterError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("\ninterrupted: no partial results kept; rerun to finish", file=sys.stderr)
+        logging.disable(logging.CRITICAL)  # the kernel's clients, dying with it, say nothing
+        if log.open_line:
+            print(flush=True)  # ends the open progress line, on stdout
+        print("interrupted: no partial results kept; rerun to finish", file=sys.stderr, flush=True)
         return 130
-    except Exception as exc:  # a notebook failed (papermill) or the kernel died
-        _print_failure(exc)
+    except PipelineError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # a notebook failed (papermill), the kernel died, a write failed
+        _print_failure(exc, getattr(exc, "fql_notebook", None))
         return 1
     print(f"done in {time.perf_counter() - t0:.1f} s", flush=True)
     return 0
 
 
+class _Log:
+    """``print``, remembering whether it left a line open (``[3/11] 03_table1 ...``)."""
+
+    open_line = False
+
+    def __call__(self, *args, end: str = "\n", **kwargs) -> None:
+        print(*args, end=end, **kwargs)
+        self.open_line = end != "\n"
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    if code == 130:  # no atexit clean-up of the killed kernel's client: it would print its errors
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)

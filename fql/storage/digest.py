@@ -13,7 +13,7 @@ from pathlib import Path
 
 from fql.storage.paths import ROOT
 
-PACKAGE = ROOT / "fql"
+PACKAGE = Path(__file__).resolve().parents[1]  # the fql package, in a checkout or installed
 
 
 def sha256_file(path: Path) -> str:

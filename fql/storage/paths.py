@@ -6,12 +6,25 @@ Notebooks take the output folder as a parameter and ask this module for everythi
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+
+def _checkout() -> Path:
+    """The checkout the notebooks and results live in: ``$FQL_ROOT`` if set, else the folder
+    holding the package when it has ``notebooks/`` (a checkout or an editable install), else the
+    current directory (an installed package: importable anywhere, runs need a checkout)."""
+    if os.environ.get("FQL_ROOT"):
+        return Path(os.environ["FQL_ROOT"]).resolve()
+    here = Path(__file__).resolve().parents[2]
+    return here if (here / "notebooks").is_dir() else Path.cwd().resolve()
+
+
+ROOT = _checkout()
 NOTEBOOKS = ROOT / "notebooks"
 RESULTS = ROOT / "results"
+LOCK = ROOT / ".reproduce.lock"  # one reproduce run at a time per checkout
 
 
 @dataclass(frozen=True)
