@@ -314,7 +314,7 @@ def test_a_lock_file_that_cannot_be_opened_is_named_with_what_to_do(tmp_path, ca
                                                                    monkeypatch):
     nb = tiny(tmp_path)
     lock = tmp_path / "read-only.lock"
-    monkeypatch.setattr(reproduce, "LOCK", lock)
+    monkeypatch.setattr(reproduce, "LOCK", lock, raising=False)
     real = open
 
     def read_only(path, *a, **k):  # as a read-only file gives to a non-root user

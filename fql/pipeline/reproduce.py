@@ -195,11 +195,7 @@ def own_files(output: Path) -> Iterator[Path]:
     """Every file under ``output``, except those of another output folder nested in it (a
     folder with its own ``.stamps``, such as ``results/quick`` in ``results``)."""
     for folder, dirs, files in os.walk(output):
-        if Path(folder) != Path(output):
-            dirs[:] = [d for d in dirs if not (Path(folder, d) / ".stamps").is_dir()]
-        else:
-            dirs[:] = [d for d in dirs if d == ".stamps" or not (Path(folder, d) / ".stamps").is_dir()]
-        dirs.sort()
+        dirs[:] = sorted(d for d in dirs if not (Path(folder, d) / ".stamps").is_dir())
         for name in sorted(files):
             yield Path(folder, name)
 
@@ -501,18 +497,21 @@ def _print_failure(exc: Exception, notebook: str | None) -> None:
 
 
 def _os_error(exc: OSError) -> str:
-    """``cannot write <file>: <reason>: <what to do>``."""
+    """``cannot write <file>: <reason>: <what to do>`` (``cannot access`` for other errors)."""
     import errno
 
     target = _relative(Path(exc.filename)) if exc.filename else "a file"
     reason = exc.strerror or str(exc)
-    if exc.errno == errno.ENOSPC:
+    verb = "cannot write"
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
         todo = "free disk space, then rerun (results written so far are kept)"
-    elif exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
-        todo = "make it writable, then rerun"
+    elif exc.errno == errno.EROFS:
+        todo = "write to a writable disk (--output), then rerun"
+    elif exc.errno in (errno.EACCES, errno.EPERM):
+        verb, todo = "cannot access", "make it readable and writable, then rerun"
     else:
-        todo = "check the path, then rerun"
-    return f"cannot write {target}: {reason}: {todo}"
+        verb, todo = "cannot access", "check the path, then rerun"
+    return f"{verb} {target}: {reason}: {todo}"
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
