@@ -1,31 +1,48 @@
 # fql: two commands do everything on a fresh machine: `make reproduce` and `make test`.
-# Both create .venv from environment.txt when it is missing or older than environment.txt.
+# Both create .venv from environment.txt when it is missing or when environment.txt or
+# pyproject.toml changed (by content): the new one is built beside the old one in
+# .venvs/<hash> and .venv (a link) switched to it only when the build succeeded.
 
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
-STAMP := $(VENV)/.fql-installed
+ENV_HASH := $(shell cat environment.txt pyproject.toml | sha256sum | cut -c1-16)
+BUILT := .venvs/$(ENV_HASH)
+PIP := --quiet --disable-pip-version-check
 export RERUN_ANALYTICS := false
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
+# QUICK=1/true/yes: the quick preset; QUICK=0/false/no or empty: the full run; else an error.
+QUICK_BAD = $(error QUICK=$(QUICK) is invalid: allowed 1, true, yes (quick preset) or 0, false, no, empty (full run))
+QUICK_ON := $(strip $(if $(word 2,$(QUICK)),$(QUICK_BAD),\
+  $(if $(filter 1 true yes TRUE True YES Yes,$(QUICK)),yes,\
+    $(if $(QUICK),$(if $(filter 0 false no FALSE False NO No,$(QUICK)),,$(QUICK_BAD)),))))
+
 .PHONY: venv reproduce test lint bench lab view view-web
 
-$(STAMP): environment.txt
-	rm -rf $(VENV)
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.txt
-	$(PY) -c "import site, pathlib; pathlib.Path(site.getsitepackages()[0], 'fql-repo.pth').write_text('$(CURDIR)\n')"
-	touch $@
-
-venv: $(STAMP)
+venv:
+	@if [ "$$(readlink $(VENV))" = "$(BUILT)" ] && [ -f $(BUILT)/.fql-installed ]; then exit 0; fi; \
+	set -e; echo "building the environment in $(BUILT) (environment.txt, pyproject.toml changed)"; \
+	rm -rf $(BUILT); \
+	trap 'rm -rf $(BUILT); echo "error: building the environment failed; $(VENV) is left as it was" >&2' ERR; \
+	$(PYTHON) -m venv $(BUILT); \
+	$(BUILT)/bin/python -m pip install $(PIP) -r environment.txt; \
+	$(BUILT)/bin/python -m pip install $(PIP) --no-deps --no-build-isolation -e .; \
+	touch $(BUILT)/.fql-installed; \
+	trap - ERR; \
+	old=$$(readlink $(VENV) || true); \
+	if [ -d $(VENV) ] && [ ! -L $(VENV) ]; then mv $(VENV) .venvs/previous-$$$$; old=.venvs/previous-$$$$; fi; \
+	ln -sfn $(BUILT) $(VENV).new && mv -T $(VENV).new $(VENV); \
+	if [ -n "$$old" ] && [ "$$old" != "$(BUILT)" ]; then rm -rf "$$old"; fi; \
+	echo "$(VENV) -> $(BUILT)"
 
 ## make reproduce [QUICK=1] [ONLY="03_table1 ..."] [ARGS='-p NAME VALUE --force ...']: run every
 ## notebook that is out of date (all of notebooks/*.ipynb, in name order), then write the report.
 reproduce: venv
-	$(PY) -m fql.pipeline.reproduce $(if $(QUICK),--quick,) $(if $(ONLY),--only $(ONLY),) $(ARGS)
+	$(PY) -m fql.pipeline.reproduce $(if $(QUICK_ON),--quick,) $(if $(ONLY),--only $(ONLY),) $(ARGS)
 
 ## make test: lint, the whole test suite, then the quick reproduction.
 test: venv lint
@@ -40,13 +57,14 @@ bench: venv
 	$(PY) bench/bench.py
 	@if [ -f bench/bench_baselines.py ]; then $(PY) bench/bench_baselines.py; fi
 
-## make lab: open the notebooks in JupyterLab.
+## make lab [LAB_ARGS=...]: serve the notebooks with JupyterLab and print its URL (open it in a
+## browser); as root too, as in most containers.
 lab: venv
-	$(VENV)/bin/jupyter lab notebooks
+	$(VENV)/bin/jupyter lab --no-browser $(if $(filter 0,$(shell id -u)),--allow-root,) $(LAB_ARGS) notebooks
 
 ## make view [QUICK=1]: open the rerun recordings in the native viewer; make view-web: in the browser.
 view: venv
-	$(VENV)/bin/rerun $(if $(QUICK),results/quick,results)/rerun/*.rrd
+	$(VENV)/bin/rerun $(if $(QUICK_ON),results/quick,results)/rerun/*.rrd
 
 view-web: venv
-	$(VENV)/bin/rerun --web-viewer $(if $(QUICK),results/quick,results)/rerun/*.rrd
+	$(VENV)/bin/rerun --web-viewer $(if $(QUICK_ON),results/quick,results)/rerun/*.rrd

@@ -1,0 +1,148 @@
+"""The Makefile and the package as installed: QUICK's values, the environment rebuilt only when
+its files change and swapped only once built, ``make lab`` as root, and a wheel that installs
+and imports outside the checkout. Each runs in a scratch folder, with a stand-in for Python
+where a real environment would take minutes."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from fql.storage.paths import ROOT
+
+ENV = {k: v for k, v in os.environ.items() if not k.startswith("MAKE")}
+
+
+def scratch(tmp_path: Path) -> Path:
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    for name in ("Makefile", "environment.txt", "pyproject.toml"):
+        shutil.copy(ROOT / name, tmp_path / name)
+    return tmp_path
+
+
+def make(folder: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["make", "--no-print-directory", "-C", str(folder), *args], env=ENV,
+                          capture_output=True, text=True, timeout=120)
+
+
+# ---- QUICK -------------------------------------------------------------------------------
+@pytest.mark.parametrize(("value", "quick"), [("", False), ("0", False), ("false", False),
+                                              ("no", False), ("1", True), ("true", True),
+                                              ("yes", True)])
+def test_quick_accepts_the_usual_spellings_of_yes_and_no(tmp_path, value, quick):
+    r = make(scratch(tmp_path), "-n", "reproduce", f"QUICK={value}")
+    assert r.returncode == 0, r.stderr
+    (line,) = [x for x in r.stdout.splitlines() if "-m fql.pipeline.reproduce" in x]
+    assert ("--quick" in line.split()) is quick
+
+
+@pytest.mark.parametrize("value", ["maybe", "2", "off", "1 0", "-1"])
+def test_quick_refuses_anything_else_before_running(tmp_path, value):
+    r = make(scratch(tmp_path), "-n", "reproduce", f"QUICK={value}")
+    assert r.returncode != 0
+    assert f"QUICK={value} is invalid: allowed 1, true, yes (quick preset) or 0, false, no" in r.stderr
+    assert "fql.pipeline.reproduce" not in r.stdout
+
+
+# ---- the environment -----------------------------------------------------------------------
+FAKE_PYTHON = """#!/bin/sh
+# stands in for python: "-m venv DIR" makes DIR/bin/python (this script); "-m pip install"
+# fails when environment.txt asks for a package called broken
+if [ "$1" = "-m" ] && [ "$2" = "venv" ]; then mkdir -p "$3/bin"; cp "$0" "$3/bin/python"; exit 0; fi
+if [ "$1" = "-m" ] && [ "$2" = "pip" ]; then
+    if grep -q broken environment.txt; then echo "ERROR: no matching distribution" >&2; exit 1; fi
+    exit 0
+fi
+exit 3
+"""
+
+
+def test_the_environment_is_rebuilt_by_content_beside_the_old_one_and_swapped_on_success(tmp_path):
+    repo = scratch(tmp_path / "repo")
+    fake = tmp_path / "python"
+    fake.write_text(FAKE_PYTHON)
+    fake.chmod(0o755)
+    env_txt = repo / "environment.txt"
+    venv = repo / ".venv"
+
+    def build():
+        return make(repo, "venv", f"PYTHON={fake}")
+
+    # a checkout with a venv made by hand (a real folder): replaced by the built one
+    (venv / "bin").mkdir(parents=True)
+    env_txt.write_text("a==1\n")
+    r = build()
+    assert r.returncode == 0, r.stderr
+    assert venv.is_symlink() and (venv / ".fql-installed").exists()
+    first = venv.resolve()
+    assert sorted(p.name for p in (repo / ".venvs").iterdir()) == [first.name]
+    (venv / "sentinel").write_text("the working environment")
+    # newer file, same content: nothing happens
+    os.utime(env_txt, (1e10, 1e10))
+    r = build()
+    assert r.returncode == 0 and "building" not in r.stdout, r.stdout
+    assert venv.resolve() == first and (venv / "sentinel").exists()
+    # a build that fails leaves the working environment as it was
+    env_txt.write_text("broken==1\n")
+    r = build()
+    assert r.returncode != 0
+    assert "building the environment failed; .venv is left as it was" in r.stderr
+    assert venv.resolve() == first and (venv / "sentinel").exists()
+    assert sorted(p.name for p in (repo / ".venvs").iterdir()) == [first.name]
+    # a build that succeeds replaces it, and the old one goes
+    env_txt.write_text("b==2\n")
+    r = build()
+    assert r.returncode == 0, r.stderr
+    assert venv.resolve() != first and not (venv / "sentinel").exists() and not first.exists()
+
+
+# ---- JupyterLab ------------------------------------------------------------------------------
+def test_make_lab_serves_the_notebooks_as_root_too(tmp_path):
+    r = make(scratch(tmp_path), "-n", "lab")
+    (line,) = [x for x in r.stdout.splitlines() if "jupyter lab" in x]
+    assert "--no-browser" in line.split() and line.split()[-1] == "notebooks"
+    assert ("--allow-root" in line.split()) == (os.geteuid() == 0)
+
+
+# ---- the package -----------------------------------------------------------------------------
+def test_a_built_wheel_installs_and_imports_outside_the_checkout(tmp_path):
+    src = tmp_path / "src"  # build from a copy: a build writes build/ and *.egg-info
+    shutil.copytree(ROOT / "fql", src / "fql", ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, src / name)
+    wheels = tmp_path / "wheels"
+    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--no-input"]
+    r = subprocess.run([*pip, "wheel", "--no-deps", "--no-build-isolation", "--quiet", "-w",
+                        str(wheels), str(src)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    (wheel,) = wheels.glob("fql-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for sub in ("model", "planners", "storage", "studies", "views", "pipeline"):
+        assert f"fql/{sub}/__init__.py" in names, sub
+    assert {str(p.relative_to(ROOT)) for p in (ROOT / "fql").rglob("*.py")} <= names
+    fresh = tmp_path / "fresh"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(fresh)], check=True,
+                   timeout=120)
+    python = fresh / "bin" / "python"
+    r = subprocess.run([*pip, "--python", str(python), "install", "--no-deps", "--no-index",
+                        "--quiet", str(wheel)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    # the dependencies: this environment's, seen from the fresh one (no download)
+    site = subprocess.run([str(python), "-c", "import site; print(site.getsitepackages()[0])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    import numpy
+
+    Path(site, "deps.pth").write_text(str(Path(numpy.__file__).parents[1]) + "\n")
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "FQL_ROOT")}
+    r = subprocess.run([str(python), "-c", "import fql; fql.FQLConfig(); print(fql.__file__)"],
+                       cwd=outside, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert Path(r.stdout.strip()).is_relative_to(fresh)  # the installed copy, not the checkout
