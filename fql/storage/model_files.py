@@ -7,9 +7,10 @@ raises ``ValueError`` rather than return a wrong model. No pickles (``allow_pick
 
 from __future__ import annotations
 
+import errno
 import json
 import os
-import tempfile
+import secrets
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,19 +33,40 @@ class SavedModels:
     snapshots: np.ndarray | None = None  # (n_snap, n_sizes, n_seeds, rules, actions)
     td_abs: np.ndarray | None = None  # (n_blocks, n_sizes, n_seeds)
     snapshot_every: int = 0  # 0: no snapshots
+    key: str = ""  # the cache key's fields as canonical JSON (fql.storage.store); "" for none
+
+
+def _new_temporary(path: Path) -> Path:
+    """Create an empty ``.<name>.<random>.tmp`` beside ``path`` with the mode the umask gives
+    (``tempfile.mkstemp`` would make it owner-only, 0600, whatever the umask)."""
+    for _ in range(100):
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp"
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:
+            continue
+        return tmp
+    raise FileExistsError(errno.EEXIST, "no free temporary name", str(path))
 
 
 def atomic_write(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` then rename onto ``path`` (same folder, so the rename is atomic)."""
+    """Call ``write(tmp_path)`` then rename onto ``path`` (same folder, so the rename is atomic).
+
+    An ``OSError`` without a file name (a full disk while writing) is raised again naming
+    ``path``."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    tmp = None
     try:
-        write(Path(tmp))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = _new_temporary(path)
+        write(tmp)
         os.replace(tmp, path)
+    except OSError as exc:
+        if exc.filename is None or (tmp is not None and Path(exc.filename) == tmp):
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        raise
     finally:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.remove(tmp)
 
 
@@ -73,7 +95,8 @@ def save_models(path: Path, models: SavedModels) -> None:
                                                                                 sort_keys=True)),
                      q=q, sizes=np.asarray(models.sizes, dtype=float),
                      seeds=np.asarray(models.seeds, dtype=np.int64),
-                     snapshot_every=np.array(int(models.snapshot_every)), **extra)
+                     snapshot_every=np.array(int(models.snapshot_every)),
+                     key=np.array(str(models.key)), **extra)
 
     atomic_write(Path(path), write)
 
@@ -87,6 +110,7 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
             cfg_json = str(z["config"])
             q, sizes, seeds = z["q"], z["sizes"], z["seeds"]
             every = int(z["snapshot_every"])
+            key = str(z["key"]) if "key" in z.files else ""
             snaps = z["snapshots"] if every else None
             td = z["td_abs"] if every else None
     except FileNotFoundError:
@@ -100,9 +124,12 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
     except (ValueError, TypeError) as exc:
         raise ValueError(f"model file {path} holds an invalid configuration: {exc}") from exc
     expect = (sizes.size, seeds.size, cfg.n_rules, len(cfg.actions))
-    if q.shape != expect or not np.all(np.isfinite(q)):
-        raise ValueError(f"model file {path} is damaged: q has shape {q.shape}, "
-                         f"expected {expect} with finite values")
+    if q.shape != expect:
+        raise ValueError(f"model file {path} is damaged: q has shape {q.shape}, expected {expect} "
+                         f"for its sizes, seeds and configuration: delete it to train anew")
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"model file {path} is damaged: q has non-finite values "
+                         f"({int(np.sum(~np.isfinite(q)))} of {q.size}): delete it to train anew")
     if expected is not None and expected.learner_dict() != cfg.learner_dict():
         have, want = cfg.learner_dict(), expected.learner_dict()
         diff = sorted(k for k in set(have) | set(want) if have.get(k) != want.get(k))
@@ -113,4 +140,4 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
         raise ValueError(f"model file {path} is damaged: snapshots {snaps.shape} and td_abs "
                          f"{td.shape} must match q {q.shape} and be finite")
     return SavedModels(q=q, sizes=sizes, seeds=seeds, config=cfg, snapshots=snaps, td_abs=td,
-                       snapshot_every=every)
+                       snapshot_every=every, key=key)
