@@ -1,0 +1,356 @@
+"""Notebook 12's computations: what choosing each step's duration buys (docs/model.md §9).
+
+Every planner is run on the paper's two protocols (SPEC 5: the constant test velocities; the
+random velocity ``v_k = base + U[-a, a]`` m/s on the trials shared by every planner), once with
+every step lasting 1 s (today's model, bit for bit) and once choosing the duration among the
+candidates. The functions return long tables, one row per protocol, obstacle size (m),
+planner and duration setting, with success rates (%) summarised over seeds
+(:func:`fql.model.stats.summarize`); the notebook only concatenates, writes and plots them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from fql.model.config import FQLConfig
+from fql.model.env import SUCCESS
+from fql.model.protocols import success_rate
+from fql.model.stats import summarize
+from fql.model.timed import DURATIONS
+from fql.model.timed_agent import (
+    FIXED,
+    DurationSpec,
+    TimedAgents,
+    greedy_decider,
+    greedy_tables,
+    timed_constant,
+    timed_random,
+    train_timed_agents,
+)
+from fql.planners.baselines import TabularGrid
+from fql.planners.timed_bound import feasible_timed_continuous, feasible_timed_discrete
+from fql.planners.timed_dp import TimedDPPolicy, simulate_timed_dp, solve_timed_dp
+from fql.planners.timed_search import timed_search_constant, timed_search_random
+from fql.planners.timed_tabular import (
+    timed_tabular_constant,
+    timed_tabular_random,
+    train_timed_tabular,
+)
+from fql.studies.variants import FINAL_CONSTANT, improved_config
+
+CONSTANT, RANDOM = "constant", "random"  # protocol keys of the long tables
+NO, YES = "T = 1 s", "T chosen"  # the duration column's two values
+
+
+def durations_text(durations: Sequence[float]) -> str:
+    return "{" + ", ".join(f"{t:g}" for t in durations) + "} s"
+
+
+def _row(protocol: str, size: float, planner: str, control: str, rates, detail: str = "") -> dict:
+    x = np.atleast_1d(np.asarray(rates, dtype=float))
+    s = summarize(x)
+    one = x.size == 1
+    return {"protocol": protocol, "L_obs (m)": float(size), "planner": planner, "duration": control,
+            "detail": detail, "n": s["n"], "mean (%)": s["mean"],
+            "ci_low (%)": s["mean"] if one else s["ci_low"],
+            "ci_high (%)": s["mean"] if one else s["ci_high"],
+            "sd (points)": 0.0 if one else s["sd"], "min (%)": s["min"], "max (%)": s["max"]}
+
+
+# ---- the exact bound -------------------------------------------------------------------------
+def bound_rows(cfg: FQLConfig, velocities: np.ndarray, durations: tuple[float, ...] = DURATIONS
+               ) -> list[dict]:
+    """The constant-velocity bound per size: continuous (s, T) and the discrete candidates,
+    with T = 1 s and with T chosen (continuous in [min, max] of ``durations``, or from them)."""
+    rows = []
+    lo, hi = min(durations), max(durations)
+    for size in cfg.obstacle_sizes:
+        for name, fixed, chosen in (
+                ("bound, continuous steps",
+                 feasible_timed_continuous(velocities, size, cfg, duration_range=(1.0, 1.0)),
+                 feasible_timed_continuous(velocities, size, cfg, duration_range=(lo, hi))),
+                ("bound, discrete steps",
+                 feasible_timed_discrete(velocities, size, cfg, durations=(1.0,)),
+                 feasible_timed_discrete(velocities, size, cfg, durations=durations))):
+            rows.append(_row(CONSTANT, size, name, NO, 100 * fixed.mean()))
+            detail = f"T in [{lo:g}, {hi:g}] s" if "continuous" in name else durations_text(durations)
+            rows.append(_row(CONSTANT, size, name, YES, 100 * chosen.mean(), detail))
+    return rows
+
+
+# ---- dynamic programming ---------------------------------------------------------------------
+def solve_dps(cfg: FQLConfig, grid: tuple[int, int], duration_sets: dict[str, tuple[float, ...]],
+              base: float, amplitude: float) -> dict[tuple[str, float], TimedDPPolicy]:
+    """The DP policy per (duration-set name, size) on the grid ``(gap nodes, lengths)``."""
+    return {(name, size): solve_timed_dp(size, base, amplitude, cfg, grid[0], grid[1], t)
+            for name, t in duration_sets.items() for size in cfg.obstacle_sizes}
+
+
+def dp_rows(cfg: FQLConfig, dps: dict[tuple[str, float], TimedDPPolicy], uniforms: np.ndarray,
+            fixed: str, chosen: str) -> list[dict]:
+    """Rows of the DP optimum (predicted) and of the DP policy on the trials ``uniforms``."""
+    rows = []
+    for size in cfg.obstacle_sizes:
+        for key, control in ((fixed, NO), (chosen, YES)):
+            p = dps[(key, size)]
+            detail = durations_text(p.durations)
+            rows.append(_row(RANDOM, size, "DP optimum (predicted)", control,
+                             100 * p.success_probability, detail))
+            rows.append(_row(RANDOM, size, "DP policy", control,
+                             success_rate(simulate_timed_dp(p, cfg, uniforms)), detail))
+    return rows
+
+
+def dp_gain(dps: dict[tuple[str, float], TimedDPPolicy], sizes: Sequence[float], fixed: str,
+            names: Sequence[str], sim: pd.DataFrame) -> pd.DataFrame:
+    """Per size: the predicted DP optimum with T = 1 s and with each duration set of ``names``
+    (%), the gain over T = 1 s (points), and the DP policies' rates on the common trials
+    (``sim``: rows of :func:`dp_rows`)."""
+    rows = []
+    for size in sizes:
+        base = 100 * dps[(fixed, size)].success_probability
+        row = {"L_obs (m)": float(size), "DP, T = 1 s (%)": base}
+        for name in names:
+            p = 100 * dps[(name, size)].success_probability
+            row[f"DP, T in {durations_text(dps[(name, size)].durations)} (%)"] = p
+            row[f"gain, {name} (points)"] = p - base
+        pol = sim[(sim["planner"] == "DP policy") & np.isclose(sim["L_obs (m)"], size)]
+        for control in (NO, YES):
+            row[f"DP policy on the trials, {control} (%)"] = float(
+                pol.loc[pol["duration"] == control, "mean (%)"].iloc[0])
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+# ---- A* search and tabular Q -----------------------------------------------------------------
+def search_rows(cfg: FQLConfig, velocities: np.ndarray, uniforms: np.ndarray, base: float,
+                amplitude: float, durations: tuple[float, ...] = DURATIONS) -> list[dict]:
+    rows = []
+    for size in cfg.obstacle_sizes:
+        for control, t in ((NO, (1.0,)), (YES, durations)):
+            rows.append(_row(CONSTANT, size, "A* search", control,
+                             success_rate(timed_search_constant(size, velocities, cfg, t)),
+                             durations_text(t)))
+            rows.append(_row(RANDOM, size, "A* search", control,
+                             success_rate(timed_search_random(size, cfg, uniforms, base, amplitude, t)),
+                             durations_text(t)))
+    return rows
+
+
+def tabular_rows(cfg: FQLConfig, grid: TabularGrid, n_seeds: int, velocities: np.ndarray,
+                 uniforms: np.ndarray, base: float, amplitude: float,
+                 durations: tuple[float, ...] = DURATIONS) -> list[dict]:
+    """Tabular Q over (length, duration) pairs, ``n_seeds`` agents per size, both protocols."""
+    sizes = np.asarray(cfg.obstacle_sizes, dtype=float)
+    seeds = np.arange(n_seeds)
+    rows = []
+    name = f"tabular Q {grid.label} ({n_seeds} seeds, {cfg.episodes} episodes)"
+    for control, t in ((NO, (1.0,)), (YES, durations)):
+        tab = train_timed_tabular(cfg, np.repeat(sizes, n_seeds), np.tile(seeds, sizes.size), grid, t)
+        for i, size in enumerate(sizes):
+            idx = np.arange(i * n_seeds, (i + 1) * n_seeds)
+            rows.append(_row(CONSTANT, size, name, control,
+                             success_rate(timed_tabular_constant(tab, idx, velocities, cfg)),
+                             durations_text(t)))
+            rows.append(_row(RANDOM, size, name, control,
+                             success_rate(timed_tabular_random(tab, idx, cfg, uniforms, base, amplitude)),
+                             durations_text(t)))
+    return rows
+
+
+# ---- fuzzy Q-learning ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FQLRun:
+    """One trained population: ``learner`` key, its label, its configuration, the duration
+    spec, and whether it is tested on the constant-velocity protocol (not when trained on the
+    random-velocity process)."""
+
+    learner: str
+    label: str
+    config: FQLConfig
+    spec: DurationSpec
+    constant: bool = True
+
+    @property
+    def control(self) -> str:
+        return NO if self.spec.fixed else YES
+
+    @property
+    def name(self) -> str:
+        if self.spec.fixed:
+            return f"FQL {self.label}"
+        return f"FQL {self.label}, {self.spec.reading}" + (", band v T" if self.spec.band == "step" else "")
+
+
+def learners(cfg: FQLConfig, episodes_paper: int, episodes_improved: int, episodes_random: int,
+             base: float = 0.1, amplitude: float = 0.1) -> dict[str, tuple[str, FQLConfig, bool]]:
+    """The three learners: ``key -> (label, config, tested at constant velocity)``: the paper
+    preset; the improved learner of notebook 09 (its changes up to the longer training, whose
+    episodes are set here); the same trained on the random-velocity process (``episodes_random``
+    episodes)."""
+    improved = improved_config(cfg, FINAL_CONSTANT).replace(episodes=int(episodes_improved))
+    return {
+        "paper": ("paper preset", cfg.replace(episodes=int(episodes_paper)), True),
+        "improved": ("improved", improved, True),
+        "improved_random": ("improved, trained on the random process",
+                            improved.replace(train_noise=amplitude, train_v_low=base, train_v_high=base,
+                                             episodes=int(episodes_random)),
+                            False),
+    }
+
+
+def fql_runs(cfg: FQLConfig, episodes_paper: int, episodes_improved: int, episodes_random: int,
+             base: float = 0.1, amplitude: float = 0.1, durations: tuple[float, ...] = DURATIONS
+             ) -> list[FQLRun]:
+    """Every FQL population of notebook 12, in table order: the paper preset and the improved
+    learner with T = 1 s and with both readings of the two outputs; the learner trained on the
+    random process with T = 1 s and the joint reading, with eq. (8)'s band in units of
+    ``v * 1 s`` and of ``v T``."""
+    runs = []
+    for key, (label, c, const) in learners(cfg, episodes_paper, episodes_improved, episodes_random,
+                                           base, amplitude).items():
+        if key == "improved_random":
+            specs = [FIXED, DurationSpec(durations, "joint"), DurationSpec(durations, "joint", "step")]
+        else:
+            specs = [FIXED, DurationSpec(durations, "joint"), DurationSpec(durations, "independent")]
+        runs += [FQLRun(key, label, c, s, const) for s in specs]
+    return runs
+
+
+def train_runs(runs: Sequence[FQLRun], snapshot_every: dict[int, int] | None = None,
+               progress: bool | None = None) -> list[TimedAgents]:
+    """Train every run (``snapshot_every[i]``: snapshots of run ``i``)."""
+    snapshot_every = snapshot_every or {}
+    return [train_timed_agents(r.config, r.spec, snapshot_every.get(i), progress)
+            for i, r in enumerate(runs)]
+
+
+def fql_rows(runs: Sequence[FQLRun], agents: Sequence[TimedAgents], velocities: np.ndarray,
+             uniforms: np.ndarray, base: float, amplitude: float) -> tuple[list[dict], dict]:
+    """Rows of every FQL run on both protocols (the constant one only where the run is tested
+    on it); also the per-seed random-velocity rates ``{(run index, size): (n_seeds,)}``."""
+    rows, per_seed = [], {}
+    for i, (run, ag) in enumerate(zip(runs, agents, strict=True)):
+        detail = f"{run.config.episodes} episodes, " + durations_text(run.spec.durations)
+        if run.constant:
+            rates = success_rate(timed_constant(ag, velocities))
+            for j, size in enumerate(ag.sizes):
+                rows.append(_row(CONSTANT, size, run.name, run.control, rates[j], detail))
+        for j, size in enumerate(ag.sizes):
+            r = success_rate(timed_random(ag, j, uniforms, base, amplitude))
+            per_seed[(i, float(size))] = r
+            rows.append(_row(RANDOM, size, run.name, run.control, r, detail))
+    return rows, per_seed
+
+
+def learning_curve(run: FQLRun, agents: TimedAgents, uniforms: np.ndarray, base: float,
+                   amplitude: float) -> pd.DataFrame:
+    """Random-velocity success (%) of the snapshots of one run, per size: mean and 95% CI."""
+    rows = []
+    for k, snap in enumerate(agents.snapshots or []):
+        ag = TimedAgents(snap, agents.sizes, agents.seeds, agents.config, agents.spec, agents.steps)
+        for j, size in enumerate(agents.sizes):
+            s = summarize(success_rate(timed_random(ag, j, uniforms, base, amplitude)))
+            rows.append({"episode": (k + 1) * agents.snapshot_every, "L_obs (m)": float(size),
+                         "mean (%)": s["mean"], "ci_low (%)": s["ci_low"], "ci_high (%)": s["ci_high"]})
+    return pd.DataFrame(rows)
+
+
+# ---- the tables ------------------------------------------------------------------------------
+def closing_table(long: pd.DataFrame) -> pd.DataFrame:
+    """Planners down (each with T = 1 s and with T chosen), protocol x size across: mean (%)."""
+    out = long.copy()
+    out["column"] = [f"{'const' if p == CONSTANT else 'random'} L={s:g}"
+                     for p, s in zip(out["protocol"], out["L_obs (m)"], strict=True)]
+    order = list(dict.fromkeys(out["planner"]))
+    t = out.pivot_table(index=["planner", "duration"], columns="column", values="mean (%)", sort=False)
+    cols = [c for p in ("const", "random") for c in sorted(t.columns) if c.startswith(p)]
+    t = t[cols].reset_index()
+    t["planner"] = pd.Categorical(t["planner"], order, ordered=True)
+    return t.sort_values(["planner", "duration"]).reset_index(drop=True).astype({"planner": str})
+
+
+def shortfall(long: pd.DataFrame, target: str = "DP policy") -> pd.DataFrame:
+    """Per FQL row with T chosen (random protocol) and size: the ``target`` rate with T chosen
+    on the same trials, minus the FQL mean (points), with the 95% CI of that shortfall."""
+    g = long[(long["protocol"] == RANDOM)]
+    rows = []
+    for _, r in g[g["planner"].str.startswith("FQL") & (g["duration"] == YES)].iterrows():
+        t = g[(g["planner"] == target) & (g["duration"] == YES) & np.isclose(g["L_obs (m)"], r["L_obs (m)"])]
+        goal = float(t["mean (%)"].iloc[0])
+        rows.append({"planner": r["planner"], "L_obs (m)": r["L_obs (m)"], "DP policy (%)": goal,
+                     "FQL mean (%)": r["mean (%)"], "shortfall (points)": goal - r["mean (%)"],
+                     "shortfall ci_low": goal - r["ci_high (%)"],
+                     "shortfall ci_high": goal - r["ci_low (%)"]})
+    return pd.DataFrame(rows)
+
+
+def band_difference(runs: Sequence[FQLRun], per_seed: dict, sizes: Sequence[float]) -> pd.DataFrame:
+    """Eq. (8)'s two bands: per size, the random-velocity success of the joint learner trained
+    on the random process with the band in units of ``v * 1 s`` and of ``v T``, and the
+    per-seed difference (step - nominal; mean and 95% CI, points)."""
+    find = {(r.learner, r.spec.reading, r.spec.band, r.spec.fixed): i for i, r in enumerate(runs)}
+    i_nom = find.get(("improved_random", "joint", "nominal", False))
+    i_step = find.get(("improved_random", "joint", "step", False))
+    if i_nom is None or i_step is None:
+        return pd.DataFrame()
+    rows = []
+    for size in sizes:
+        a, b = per_seed[(i_nom, float(size))], per_seed[(i_step, float(size))]
+        d = summarize(b - a)
+        rows.append({"L_obs (m)": float(size), "band v * 1 s (%)": float(a.mean()),
+                     "band v T (%)": float(b.mean()), "difference (points)": d["mean"],
+                     "ci_low": d["ci_low"], "ci_high": d["ci_high"]})
+    return pd.DataFrame(rows)
+
+
+def example_trace(tables_s: np.ndarray, tables_t: np.ndarray, cfg: FQLConfig, size: float,
+                  velocity, uniforms: np.ndarray | None = None, band: str = "nominal") -> pd.DataFrame:
+    """One greedy episode of one agent's tables ``(rules,)``, one row per step: ``step``,
+    ``t_start``/``t_end`` (s), ``d_obs`` (m), ``v_obs``/``v`` (m/s), ``step_length`` (m),
+    ``duration`` (s), ``x_rob``/``x_obs`` (m, after), ``reward``, ``outcome``."""
+    from fql.model.timed import simulate_timed_sequence
+    from fql.model.velocity import ConstantVelocity
+
+    process = ConstantVelocity(float(velocity)) if np.isscalar(velocity) else velocity
+    u = np.zeros(cfg.max_steps + 1) if uniforms is None else np.asarray(uniforms, dtype=float)
+    decide = greedy_decider(tables_s[None], tables_t[None], cfg)
+    b = process.episode_base(u[:1], np.array([0]))
+    v_obs = float(process.step_velocity(b, u[:1])[0])
+    steps, durs, vels, obs = [], [], [], []
+    x_rob, x_obs = 0.0, cfg.initial_distance
+    for k in range(1, cfg.max_steps + 1):
+        s, t = decide(np.array([0]), np.array([x_obs - x_rob]), np.array([v_obs]))
+        v = float(process.step_velocity(b, u[k:k + 1])[0])
+        steps.append(float(s[0]))
+        durs.append(float(t[0]))
+        vels.append(v)
+        obs.append((x_obs - x_rob, v_obs))
+        df = simulate_timed_sequence(steps, durs, vels, size, cfg.initial_distance, band)
+        last = df.iloc[-1]
+        if last["outcome"] != "running" or len(df) < len(steps):
+            break
+        x_rob, x_obs, v_obs = float(last["x_rob"]), float(last["x_obs"]), v
+    df = df.rename(columns={"d_before": "d_obs"})
+    df.insert(3, "v_obs", [o[1] for o in obs[:len(df)]])
+    return df
+
+
+def agent_tables(agents: TimedAgents, size_index: int, seed_index: int) -> tuple[np.ndarray, np.ndarray]:
+    """One agent's greedy length (m) and duration (s) per rule."""
+    ts, tt = greedy_tables(tuple(q[size_index, seed_index] for q in agents.q), agents.config, agents.spec)
+    return ts, tt
+
+
+def outcome_share(outcomes: np.ndarray) -> float:
+    return float(100.0 * np.mean(np.asarray(outcomes) == SUCCESS))
+
+
+__all__ = ["CONSTANT", "NO", "RANDOM", "YES", "FQLRun", "agent_tables", "band_difference",
+           "bound_rows", "closing_table", "dp_gain", "dp_rows", "durations_text", "example_trace",
+           "fql_rows", "fql_runs", "learners", "learning_curve", "outcome_share", "search_rows",
+           "shortfall", "solve_dps", "tabular_rows", "train_runs"]
