@@ -17,34 +17,48 @@ from fql.views.recording import APP_EPISODES, COLORS, LEFT, NS, OBSTACLE_HEIGHT,
 SIZE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
 
 
+def _base_and_variant(name: str) -> tuple[str, str]:
+    for tail in (", joint, band v T", ", joint", ", independent"):
+        if name.endswith(tail):
+            return name[: -len(tail)], tail[2:]
+    return name, ""
+
+
+MARKERS = {"": "o", "joint": "o", "independent": "s", "joint, band v T": "^"}
+
+
 def gains(long: pd.DataFrame, protocols: dict[str, str], fixed: str, chosen: str) -> plt.Figure:
     """One panel per protocol: for every planner and size, the success rate with T = 1 s
-    (hollow) and with T chosen (filled), joined by a line (the gain)."""
-    fig, axes = plt.subplots(len(protocols), 1, figsize=(11, 4.2 * len(protocols)), squeeze=False)
+    (hollow) and with T chosen (filled; FQL: circle joint, square independent, triangle joint
+    with the band in units of v T), joined by a line (the gain)."""
+    import textwrap
+
+    fig, axes = plt.subplots(len(protocols), 1, figsize=(12, 4.6 * len(protocols)), squeeze=False)
     for ax, (key, title) in zip(axes[:, 0], protocols.items(), strict=True):
-        g = long[long["protocol"] == key]
-        names = list(dict.fromkeys(g["planner"]))
+        g = long[long["protocol"] == key].copy()
+        parts = [_base_and_variant(n) for n in g["planner"]]
+        g["base"], g["variant"] = [p[0] for p in parts], [p[1] for p in parts]
+        names = list(dict.fromkeys(g["base"]))
         sizes = sorted(set(g["L_obs (m)"]))
         for j, size in enumerate(sizes):
+            c = SIZE_COLOURS[j % len(SIZE_COLOURS)]
             for i, name in enumerate(names):
-                x = i + (j - (len(sizes) - 1) / 2) * 0.18
-                r = g[(g["planner"] == name) & np.isclose(g["L_obs (m)"], size)]
+                x = i + (j - (len(sizes) - 1) / 2) * 0.19
+                r = g[(g["base"] == name) & np.isclose(g["L_obs (m)"], size)]
                 a = r.loc[r["duration"] == fixed, "mean (%)"]
-                b = r.loc[r["duration"] == chosen, "mean (%)"]
-                c = SIZE_COLOURS[j % len(SIZE_COLOURS)]
-                if len(a) and len(b):
-                    ax.plot([x, x], [a.iloc[0], b.iloc[0]], color=c, lw=1.2)
-                if len(a):
-                    ax.plot(x, a.iloc[0], "o", mfc="white", mec=c, ms=6)
-                if len(b):
-                    ax.plot(x, b.iloc[0], "o", color=c, ms=6,
+                for _, b in r[r["duration"] == chosen].iterrows():
+                    if len(a):
+                        ax.plot([x, x], [a.iloc[0], b["mean (%)"]], color=c, lw=1.0)
+                    ax.plot(x, b["mean (%)"], MARKERS.get(b["variant"], "o"), color=c, ms=5.5,
                             label=f"$L_{{obs}}$ = {size:g} m" if i == 0 else None)
-        ax.set_xticks(range(len(names)), [n.replace(", ", ",\n", 1) for n in names], fontsize=7,
-                      rotation=0)
+                if len(a):
+                    ax.plot(x, a.iloc[0], "o", mfc="white", mec=c, ms=6.5, zorder=5)
+        ax.set_xticks(range(len(names)), [textwrap.fill(n, 16) for n in names], fontsize=7)
         ax.set_ylabel("success rate (%)")
         ax.set_ylim(-3, 103)
         ax.grid(alpha=0.3, axis="y")
-        ax.set_title(f"{title}: hollow T = 1 s, filled T chosen", fontsize=10)
+        ax.set_title(f"{title}: hollow T = 1 s, filled T chosen (FQL: o joint, s independent, "
+                     "^ joint with band v T)", fontsize=9)
         ax.legend(fontsize=8, ncol=4, loc="lower left")
     fig.tight_layout()
     return fig
