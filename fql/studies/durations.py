@@ -1,6 +1,6 @@
 """Notebook 12's computations: what choosing each step's duration buys (docs/model.md §9).
 
-Every planner is run on the paper's two protocols (SPEC 5: the constant test velocities; the
+Every planner is run on the paper's two protocols (docs/model.md §5: the constant test velocities; the
 random velocity ``v_k = base + U[-a, a]`` m/s on the trials shared by every planner), once with
 every step lasting 1 s (today's model, bit for bit) and once choosing the duration among the
 candidates. The functions return long tables, one row per protocol, obstacle size (m),
