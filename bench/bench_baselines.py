@@ -2,7 +2,7 @@
 
 Planners, each trained or solved once here for one obstacle size (default 0.1 m):
 - FQL ``GreedyPlanner`` (paper preset, seed 0, ``fql.model.train.train_batch``);
-- tabular Q-learning ``TabularPlanner`` (11 x 6 cells, seed 0, ``fql.planners.baselines.train_tabular``);
+- tabular Q-learning ``TabularPlanner`` (11 x 6 cells, seed 0, ``fql.planners.tabular.train_tabular``);
 - the DP policy (``fql.planners.dp.solve_dp``, 2001 gaps x 321 steps; a decision is a one-step look-ahead);
 - the A* ``SearchPlanner`` (a fresh plan per decision, as at every double support).
 
@@ -31,8 +31,9 @@ from fql.model.policy import GreedyPlanner, run_policy
 from fql.model.protocols import random_velocity_uniforms
 from fql.model.train import train_batch
 from fql.model.velocity import NoisyVelocity
-from fql.planners.baselines import SearchPlanner, TabularGrid, TabularPlanner, train_tabular
 from fql.planners.dp import solve_dp
+from fql.planners.search import SearchPlanner
+from fql.planners.tabular import TabularGrid, TabularPlanner, train_tabular
 
 
 def machine() -> str:

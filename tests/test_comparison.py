@@ -3,9 +3,10 @@ import pytest
 
 from fql.model.config import FQLConfig
 from fql.model.protocols import random_velocity_uniforms, success_rate, test_velocities, train_agents
-from fql.planners.baselines import TabularGrid, search_constant, tabular_constant, train_tabular
 from fql.planners.bound import feasible_continuous, feasible_discrete
 from fql.planners.dp import solve_dp
+from fql.planners.search import search_constant
+from fql.planners.tabular import TabularGrid, tabular_constant, train_tabular
 from fql.studies.comparison import planner_rows, protocol_labels, tabular_rows
 
 CFG = FQLConfig(episodes=30, n_seeds=2, n_test_velocities=12, obstacle_sizes=(0.1, 0.4))

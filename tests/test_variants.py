@@ -174,7 +174,7 @@ def test_evaluate_variants_small_run(tmp_path):
 
 def test_noise_robustness_rows_per_amplitude_and_planner():
     from fql.model.protocols import random_velocity_uniforms, train_agents
-    from fql.planners.baselines import search_random
+    from fql.planners.search import search_random
 
     cfg = FQLConfig(episodes=30, n_seeds=2, n_test_velocities=10, obstacle_sizes=(0.1,))
     q = train_agents(cfg).q[0]

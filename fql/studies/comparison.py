@@ -1,7 +1,7 @@
 """Notebook 08's comparison: the bound, the DP policy, the paper-preset FQL agents, the A*
 search planner and tabular Q-learning on the paper's two protocols (SPEC 5).
 
-Each function returns rows for :func:`fql.planners.baselines.rate_row` tables (success rates in %;
+Each function returns rows for :func:`rate_row` tables (success rates in %;
 obstacle sizes in m, velocities in m/s): one row per protocol, obstacle size and planner, so
 the notebook only concatenates them, writes the tables and plots. Protocol 1 is Table 1's
 constant test velocities, protocol 2 Table 3's ``v_k = base + U[-a, a]`` on trials shared by
@@ -14,21 +14,16 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from fql.model.config import FQLConfig
 from fql.model.env import SUCCESS
 from fql.model.protocols import TrainedAgents, evaluate_agents, random_velocity_trials, success_rate
-from fql.planners.baselines import (
-    TabularGrid,
-    rate_row,
-    search_constant,
-    search_random,
-    tabular_constant,
-    tabular_random,
-    train_tabular,
-)
+from fql.model.stats import summarize
 from fql.planners.bound import feasible_continuous, feasible_discrete
 from fql.planners.dp import DPPolicy
+from fql.planners.search import search_constant, search_random
+from fql.planners.tabular import TabularGrid, tabular_constant, tabular_random, train_tabular
 
 
 def protocol_labels(n_velocities: int, base: float, amplitude: float, n_trials: int) -> tuple[str, str]:
@@ -81,7 +76,7 @@ def planner_rows(agents: TrainedAgents, cfg: FQLConfig, velocities: np.ndarray, 
 def tabular_rows(cfg: FQLConfig, grids: Sequence[TabularGrid], n_seeds: int, velocities: np.ndarray,
                  uniforms: np.ndarray, labels: tuple[str, str], base: float = 0.1,
                  amplitude: float = 0.1) -> list[dict]:
-    """Train tabular Q-learning (:func:`fql.planners.baselines.train_tabular`, seed indices
+    """Train tabular Q-learning (:func:`fql.planners.tabular.train_tabular`, seed indices
     ``0..n_seeds-1`` per size of ``cfg.obstacle_sizes``) on each grid and test it on both
     protocols: per grid and size, a constant-velocity row (``velocities``, m/s) and a
     random-velocity row (trials ``uniforms``, ``v_k = base + U[-amplitude, amplitude]`` m/s),
@@ -102,4 +97,36 @@ def tabular_rows(cfg: FQLConfig, grids: Sequence[TabularGrid], n_seeds: int, vel
     return rows
 
 
-__all__ = ["planner_rows", "protocol_labels", "tabular_rows"]
+def rate_row(protocol: str, size: float, planner: str, rates: np.ndarray | float) -> dict:
+    """One row of the comparison: success rates (%) of one planner, one per seed (or one)."""
+    x = np.atleast_1d(np.asarray(rates, dtype=float))
+    s = summarize(x)
+    return {"protocol": protocol, "L_obs (m)": float(size), "planner": planner, "n": s["n"],
+            "mean (%)": s["mean"], "ci_low (%)": s["ci_low"] if x.size > 1 else s["mean"],
+            "ci_high (%)": s["ci_high"] if x.size > 1 else s["mean"],
+            "sd (points)": s["sd"] if x.size > 1 else 0.0, "min (%)": s["min"], "max (%)": s["max"]}
+
+
+def wide_table(long: pd.DataFrame, protocol: str, paper: dict[float, float] | None = None) -> pd.DataFrame:
+    """Sizes down, planners across: ``mean`` or ``mean [ci_low, ci_high]`` (%), and the paper."""
+    g = long[long["protocol"] == protocol]
+    order = list(dict.fromkeys(g["planner"]))
+    rows = []
+    for size in sorted(set(g["L_obs (m)"])):
+        row = {"L_obs (m)": f"{size:g}"}
+        for name in order:
+            r = g[(g["L_obs (m)"] == size) & (g["planner"] == name)]
+            if r.empty:
+                row[name] = ""
+                continue
+            r = r.iloc[0]
+            row[name] = (f"{r['mean (%)']:.1f}" if r["n"] == 1 else
+                         f"{r['mean (%)']:.1f} [{r['ci_low (%)']:.1f}, {r['ci_high (%)']:.1f}]")
+        if paper is not None:
+            hit = [v for k, v in paper.items() if abs(k - size) < 1e-9]
+            row["paper"] = f"{hit[0]:.1f}" if hit else ""
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+__all__ = ["planner_rows", "protocol_labels", "rate_row", "tabular_rows", "wide_table"]

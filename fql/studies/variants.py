@@ -34,8 +34,8 @@ from fql.model.protocols import (
     success_rate,
 )
 from fql.model.stats import summarize
-from fql.planners.baselines import search_random
 from fql.planners.dp import simulate_dp, solve_dp
+from fql.planners.search import search_random
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train, snapshot_interval
 
@@ -305,7 +305,7 @@ def noise_robustness(fql_planners: dict[str, tuple[np.ndarray, FQLConfig]], cfg:
     Per amplitude, in order: each FQL planner of ``fql_planners`` (``label -> (q, config)``,
     ``q (n_seeds, ...)`` the agents for ``size`` and the configuration they were trained
     with; summary over the seeds), the A* search planner (constant-velocity prediction,
-    :func:`fql.planners.baselines.search_random`) and the DP policy solved for that amplitude on the
+    :func:`fql.planners.search.search_random`) and the DP policy solved for that amplitude on the
     grid ``dp_grid`` (gap nodes, step lengths; :func:`fql.planners.dp.solve_dp`). Long format:
     ``planner, amplitude`` and :func:`fql.model.stats.summarize`'s columns.
     """

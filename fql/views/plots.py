@@ -198,3 +198,34 @@ def seed_spread(values: np.ndarray, paper: float, xlabel: str, title: str) -> pl
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig
+
+
+def plot_comparison(long: pd.DataFrame, paper: dict[str, dict[float, float]] | None = None):
+    """Grouped bars of success (%) per size, one panel per protocol; whiskers = 95% CI over
+    seeds; the paper's values as stars."""
+    protocols = list(dict.fromkeys(long["protocol"]))
+    fig, axes = plt.subplots(len(protocols), 1, figsize=(8.5, 3.4 * len(protocols)), squeeze=False)
+    for ax, prot in zip(axes[:, 0], protocols, strict=True):
+        g = long[long["protocol"] == prot]
+        names = list(dict.fromkeys(g["planner"]))
+        sizes = sorted(set(g["L_obs (m)"]))
+        width = 0.8 / len(names)
+        for j, name in enumerate(names):
+            r = g[g["planner"] == name].set_index("L_obs (m)").reindex(sizes)
+            x = np.arange(len(sizes)) + (j - (len(names) - 1) / 2) * width
+            err = np.vstack([r["mean (%)"] - r["ci_low (%)"], r["ci_high (%)"] - r["mean (%)"]])
+            ax.bar(x, r["mean (%)"], width, yerr=np.nan_to_num(err), capsize=2, label=name)
+        if paper and prot in paper:
+            xs = [i for i, s in enumerate(sizes) if any(abs(s - k) < 1e-9 for k in paper[prot])]
+            ys = [next(v for k, v in paper[prot].items() if abs(sizes[i] - k) < 1e-9) for i in xs]
+            ax.plot(xs, ys, "*", ms=13, color="#d62728", mec="k", label="paper", zorder=5)
+        ax.set_xticks(np.arange(len(sizes)), [f"{s:g}" for s in sizes])
+        ax.set_xlabel("obstacle size $L_{obs}$ (m)")
+        ax.set_ylabel("success rate (%)")
+        ax.set_ylim(0, 132)
+        ax.set_yticks(np.arange(0, 101, 20))
+        ax.set_title(prot, fontsize=10)
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=7, ncol=4, loc="upper center")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,215 @@
+"""Tabular Watkins Q-learning on a grid of cells over ``(d_obs, v_obs)`` (docs/model.md §8.5).
+
+The paper's reward, episodes and training velocities, many agents in lock-step on
+:class:`fql.model.env.BatchStepOverEnv`, one :mod:`fql.model.seeding` stream per agent
+(:func:`train_tabular`); :class:`TabularPlanner` and :func:`run_tabular` use the greedy tables.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fql.model.agent import pick_tied
+from fql.model.config import PAPER, FQLConfig
+from fql.model.env import RUNNING, BatchStepOverEnv
+from fql.model.policy import run_policy
+from fql.model.seeding import DrawBuffer, generator, size_key
+from fql.model.train import agent_rows
+from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
+
+TABULAR_KEY = 1  # stream key of tabular Q-learning under the "baseline" purpose
+DRAWS = 6  # per agent and step: explore-or-not, random action, tie-break, velocity, 2 for a reset
+
+
+@dataclass(frozen=True)
+class TabularGrid:
+    """Cells over ``(d_obs, v_obs)``: ``n_d x n_v`` centres equally spaced over ``d_range`` (m)
+    and ``v_range`` (m/s); a state falls in the cell of the nearest centres (clipped at the
+    ends). ``(11, 6)`` over the FIS ranges gives one cell per fuzzy rule."""
+
+    n_d: int = 11
+    n_v: int = 6
+    d_range: tuple[float, float] = (0.0, 2.5)
+    v_range: tuple[float, float] = (0.0, 0.4)
+
+    def __post_init__(self) -> None:
+        for name in ("n_d", "n_v"):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < 2:
+                raise ValueError(f"{name}={val!r} is invalid: allowed an integer >= 2")
+        for name in ("d_range", "v_range"):
+            lo, hi = getattr(self, name)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+                raise ValueError(f"{name}={getattr(self, name)!r} is invalid: allowed (low, high), "
+                                 "0 <= low < high")
+
+    @classmethod
+    def like_fis(cls, cfg: FQLConfig, refine: int = 1) -> TabularGrid:
+        """The FIS centres of ``cfg`` (refined ``refine`` times: ``(n-1) refine + 1`` centres)."""
+        return cls((cfg.d_sets - 1) * refine + 1, (cfg.v_sets - 1) * refine + 1,
+                   tuple(cfg.d_range), tuple(cfg.v_range))
+
+    @property
+    def n_cells(self) -> int:
+        return self.n_d * self.n_v
+
+    @property
+    def label(self) -> str:
+        return f"{self.n_d}x{self.n_v}"
+
+    def cell(self, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
+        """Cell index ``i_v * n_d + i_d`` of states (arrays of the same shape)."""
+        def idx(x: np.ndarray, lo: float, hi: float, n: int) -> np.ndarray:
+            p = np.rint((np.asarray(x, dtype=float) - lo) * ((n - 1) / (hi - lo)))
+            return np.clip(p, 0, n - 1).astype(np.int64)
+
+        return idx(v_obs, *self.v_range, self.n_v) * self.n_d + idx(d_obs, *self.d_range, self.n_d)
+
+
+@dataclass
+class TabularResult:
+    """q-tables ``(n, cells, actions)`` of agents ``(sizes[i], seeds[i])`` on ``grid``."""
+
+    q: np.ndarray
+    sizes: np.ndarray
+    seeds: np.ndarray
+    grid: TabularGrid
+    config: FQLConfig
+    steps: np.ndarray
+
+
+def tabular_generator(root: int, size: float, seed_index: int) -> np.random.Generator:
+    """The stream of tabular agent ``seed_index`` for obstacle ``size`` (m)."""
+    return generator(root, "baseline", TABULAR_KEY, size_key(size), seed_index)
+
+
+def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
+                  grid: TabularGrid | None = None, block: int = 512) -> TabularResult:
+    """Watkins Q-learning, one agent per ``(sizes[i], seed_indices[i])``, in lock-step.
+
+    Per agent: ``cfg.episodes`` episodes, velocity ``U[train_v_low, train_v_high]`` constant in
+    an episode, start gap ``cfg.initial_distance``; epsilon-greedy with ``cfg.p_greedy``
+    (probability of the greedy action, ties broken at random), the paper's reward (eqs. 8-9),
+    ``Q(c, a) += beta (r + gamma max_a' Q(c', a') - Q(c, a))`` with ``max Q = 0`` after a
+    success or crash (bootstrapped from the pre-reset state on truncation). Its stream:
+    :func:`tabular_generator` (the grid does not change the draws). The observation follows
+    ``cfg.v_obs_mode``, the initial value ``cfg.q_init``; the FQL-only extras (schedules,
+    traces, training noise) are not used.
+    """
+    sizes, seeds = agent_rows(sizes, seed_indices)
+    grid = grid or TabularGrid.like_fis(cfg)
+    n = sizes.size
+    acts = np.asarray(cfg.actions, dtype=float)
+    n_a = acts.size
+    gens = [tabular_generator(cfg.seed, s, i) for s, i in zip(sizes, seeds, strict=True)]
+    env = BatchStepOverEnv(n, sizes, UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high),
+                           cfg.initial_distance, cfg.max_steps, cfg.v_obs_mode)
+    first = np.array([g.random(2) for g in gens])
+    env.reset_rows(np.arange(n), first[:, 0], first[:, 1])
+    q = np.full((n, grid.n_cells, n_a), cfg.q_init)
+    qf = q.reshape(-1)
+    base = np.arange(n) * grid.n_cells
+    a_off = np.arange(n_a)[:, None]
+    p_greedy = cfg.p_greedy
+    episodes = np.zeros(n, dtype=np.int64)
+    steps = np.zeros(n, dtype=np.int64)
+    active = np.ones(n, dtype=bool)
+    draws = DrawBuffer(gens, DRAWS, block)
+    cell = base + grid.cell(env.x_obs - env.x_rob, env.v_obs)
+    while active.any():
+        u = draws.next()
+        qa = qf[cell * n_a + a_off]  # (A, n)
+        greedy = pick_tied(qa == qa.max(axis=0), u[2])
+        rand = np.minimum((u[1] * n_a).astype(np.int64), n_a - 1)
+        a = np.where(u[0] < p_greedy, greedy, rand)
+        reward, outcome, truncated, _ = env.advance(acts[a], u[3])
+        terminal = outcome != RUNNING
+        ended = terminal | truncated
+        cell_pre = base + grid.cell(env.x_obs - env.x_rob, env.v_obs)
+        v_next = qf[cell_pre * n_a + a_off].max(axis=0)
+        if not cfg.terminal_bootstrap:
+            v_next = np.where(terminal, 0.0, v_next)
+        idx = np.flatnonzero(ended)
+        if idx.size:
+            env.reset_rows(idx, u[4, idx], u[5, idx])
+        flat = cell * n_a + a
+        qf[flat] += np.where(active, cfg.beta * (reward + cfg.gamma * v_next - qf[flat]), 0.0)
+        steps += active
+        if idx.size:
+            episodes[idx[active[idx]]] += 1
+            active = episodes < cfg.episodes
+            cell = base + grid.cell(env.x_obs - env.x_rob, env.v_obs)
+        else:
+            cell = cell_pre
+    return TabularResult(q, sizes, seeds, grid, cfg, steps)
+
+
+def greedy_steps(q: np.ndarray, cfg: FQLConfig) -> np.ndarray:
+    """Step length (m) of each cell's best action, first best on ties: ``(..., cells)``."""
+    return np.asarray(cfg.actions, dtype=float)[np.argmax(q, axis=-1)]
+
+
+class TabularPlanner:
+    """One greedy tabular agent: ``(d_obs, v_obs) -> step`` (m) by cell lookup."""
+
+    def __init__(self, q: np.ndarray, grid: TabularGrid, cfg: FQLConfig = PAPER) -> None:
+        self.grid = grid
+        self.table = greedy_steps(q, cfg)
+        self._rows = self.table.tolist()
+        self._d = (grid.d_range[0], (grid.n_d - 1) / (grid.d_range[1] - grid.d_range[0]), grid.n_d)
+        self._v = (grid.v_range[0], (grid.n_v - 1) / (grid.v_range[1] - grid.v_range[0]), grid.n_v)
+
+    def decide_one(self, d_obs: float, v_obs: float) -> float:
+        """One decision in plain Python (the latency the bench measures)."""
+        lo, sc, n = self._d
+        i_d = min(max(round((d_obs - lo) * sc), 0), n - 1)
+        lo, sc, n = self._v
+        i_v = min(max(round((v_obs - lo) * sc), 0), n - 1)
+        return self._rows[i_v * self.grid.n_d + i_d]
+
+    def decide(self, rows: np.ndarray, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
+        return self.table[self.grid.cell(d_obs, v_obs)]
+
+
+def run_tabular(q: np.ndarray, grid: TabularGrid, sizes: np.ndarray, velocity: VelocityProcess,
+                cfg: FQLConfig, uniforms: np.ndarray | None = None) -> np.ndarray:
+    """Outcome codes ``(n,)``: greedy table ``q[i] (cells, A)`` on episode ``i``."""
+    tables = greedy_steps(np.asarray(q, dtype=float), cfg)
+    flat = tables.reshape(-1)
+    offset = np.arange(tables.shape[0]) * grid.n_cells
+
+    def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return flat[offset[rows] + grid.cell(d, v)]
+
+    out, _ = run_policy(decide, tables.shape[0], sizes, velocity, cfg, uniforms)
+    return out
+
+
+def tabular_constant(q: np.ndarray, grid: TabularGrid, sizes: np.ndarray, velocities: np.ndarray,
+                     cfg: FQLConfig) -> np.ndarray:
+    """Outcome codes ``(n, m)``: agent ``q[i]`` with ``sizes[i]`` at each constant velocity."""
+    q = np.asarray(q, dtype=float)
+    vel = np.asarray(velocities, dtype=float)
+    n, m = q.shape[0], vel.size
+    rows = np.repeat(np.arange(n), m)
+    out = run_tabular(q[rows], grid, np.asarray(sizes, dtype=float)[rows],
+                      ConstantVelocity(np.tile(vel, n)), cfg)
+    return out.reshape(n, m)
+
+
+def tabular_random(q: np.ndarray, grid: TabularGrid, size: float, cfg: FQLConfig,
+                   uniforms: np.ndarray, base: float = 0.1, amplitude: float = 0.1) -> np.ndarray:
+    """Outcome codes ``(n, trials)`` of agents ``q (n, cells, A)`` on the random-velocity
+    trials ``uniforms (trials, max_steps + 1)`` (common random numbers)."""
+    q = np.asarray(q, dtype=float)
+    n, m = q.shape[0], uniforms.shape[0]
+    out = run_tabular(np.repeat(q, m, axis=0), grid, np.full(n * m, float(size)),
+                      NoisyVelocity(base, amplitude), cfg, np.tile(uniforms, (n, 1)))
+    return out.reshape(n, m)
+
+
+__all__ = ["DRAWS", "TABULAR_KEY", "TabularGrid", "TabularPlanner", "TabularResult", "greedy_steps",
+           "run_tabular", "tabular_constant", "tabular_generator", "tabular_random", "train_tabular"]
