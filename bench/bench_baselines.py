@@ -44,15 +44,15 @@ def machine() -> str:
 
 def visited_states(size: float, trials: int) -> tuple[np.ndarray, np.ndarray]:
     """The observations met by the search planner on the first ``trials`` random-velocity trials."""
-    planner = SearchPlanner(size, PAPER)
     seen_d, seen_v = [], []
 
-    def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> np.ndarray:
-        seen_d.append(d.copy())
-        seen_v.append(v.copy())
-        return planner.decide(rows, d, v)
+    class Recording(SearchPlanner):
+        def decide_batch(self, d: np.ndarray, v: np.ndarray) -> np.ndarray:
+            seen_d.append(np.array(d, dtype=float))
+            seen_v.append(np.array(v, dtype=float))
+            return super().decide_batch(d, v)
 
-    run_policy(decide, trials, size, NoisyVelocity(0.1, 0.1), PAPER,
+    run_policy(Recording(size, PAPER), trials, size, NoisyVelocity(0.1, 0.1), PAPER,
                random_velocity_uniforms(PAPER, trials))
     return np.concatenate(seen_d), np.concatenate(seen_v)
 
@@ -73,12 +73,11 @@ def time_calls(one, d: np.ndarray, v: np.ndarray, repeats: int) -> np.ndarray:
 
 
 def time_batch(decide, d: np.ndarray, v: np.ndarray, repeats: int) -> float:
-    """Median wall time (us) per state of one vectorised ``decide`` on all states."""
-    rows = np.arange(d.size)
+    """Median wall time (us) per state of one vectorised ``decide_batch`` on all states."""
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        decide(rows, d, v)
+        decide(d, v)
         times.append(time.perf_counter() - t0)
     return 1e6 * float(np.median(times)) / d.size
 
@@ -108,11 +107,11 @@ def main() -> None:
           f"{d.size} states from {args.trials} random-velocity trials, {args.repeats} passes\n")
 
     planners = [
-        ("FQL GreedyPlanner (66 rules)", fql.decide, lambda r, a, b: fql.decide_batch(a, b)),
-        (f"tabular Q ({grid.label} cells)", tab.decide_one, tab.decide),
-        (f"DP policy ({dp.d_grid.size} gaps x {dp.actions.size} steps, look-ahead)", dp.decide_one,
-         dp.decide),
-        ("A* search (fresh plan)", search.decide_one, None),
+        ("FQL GreedyPlanner (66 rules)", fql.decide, fql.decide_batch),
+        (f"tabular Q ({grid.label} cells)", tab.decide, tab.decide_batch),
+        (f"DP policy ({dp.d_grid.size} gaps x {dp.actions.size} steps, look-ahead)", dp.decide,
+         dp.decide_batch),
+        ("A* search (fresh plan)", search.decide, None),
     ]
     print("| planner | one decision, median (us) | 90th percentile (us) | vectorised, per state (us) |")
     print("|---|---|---|---|")

@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fql.model.config import PAPER, FQLConfig, check_obstacle_size
+from fql.model.config import PAPER, FQLConfig
+from fql.model.env import check_obstacle_size
 
 
 def test_paper_preset():
@@ -61,14 +62,14 @@ INVALID = [
     ("obstacle_sizes", (0.0,), "(0, 0.4]"),
     ("obstacle_sizes", (0.1, 0.41), "(0, 0.4]"),
     ("obstacle_sizes", (-0.1,), "(0, 0.4]"),
-    ("obstacle_sizes", (), "at least one"),
+    ("obstacle_sizes", (), "1 to 100"),
     ("obstacle_sizes", (float("nan"),), "(0, 0.4]"),
     ("train_v_low", -0.1, ">= 0"),
     ("train_v_high", -0.1, "train_v_low"),      # lower > upper (0 > -0.1)
     ("test_v_low", -0.01, ">= 0"),
     ("test_v_high", -0.2, "test_v_low"),
-    ("episodes", 0, ">= 1"),
-    ("episodes", -5, ">= 1"),
+    ("episodes", 0, "[1, 10000000]"),
+    ("episodes", -5, "[1, 10000000]"),
     ("p_eps", -0.1, "[0, 1]"),
     ("p_eps", 1.1, "[0, 1]"),
     ("p_eps", float("nan"), "finite"),
@@ -78,9 +79,9 @@ INVALID = [
     ("gamma", -0.1, "[0, 1]"),
     ("gamma", 1.01, "[0, 1]"),
     ("gamma", float("inf"), "finite"),
-    ("v_sets", 1, ">= 2"),
-    ("d_sets", 1, ">= 2"),
-    ("d_sets", 0, ">= 2"),
+    ("v_sets", 1, "[2, 1000]"),
+    ("d_sets", 1, "[2, 1000]"),
+    ("d_sets", 0, "[2, 1000]"),
     ("actions", (0.05, 0.2), "[0.1, 0.5]"),
     ("actions", (0.1, 0.6), "[0.1, 0.5]"),
     ("actions", (), "[0.1, 0.5]"),
@@ -91,10 +92,10 @@ INVALID = [
     ("d_range", (0.0, float("inf")), "(low, high)"),
     ("eps_reading", "exploit", "greedy"),
     ("initial_distance", 0.0, "> 0"),
-    ("max_steps", 0, ">= 1"),
-    ("n_seeds", 0, ">= 1"),
-    ("n_test_velocities", 0, ">= 1"),
-    ("seed", -1, ">= 0"),
+    ("max_steps", 0, "[1, 10000]"),
+    ("n_seeds", 0, "[1, 10000]"),
+    ("n_test_velocities", 0, "[1, 1000000]"),
+    ("seed", -1, "[0, "),
     # wrong types
     ("v_sets", 6.0, "integer"),
     ("d_sets", "11", "integer"),

@@ -43,7 +43,7 @@ def test_simulated_policy_reaches_its_predicted_success(policies):
     n = 4000
     u = generator(PAPER.seed, "dp", 1).random((n, PAPER.max_steps + 1))
     for size, p in policies.items():
-        out, _ = run_policy(p.decide, n, size, NoisyVelocity(0.1, 0.1), PAPER, u)
+        out, _ = run_policy(p, n, size, NoisyVelocity(0.1, 0.1), PAPER, u)
         rate = np.mean(out == SUCCESS)
         sd = np.sqrt(max(p.success_probability * (1 - p.success_probability), 1e-4) / n)
         assert abs(rate - p.success_probability) < 4 * sd, (size, rate, p.success_probability)
@@ -52,17 +52,17 @@ def test_simulated_policy_reaches_its_predicted_success(policies):
 def test_decisions_ignore_v_obs_and_are_valid_steps(policies):
     p = policies[0.2]
     d = np.linspace(0.0, 2.5, 50)
-    a = p.decide(np.arange(50), d, np.zeros(50))
-    b = p.decide(np.arange(50), d, np.full(50, 0.2))
+    a = p.decide_batch(d, np.zeros(50))
+    b = p.decide_batch(d, np.full(50, 0.2))
     np.testing.assert_array_equal(a, b)
     assert a.shape == (50,) and np.all((a >= 0.1) & (a <= 0.5))
-    assert p.decide_one(float(d[7]), 0.3) == a[7]
+    assert p.decide(float(d[7]), 0.3) == a[7]
 
 
 def test_deterministic_velocity_reduces_to_the_bound():
     p = solve_dp(0.2, 0.1, 0.0, PAPER, n_d=501, n_actions=81)
     assert p.success_probability == pytest.approx(1.0)
-    out, _ = run_policy(p.decide, 1, 0.2, ConstantVelocity(0.1), PAPER)
+    out, _ = run_policy(p, 1, 0.2, ConstantVelocity(0.1), PAPER)
     assert success_rate(out) == 100.0
 
 

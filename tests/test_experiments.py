@@ -37,8 +37,6 @@ def test_config_from_keeps_presets_for_none_and_validates():
     assert quick.obstacle_sizes == (0.1, 0.2) and quick.n_seeds < 30
     with pytest.raises(ValueError, match=r"obstacle_sizes=-1.0 is invalid"):
         ex.config_from(True, obstacle_sizes=[-1])
-    with pytest.raises(ValueError, match="curve_velocities"):
-        ex.positive_int(0, "curve_velocities")
 
 
 def test_size_and_seed_lookup_name_the_parameter(agents):
@@ -194,27 +192,6 @@ def test_notebook_choices_are_checked_against_the_configuration_before_training(
         ex.check_size(cfg, 0.5, "shown_size")
     with pytest.raises(ValueError, match=r"shown_seed=3 is invalid: allowed an integer in \[0, 2\]"):
         ex.check_seed(cfg, 3, "shown_seed")
-
-
-def test_positive_int_names_the_allowed_range():
-    assert ex.positive_int(3, "n") == 3
-    with pytest.raises(ValueError, match=r"^tabular_seeds=0 is invalid: allowed None or an integer >= 1$"):
-        ex.positive_int(0, "tabular_seeds", "None or an integer >= 1")
-
-
-@pytest.mark.parametrize("bad", [-1, 1.0, True, "2"])
-def test_nonnegative_int_rejects_by_name(bad):
-    assert ex.nonnegative_int(0, "random_trial") == 0
-    with pytest.raises(ValueError, match=r"^random_trial=.* is invalid: allowed an integer >= 0$"):
-        ex.nonnegative_int(bad, "random_trial")
-
-
-@pytest.mark.parametrize("bad", [-0.5, float("nan"), float("inf"), True, "1"])
-def test_nonnegative_number_rejects_by_name(bad):
-    assert ex.nonnegative_number(0, "goal") == 0.0 and ex.nonnegative_number(1.5, "goal") == 1.5
-    with pytest.raises(ValueError, match=r"^goal_random=.* is invalid: allowed a number >= 0 "
-                                         r"\(percentage points\)$"):
-        ex.nonnegative_number(bad, "goal_random", "percentage points")
 
 
 @pytest.mark.parametrize("bad", [[2, 5], [10, 1], [10], [10, 5, 3]])

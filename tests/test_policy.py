@@ -5,7 +5,7 @@ import pytest
 
 from fql.model.config import PAPER
 from fql.model.env import CRASH_LANDING, CRASH_STANCE, RUNNING, SUCCESS
-from fql.model.policy import GreedyPlanner, evaluate_constant, greedy_table, run_greedy, run_policy
+from fql.model.policy import GreedyPlanner, evaluate_constant, greedy_table, run_episodes, run_greedy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
 
 
@@ -74,13 +74,13 @@ def closed_form_fixed_steps(s, v, size, d0=2.5, max_k=100):
     return RUNNING, max_k
 
 
-def test_run_policy_any_planner_matches_a_direct_calculation():
+def test_run_episodes_any_planner_matches_a_direct_calculation():
     # random velocities: a decimal grid would put some episodes exactly on a boundary (e.g.
     # s = 0.3, v = 0.05, step 8: x_obs' = 2.1 = x_rob), where s*k and a running sum of s differ
     # in the last bit
     vel = np.random.default_rng(5).uniform(0.0, 0.4, 200)
     for s, size in [(0.5, 0.1), (0.3, 0.2), (0.1, 0.4)]:
-        out, n = run_policy(lambda rows, d, v, s=s: np.full(rows.size, s), vel.size, size,
+        out, n = run_episodes(lambda rows, d, v, s=s: np.full(rows.size, s), vel.size, size,
                             ConstantVelocity(vel), PAPER)
         expect = [closed_form_fixed_steps(s, float(v), size) for v in vel]
         assert out.tolist() == [e[0] for e in expect]
@@ -93,33 +93,33 @@ def test_run_policy_any_planner_matches_a_direct_calculation():
                             for v, L in [(0.0123, 0.1), (0.1234, 0.2), (0.2345, 0.3)]]
 
 
-def test_run_policy_sees_observations_and_validates_steps():
+def test_run_episodes_sees_observations_and_validates_steps():
     seen = []
 
     def decide(rows, d, v):
         seen.append((rows.copy(), d.copy(), v.copy()))
         return np.full(rows.size, 0.5)
 
-    run_policy(decide, 2, 0.2, ConstantVelocity(np.array([0.1, 0.0])), PAPER)
+    run_episodes(decide, 2, 0.2, ConstantVelocity(np.array([0.1, 0.0])), PAPER)
     rows, d, v = seen[0]
     assert rows.tolist() == [0, 1] and d.tolist() == [2.5, 2.5] and v.tolist() == [0.1, 0.0]
     assert seen[1][1] == pytest.approx([1.9, 2.0])  # 2.5 - 0.5 - v
     with pytest.raises(ValueError, match="decide"):
-        run_policy(lambda rows, d, v: np.full(rows.size, 0.7), 1, 0.2, ConstantVelocity(0.1), PAPER)
+        run_episodes(lambda rows, d, v: np.full(rows.size, 0.7), 1, 0.2, ConstantVelocity(0.1), PAPER)
 
 
-def test_run_policy_rejects_uniforms_of_the_wrong_shape():
+def test_run_episodes_rejects_uniforms_of_the_wrong_shape():
     def decide(rows, d, v):
         return np.full(rows.size, 0.5)
 
     for shape in [(2, PAPER.max_steps + 1), (3, PAPER.max_steps), (3,)]:
         with pytest.raises(ValueError, match="uniforms has shape"):
-            run_policy(decide, 3, 0.2, NoisyVelocity(0.1, 0.1), PAPER, np.full(shape, 0.5))
+            run_episodes(decide, 3, 0.2, NoisyVelocity(0.1, 0.1), PAPER, np.full(shape, 0.5))
 
 
-def test_run_policy_truncates_at_max_steps():
+def test_run_episodes_truncates_at_max_steps():
     cfg = PAPER.replace(max_steps=5)
-    out, n = run_policy(lambda rows, d, v: np.full(rows.size, 0.1), 1, 0.2, ConstantVelocity(0.0), cfg)
+    out, n = run_episodes(lambda rows, d, v: np.full(rows.size, 0.1), 1, 0.2, ConstantVelocity(0.0), cfg)
     assert out.tolist() == [RUNNING] and n.tolist() == [5]
 
 

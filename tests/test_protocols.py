@@ -69,7 +69,7 @@ def test_evaluate_agents_shapes_and_success_rate(trained):
     assert success_rate(np.array([1, 1, 2, 3])) == 50.0
     with pytest.raises(ValueError, match="sizes"):
         evaluate_agents(trained.q, np.array([0.1]), CFG)
-    with pytest.raises(ValueError, match="q has shape"):
+    with pytest.raises(ValueError, match=r"q=array of shape .* is invalid: allowed shape"):
         evaluate_agents(trained.q[0], trained.sizes, CFG)
 
 
@@ -106,7 +106,7 @@ def test_random_velocity_trials_common_random_numbers():
         random_velocity_uniforms(PAPER, 2.5)
     with pytest.raises(ValueError, match="size"):
         random_velocity_trials(q, 0.0, PAPER, n_trials=3)
-    with pytest.raises(ValueError, match="q has shape"):
+    with pytest.raises(ValueError, match=r"q=array of shape .* is invalid: allowed shape"):
         random_velocity_trials(q[0], 0.1, PAPER, n_trials=3)
 
 
@@ -144,7 +144,7 @@ def test_trace_episode_of_a_hand_made_table():
     assert tr["outcome"].tolist() == ["running"] * 4 + ["crash_stance"]
     with pytest.raises(ValueError, match="size"):
         trace_episode(always(0.5)[0], 0.45, PAPER, 0.1)
-    with pytest.raises(ValueError, match="q has shape"):
+    with pytest.raises(ValueError, match=r"q=array of shape .* is invalid: allowed shape"):
         trace_episode(always(0.5), 0.2, PAPER, 0.1)  # (1, 66, 5): a batch, not one table
     with pytest.raises(ValueError, match="uniforms has shape"):
         trace_episode(always(0.5)[0], 0.2, PAPER, NoisyVelocity(0.1, 0.1), np.full(10, 0.5))

@@ -36,7 +36,7 @@ def test_search_plan_is_shortest_and_valid():
 def test_search_falls_back_to_the_shortest_step_when_no_plan_exists():
     planner = SearchPlanner(0.4)
     assert planner.plan(2.5, 0.0) is None  # an exact tie (see fql.planners.bound)
-    assert planner.decide_one(2.5, 0.0) == 0.1
+    assert planner.decide(2.5, 0.0) == 0.1
     assert planner.plan(0.05, 0.1) is None  # the obstacle reaches the stance foot
 
 

@@ -48,8 +48,8 @@ def test_tabular_evaluation_shapes_and_planner_agree():
     planner = TabularPlanner(res.q[0], grid, cfg)
     d = np.linspace(0.0, 2.6, 40)
     vv = np.linspace(0.0, 0.45, 40)
-    np.testing.assert_array_equal([planner.decide_one(a, b) for a, b in zip(d, vv, strict=True)],
-                                  planner.decide(np.arange(40), d, vv))
+    np.testing.assert_array_equal([planner.decide(a, b) for a, b in zip(d, vv, strict=True)],
+                                  planner.decide_batch(d, vv))
 
 
 def test_tabular_bad_input_raises():

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fql.model import checks
 from fql.model.config import FQLConfig
 from fql.model.fis import RuleBase, paper_rule_base
 
@@ -40,6 +41,12 @@ def pick_tied(best: np.ndarray, u: np.ndarray) -> np.ndarray:
     return chosen.astype(np.int64).reshape(best.shape[1:])
 
 
+def best_steps(q: np.ndarray, actions: np.ndarray | tuple[float, ...]) -> np.ndarray:
+    """Step length (m) of each row's best action, the first (shortest) best on ties:
+    ``q (..., A) -> (...)``. The one place best actions become step lengths."""
+    return np.asarray(actions, dtype=float)[np.argmax(q, axis=-1)]
+
+
 def _lower_ones(n: int) -> np.ndarray:
     if n not in _LOWER:
         _LOWER[n] = np.tril(np.ones((n, n)))
@@ -53,8 +60,7 @@ class BatchFQL:
     """``n_agents`` independent FQL agents sharing one rule base and set of candidate actions."""
 
     def __init__(self, config: FQLConfig, n_agents: int) -> None:
-        if isinstance(n_agents, bool) or not isinstance(n_agents, (int, np.integer)) or n_agents < 1:
-            raise ValueError(f"n_agents={n_agents!r} is invalid: allowed an integer >= 1")
+        n_agents = checks.positive_int(n_agents, "n_agents")
         self.config = config
         self.rule_base = rule_base_for(config)
         self.actions = np.asarray(config.actions, dtype=float)
@@ -126,4 +132,4 @@ class BatchFQL:
 
     def greedy_steps(self) -> np.ndarray:
         """Step length (m) of every rule's best action, first best on ties: (n, rules)."""
-        return self.actions[np.argmax(self.q, axis=-1)]
+        return best_steps(self.q, self.actions)

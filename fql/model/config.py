@@ -1,8 +1,10 @@
 """One frozen configuration for the learner and the paper's protocols.
 
-The default instance is the paper preset (Sabourin et al. 2008, with the gaps filled by
-``SPEC.md``).  Every field is validated in ``__post_init__``, before any work starts; an invalid
-value raises ``ValueError`` naming the field, the value and the allowed range.
+The default instance is the paper preset (Sabourin et al. 2008, with the gaps filled as
+docs/model.md states). Every field is documented where it is declared (unit, meaning, allowed
+range) and checked from one table, :data:`FIELD_CHECKS`, before any work starts; an invalid
+value raises ``ValueError`` naming the field, the value and the allowed range. The world's limits
+(step range, obstacle sizes, start gap, step cap) come from :mod:`fql.model.env`.
 """
 
 from __future__ import annotations
@@ -10,186 +12,135 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, NoReturn
+from typing import Any
 
 import numpy as np
 
-# Physical limits of the model (SPEC section 1), named once.
-MAX_OBSTACLE_SIZE = 0.4  # m
-STEP_MIN = 0.1  # m, shortest step the robot can make
-STEP_MAX = 0.5  # m, longest step
+from fql.model import checks
+from fql.model.env import (
+    INITIAL_DISTANCE,
+    MAX_OBSTACLE_SIZE,
+    MAX_STEPS,
+    STEP_MAX,
+    STEP_MIN,
+    V_OBS_MODES,
+    check_obstacle_size,
+)
+
 PAPER_SIZES = (0.1, 0.2, 0.3, 0.4)  # m, Table 1
 MAX_TRAIN_NOISE = 0.4  # m/s, widest training-velocity noise (the width of the velocity range)
 EPS_READINGS = ("greedy", "explore")
-V_OBS_MODES = ("previous", "current")
+# Bounds on sizes, so that an absurd value is refused at once instead of ending in a
+# MemoryError or a run without end (each bound is far above anything the notebooks use).
+MAX_SETS = 1000  # fuzzy sets per input (q-tables grow as v_sets x d_sets)
+MAX_Q_CELLS = 10**6  # v_sets x d_sets x len(actions): one agent's q-table (8 MB)
+MAX_ACTIONS = 1000  # candidate step lengths per rule
+MAX_EPISODES = 10**7  # 1000 times the paper's 10 000 (hours per agent)
+MAX_STEP_CAP = 10_000  # max_steps (every random-velocity trial draws max_steps + 1 uniforms)
+MAX_SIZES = 100  # obstacle sizes trained side by side
+MAX_SEEDS = 10_000  # agents per size (all of them trained in one batch)
+MAX_TEST_VELOCITIES = 10**6  # outcome arrays are sizes x seeds x test velocities
 # optional learner fields added beyond the paper (defaults = the paper preset); learner_dict()
 # lists them only when they differ from the default, so the paper preset's model keys stay put
 EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lambda": 0.0,
                           "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0}
 
 
-def _fail(name: str, value: Any, allowed: str) -> NoReturn:
-    raise ValueError(f"{name}={value!r} is invalid: allowed {allowed}")
-
-
 @dataclass(frozen=True)
 class FQLConfig:
     """Learner, fuzzy partition and protocol parameters (units: metres, seconds).
 
-    Fuzzy inference (SPEC 3): ``v_sets`` triangles over ``v_range`` (m/s), ``d_sets`` over
-    ``d_range`` (m), strong partitions with shoulders at both ends.
-
-    Learner (SPEC 4): candidate ``actions`` (m) of every rule, ``p_eps`` with its reading
-    ``eps_reading`` ("greedy": ``p_eps`` is the probability of the rule's best action, the
-    paper's reading; "explore": ``p_eps`` is the probability of a random action), learning rate
-    ``beta`` and discount ``gamma`` (eq. 5); ``terminal_bootstrap`` keeps ``V(t+1)`` (eq. 6) at
-    the end of an episode instead of 0.
-
-    Protocols (SPEC 5): ``episodes`` per agent, training velocities ``U[train_v_low,
-    train_v_high]`` (m/s), the start gap ``initial_distance`` (m), the step cap ``max_steps``,
-    ``obstacle_sizes`` (m) and ``n_seeds`` agents per size, ``n_test_velocities`` evenly spaced
-    over ``[test_v_low, test_v_high]`` (m/s), and the root ``seed`` every random stream is
-    derived from.
-
-    Optional changes beyond the paper (the defaults keep the paper preset bit-identical):
-    ``p_greedy_final`` moves the probability of the greedy local action linearly from
-    :attr:`p_greedy` (first episode) to this value (last episode); ``beta_final`` likewise for
-    the learning rate; ``trace_lambda`` adds accumulating eligibility traces over the
-    rule-action cells (eq. 7 generalised: ``e <- gamma lambda e + alpha_k`` on the chosen
-    cells, ``q += dQ e``; 0 = the paper's one-step update); ``q_init`` is the initial value of
-    every q-cell; ``v_obs_mode`` "previous" (SPEC 2: the distance covered in the previous
-    second) or "current" (the velocity during the coming step); ``train_noise`` (m/s) redraws
-    the training velocity every step as ``base + U[-train_noise, train_noise]`` (clipped at 0)
-    around the episode's base velocity.
+    The fields are grouped as docs/model.md presents them: the fuzzy inference system (§3),
+    the learner (§4), the optional changes beyond the paper (§8.1) and the protocols (§5). The
+    defaults are the paper preset; the optional changes keep it bit-identical at their defaults.
     """
 
-    # fuzzy inference system
+    # --- fuzzy inference system (docs/model.md §3.1) ---------------------------------------
     v_sets: int = 6
+    """Number of triangular fuzzy sets over ``v_range`` (strong partition, shoulders at both
+    ends); an integer in [2, 1000]."""
     v_range: tuple[float, float] = (0.0, 0.4)
+    """m/s: centres of the first and last velocity sets; ``(low, high)``, 0 <= low < high."""
     d_sets: int = 11
+    """Number of triangular fuzzy sets over ``d_range``; an integer in [2, 1000]."""
     d_range: tuple[float, float] = (0.0, 2.5)
-    # learner
+    """m: centres of the first and last distance sets; ``(low, high)``, 0 <= low < high."""
+    # --- learner (docs/model.md §4) --------------------------------------------------------
     actions: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5)
+    """m: candidate step lengths of every rule; 1 to 1000 distinct lengths in [0.1, 0.5]."""
     p_eps: float = 0.1
+    """Exploration parameter, read as ``eps_reading`` says (§4.1); in [0, 1]."""
     eps_reading: str = "greedy"
+    """"greedy": ``p_eps`` is the probability of the rule's best action (the paper's reading);
+    "explore": ``p_eps`` is the probability of a random action."""
     beta: float = 0.1
+    """Learning rate of eq. (7); in (0, 1]."""
     gamma: float = 0.8
+    """Discount of eq. (5); in [0, 1]."""
     terminal_bootstrap: bool = False
-    # optional changes beyond the paper (see the class docstring)
+    """True keeps ``V(t+1)`` (eq. 6) at the end of an episode instead of 0 (§4.3)."""
+    # --- optional changes beyond the paper (docs/model.md §8.1) ----------------------------
     p_greedy_final: float | None = None
+    """None, or the probability of the greedy local action in the last episode, moved
+    linearly from :attr:`p_greedy` in the first; in [0, 1]."""
     beta_final: float | None = None
+    """None, or the learning rate of the last episode, moved linearly from ``beta``; in (0, 1]."""
     trace_lambda: float = 0.0
+    """Accumulating eligibility traces over the rule-action cells (eq. 7 generalised:
+    ``e <- gamma lambda e + alpha_k`` on the chosen cells, ``q += dQ e``); 0 = the paper's
+    one-step update; in [0, 1]."""
     q_init: float = 0.0
+    """Initial value of every q-cell; any finite number."""
     v_obs_mode: str = "previous"
+    """What ``v_obs`` measures (§2.2): "previous" (the distance covered in the previous second)
+    or "current" (the velocity during the coming step)."""
     train_noise: float = 0.0
-    # protocols
+    """m/s: the training velocity is redrawn every step as ``base + U[-train_noise,
+    train_noise]`` (clipped at 0) around the episode's base velocity; in [0, 0.4]."""
+    # --- protocols (docs/model.md §5) ------------------------------------------------------
     episodes: int = 10_000
+    """Training episodes per agent (§5.1); an integer in [1, 10**7]."""
     train_v_low: float = 0.0
+    """m/s: lowest training velocity (drawn ``U[train_v_low, train_v_high]`` per episode); >= 0."""
     train_v_high: float = 0.4
-    initial_distance: float = 2.5
-    max_steps: int = 100
+    """m/s: highest training velocity; >= ``train_v_low``."""
+    initial_distance: float = INITIAL_DISTANCE
+    """m: gap between the front foot and the near side at the start (§1.1); a finite number > 0."""
+    max_steps: int = MAX_STEPS
+    """Steps before an episode is truncated (§1.5); an integer in [1, 10 000]."""
     obstacle_sizes: tuple[float, ...] = PAPER_SIZES
+    """m: the obstacle sizes trained and tested; 1 to 100 distinct sizes in (0, 0.4]."""
     n_seeds: int = 30
+    """Agents (seed indices ``0..n_seeds-1``) per obstacle size (§5.5); an integer in [1, 10 000]."""
     n_test_velocities: int = 1000
+    """Constant test velocities, evenly spaced over ``[test_v_low, test_v_high]`` (§5.2); an
+    integer in [1, 10**6]."""
     test_v_low: float = 0.0
+    """m/s: lowest test velocity; >= 0."""
     test_v_high: float = 0.4
+    """m/s: highest test velocity; >= ``test_v_low``."""
     seed: int = 0
+    """Root seed every random stream is derived from (:mod:`fql.model.seeding`); an integer in
+    [0, 2**63 - 1]."""
+
+    def __new__(cls, *args: Any, **kwargs: Any) -> FQLConfig:
+        _refuse_unknown(kwargs)
+        if len(args) > len(dataclasses.fields(cls)):
+            raise ValueError(f"FQLConfig takes at most {len(dataclasses.fields(cls))} values "
+                             f"({len(args)} given); allowed fields: {', '.join(_field_names())}")
+        return super().__new__(cls)
 
     def __post_init__(self) -> None:
-        # normalise sequences to tuples of floats so that the hash and equality are stable
-        for name in ("v_range", "d_range", "actions", "obstacle_sizes"):
-            val = getattr(self, name)
-            try:
-                if isinstance(val, (str, bytes)) or any(isinstance(x, (str, bytes, bool)) for x in val):
-                    raise TypeError(name)
-                tup = tuple(float(x) for x in val)
-            except (TypeError, ValueError):
-                _fail(name, val, "a sequence of numbers")
-            object.__setattr__(self, name, tup)
-        # ints given for float fields become floats (1 and 1.0: same config, same hash), numpy
-        # scalars become Python numbers (so that the JSON of learner_dict() is the same)
-        for f in dataclasses.fields(self):
-            val = getattr(self, f.name)
-            if f.type in ("float", "float | None") and isinstance(val, (int, np.integer, np.floating)) \
-                    and not isinstance(val, bool):
-                object.__setattr__(self, f.name, float(val))
-            elif f.type == "int" and isinstance(val, np.integer):
-                object.__setattr__(self, f.name, int(val))
-        for name in ("v_sets", "d_sets", "episodes", "max_steps", "n_seeds",
-                     "n_test_velocities", "seed"):
-            val = getattr(self, name)
-            if isinstance(val, bool) or not isinstance(val, int):
-                _fail(name, val, "an integer")
-        self._check_numbers()
-
-    def _check_numbers(self) -> None:
-        def finite(name: str, val: float) -> None:
-            if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val):
-                _fail(name, val, "a finite number")
-
-        for name in ("p_eps", "beta", "gamma", "train_v_low", "train_v_high",
-                     "initial_distance", "test_v_low", "test_v_high"):
-            finite(name, getattr(self, name))
-        if self.v_sets < 2:
-            _fail("v_sets", self.v_sets, "an integer >= 2")
-        if self.d_sets < 2:
-            _fail("d_sets", self.d_sets, "an integer >= 2")
-        for name in ("v_range", "d_range"):
-            lo_hi = getattr(self, name)
-            if len(lo_hi) != 2 or not all(math.isfinite(x) for x in lo_hi) or lo_hi[0] < 0 \
-                    or lo_hi[0] >= lo_hi[1]:
-                _fail(name, lo_hi, "(low, high) with 0 <= low < high")
-        if len(self.actions) < 1 or any(not (STEP_MIN <= a <= STEP_MAX) for a in self.actions):
-            _fail("actions", self.actions, f"one or more step lengths in [{STEP_MIN}, {STEP_MAX}] m")
-        if not 0.0 <= self.p_eps <= 1.0:
-            _fail("p_eps", self.p_eps, "[0, 1]")
-        if self.eps_reading not in EPS_READINGS:
-            _fail("eps_reading", self.eps_reading, f"one of {EPS_READINGS}")
-        if not 0.0 < self.beta <= 1.0:
-            _fail("beta", self.beta, "(0, 1]")
-        if not 0.0 <= self.gamma <= 1.0:
-            _fail("gamma", self.gamma, "[0, 1]")
-        if not isinstance(self.terminal_bootstrap, bool):
-            _fail("terminal_bootstrap", self.terminal_bootstrap, "True or False")
-        self._check_extras(finite)
-        if self.episodes < 1:
-            _fail("episodes", self.episodes, "an integer >= 1")
-        check_velocity_bounds("train_v_low", "train_v_high", self.train_v_low, self.train_v_high)
-        check_velocity_bounds("test_v_low", "test_v_high", self.test_v_low, self.test_v_high)
-        if self.initial_distance <= 0:
-            _fail("initial_distance", self.initial_distance, "> 0 m")
-        if self.max_steps < 1:
-            _fail("max_steps", self.max_steps, "an integer >= 1")
-        if len(self.obstacle_sizes) < 1:
-            _fail("obstacle_sizes", self.obstacle_sizes, "at least one size")
-        for size in self.obstacle_sizes:
-            check_obstacle_size(size, "obstacle_sizes")
-        if self.n_seeds < 1:
-            _fail("n_seeds", self.n_seeds, "an integer >= 1")
-        if self.n_test_velocities < 1:
-            _fail("n_test_velocities", self.n_test_velocities, "an integer >= 1")
-        if self.seed < 0:
-            _fail("seed", self.seed, "an integer >= 0")
-
-    def _check_extras(self, finite) -> None:
-        if self.p_greedy_final is not None:
-            finite("p_greedy_final", self.p_greedy_final)
-            if not 0.0 <= self.p_greedy_final <= 1.0:
-                _fail("p_greedy_final", self.p_greedy_final, "None or [0, 1]")
-        if self.beta_final is not None:
-            finite("beta_final", self.beta_final)
-            if not 0.0 < self.beta_final <= 1.0:
-                _fail("beta_final", self.beta_final, "None or (0, 1]")
-        for name in ("trace_lambda", "q_init", "train_noise"):
-            finite(name, getattr(self, name))
-        if not 0.0 <= self.trace_lambda <= 1.0:
-            _fail("trace_lambda", self.trace_lambda, "[0, 1]")
-        if self.v_obs_mode not in V_OBS_MODES:
-            _fail("v_obs_mode", self.v_obs_mode, f"one of {V_OBS_MODES}")
-        if not 0.0 <= self.train_noise <= MAX_TRAIN_NOISE:
-            _fail("train_noise", self.train_noise, f"[0, {MAX_TRAIN_NOISE}] m/s")
+        for name, check in FIELD_CHECKS.items():
+            object.__setattr__(self, name, check(getattr(self, name), name))
+        checks.velocity_bounds("train_v_low", "train_v_high", self.train_v_low, self.train_v_high)
+        checks.velocity_bounds("test_v_low", "test_v_high", self.test_v_low, self.test_v_high)
+        cells = self.v_sets * self.d_sets * len(self.actions)
+        if cells > MAX_Q_CELLS:
+            checks.fail("v_sets x d_sets x len(actions)", cells,
+                        f"<= {MAX_Q_CELLS} (one agent's q-table; {MAX_Q_CELLS} cells are 8 MB)")
 
     def p_greedy_at(self, episode: int | np.ndarray) -> float | np.ndarray:
         """Probability of the greedy local action in (0-based) ``episode`` (scalar or array):
@@ -213,9 +164,7 @@ class FQLConfig:
 
     def replace(self, **changes: Any) -> FQLConfig:
         """A copy with some fields changed (validated like a new instance)."""
-        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(self)})
-        if unknown:
-            raise ValueError(f"unknown configuration field(s): {', '.join(unknown)}")
+        _refuse_unknown(changes)
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
@@ -226,10 +175,7 @@ class FQLConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> FQLConfig:
         """The configuration of :meth:`to_dict`; unknown keys raise ``ValueError``."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - names)
-        if unknown:
-            raise ValueError(f"unknown configuration field(s): {', '.join(unknown)}")
+        _refuse_unknown(d)
         return cls(**d)
 
     def learner_dict(self) -> dict[str, Any]:
@@ -249,6 +195,18 @@ class FQLConfig:
         return hashlib.sha256(blob).hexdigest()[:12]
 
 
+def _field_names() -> list[str]:
+    return [f.name for f in dataclasses.fields(FQLConfig)]
+
+
+def _refuse_unknown(names: Any) -> None:
+    """``ValueError`` listing the valid fields if any of ``names`` is not a field."""
+    unknown = sorted(set(names) - set(_field_names()))
+    if unknown:
+        raise ValueError(f"unknown configuration field(s): {', '.join(map(str, unknown))}; "
+                         f"allowed fields: {', '.join(_field_names())}")
+
+
 def _schedule(start: float, final: float | None, episode, episodes: int):
     """Linear move from ``start`` (episode 0) to ``final`` (episode ``episodes - 1``)."""
     if final is None:
@@ -257,20 +215,89 @@ def _schedule(start: float, final: float | None, episode, episodes: int):
     return start + (final - start) * frac
 
 
-def check_obstacle_size(size: float, name: str = "obstacle_size") -> float:
-    """Return ``size`` as float, or raise if it is not in (0, 0.4] m."""
-    if isinstance(size, bool) or not isinstance(size, (int, float)) or not math.isfinite(size) \
-            or not 0.0 < size <= MAX_OBSTACLE_SIZE:
-        _fail(name, size, f"(0, {MAX_OBSTACLE_SIZE}] m")
-    return float(size)
+def _sets(value: Any, name: str) -> int:
+    return checks.integer(value, name, 2, MAX_SETS, "q-tables grow as v_sets x d_sets")
 
 
-def check_velocity_bounds(name_low: str, name_high: str, low: float, high: float) -> None:
-    """Raise unless ``0 <= low <= high`` (m/s), both finite (a NaN fails every comparison)."""
-    if not math.isfinite(low) or low < 0:
-        _fail(name_low, low, "a finite number >= 0 m/s")
-    if not math.isfinite(high) or high < low:
-        _fail(name_high, high, f"a finite number >= {name_low}={low} m/s")
+def _centres(value: Any, name: str) -> tuple[float, float]:
+    allowed = "a sequence (low, high) with 0 <= low < high, both finite"
+    try:
+        low, high = checks.numbers(value, name, 0.0, min_len=2, max_len=2)
+    except ValueError:
+        checks.fail(name, value, allowed)
+    if low >= high:
+        checks.fail(name, value, allowed)
+    return low, high
+
+
+def _optional(check: Callable[[Any, str], Any]) -> Callable[[Any, str], Any]:
+    return lambda value, name: None if value is None else check(value, name)
+
+
+def _probability(value: Any, name: str) -> float:
+    return checks.number(value, name, 0.0, 1.0)
+
+
+def _rate(value: Any, name: str) -> float:
+    return checks.number(value, name, 0.0, 1.0, low_open=True)
+
+
+def _velocity(value: Any, name: str) -> float:
+    return checks.number(value, name, 0.0, unit="m/s")
+
+
+def _actions(value: Any, name: str) -> tuple[float, ...]:
+    return checks.numbers(value, name, STEP_MIN, STEP_MAX, max_len=MAX_ACTIONS, distinct=True,
+                          unit="m")
+
+
+def _sizes(value: Any, name: str) -> tuple[float, ...]:
+    sizes = checks.numbers(value, name, 0.0, MAX_OBSTACLE_SIZE, low_open=True, max_len=MAX_SIZES,
+                           distinct=True, tol=checks.SIZE_TOL, unit="m")
+    return tuple(check_obstacle_size(x, name) for x in sizes)
+
+
+# One check per field, in declaration order: each returns the normalised value (ints for
+# integer fields, floats for real ones, tuples of floats for sequences, -0.0 as 0.0) or raises.
+FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
+    "v_sets": _sets,
+    "v_range": _centres,
+    "d_sets": _sets,
+    "d_range": _centres,
+    "actions": _actions,
+    "p_eps": _probability,
+    "eps_reading": lambda v, n: checks.one_of(v, n, EPS_READINGS),
+    "beta": _rate,
+    "gamma": _probability,
+    "terminal_bootstrap": checks.flag,
+    "p_greedy_final": _optional(_probability),
+    "beta_final": _optional(_rate),
+    "trace_lambda": _probability,
+    "q_init": lambda v, n: checks.number(v, n),
+    "v_obs_mode": lambda v, n: checks.one_of(v, n, V_OBS_MODES),
+    "train_noise": lambda v, n: checks.number(v, n, 0.0, MAX_TRAIN_NOISE, unit="m/s"),
+    "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
+    "train_v_low": _velocity,
+    "train_v_high": lambda v, n: checks.number(v, n, unit="m/s"),  # >= train_v_low: below
+    "initial_distance": lambda v, n: checks.number(v, n, 0.0, low_open=True, unit="m"),
+    "max_steps": lambda v, n: checks.positive_int(
+        v, n, MAX_STEP_CAP, "every random-velocity trial draws max_steps + 1 uniforms"),
+    "obstacle_sizes": _sizes,
+    "n_seeds": lambda v, n: checks.positive_int(
+        v, n, MAX_SEEDS, "every seed is an agent, all trained in one batch"),
+    "n_test_velocities": lambda v, n: checks.positive_int(
+        v, n, MAX_TEST_VELOCITIES, "outcomes are sizes x seeds x test velocities"),
+    "test_v_low": _velocity,
+    "test_v_high": lambda v, n: checks.number(v, n, unit="m/s"),  # >= test_v_low: below
+    "seed": lambda v, n: checks.nonnegative_int(v, n, checks.MAX_INDEX, "a 64-bit seed"),
+}
+
+
+def check_config(config: Any, name: str = "config") -> FQLConfig:
+    """``config`` if it is an :class:`FQLConfig`, else ``ValueError`` (e.g. for ``None``)."""
+    if not isinstance(config, FQLConfig):
+        checks.fail(name, config, "an FQLConfig (e.g. fql.PAPER or FQLConfig(...))")
+    return config
 
 
 PAPER = FQLConfig()

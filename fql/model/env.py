@@ -12,12 +12,18 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fql.model.config import PAPER, STEP_MAX, STEP_MIN, V_OBS_MODES, check_obstacle_size
+from fql.model import checks
 from fql.model.velocity import ConstantVelocity, UniformConstantVelocity, VelocityProcess
 
+# The world's limits (docs/model.md §1), owned here; the configuration imports them.
 DT = 1.0  # s, duration of one step (single support + instantaneous double support)
-INITIAL_DISTANCE = PAPER.initial_distance  # m (2.5), front foot to the near side at the start
-MAX_STEPS = PAPER.max_steps  # steps (100) before truncation (never reached in the paper's settings)
+STEP_MIN = 0.1  # m, shortest step the robot can make
+STEP_MAX = 0.5  # m, longest step
+STEP_SLACK = 1e-12  # m, rounding of eq. (3) tolerated at both ends of the step range
+MAX_OBSTACLE_SIZE = 0.4  # m, longest obstacle (the shortest is any length > 0)
+INITIAL_DISTANCE = 2.5  # m, front foot to the near side at the start (docs/model.md §1.1)
+MAX_STEPS = 100  # steps before truncation (never reached in the paper's settings, §1.5)
+V_OBS_MODES = ("previous", "current")  # what v_obs measures (docs/model.md §2.2)
 
 # outcome codes of a step
 RUNNING, SUCCESS, CRASH_STANCE, CRASH_LANDING = 0, 1, 2, 3
@@ -64,12 +70,19 @@ def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, 
 
 def check_step_lengths(step_length: Any, name: str = "step_length") -> np.ndarray:
     """``step_length`` as a float array, or ``ValueError`` naming ``name`` unless every value is
-    finite and in [STEP_MIN, STEP_MAX] m (1e-12 m of slack for eq. 3's rounding)."""
-    s = np.asarray(step_length, dtype=float)
-    if not np.all(np.isfinite(s)) or np.any(s < STEP_MIN - 1e-12) or np.any(s > STEP_MAX + 1e-12):
-        bad = s[~(np.isfinite(s) & (s >= STEP_MIN - 1e-12) & (s <= STEP_MAX + 1e-12))]
-        raise ValueError(f"{name}={bad.tolist()[:5]} is invalid: allowed [{STEP_MIN}, {STEP_MAX}] m")
-    return s
+    a real number (no string, no complex number), finite and in [STEP_MIN, STEP_MAX] m
+    (``STEP_SLACK`` m of slack for eq. 3's rounding)."""
+    return checks.array(step_length, name, low=STEP_MIN, high=STEP_MAX, unit="m", slack=STEP_SLACK)
+
+
+def check_obstacle_size(size: Any, name: str = "obstacle_size") -> float:
+    """``size`` (m) as a float, or ``ValueError`` unless it is a finite number in (0, 0.4]."""
+    return checks.number(size, name, 0.0, MAX_OBSTACLE_SIZE, low_open=True, unit="m")
+
+
+def check_initial_distance(distance: Any, name: str = "initial_distance") -> float:
+    """The start gap (m) as a float, or ``ValueError`` unless it is a finite number > 0."""
+    return checks.number(distance, name, 0.0, low_open=True, unit="m")
 
 
 class BatchStepOverEnv:
@@ -89,23 +102,19 @@ class BatchStepOverEnv:
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  v_obs_mode: str = "previous") -> None:
-        if v_obs_mode not in V_OBS_MODES:
-            raise ValueError(f"v_obs_mode={v_obs_mode!r} is invalid: allowed one of {V_OBS_MODES}")
-        self.v_obs_mode = v_obs_mode
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise ValueError(f"n={n!r} is invalid: allowed an integer >= 1")
-        sizes = np.broadcast_to(np.asarray(obstacle_size, dtype=float), (n,)).copy()
+        self.v_obs_mode = checks.one_of(v_obs_mode, "v_obs_mode", V_OBS_MODES)
+        n = checks.positive_int(n, "n")
+        sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE, unit="m")
+        if sizes.ndim > 1 or sizes.ndim == 1 and sizes.size != n:
+            checks.fail("obstacle_size", obstacle_size, f"one size, or one per episode ({n})")
+        sizes = np.broadcast_to(sizes, (n,)).copy()
         for s in np.unique(sizes):
             check_obstacle_size(float(s))
-        if not initial_distance > 0:
-            raise ValueError(f"initial_distance={initial_distance!r} is invalid: allowed > 0 m")
-        if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise ValueError(f"max_steps={max_steps!r} is invalid: allowed an integer >= 1")
-        self.n = int(n)
+        self.n = n
         self.obstacle_size = sizes
         self.velocity = velocity if velocity is not None else UniformConstantVelocity()
-        self.initial_distance = float(initial_distance)
-        self.max_steps = int(max_steps)
+        self.initial_distance = check_initial_distance(initial_distance)
+        self.max_steps = checks.positive_int(max_steps, "max_steps")
         self.x_rob = np.zeros(n)
         self.x_obs = np.full(n, self.initial_distance)
         self.base = np.zeros(n)
@@ -241,19 +250,19 @@ def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
     ``velocities`` (m/s) is one constant or one value per step (the velocity during that
     step). Columns: ``step`` (1-based), ``v`` (m/s), ``step_length`` (m), ``d_before`` (gap
     before the step, m), ``x_rob``, ``x_obs``, ``d_obs`` (positions and gap after it, m),
-    ``reward``, ``outcome``. Stops at the step that ends the episode.
+    ``reward``, ``outcome``. Stops at the step that ends the episode. An empty sequence is
+    refused (an episode has at least one step).
     """
-    steps = check_step_lengths(np.atleast_1d(step_lengths), "step_lengths")
+    steps = np.atleast_1d(check_step_lengths(step_lengths, "step_lengths"))
+    if steps.ndim != 1 or steps.size == 0:
+        checks.fail("step_lengths", step_lengths, "a sequence of one or more step lengths (m)")
     size = check_obstacle_size(obstacle_size)
-    vel = np.asarray(velocities, dtype=float)
+    vel = checks.array(velocities, "velocities", low=0.0, unit="m/s")
     vel = np.full(len(steps), float(vel)) if vel.ndim == 0 else vel
-    if not initial_distance > 0:
-        raise ValueError(f"initial_distance={initial_distance!r} is invalid: allowed > 0 m")
+    initial_distance = check_initial_distance(initial_distance)
     if vel.shape != steps.shape:
-        raise ValueError(f"velocities has {vel.size} values: allowed one, or one per step "
-                         f"({steps.size})")
-    if not np.all(np.isfinite(vel)) or np.any(vel < 0):
-        raise ValueError(f"velocities={vel.tolist()} is invalid: allowed values >= 0 m/s")
+        checks.fail("velocities", checks.shaped(vel), f"one velocity (m/s), or one per step "
+                    f"(shape ({steps.size},))")
     rows = []
     x_rob, x_obs = 0.0, float(initial_distance)
     for k, (s, v) in enumerate(zip(steps, vel, strict=True), start=1):

@@ -1,36 +1,92 @@
-"""Greedy (test-time) FQL policies: one decision, a batch of decisions, whole test episodes.
+"""Planners at test time: the one planner interface, the greedy FQL planner, and whole test
+episodes for any planner.
+
+Every planner (the greedy FQL planner here, :class:`fql.planners.tabular.TabularPlanner`,
+:class:`fql.planners.search.SearchPlanner`, :class:`fql.planners.dp.DPPolicy`) follows
+:class:`Planner`: ``decide(d_obs, v_obs) -> step length`` for one observation and
+``decide_batch(d_obs, v_obs) -> step lengths`` for arrays of them. :func:`run_policy` runs any
+planner on many episodes.
 
 At test time there is no exploration: every firing rule takes its best action, the first best
-(shortest step) on ties, and the step is eq. (3) over those.
+(shortest step) on ties (docs/model.md §4.1), and the step is eq. (3) over those.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from fql.model.agent import rule_base_for
-from fql.model.config import FQLConfig
+from fql.model import checks
+from fql.model.agent import best_steps, rule_base_for
+from fql.model.config import FQLConfig, check_config
 from fql.model.env import RUNNING, BatchStepOverEnv, check_step_lengths
 from fql.model.velocity import ConstantVelocity, VelocityProcess
 
 
+@runtime_checkable
+class Planner(Protocol):
+    """A footstep planner: observations in, step lengths out.
+
+    ``d_obs`` (m) is the gap between the front foot and the obstacle's near side, ``v_obs``
+    (m/s) the observed velocity (docs/model.md §2); the answer is the next step length (m),
+    in [0.1, 0.5]. Non-finite observations are refused with ``ValueError``.
+    """
+
+    def decide(self, d_obs: float, v_obs: float) -> float:
+        """The step length (m) for one observation."""
+        ...
+
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
+        """Step lengths (m) for arrays of observations of the same shape (same shape out)."""
+        ...
+
+
+def check_observation(d_obs: float, v_obs: float) -> tuple[float, float]:
+    """One observation as floats, or ``ValueError`` unless both are finite real numbers."""
+    return checks.number(d_obs, "d_obs", unit="m"), checks.number(v_obs, "v_obs", unit="m/s")
+
+
+def check_observations(d_obs: np.ndarray, v_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Arrays of observations as float arrays, or ``ValueError`` unless both are real, finite
+    and of the same shape."""
+    d = checks.array(d_obs, "d_obs", unit="m")
+    v = checks.array(v_obs, "v_obs", unit="m/s")
+    if d.shape != v.shape:
+        checks.fail("v_obs", checks.shaped(v), f"the shape of d_obs {d.shape}")
+    return d, v
+
+
+def check_q(q: np.ndarray, config: FQLConfig, leading: int | None = None, name: str = "q"
+            ) -> np.ndarray:
+    """q-tables as a float array, or ``ValueError`` unless every value is finite and the
+    shape is ``(..., rules, actions)`` of ``config`` with ``leading`` axes before them
+    (``None``: any number)."""
+    q = np.asarray(q)
+    tail = (config.n_rules, len(config.actions))
+    lead = q.ndim - 2 if leading is None else leading
+    shape = (None,) * max(lead, 0) + tail
+    names = ("n", "n_seeds", "n_sizes")[:max(lead, 0)][::-1]
+    what = ("shape (" + ", ".join([*names, *map(str, tail)]) + ")"
+            + " (rules x actions of this configuration)")
+    if q.dtype.kind not in "iuf" or q.ndim != len(shape) or q.shape[q.ndim - 2:] != tail:
+        checks.fail(name, checks.shaped(q), what)
+    return checks.array(q, name, what=what)
+
+
 def greedy_table(q: np.ndarray, config: FQLConfig) -> np.ndarray:
     """Step length (m) of each rule's best action: ``q (..., rules, A) -> (..., rules)``."""
-    q = np.asarray(q, dtype=float)
-    if q.shape[-2:] != (config.n_rules, len(config.actions)):
-        raise ValueError(f"q has shape {q.shape}: allowed (..., {config.n_rules}, "
-                         f"{len(config.actions)}) for this configuration")
-    return np.asarray(config.actions)[np.argmax(q, axis=-1)]
+    return best_steps(check_q(q, check_config(config)), config.actions)
 
 
 class GreedyPlanner:
-    """A trained planner: maps ``(d_obs (m), v_obs (m/s))`` to a step length (m)."""
+    """A trained FQL agent at test time (:class:`Planner`): ``q (rules, actions)`` of
+    ``config``, every value finite (checked here, before any decision)."""
 
     def __init__(self, q: np.ndarray, config: FQLConfig) -> None:
-        self.config = config
-        self.table = greedy_table(q, config)
+        self.config = check_config(config)
+        self.table = greedy_table(check_q(q, config, leading=0), config)
         self.rule_base = rule_base_for(config)
         self._rows = self.table.tolist()
         self._v = (config.v_range[0], (config.v_sets - 1) / (config.v_range[1] - config.v_range[0]),
@@ -46,6 +102,7 @@ class GreedyPlanner:
 
     def decide(self, d_obs: float, v_obs: float) -> float:
         """One greedy decision in plain Python (eqs. 2-3 over the four firing rules)."""
+        d_obs, v_obs = check_observation(d_obs, v_obs)
         iv, wv = self._bracket(v_obs, *self._v)
         jd, wd = self._bracket(d_obs, *self._d)
         t, n_d = self._rows, self._d[2]
@@ -55,21 +112,41 @@ class GreedyPlanner:
 
     def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
         """Greedy decisions for arrays of states (same shape), vectorised."""
-        rules, alpha = self.rule_base.fire_columns(np.ravel(v_obs), np.ravel(d_obs))
-        return np.sum(alpha * self.table[rules], axis=0).reshape(np.shape(d_obs))
+        d, v = check_observations(d_obs, v_obs)
+        rules, alpha = self.rule_base.fire_columns(v.ravel(), d.ravel())
+        return np.sum(alpha * self.table[rules], axis=0).reshape(d.shape)
 
 
-def run_policy(decide: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray], n: int,
-               sizes: np.ndarray | float, velocity: VelocityProcess, config: FQLConfig,
-               uniforms: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Run one episode per row with any planner, vectorised over rows.
+def run_policy(planner: Planner, n: int, sizes: np.ndarray | float, velocity: VelocityProcess,
+               config: FQLConfig, uniforms: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Run ``n`` episodes with one planner (:class:`Planner`), vectorised over episodes.
 
-    ``decide(rows, d_obs, v_obs) -> step lengths (m)`` is called with the indices of the
+    ``planner.decide_batch`` is called with the observations of the episodes still running.
+    ``uniforms`` as in :func:`run_episodes`. Returns the final outcome codes and the number of
+    steps per episode.
+    """
+    if not isinstance(planner, Planner):
+        checks.fail("planner", planner, "an object with decide(d_obs, v_obs) and "
+                    "decide_batch(d_obs, v_obs) (fql.model.policy.Planner)")
+    return run_episodes(lambda rows, d, v: planner.decide_batch(d, v), n, sizes, velocity,
+                        config, uniforms)
+
+
+def run_episodes(decide_rows: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray], n: int,
+                 sizes: np.ndarray | float, velocity: VelocityProcess, config: FQLConfig,
+                 uniforms: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Run one episode per row, each row with its own policy, vectorised over rows (the engine
+    of :func:`run_policy`, and of many trained agents tested side by side).
+
+    ``decide_rows(rows, d_obs, v_obs) -> step lengths (m)`` is called with the indices of the
     episodes still running and their observations. ``uniforms (n, max_steps + 1)`` feed the
     velocity process (column 0: the episode's base and the second before the first step;
     column k: step k); constant velocities need none. Returns the final outcome codes and the
     number of steps per episode.
     """
+    check_config(config)
+    n = checks.positive_int(n, "n")
     if uniforms is None:
         uniforms = np.zeros((n, config.max_steps + 1))
     uniforms = np.asarray(uniforms, dtype=float)
@@ -85,7 +162,7 @@ def run_policy(decide: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray
     k = 0
     while live.size:
         k += 1
-        y = check_step_lengths(decide(live, env.x_obs[live] - env.x_rob[live], env.v_obs[live]),
+        y = check_step_lengths(decide_rows(live, env.x_obs[live] - env.x_rob[live], env.v_obs[live]),
                                "decide(...)")
         _, out, trunc, _ = env.advance(y, uniforms[live, k], rows=live)
         n_steps[live] += 1
@@ -98,7 +175,7 @@ def run_policy(decide: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray
 def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
                config: FQLConfig, uniforms: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`run_policy` with greedy FQL tables ``(n, rules)`` of step lengths (m), one per row."""
+    """:func:`run_episodes` with greedy FQL tables ``(n, rules)`` of step lengths (m), one per row."""
     tables = np.asarray(tables, dtype=float)
     rb = rule_base_for(config)
     flat = tables.reshape(-1)
@@ -108,7 +185,7 @@ def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
         rules, alpha = rb.fire_columns(v, d)
         return np.sum(alpha * flat[offset[rows] + rules], axis=0)  # eq. (3), greedy
 
-    return run_policy(decide, tables.shape[0], sizes, velocity, config, uniforms)
+    return run_episodes(decide, tables.shape[0], sizes, velocity, config, uniforms)
 
 
 def evaluate_constant(tables: np.ndarray, sizes: np.ndarray, velocities: np.ndarray,

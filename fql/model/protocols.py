@@ -15,10 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from fql.model import checks
 from fql.model.agent import rule_base_for
-from fql.model.config import FQLConfig, check_obstacle_size
-from fql.model.env import OUTCOMES, RUNNING, SUCCESS, step_physics
-from fql.model.policy import evaluate_constant, greedy_table, run_greedy
+from fql.model.config import FQLConfig, check_config
+from fql.model.env import MAX_OBSTACLE_SIZE, OUTCOMES, RUNNING, SUCCESS, check_obstacle_size, step_physics
+from fql.model.policy import check_q, evaluate_constant, greedy_table, run_greedy
 from fql.model.seeding import generator
 from fql.model.train import train_batch
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
@@ -47,12 +48,11 @@ def train_agents(config: FQLConfig, sizes: tuple[float, ...] | None = None,
                  progress: bool | None = None) -> TrainedAgents:
     """Train ``sizes`` (m) x ``seeds`` (indices) agents (default: ``config.obstacle_sizes`` x
     ``range(n_seeds)``)."""
-    sizes_a = np.asarray(config.obstacle_sizes if sizes is None else sizes, dtype=float)
-    seeds_a = np.asarray(range(config.n_seeds) if seeds is None else seeds, dtype=np.int64)
-    for s in sizes_a:
-        check_obstacle_size(float(s), "sizes")
-    if seeds_a.size < 1 or np.any(seeds_a < 0):
-        raise ValueError(f"seeds={seeds_a.tolist()} is invalid: allowed one or more indices >= 0")
+    check_config(config)
+    sizes_a = np.asarray(config.obstacle_sizes if sizes is None else checks.numbers(
+        sizes, "sizes", 0.0, MAX_OBSTACLE_SIZE, low_open=True, distinct=True, tol=checks.SIZE_TOL,
+        unit="m"))
+    seeds_a = checks.seed_indices(range(config.n_seeds) if seeds is None else seeds, "seeds")
     ns, nr = sizes_a.size, seeds_a.size
     res = train_batch(config, np.repeat(sizes_a, nr), np.tile(seeds_a, ns), snapshot_every,
                       progress)
@@ -79,10 +79,9 @@ def evaluate_agents(q: np.ndarray, sizes: np.ndarray, config: FQLConfig,
     ``q`` is ``(n_sizes, n_seeds, rules, actions)``, agent ``[i, j]`` tested with ``sizes[i]``
     (m) at each constant velocity (m/s; default :func:`test_velocities`).
     """
-    q = np.asarray(q, dtype=float)
-    vel = test_velocities(config) if velocities is None else np.asarray(velocities, dtype=float)
-    if q.ndim != 4:
-        raise ValueError(f"q has shape {q.shape}: allowed (n_sizes, n_seeds, rules, actions)")
+    q = check_q(q, check_config(config), leading=2)
+    vel = test_velocities(config) if velocities is None else checks.array(
+        velocities, "velocities", (None,), low=0.0, unit="m/s", what="a 1-D array of velocities")
     ns, nr = q.shape[:2]
     if np.size(sizes) != ns:
         raise ValueError(f"sizes has {np.size(sizes)} values: allowed one per row of q ({ns})")
@@ -99,8 +98,8 @@ def success_rate(outcomes: np.ndarray) -> np.ndarray:
 def random_velocity_uniforms(config: FQLConfig, n_trials: int) -> np.ndarray:
     """The trials' uniforms ``(n_trials, max_steps + 1)``: column 0 for the second before the
     first step, column ``k`` for step ``k``. Shared by every planner tested (common numbers)."""
-    if isinstance(n_trials, bool) or not isinstance(n_trials, (int, np.integer)) or n_trials < 1:
-        raise ValueError(f"n_trials={n_trials!r} is invalid: allowed an integer >= 1")
+    check_config(config)
+    checks.positive_int(n_trials, "n_trials")
     return generator(config.seed, "random_velocity").random((n_trials, config.max_steps + 1))
 
 
@@ -110,9 +109,7 @@ def random_velocity_trials(q: np.ndarray, size: float, config: FQLConfig,
     """Outcome codes ``(n_agents, n_trials)`` of greedy policies ``q (n_agents, rules, A)``
     against a velocity redrawn every second, ``v_k = base + U[-amplitude, amplitude]`` m/s."""
     size = check_obstacle_size(size, "size")
-    q = np.asarray(q, dtype=float)
-    if q.ndim != 3:
-        raise ValueError(f"q has shape {q.shape}: allowed (n_agents, rules, actions)")
+    q = check_q(q, check_config(config), leading=1)
     u = random_velocity_uniforms(config, n_trials)
     n = q.shape[0]
     tables = np.repeat(greedy_table(q, config), n_trials, axis=0)
@@ -132,19 +129,17 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
     ``x_obs`` and ``d_after`` (m, after it), ``reward``, ``q_value`` (eq. 4 of the greedy
     choice), ``outcome``, and per firing rule ``rules``, ``alpha``, ``local_steps`` (m) (lists).
     """
+    check_config(config)
     size = check_obstacle_size(size, "size")
-    process = ConstantVelocity(float(velocity)) if np.isscalar(velocity) else velocity
+    process = ConstantVelocity(checks.number(velocity, "velocity", 0.0, unit="m/s")) \
+        if np.isscalar(velocity) else velocity
     u = np.zeros(config.max_steps + 1) if uniforms is None else np.asarray(uniforms, dtype=float)
     if u.ndim != 1 or u.size < config.max_steps + 1:
         raise ValueError(f"uniforms has shape {u.shape}: allowed one row of >= max_steps + 1 = "
                          f"{config.max_steps + 1} values")
-    q = np.asarray(q, dtype=float)
-    if q.shape != (config.n_rules, len(config.actions)):
-        raise ValueError(f"q has shape {q.shape}: allowed ({config.n_rules}, {len(config.actions)}) "
-                         "(one agent's table)")
+    q = check_q(q, config, leading=0)
     rb = rule_base_for(config)
-    actions = np.asarray(config.actions)
-    best = np.argmax(q, axis=-1)
+    steps, q_best = greedy_table(q, config), q.max(axis=-1)
     base = process.episode_base(u[:1], np.array([0]))
     v_obs = float(process.step_velocity(base, u[:1])[0])
     x_rob, x_obs = 0.0, config.initial_distance
@@ -152,9 +147,8 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
     for k in range(1, config.max_steps + 1):
         rules, alpha = rb.fire_columns(np.array([v_obs]), np.array([x_obs - x_rob]))
         rules, alpha = rules[:, 0], alpha[:, 0]
-        local = best[rules]
-        y = float(np.sum(alpha * actions[local]))  # eq. (3)
-        qv = float(np.sum(alpha * q[rules, local]))  # eq. (4)
+        y = float(np.sum(alpha * steps[rules]))  # eq. (3)
+        qv = float(np.sum(alpha * q_best[rules]))  # eq. (4)
         drawn = float(process.step_velocity(base, u[k:k + 1])[0])
         v = v_obs if config.v_obs_mode == "current" else drawn  # velocity during the step
         d_obs = x_obs - x_rob
@@ -164,7 +158,7 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
                      "x_rob": x_rob, "x_obs": x_obs, "d_after": x_obs - x_rob,
                      "reward": float(r), "q_value": qv, "outcome": OUTCOMES[int(o)],
                      "rules": rules.tolist(), "alpha": alpha.tolist(),
-                     "local_steps": actions[local].tolist()})
+                     "local_steps": steps[rules].tolist()})
         v_obs = drawn
         if int(o) != RUNNING:
             break

@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fql.model import checks
 from fql.model.agent import BatchFQL
-from fql.model.config import FQLConfig, check_obstacle_size
-from fql.model.env import RUNNING, BatchStepOverEnv
+from fql.model.config import FQLConfig, check_config
+from fql.model.env import RUNNING, BatchStepOverEnv, check_obstacle_size
 from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.velocity import NoisyUniformVelocity, UniformConstantVelocity
 
@@ -55,8 +56,14 @@ def _progress(total: int, enabled: bool | None):
 
 def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """One row per agent: obstacle sizes (m, each in (0, 0.4]) and seed indices, checked."""
-    sizes = np.asarray(sizes, dtype=float).ravel()
-    seed_indices = np.asarray(seed_indices, dtype=np.int64).ravel()
+    sizes = checks.array(sizes, "sizes", unit="m").ravel()
+    raw = np.asarray(seed_indices)
+    if raw.dtype.kind not in "iu" and raw.size:  # 1.5 must not become seed 1
+        checks.fail("seed_indices", checks.short(raw), "integers in [0, 2**63 - 1]")
+    if raw.dtype.kind == "u" and raw.size and raw.max() > checks.MAX_INDEX or \
+            raw.dtype.kind == "i" and raw.size and raw.min() < 0:
+        checks.fail("seed_indices", checks.short(raw), "integers in [0, 2**63 - 1]")
+    seed_indices = raw.astype(np.int64).ravel()
     if sizes.shape != seed_indices.shape or sizes.size == 0:
         raise ValueError("sizes and seed_indices must be non-empty and of the same length")
     for s in np.unique(sizes):
@@ -72,6 +79,7 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     ``generators`` replaces the agents' streams (tests); by default agent ``i`` draws from
     :func:`fql.model.seeding.agent_generator` ``(config.seed, sizes[i], seed_indices[i])``.
     """
+    check_config(config)
     sizes, seed_indices = agent_rows(sizes, seed_indices)
     if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
         raise ValueError(f"snapshot_every={snapshot_every!r} is invalid: allowed "

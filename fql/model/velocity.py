@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fql.model.config import check_velocity_bounds
+from fql.model import checks
 
 
 @dataclass(frozen=True)
@@ -26,9 +26,10 @@ class ConstantVelocity:
     velocity: float | np.ndarray
 
     def __post_init__(self) -> None:
-        v = np.asarray(self.velocity, dtype=float)
-        if not np.all(np.isfinite(v)) or np.any(v < 0):
-            raise ValueError(f"velocity={self.velocity!r} is invalid: allowed finite values >= 0 m/s")
+        v = checks.array(self.velocity, "velocity", low=0.0, unit="m/s",
+                         what="one velocity or one per episode (a 1-D array)")
+        if v.ndim > 1:
+            checks.fail("velocity", checks.shaped(v), "one velocity or one per episode (a 1-D array)")
 
     def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
         v = np.asarray(self.velocity, dtype=float)
@@ -46,7 +47,7 @@ class UniformConstantVelocity:
     high: float = 0.4
 
     def __post_init__(self) -> None:
-        check_velocity_bounds("low", "high", self.low, self.high)
+        checks.velocity_bounds("low", "high", self.low, self.high)
 
     def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
         return self.low + (self.high - self.low) * np.asarray(u, dtype=float)
@@ -66,11 +67,10 @@ class NoisyVelocity:
     amplitude: float = 0.1
 
     def __post_init__(self) -> None:
-        if not np.isfinite(self.base) or self.base < 0:
-            raise ValueError(f"base={self.base!r} is invalid: allowed >= 0 m/s")
-        if not np.isfinite(self.amplitude) or not 0 <= self.amplitude <= self.base:
-            raise ValueError(
-                f"amplitude={self.amplitude!r} is invalid: allowed [0, base={self.base}] m/s")
+        base = checks.number(self.base, "base", 0.0, unit="m/s")
+        if not (checks.is_real(self.amplitude) and np.isfinite(self.amplitude)
+                and 0 <= self.amplitude <= base):
+            checks.fail("amplitude", self.amplitude, f"a finite number in [0, base={base:g}] m/s")
 
     def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
         return np.full(np.shape(u), float(self.base))
@@ -89,9 +89,8 @@ class NoisyUniformVelocity:
     amplitude: float = 0.1
 
     def __post_init__(self) -> None:
-        check_velocity_bounds("low", "high", self.low, self.high)
-        if not np.isfinite(self.amplitude) or self.amplitude < 0:
-            raise ValueError(f"amplitude={self.amplitude!r} is invalid: allowed >= 0 m/s")
+        checks.velocity_bounds("low", "high", self.low, self.high)
+        checks.number(self.amplitude, "amplitude", 0.0, unit="m/s")
 
     def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
         return self.low + (self.high - self.low) * np.asarray(u, dtype=float)

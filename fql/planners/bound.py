@@ -38,7 +38,8 @@ from functools import reduce
 import numpy as np
 import pandas as pd
 
-from fql.model.config import PAPER, STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
+from fql.model.config import PAPER, FQLConfig
+from fql.model.env import STEP_MAX, STEP_MIN, check_obstacle_size
 from fql.model.protocols import test_velocities
 
 TIE = 1e-9  # comparisons closer than this (m) are redone exactly

@@ -34,11 +34,13 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from fql.model.config import PAPER, STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
-from fql.model.env import SUCCESS
-from fql.model.policy import run_policy
+from fql.model import checks
+from fql.model.config import PAPER, FQLConfig, check_config
+from fql.model.env import STEP_MAX, STEP_MIN, SUCCESS, check_obstacle_size
+from fql.model.policy import check_observation, check_observations, run_policy
 from fql.model.velocity import NoisyVelocity
 
+MAX_GRID = 100_000  # gap nodes or step lengths of a DP grid
 TIE_TOL = 1e-12  # look-ahead values within this of the best count as best (first = shortest)
 
 
@@ -129,12 +131,16 @@ class DPPolicy:
         best = q >= q.max(axis=1, keepdims=True) - TIE_TOL
         return self.actions[np.argmax(best, axis=1)]
 
-    def decide(self, rows: np.ndarray, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
-        """For :func:`fql.model.policy.run_policy`; ``v_obs`` carries no information (module doc)."""
-        return self.step_for(d_obs)
-
-    def decide_one(self, d_obs: float, v_obs: float) -> float:
+    def decide(self, d_obs: float, v_obs: float) -> float:
+        """The step (m) at one observation (:class:`fql.model.policy.Planner`); ``v_obs``
+        carries no information (module doc) but must be finite."""
+        d_obs, _ = check_observation(d_obs, v_obs)
         return float(self.step_for(np.array([d_obs]))[0])
+
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
+        """Steps (m) at arrays of observations (same shape), vectorised."""
+        d, _ = check_observations(d_obs, v_obs)
+        return self.step_for(d).reshape(d.shape)
 
 
 def solve_dp(size: float, base: float = 0.1, amplitude: float = 0.1, cfg: FQLConfig = PAPER,
@@ -145,12 +151,12 @@ def solve_dp(size: float, base: float = 0.1, amplitude: float = 0.1, cfg: FQLCon
     over ``[0.1, 0.5]`` m. Stops when no value moves by more than ``tol``."""
     size = check_obstacle_size(size, "size")
     NoisyVelocity(base, amplitude)  # validates base >= 0 and 0 <= amplitude <= base
-    if isinstance(n_d, bool) or not isinstance(n_d, (int, np.integer)) or n_d < 3:
-        raise ValueError(f"n_d={n_d!r} is invalid: allowed an integer >= 3")
-    if isinstance(n_actions, bool) or not isinstance(n_actions, (int, np.integer)) or n_actions < 1:
-        raise ValueError(f"n_actions={n_actions!r} is invalid: allowed an integer >= 1")
-    if not tol >= 0:
-        raise ValueError(f"tol={tol!r} is invalid: allowed >= 0")
+    cfg = check_config(cfg, "cfg")
+    n_d = checks.integer(n_d, "n_d", 3, MAX_GRID, "the Bellman backup holds n_d x n_actions values")
+    n_actions = checks.integer(n_actions, "n_actions", 1, MAX_GRID,
+                               "the Bellman backup holds n_d x n_actions values")
+    tol = checks.number(tol, "tol", 0.0)
+    max_sweeps = checks.positive_int(max_sweeps, "max_sweeps")
     dist = cfg.initial_distance
     d = np.linspace(0.0, dist, int(n_d))
     s = np.linspace(STEP_MIN, STEP_MAX, int(n_actions)) if n_actions > 1 else np.array([STEP_MAX])
@@ -174,7 +180,7 @@ def solve_dp(size: float, base: float = 0.1, amplitude: float = 0.1, cfg: FQLCon
 
 def simulate_dp(policy: DPPolicy, cfg: FQLConfig, uniforms: np.ndarray) -> np.ndarray:
     """Outcome codes of the DP policy on the random-velocity trials ``uniforms`` (one per row)."""
-    out, _ = run_policy(policy.decide, uniforms.shape[0], policy.size,
+    out, _ = run_policy(policy, uniforms.shape[0], policy.size,
                         NoisyVelocity(policy.base, policy.amplitude), cfg, uniforms)
     return out
 

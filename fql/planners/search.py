@@ -12,8 +12,10 @@ import math
 
 import numpy as np
 
-from fql.model.config import PAPER, FQLConfig, check_obstacle_size
-from fql.model.policy import run_policy
+from fql.model import checks
+from fql.model.config import PAPER, FQLConfig, check_config
+from fql.model.env import STEP_MAX, STEP_MIN, check_obstacle_size
+from fql.model.policy import check_observation, check_observations, run_policy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
 
 GAP_QUANTUM = 1e-9  # m: predicted gaps equal to this resolution are one search node
@@ -43,20 +45,15 @@ class SearchPlanner:
                  clearance_weight: float = 0.5, max_expansions: int = 200_000,
                  min_margin: float = MIN_MARGIN) -> None:
         self.size = check_obstacle_size(size, "size")
-        acts = tuple(sorted(float(a) for a in (cfg.actions if actions is None else actions)))
-        if not acts or acts[0] <= 0:
-            raise ValueError(f"actions={acts!r} is invalid: allowed one or more lengths > 0 m")
-        if not (math.isfinite(clearance_weight) and clearance_weight >= 0):
-            raise ValueError(f"clearance_weight={clearance_weight!r} is invalid: allowed >= 0")
-        if max_expansions < 1:
-            raise ValueError(f"max_expansions={max_expansions!r} is invalid: allowed >= 1")
-        self.cfg = cfg
-        self.actions = acts
-        self.a_max = acts[-1]
-        self.clearance_weight = float(clearance_weight)
+        self.cfg = check_config(cfg, "cfg")
+        acts = cfg.actions if actions is None else checks.numbers(
+            actions, "actions", STEP_MIN, STEP_MAX, distinct=True, unit="m")
+        self.actions = tuple(sorted(acts))
+        self.a_max = self.actions[-1]
+        self.clearance_weight = checks.number(clearance_weight, "clearance_weight", 0.0)
         self.c_max = max((self.a_max - self.size) / 2.0, 1e-12)
-        self.max_expansions = int(max_expansions)
-        self.min_margin = float(min_margin)
+        self.max_expansions = checks.positive_int(max_expansions, "max_expansions")
+        self.min_margin = checks.number(min_margin, "min_margin", 0.0, unit="m")
         self.expansions = 0  # nodes expanded by the last plan
 
     def _finish(self, g: float, v: float) -> tuple[float, float] | None:
@@ -131,21 +128,22 @@ class SearchPlanner:
             key = prev
         return steps[::-1]
 
-    def decide_one(self, d_obs: float, v_obs: float) -> float:
+    def decide(self, d_obs: float, v_obs: float) -> float:
         """The first step (m) of the plan from ``(d_obs, v_obs)``, or the shortest step."""
-        p = self.plan(d_obs, v_obs)
+        p = self.plan(*check_observation(d_obs, v_obs))
         return p[0] if p else self.actions[0]
 
-    def decide(self, rows: np.ndarray, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
-        """For :func:`fql.model.policy.run_policy`: one plan per row, first steps (m)."""
-        return np.array([self.decide_one(d, v) for d, v in zip(d_obs.tolist(), v_obs.tolist(),
-                                                                  strict=True)])
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
+        """One fresh plan per observation: first steps (m), the shape of ``d_obs``."""
+        d, v = check_observations(d_obs, v_obs)
+        steps = [self.decide(a, b) for a, b in zip(d.ravel().tolist(), v.ravel().tolist(), strict=True)]
+        return np.array(steps, dtype=float).reshape(d.shape)
 
 
 def run_search(planner: SearchPlanner, velocity: VelocityProcess, n: int, cfg: FQLConfig = PAPER,
                uniforms: np.ndarray | None = None) -> np.ndarray:
     """Outcome codes ``(n,)`` of the search planner (replanning every step), one episode per row."""
-    out, _ = run_policy(planner.decide, n, planner.size, velocity, cfg, uniforms)
+    out, _ = run_policy(planner, n, planner.size, velocity, cfg, uniforms)
     return out
 
 

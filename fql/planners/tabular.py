@@ -7,19 +7,20 @@ The paper's reward, episodes and training velocities, many agents in lock-step o
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from fql.model.agent import pick_tied
-from fql.model.config import PAPER, FQLConfig
+from fql.model import checks
+from fql.model.agent import best_steps, pick_tied
+from fql.model.config import PAPER, FQLConfig, check_config
 from fql.model.env import RUNNING, BatchStepOverEnv
-from fql.model.policy import run_policy
+from fql.model.policy import check_observation, check_observations, run_episodes
 from fql.model.seeding import DrawBuffer, generator, size_key
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
 
+MAX_CELLS_PER_AXIS = 10_000  # cell centres per axis of a grid (q-tables grow as n_d x n_v)
 TABULAR_KEY = 1  # stream key of tabular Q-learning under the "baseline" purpose
 DRAWS = 6  # per agent and step: explore-or-not, random action, tie-break, velocity, 2 for a reset
 
@@ -37,14 +38,18 @@ class TabularGrid:
 
     def __post_init__(self) -> None:
         for name in ("n_d", "n_v"):
-            val = getattr(self, name)
-            if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < 2:
-                raise ValueError(f"{name}={val!r} is invalid: allowed an integer >= 2")
+            object.__setattr__(self, name, checks.integer(
+                getattr(self, name), name, 2, MAX_CELLS_PER_AXIS, "cells per axis"))
         for name in ("d_range", "v_range"):
-            lo, hi = getattr(self, name)
-            if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
-                raise ValueError(f"{name}={getattr(self, name)!r} is invalid: allowed (low, high), "
-                                 "0 <= low < high")
+            val = getattr(self, name)
+            allowed = "(low, high), 0 <= low < high, both finite"
+            try:
+                lo, hi = checks.numbers(val, name, 0.0, min_len=2, max_len=2)
+            except ValueError:
+                checks.fail(name, val, allowed)
+            if lo >= hi:
+                checks.fail(name, val, allowed)
+            object.__setattr__(self, name, (lo, hi))
 
     @classmethod
     def like_fis(cls, cfg: FQLConfig, refine: int = 1) -> TabularGrid:
@@ -99,6 +104,7 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     ``cfg.v_obs_mode``, the initial value ``cfg.q_init``; the FQL-only extras (schedules,
     traces, training noise) are not used.
     """
+    check_config(cfg, "cfg")
     sizes, seeds = agent_rows(sizes, seed_indices)
     grid = grid or TabularGrid.like_fis(cfg)
     n = sizes.size
@@ -147,44 +153,53 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     return TabularResult(q, sizes, seeds, grid, cfg, steps)
 
 
-def greedy_steps(q: np.ndarray, cfg: FQLConfig) -> np.ndarray:
-    """Step length (m) of each cell's best action, first best on ties: ``(..., cells)``."""
-    return np.asarray(cfg.actions, dtype=float)[np.argmax(q, axis=-1)]
+def check_tables(q: np.ndarray, grid: TabularGrid, cfg: FQLConfig, leading: int) -> np.ndarray:
+    """Tabular q-tables ``(n..., cells, actions)`` as a float array with finite values, or
+    ``ValueError`` naming the expected shape."""
+    what = f"shape ({'n, ' * leading}{grid.n_cells}, {len(cfg.actions)}) (cells x actions), finite values"
+    q = np.asarray(q)
+    if q.dtype.kind not in "iuf" or q.shape[leading:] != (grid.n_cells, len(cfg.actions)) \
+            or q.ndim != leading + 2:
+        checks.fail("q", checks.shaped(q), what)
+    return checks.array(q, "q", what=what)
 
 
 class TabularPlanner:
-    """One greedy tabular agent: ``(d_obs, v_obs) -> step`` (m) by cell lookup."""
+    """One greedy tabular agent (:class:`fql.model.policy.Planner`): ``(d_obs, v_obs) -> step``
+    (m) by cell lookup."""
 
     def __init__(self, q: np.ndarray, grid: TabularGrid, cfg: FQLConfig = PAPER) -> None:
         self.grid = grid
-        self.table = greedy_steps(q, cfg)
+        self.table = best_steps(check_tables(q, grid, check_config(cfg, "cfg"), 0), cfg.actions)
         self._rows = self.table.tolist()
         self._d = (grid.d_range[0], (grid.n_d - 1) / (grid.d_range[1] - grid.d_range[0]), grid.n_d)
         self._v = (grid.v_range[0], (grid.n_v - 1) / (grid.v_range[1] - grid.v_range[0]), grid.n_v)
 
-    def decide_one(self, d_obs: float, v_obs: float) -> float:
+    def decide(self, d_obs: float, v_obs: float) -> float:
         """One decision in plain Python (the latency the bench measures)."""
+        d_obs, v_obs = check_observation(d_obs, v_obs)
         lo, sc, n = self._d
         i_d = min(max(round((d_obs - lo) * sc), 0), n - 1)
         lo, sc, n = self._v
         i_v = min(max(round((v_obs - lo) * sc), 0), n - 1)
         return self._rows[i_v * self.grid.n_d + i_d]
 
-    def decide(self, rows: np.ndarray, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
-        return self.table[self.grid.cell(d_obs, v_obs)]
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
+        """Decisions for arrays of observations (same shape), vectorised."""
+        return self.table[self.grid.cell(*check_observations(d_obs, v_obs))]
 
 
 def run_tabular(q: np.ndarray, grid: TabularGrid, sizes: np.ndarray, velocity: VelocityProcess,
                 cfg: FQLConfig, uniforms: np.ndarray | None = None) -> np.ndarray:
     """Outcome codes ``(n,)``: greedy table ``q[i] (cells, A)`` on episode ``i``."""
-    tables = greedy_steps(np.asarray(q, dtype=float), cfg)
+    tables = best_steps(check_tables(q, grid, check_config(cfg, "cfg"), 1), cfg.actions)
     flat = tables.reshape(-1)
     offset = np.arange(tables.shape[0]) * grid.n_cells
 
     def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> np.ndarray:
         return flat[offset[rows] + grid.cell(d, v)]
 
-    out, _ = run_policy(decide, tables.shape[0], sizes, velocity, cfg, uniforms)
+    out, _ = run_episodes(decide, tables.shape[0], sizes, velocity, cfg, uniforms)
     return out
 
 
@@ -211,5 +226,5 @@ def tabular_random(q: np.ndarray, grid: TabularGrid, size: float, cfg: FQLConfig
     return out.reshape(n, m)
 
 
-__all__ = ["DRAWS", "TABULAR_KEY", "TabularGrid", "TabularPlanner", "TabularResult", "greedy_steps",
+__all__ = ["DRAWS", "TABULAR_KEY", "TabularGrid", "TabularPlanner", "TabularResult", "check_tables",
            "run_tabular", "tabular_constant", "tabular_generator", "tabular_random", "train_tabular"]

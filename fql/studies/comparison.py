@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from fql.model import checks
 from fql.model.config import FQLConfig
 from fql.model.env import SUCCESS
 from fql.model.protocols import TrainedAgents, evaluate_agents, random_velocity_trials, success_rate
@@ -123,8 +124,8 @@ def wide_table(long: pd.DataFrame, protocol: str, paper: dict[float, float] | No
             row[name] = (f"{r['mean (%)']:.1f}" if r["n"] == 1 else
                          f"{r['mean (%)']:.1f} [{r['ci_low (%)']:.1f}, {r['ci_high (%)']:.1f}]")
         if paper is not None:
-            hit = [v for k, v in paper.items() if abs(k - size) < 1e-9]
-            row["paper"] = f"{hit[0]:.1f}" if hit else ""
+            hit = checks.value_at_size(paper, size)
+            row["paper"] = f"{hit:.1f}" if np.isfinite(hit) else ""
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -8,13 +8,15 @@ positions and lengths in metres. The paper's own numbers (SPEC section 6) are na
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from fql.model.config import FQLConfig, check_obstacle_size
-from fql.model.env import OUTCOMES, SUCCESS, simulate_sequence
+from fql.model import checks
+from fql.model.config import FQLConfig
+from fql.model.env import OUTCOMES, SUCCESS, check_obstacle_size, simulate_sequence
 from fql.model.fis import StrongPartition
 from fql.model.protocols import (
     TrainedAgents,
@@ -53,19 +55,18 @@ def config_from(quick: bool, **params: Any) -> FQLConfig:
 def size_index(agents: TrainedAgents, size: float, name: str = "size") -> int:
     """Index of obstacle ``size`` (m) in ``agents.sizes``; ``ValueError`` if not trained."""
     size = check_obstacle_size(size, name)
-    hits = np.flatnonzero(np.isclose(agents.sizes, size, rtol=0, atol=1e-9))
-    if hits.size == 0:
-        raise ValueError(f"{name}={size!r} is invalid: allowed one of the trained sizes "
-                         f"{[float(s) for s in agents.sizes]} m")
-    return int(hits[0])
+    i = checks.size_position(size, agents.sizes)
+    if i is None:
+        checks.fail(name, size, f"one of the trained sizes {[float(s) for s in agents.sizes]} m")
+    return i
 
 
 def seed_index(agents: TrainedAgents, seed: int, name: str = "seed") -> int:
     """Index of seed ``seed`` in ``agents.seeds``; ``ValueError`` if not trained."""
-    hits = np.flatnonzero(agents.seeds == seed)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or hits.size == 0:
-        raise ValueError(f"{name}={seed!r} is invalid: allowed one of the trained seeds "
-                         f"{int(agents.seeds.min())}..{int(agents.seeds.max())}")
+    hits = np.flatnonzero(agents.seeds == seed) if checks.is_integer(seed) else np.array([])
+    if hits.size == 0:
+        checks.fail(name, seed, f"one of the trained seeds {int(agents.seeds.min())}.."
+                    f"{int(agents.seeds.max())}")
     return int(hits[0])
 
 
@@ -152,17 +153,10 @@ def table1(per_seed: pd.DataFrame, paper: dict[float, float] | None = None) -> p
     rows = []
     for size, g in per_seed.groupby("size", sort=True):
         x = g["success"].to_numpy()
-        p = _paper_value(paper, float(size))
+        p = checks.value_at_size(paper, float(size))
         rows.append({"size": float(size), "paper": p, **_summary_row(x),
                      "paper_percentile": percentile_of(p, x) if np.isfinite(p) else np.nan})
     return pd.DataFrame(rows)
-
-
-def _paper_value(paper: dict[float, float], size: float) -> float:
-    for k, v in paper.items():
-        if abs(k - size) < 1e-9:
-            return float(v)
-    return float("nan")
 
 
 # ---- Figure 3 (notebook 04) --------------------------------------------------------------
@@ -205,7 +199,7 @@ def threshold_table(edges: pd.DataFrame, shown_seed: int) -> pd.DataFrame:
         shown = g.loc[g["seed"] == shown_seed, "v_max_success"]
         s = _summary_row(v) if v.size else {k: np.nan for k in SUMMARY_COLUMNS}
         rows.append({"size": float(size),
-                     "paper": PAPER_THRESHOLD if abs(size - PAPER_THRESHOLD_SIZE) < 1e-9 else np.nan,
+                     "paper": PAPER_THRESHOLD if checks.same_size(size, PAPER_THRESHOLD_SIZE) else np.nan,
                      "shown_seed": int(shown_seed),
                      "shown": float(shown.iloc[0]) if len(shown) else np.nan,
                      "seeds": int(len(g)), "seeds_with_success": int(v.size),
@@ -314,8 +308,7 @@ def trace_random(agents: TrainedAgents, size: float, seed: int, trial: int,
                  amplitude: float = TABLE3_AMPLITUDE) -> pd.DataFrame:
     """Greedy episode of agent (``size``, ``seed``) against ``v_k = base + U[-a, a]``, on the
     velocity draws of trial ``trial`` of the random-velocity protocol (common numbers)."""
-    if isinstance(trial, bool) or not isinstance(trial, (int, np.integer)) or not 0 <= trial < n_trials:
-        raise ValueError(f"trial={trial!r} is invalid: allowed an integer in [0, {n_trials - 1}]")
+    checks.integer(trial, "trial", 0, n_trials - 1)
     i, j = size_index(agents, size), seed_index(agents, seed)
     u = random_velocity_uniforms(agents.config, n_trials)[trial]
     return trace_episode(agents.q[i, j], size, agents.config, NoisyVelocity(base, amplitude), u)
@@ -346,43 +339,24 @@ def paper_beside_ours(values: np.ndarray, paper: float, what: str) -> pd.DataFra
 
 
 # ---- small helpers the notebooks use -----------------------------------------------------
-def positive_int(value: Any, name: str, allowed: str = "an integer >= 1") -> int:
-    """``value`` if it is an integer >= 1, else ``ValueError`` naming ``name`` (``allowed``
-    is the message's description of the range, e.g. "None or an integer >= 1")."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name}={value!r} is invalid: allowed {allowed}")
-    return int(value)
-
-
-def nonnegative_int(value: Any, name: str) -> int:
-    """``value`` if it is an integer >= 0, else ``ValueError`` naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise ValueError(f"{name}={value!r} is invalid: allowed an integer >= 0")
-    return int(value)
-
-
-def nonnegative_number(value: Any, name: str, unit: str = "") -> float:
-    """``value`` if it is a finite real number >= 0 (in ``unit``), else ``ValueError``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(value) or value < 0:
-        raise ValueError(f"{name}={value!r} is invalid: allowed a number >= 0"
-                         + (f" ({unit})" if unit else ""))
-    return float(value)
-
-
 def check_dp_grid(grid: Any, name: str = "dp_grid") -> tuple[int, int]:
-    """A DP grid ``[n_d, n_actions]`` (gap nodes >= 3, step lengths >= 2, :func:`fql.planners.dp.solve_dp`)
-    as a tuple of ints, else ``ValueError`` naming ``name``."""
-    if len(grid) != 2 or int(grid[0]) < 3 or int(grid[1]) < 2:
-        raise ValueError(f"{name}={grid!r} is invalid: allowed [n_d >= 3, n_actions >= 2]")
+    """A DP grid ``[n_d, n_actions]`` (gap nodes >= 3, step lengths >= 2,
+    :func:`fql.planners.dp.solve_dp`) as a tuple of ints, else ``ValueError`` naming ``name``."""
+    allowed = "[n_d >= 3, n_actions >= 2]"
+    if isinstance(grid, (str, bytes)) or not isinstance(grid, Sequence) or len(grid) != 2 \
+            or not all(checks.is_integer(x) for x in grid) or grid[0] < 3 or grid[1] < 2:
+        checks.fail(name, grid, allowed)
     return int(grid[0]), int(grid[1])
 
 
 def check_dp_grids(grids: Any, name: str = "dp_grids") -> list[tuple[int, int]]:
     """A non-empty list of DP grids (:func:`check_dp_grid`), else ``ValueError`` naming ``name``."""
-    if not grids or any(len(g) != 2 or int(g[0]) < 3 or int(g[1]) < 2 for g in grids):
-        raise ValueError(f"{name}={grids!r} is invalid: allowed a list of [n_d >= 3, n_actions >= 2]")
-    return [(int(g[0]), int(g[1])) for g in grids]
+    if isinstance(grids, (str, bytes)) or not isinstance(grids, Sequence) or not grids:
+        checks.fail(name, grids, "a list of [n_d >= 3, n_actions >= 2]")
+    try:
+        return [check_dp_grid(g, name) for g in grids]
+    except ValueError:
+        checks.fail(name, grids, "a list of [n_d >= 3, n_actions >= 2]")
 
 
 def curve_milestones(summary: pd.DataFrame, fractions: tuple[float, ...] = (0, 0.25, 0.5, 0.75, 1.0)
@@ -419,15 +393,11 @@ def step_labels(trace: pd.DataFrame, with_v: bool = False) -> list[str]:
 def check_size(config: FQLConfig, size: float, name: str = "size") -> float:
     """``size`` (m) if the configuration trains it, else ``ValueError`` (before any work)."""
     size = check_obstacle_size(size, name)
-    if not any(abs(size - s) < 1e-9 for s in config.obstacle_sizes):
-        raise ValueError(f"{name}={size!r} is invalid: allowed one of obstacle_sizes "
-                         f"{list(config.obstacle_sizes)} m")
+    if checks.size_position(size, config.obstacle_sizes) is None:
+        checks.fail(name, size, f"one of obstacle_sizes {list(config.obstacle_sizes)} m")
     return size
 
 
 def check_seed(config: FQLConfig, seed: Any, name: str = "seed") -> int:
     """``seed`` if it is one of the configuration's seed indices ``0..n_seeds-1``."""
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) \
-            or not 0 <= seed < config.n_seeds:
-        raise ValueError(f"{name}={seed!r} is invalid: allowed an integer in [0, {config.n_seeds - 1}]")
-    return int(seed)
+    return checks.integer(seed, name, 0, config.n_seeds - 1, "the configuration's seed indices")

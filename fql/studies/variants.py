@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from fql.model import checks
 from fql.model.config import FQLConfig
 from fql.model.env import SUCCESS
 from fql.model.protocols import (
@@ -207,9 +208,9 @@ def agent_rates(agents: TrainedAgents, n_trials: int = 1000,
     if cfg.train_noise == 0:  # agents trained on a noisy velocity are not tested on Table 1
         rates = success_rate(evaluate_agents(agents.q, agents.sizes, cfg))
         out = {float(s): rates[i] for i, s in enumerate(agents.sizes)}
-    hit = np.flatnonzero(np.isclose(agents.sizes, random_size))
-    if hit.size and n_trials > 0:
-        out[RANDOM] = success_rate(random_velocity_trials(agents.q[hit[0]], random_size, cfg,
+    hit = checks.size_position(random_size, agents.sizes)
+    if hit is not None and n_trials > 0:
+        out[RANDOM] = success_rate(random_velocity_trials(agents.q[hit], random_size, cfg,
                                                           n_trials=n_trials))
     return out
 

@@ -11,6 +11,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.patches import Rectangle
 
+from fql.model.checks import same_size, size_position, value_at_size
+
 PAPER_COLOUR = "#d62728"
 OURS_COLOUR = "#1f77b4"
 SIZE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2")
@@ -54,9 +56,9 @@ def learning_curves(summary: pd.DataFrame, paper: dict[float, float] | None = No
         ax.plot(x, m, color=col, lw=1.8, label=f"$L_{{obs}}$ = {size:g} m (ours, mean)")
         ax.fill_between(x, np.clip(m - sd, 0, 100), np.clip(m + sd, 0, 100), color=col, alpha=0.15)
         if paper is not None:
-            for k, v in paper.items():
-                if abs(k - size) < 1e-9:
-                    ax.plot([x[-1]], [v], marker="*", ms=12, color=col, mec="k", ls="none")
+            v = value_at_size(paper, size)
+            if np.isfinite(v):
+                ax.plot([x[-1]], [v], marker="*", ms=12, color=col, mec="k", ls="none")
     if paper is not None:
         ax.plot([], [], marker="*", ms=12, color="w", mec="k", ls="none", label="paper (Table 1)")
     ax.set_xlabel("training episodes")
@@ -78,7 +80,7 @@ def table1_distribution(per_seed: pd.DataFrame, table: pd.DataFrame) -> plt.Figu
         y = per_seed.loc[per_seed["size"] == size, "success"].to_numpy()
         jitter = (np.arange(y.size) - (y.size - 1) / 2) / max(y.size, 1) * 0.5
         ax.plot(i + jitter, y, "o", ms=3.5, color=OURS_COLOUR, alpha=0.55)
-        row = table.loc[np.isclose(table["size"], size)].iloc[0]
+        row = table.loc[table["size"].map(lambda s, size=size: same_size(s, size))].iloc[0]
         ax.errorbar([i + 0.38], [row["mean"]], yerr=[[row["mean"] - row["ci_low"]],
                                                     [row["ci_high"] - row["mean"]]],
                     fmt="s", color="k", capsize=4, ms=5)
@@ -111,7 +113,7 @@ def success_vs_velocity(velocities: np.ndarray, shown: np.ndarray, shown_label: 
     ax.set_yticks([0, 1])
     ax.set_ylabel("success")
     ax.set_title(f"(a) Figure 3, $L_{{obs}}$ = {size:g} m, {shown_label}", fontsize=10)
-    g = probability.loc[np.isclose(probability["size"], size)]
+    g = probability.loc[probability["size"].map(lambda s: same_size(s, size))]
     axes[1].plot(g["v"], g["probability"], color=OURS_COLOUR, lw=1.2)
     axes[1].set_ylabel("share of seeds")
     axes[1].set_ylim(-0.02, 1.02)
@@ -216,8 +218,8 @@ def plot_comparison(long: pd.DataFrame, paper: dict[str, dict[float, float]] | N
             err = np.vstack([r["mean (%)"] - r["ci_low (%)"], r["ci_high (%)"] - r["mean (%)"]])
             ax.bar(x, r["mean (%)"], width, yerr=np.nan_to_num(err), capsize=2, label=name)
         if paper and prot in paper:
-            xs = [i for i, s in enumerate(sizes) if any(abs(s - k) < 1e-9 for k in paper[prot])]
-            ys = [next(v for k, v in paper[prot].items() if abs(sizes[i] - k) < 1e-9) for i in xs]
+            xs = [i for i, s in enumerate(sizes) if size_position(s, paper[prot]) is not None]
+            ys = [value_at_size(paper[prot], sizes[i]) for i in xs]
             ax.plot(xs, ys, "*", ms=13, color="#d62728", mec="k", label="paper", zorder=5)
         ax.set_xticks(np.arange(len(sizes)), [f"{s:g}" for s in sizes])
         ax.set_xlabel("obstacle size $L_{obs}$ (m)")

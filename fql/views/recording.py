@@ -44,8 +44,8 @@ import pandas as pd  # noqa: E402
 import rerun as rr  # noqa: E402
 import rerun.blueprint as rrb  # noqa: E402
 
-from fql.model.config import MAX_OBSTACLE_SIZE, STEP_MAX, FQLConfig, check_obstacle_size  # noqa: E402
-from fql.model.env import DT, OUTCOMES, SUCCESS  # noqa: E402
+from fql.model.config import FQLConfig  # noqa: E402
+from fql.model.env import DT, MAX_OBSTACLE_SIZE, OUTCOMES, STEP_MAX, SUCCESS, check_obstacle_size  # noqa: E402  # noqa: E402
 from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities  # noqa: E402
 from fql.storage.model_files import atomic_write  # noqa: E402
 from fql.studies.experiments import learning_curve  # noqa: E402
