@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from fql.model.stats import percentile_of, summarize, t975
+from fql.model.stats import percentile_of, summarize, summarize_rates, t975
 
 # Student-t 0.975 quantiles (standard tables, e.g. scipy.stats.t.ppf(0.975, df))
 T975 = {1: 12.706204736, 2: 4.302652730, 3: 3.182446305, 4: 2.776445105, 5: 2.570581836,
@@ -57,3 +57,33 @@ def test_percentile_of():
     assert percentile_of(3.0, [3.0, 3.0]) == 50.0
     with pytest.raises(ValueError, match="sample"):
         percentile_of(1.0, [])
+
+
+def test_rate_intervals_stay_within_0_and_100():
+    # two seeds at 79 % and 100 %: the t interval is [-43.9, 222.9]; a rate's is [0, 100]
+    raw = summarize([79.0, 100.0])
+    assert raw["ci_low"] < 0 and raw["ci_high"] > 100
+    s = summarize_rates([79.0, 100.0])
+    assert (s["ci_low"], s["ci_high"]) == (0.0, 100.0) and s["mean"] == raw["mean"]
+    # nearly every seed at 100 %: the upper end stops at 100
+    near = summarize_rates([100.0] * 29 + [98.0])
+    assert near["ci_high"] == 100.0 and near["ci_low"] < near["mean"]
+    # inside the bounds nothing changes
+    inside = [40.0, 55.0, 61.0, 47.0]
+    assert summarize_rates(inside) == summarize(inside)
+    with pytest.raises(ValueError, match=r"^values=\[101.0\] is invalid: "
+                                         r"allowed finite values in \[0, 100\] %"):
+        summarize_rates([50.0, 101.0])
+
+
+@pytest.mark.parametrize("values", [[0.0, 100.0], [100.0, 100.0, 99.0], [0.0, 0.0, 3.0], [50.0, 51.0]])
+def test_every_rate_interval_respects_the_bounds_and_contains_the_mean(values):
+    s = summarize_rates(values)
+    assert 0.0 <= s["ci_low"] <= s["mean"] <= s["ci_high"] <= 100.0
+
+
+def test_comparison_and_variant_rows_use_the_rate_interval():
+    from fql.studies.comparison import rate_row
+
+    row = rate_row("p", 0.1, "x", np.array([100.0, 79.0]))
+    assert (row["ci_low (%)"], row["ci_high (%)"]) == (0.0, 100.0)

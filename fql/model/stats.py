@@ -1,10 +1,21 @@
-"""Summaries over seeds: mean, sd, 95% confidence interval, range, and a value's percentile."""
+"""Summaries over seeds: mean, sd, 95% confidence interval, range, and a value's percentile.
+
+The confidence interval is the Student t interval for the mean over seeds (docs/model.md §5.5).
+A success rate cannot leave [0, 100] %, so for rates (:func:`summarize_rates`, used for every
+percentage in the tables and the report) the t interval is clipped to [0, 100]: the clipping
+only removes values no rate can take (e.g. 100.1 when nearly every seed scores 100 %) and
+leaves every interval that lies inside the bounds unchanged.
+"""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+
+from fql.model import checks
+
+PERCENT = (0.0, 100.0)  # the bounds of a success rate (%)
 
 Z975 = 1.959963984540054  # standard normal 0.975 quantile
 
@@ -28,16 +39,29 @@ def t975(df: int) -> float:
     return z + g1 / df + g2 / df**2 + g3 / df**3 + g4 / df**4
 
 
-def summarize(values: np.ndarray) -> dict[str, float]:
-    """``n, mean, sd, ci_low, ci_high, min, max`` of a sample (t interval for the mean)."""
-    x = np.asarray(values, dtype=float).ravel()
+def summarize(values: np.ndarray, bounds: tuple[float, float] = (-math.inf, math.inf)
+              ) -> dict[str, float]:
+    """``n, mean, sd, ci_low, ci_high, min, max`` of a sample: the 95% t interval for the mean,
+    clipped to ``bounds`` (the values the quantity can take; none by default). With one value
+    the sd and the interval are NaN."""
+    x = checks.array(values, "values").ravel()
     if x.size == 0:
-        raise ValueError("values is empty: allowed one or more numbers")
+        raise ValueError("values=[] is invalid: allowed one or more numbers")
+    lo, hi = bounds
     n, mean = x.size, float(x.mean())
     sd = float(x.std(ddof=1)) if n > 1 else float("nan")
     half = t975(n - 1) * sd / math.sqrt(n) if n > 1 else float("nan")
-    return {"n": n, "mean": mean, "sd": sd, "ci_low": mean - half, "ci_high": mean + half,
+    ci_low, ci_high = mean - half, mean + half
+    if n > 1:
+        ci_low, ci_high = min(max(ci_low, lo), hi), max(min(ci_high, hi), lo)
+    return {"n": n, "mean": mean, "sd": sd, "ci_low": ci_low, "ci_high": ci_high,
             "min": float(x.min()), "max": float(x.max())}
+
+
+def summarize_rates(values: np.ndarray) -> dict[str, float]:
+    """:func:`summarize` of success rates (%): the t interval clipped to [0, 100]."""
+    x = checks.array(values, "values", low=PERCENT[0], high=PERCENT[1], unit="%")
+    return summarize(x, PERCENT)
 
 
 def percentile_of(value: float, sample: np.ndarray) -> float:

@@ -154,9 +154,10 @@ Every figure and table of Sabourin, Madani, Yu and Yan (ICINCO 2008) is rebuilt 
 notebooks in `notebooks/` (run in name order by papermill: `python -m fql.pipeline.reproduce`), each set
 against the paper's own number. The paper reports one run per number; here every learned number
 is given over independent seeds: mean, standard deviation, a 95% confidence interval for the
-mean (Student t), min and max, and where the paper's value falls among the seeds (its
-percentile). Figures are in `figures/` (PNG and SVG), tables in `tables/` (CSV and
-Markdown), executed notebooks in `notebooks/` (not committed).
+mean (Student t, clipped to the range the quantity can take: [0, 100] % for a success rate),
+min and max, and where the paper's value falls among the seeds (its percentile). Figures are
+in `figures/` (PNG and SVG), tables in `tables/` (CSV and Markdown), executed notebooks in
+`notebooks/` (not committed).
 
 Same sources, same bytes: training, tests and trials draw from fixed seeds, and this file holds
 no date or timing. `.ci/run` runs `make reproduce` on a clean clone and fails if the committed

@@ -20,7 +20,7 @@ from fql.model import checks
 from fql.model.config import FQLConfig
 from fql.model.env import SUCCESS
 from fql.model.protocols import TrainedAgents, evaluate_agents, random_velocity_trials, success_rate
-from fql.model.stats import summarize
+from fql.model.stats import summarize_rates
 from fql.planners.bound import feasible_continuous, feasible_discrete
 from fql.planners.dp import DPPolicy
 from fql.planners.search import search_constant, search_random
@@ -101,7 +101,7 @@ def tabular_rows(cfg: FQLConfig, grids: Sequence[TabularGrid], n_seeds: int, vel
 def rate_row(protocol: str, size: float, planner: str, rates: np.ndarray | float) -> dict:
     """One row of the comparison: success rates (%) of one planner, one per seed (or one)."""
     x = np.atleast_1d(np.asarray(rates, dtype=float))
-    s = summarize(x)
+    s = summarize_rates(x)
     return {"protocol": protocol, "L_obs (m)": float(size), "planner": planner, "n": s["n"],
             "mean (%)": s["mean"], "ci_low (%)": s["ci_low"] if x.size > 1 else s["mean"],
             "ci_high (%)": s["ci_high"] if x.size > 1 else s["mean"],

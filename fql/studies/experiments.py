@@ -8,6 +8,7 @@ positions and lengths in metres. The paper's own numbers (SPEC section 6) are na
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -26,7 +27,7 @@ from fql.model.protocols import (
     success_rate,
     trace_episode,
 )
-from fql.model.stats import percentile_of, summarize
+from fql.model.stats import PERCENT, percentile_of, summarize
 from fql.model.velocity import NoisyVelocity
 from fql.storage.store import experiment_config
 
@@ -70,8 +71,9 @@ def seed_index(agents: TrainedAgents, seed: int, name: str = "seed") -> int:
     return int(hits[0])
 
 
-def _summary_row(values: np.ndarray) -> dict[str, float]:
-    s = summarize(values)
+def _summary_row(values: np.ndarray, bounds: tuple[float, float] = PERCENT) -> dict[str, float]:
+    """The summary columns over seeds; the 95% CI clipped to ``bounds`` (default: a rate, %)."""
+    s = summarize(values, bounds)
     return {"seeds": int(s["n"]), "mean": s["mean"], "sd": s["sd"], "ci_low": s["ci_low"],
             "ci_high": s["ci_high"], "min": s["min"], "max": s["max"]}
 
@@ -189,15 +191,18 @@ def success_edges(agents: TrainedAgents, outcomes: np.ndarray, velocities: np.nd
     return pd.DataFrame(rows)
 
 
-def threshold_table(edges: pd.DataFrame, shown_seed: int) -> pd.DataFrame:
+def threshold_table(edges: pd.DataFrame, shown_seed: int,
+                    v_range: tuple[float, float] = (0.0, math.inf)) -> pd.DataFrame:
     """Figure 3's threshold, paper beside ours, per ``size``: the paper's 0.12 m/s (for 0.2 m),
     the shown seed's highest successful velocity, its mean, 95% CI, min and max over the
-    seeds that succeed at all, and the mean success rate (%) above 0.12 m/s."""
+    seeds that succeed at all (the CI clipped to ``v_range``, the test velocities' range in
+    m/s: no agent's highest success can lie outside it), and the mean success rate (%) above
+    0.12 m/s."""
     rows = []
     for size, g in edges.groupby("size", sort=True):
         v = g["v_max_success"].dropna().to_numpy()
         shown = g.loc[g["seed"] == shown_seed, "v_max_success"]
-        s = _summary_row(v) if v.size else {k: np.nan for k in SUMMARY_COLUMNS}
+        s = _summary_row(v, v_range) if v.size else {k: np.nan for k in SUMMARY_COLUMNS}
         rows.append({"size": float(size),
                      "paper": PAPER_THRESHOLD if checks.same_size(size, PAPER_THRESHOLD_SIZE) else np.nan,
                      "shown_seed": int(shown_seed),

@@ -34,7 +34,7 @@ from fql.model.protocols import (
     random_velocity_uniforms,
     success_rate,
 )
-from fql.model.stats import summarize
+from fql.model.stats import summarize_rates
 from fql.planners.dp import simulate_dp, solve_dp
 from fql.planners.search import search_random
 from fql.storage.paths import Paths
@@ -229,7 +229,7 @@ def evaluate_variants(configs: Sequence[tuple[str, str, FQLConfig]], paths: Path
         for key, values in rates.items():
             protocol = RANDOM if key == RANDOM else f"{key:g}"
             rows.append({"order": order, "variant": name, "label": label, "protocol": protocol,
-                         **summarize(values)})
+                         **summarize_rates(values)})
     return pd.DataFrame(rows)
 
 
@@ -308,20 +308,21 @@ def noise_robustness(fql_planners: dict[str, tuple[np.ndarray, FQLConfig]], cfg:
     with; summary over the seeds), the A* search planner (constant-velocity prediction,
     :func:`fql.planners.search.search_random`) and the DP policy solved for that amplitude on the
     grid ``dp_grid`` (gap nodes, step lengths; :func:`fql.planners.dp.solve_dp`). Long format:
-    ``planner, amplitude`` and :func:`fql.model.stats.summarize`'s columns.
+    ``planner, amplitude`` and :func:`fql.model.stats.summarize_rates`'s columns.
     """
     uniforms = random_velocity_uniforms(cfg, n_trials)
     rows = []
     for a in amplitudes:
         for planner, (q, c) in fql_planners.items():
-            s = summarize(success_rate(random_velocity_trials(q, size, c, base, a, n_trials)))
+            s = summarize_rates(success_rate(random_velocity_trials(q, size, c, base, a, n_trials)))
             rows.append({"planner": planner, "amplitude": float(a), **s})
         rate = 100.0 * float(np.mean(search_random(size, cfg, uniforms, base, a) == SUCCESS))
         rows.append({"planner": "A* search (constant-velocity prediction)", "amplitude": float(a),
-                     **summarize([rate])})
+                     **summarize_rates([rate])})
         dp = solve_dp(size, base, a, cfg, int(dp_grid[0]), int(dp_grid[1]))
         rate = 100.0 * float(np.mean(simulate_dp(dp, cfg, uniforms) == SUCCESS))
-        rows.append({"planner": "DP policy (solved for each a)", "amplitude": float(a), **summarize([rate])})
+        rows.append({"planner": "DP policy (solved for each a)", "amplitude": float(a),
+                     **summarize_rates([rate])})
     return pd.DataFrame(rows)
 
 
