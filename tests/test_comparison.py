@@ -57,3 +57,50 @@ def test_tabular_rows_match_a_direct_training():
         assert rows[2 * i]["mean (%)"] == pytest.approx(const.mean())
         assert rows[2 * i]["L_obs (m)"] == size
     assert all(0 <= r["mean (%)"] <= 100 for r in rows)
+
+
+# ---- notebook 08's report section -------------------------------------------------------------
+def test_bound_text_names_the_sizes_that_lose_velocities():
+    from fql.studies.comparison import bound_text
+
+    cfg = FQLConfig(obstacle_sizes=(0.1, 0.4))
+    paper = {0.1: 65.6, 0.4: 4.8}
+    text = bound_text(cfg, test_velocities(cfg), "| bound |", paper)
+    assert "Success rate on the 1000 test velocities" in text and "\n| bound |\n" in text
+    assert "The paper's Table 1 (65.6 / 4.8 %" in text
+    assert "With the discrete lengths only L_obs = 0.4 m loses velocities;" in text  # exact ties
+    off_ties = np.array([0.013, 0.077, 0.151, 0.233, 0.317, 0.389])
+    assert "The discrete lengths lose no velocity;" in bound_text(cfg, off_ties, "", paper)
+
+
+def test_dp_text_reports_the_grid_change_and_the_optimum():
+    import pandas as pd
+
+    from fql.studies.comparison import dp_text
+
+    policy = solve_dp(0.1, 0.1, 0.1, CFG, 51, 5)
+    conv = pd.DataFrame({"L_obs (m)": [0.1, 0.1, 0.1], "change of predicted (points)": [np.nan, 0.5, 0.25]})
+    text = dp_text(conv, {0.1: (policy, {"100 trials (%)": 97.0})}, "CONV", "CHECK", 100, 500,
+                   0.1, 0.1, 85.0)
+    assert "prediction moves by at most 0.500 points:\n\nCONV\n" in text
+    assert "binomial standard error of up to 5.0 points" in text and "against 500 more" in text
+    optimum = f"{100 * policy.success_probability:.2f}"
+    assert f"the optimum is {optimum} % (predicted;\n97.0 % on the trials" in text
+    assert "an optimal planner never fails." in text  # the Table 3 velocity model
+    other = dp_text(conv, {0.1: (policy, {"100 trials (%)": 97.0})}, "", "", 100, 500, 0.2, 0.1, 85.0)
+    assert "never fails" not in other and other.endswith("about 85 %):\n")
+
+
+def test_baselines_text_and_the_whole_section():
+    from fql.studies.comparison import HEADING, baselines_text, report_section
+
+    grids = [TabularGrid(11, 6), TabularGrid(21, 11)]
+    text = baselines_text(CFG, grids, 4, 0.5, {0.1: True, 0.4: True}, "CONST", "RAND", 1000)
+    assert "grids of 11x6, 21x11 cells" in text and "4 seeds per size" in text
+    assert "30 episodes" in text and "\n\nCONST\n\n" in text and "\n\nRAND\n\n" in text
+    assert "exactly the velocities the discrete bound allows, at every size" in text
+    text = baselines_text(CFG, grids, 4, 0.5, {0.1: True, 0.4: False}, "", "", 1000)
+    assert "it differs from the discrete bound at L_obs = 0.4 m" in text
+    section = report_section("A\n", "B\n")
+    assert section == f"{HEADING}\n\nA\n\nB\n"
+    assert not any(word in HEADING.lower() for word in ("issue", "part ", "spec"))

@@ -130,4 +130,118 @@ def wide_table(long: pd.DataFrame, protocol: str, paper: dict[float, float] | No
     return pd.DataFrame(rows)
 
 
-__all__ = ["planner_rows", "protocol_labels", "rate_row", "tabular_rows", "wide_table"]
+# ---- notebook 08's report section -------------------------------------------------------------
+HEADING = "## Beyond the paper: the bound and the baselines"
+
+
+def bound_text(cfg: FQLConfig, velocities: np.ndarray, bound_md: str,
+               paper: Mapping[float, float]) -> str:
+    """The report's paragraphs on the exact bound at constant velocity (docs/model.md §8.2):
+    the method, ``bound_md`` (the bound's Markdown table) and which sizes lose velocities with
+    the discrete step lengths. ``paper`` is the paper's Table 1 (success % per size, m)."""
+    sizes = cfg.obstacle_sizes
+    paper_text = " / ".join(f"{paper[s]:.1f}" for s in sorted(paper))
+    lost = [f"{s:g}" for s in sizes if not feasible_discrete(velocities, s, cfg).all()]
+    lost_text = (f"With the discrete lengths only L_obs = {', '.join(lost)} m "
+                 f"{'loses' if len(lost) == 1 else 'lose'} velocities" if lost
+                 else "The discrete lengths lose no velocity")
+    return f"""**The bound at constant velocity.** Whether any step sequence from d_obs = \
+{cfg.initial_distance:g} m
+steps over the obstacle, decided exactly (`fql.planners.bound`): with `X = 2.5 - n v` the near side after
+step `n`, a success at step `n` needs a sum `S` of the first `n - 1` steps with
+`X + L - 0.5 < S < X`; continuous steps reach every `S` in `[0.1 (n-1), 0.5 (n-1)]`, discrete steps
+the exact sums of `n - 1` lengths in {{0.1, ..., 0.5}}. Success rate on the {velocities.size} test velocities
+(the best any planner can do; the paper's FQL beside it in the last table):
+
+{bound_md}
+
+The paper's Table 1 ({paper_text} % for L_obs = 0.1 / 0.2 / 0.3 / 0.4 m) is far below what the model
+permits. {lost_text}; with steps in tenths of a metre a size below 0.4 m never loses one, and
+0.4 m only at exact ties (the last gap would have to lie strictly inside an interval of width
+0.1 m whose ends sit on the 0.1 m lattice of reachable gaps, e.g. v = 0 or v = 0.4 m/s).
+"""
+
+
+def dp_text(convergence: pd.DataFrame, dp_best: Mapping[float, tuple[DPPolicy, Mapping[str, Any]]],
+            conv_md: str, check_md: str, n_trials: int, check_trials: int, base: float,
+            amplitude: float, paper_random: float) -> str:
+    """The report's paragraphs on the DP optimum against ``v_k = base + U[-amplitude,
+    amplitude]`` m/s (docs/model.md §8.3): the grid convergence (``convergence`` and its
+    Markdown ``conv_md``), the check on ``check_trials`` more trials (``check_md``) and the
+    optimum for the smallest obstacle beside the paper's ``paper_random`` (%)."""
+    finest = convergence.groupby("L_obs (m)").tail(2)
+    last_change = finest.groupby("L_obs (m)")["change of predicted (points)"].max().max()
+    p01, r01 = dp_best[min(dp_best, key=lambda s: abs(s - 0.1))]
+    table3_model = abs(base - 0.1) < 1e-12 and abs(amplitude - 0.1) < 1e-12
+    why01 = (" from a gap in [0.2, 0.4] m a 0.5 m step succeeds for every velocity in (0, 0.2) m/s, "
+             "and such a gap can always be prepared, so an optimal planner never fails."
+             if table3_model else "")
+    return f"""**The best planner against the random velocity** `v_k = {base:g} + U[-{amplitude:g}, \
+{amplitude:g}]` m/s,
+by value iteration over the gap (the observed `v_obs` is independent of the coming velocity, so it
+carries no information: the optimal policy depends on the gap only, `fql.planners.dp`). Predicted success
+probability and the policy's success on the same {n_trials} trials every planner is tested on
+(common random numbers), for each grid of gaps x step lengths; between the two finest grids the
+prediction moves by at most {last_change:.3f} points:
+
+{conv_md}
+
+On the {n_trials} trials a success rate has a binomial standard error of up to \
+{50 / np.sqrt(n_trials):.1f} points, so the
+trial column scatters around the prediction; the finest grid's policy against {check_trials} more
+trials (its own stream) reproduces the prediction:
+
+{check_md}
+
+![DP value](figures/08_dp_value.png)
+
+For `L_obs = 0.1 m` the optimum is {100 * p01.success_probability:.2f} % (predicted;
+{r01[f"{n_trials} trials (%)"]:.1f} % on the trials; the paper's FQL: about {paper_random:g} %):{why01}
+"""
+
+
+def baselines_text(cfg: FQLConfig, grids: Sequence[TabularGrid], tabular_seeds: int,
+                   clearance_weight: float, search_exact: Mapping[float, bool], const_md: str,
+                   rand_md: str, n_trials: int) -> str:
+    """The report's paragraphs on the A* search (docs/model.md §8.4) and tabular Q-learning
+    (§8.5) beside the FQL agents: the settings, both protocols' Markdown tables ``const_md`` and
+    ``rand_md``, and whether the search matches the discrete bound (``search_exact`` per size,
+    from :func:`planner_rows`)."""
+    grid_text = ", ".join(f"{g.label}" for g in grids)
+    exact_text = ("it succeeds at exactly the velocities the discrete bound allows, at every size"
+                  if all(search_exact.values()) else
+                  "it differs from the discrete bound at L_obs = "
+                  + ", ".join(f"{s:g}" for s, ok in search_exact.items() if not ok) + " m")
+    return f"""**Baselines, same protocols.** A* footstep search over the 5 step lengths with the obstacle's
+future predicted from `v_obs` at constant velocity, replanned at every double support (fewest
+steps, then the widest margin of the last step; clearance weight {clearance_weight:g}); tabular
+Watkins Q-learning on grids of {grid_text} cells over (d_obs, v_obs) with the paper's reward,
+{cfg.episodes} episodes, training velocities U[{cfg.train_v_low:g}, {cfg.train_v_high:g}] m/s, beta \
+= {cfg.beta:g},
+gamma = {cfg.gamma:g}, P(greedy) = {cfg.p_greedy:g}, {tabular_seeds} seeds per size; the FQL agents \
+are the shared
+paper-preset agents. Learned planners: mean over seeds [95% CI]. Constant velocity, success rate (%):
+
+{const_md}
+
+Random velocity, success rate (%) on the {n_trials} common trials (the paper reports only `L_obs = 0.1 m`):
+
+{rand_md}
+
+![baselines](figures/08_baselines.png)
+
+Every row with its seed statistics (sd, min, max): `tables/08_baselines_long.csv`. At constant
+velocity the search planner's prediction is exact and {exact_text} (a last step must clear both
+crashes by more than 1e-9 m, so it never rests on floating-point rounding at a tie); against the
+random velocity its constant-velocity prediction is wrong at every step. Per-decision times:
+`make bench` (`bench/bench_baselines.py`).
+"""
+
+
+def report_section(*paragraphs: str) -> str:
+    """Notebook 08's report section: :data:`HEADING` and the paragraphs, blank-line separated."""
+    return "\n".join([HEADING + "\n", *paragraphs])
+
+
+__all__ = ["HEADING", "baselines_text", "bound_text", "dp_text", "planner_rows", "protocol_labels",
+           "rate_row", "report_section", "tabular_rows", "wide_table"]
