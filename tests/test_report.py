@@ -134,10 +134,10 @@ def test_at_a_glance_reads_the_paper_tables_when_present(tmp_path):
     paths.tables.mkdir(parents=True)
     pd.DataFrame([{"size": 0.1, "paper": 65.6, "seeds": 30, "mean": 81.2, "sd": 5.0,
                    "ci_low": 79.2, "ci_high": 83.1, "min": 70.0, "max": 90.0,
-                   "paper_percentile": 0.0}]).to_csv(paths.table("table1"), index=False)
+                   "paper_percentile": 0.0}]).to_csv(paths.table("03_table1"), index=False)
     pd.DataFrame([{"what": "success (%)", "paper": 85.0, "seeds": 30, "mean": 68.9, "sd": 4.9,
                    "ci_low": 67.1, "ci_high": 70.8, "min": 59.8, "max": 77.4,
-                   "paper_percentile": 100.0}]).to_csv(paths.table("table3_random_velocity"),
+                   "paper_percentile": 100.0}]).to_csv(paths.table("06_table3_random_velocity"),
                                                        index=False)
     text = report.glance(paths)
     assert "| Table 1: success rate, L_obs = 0.1 m (%) | 65.6 | 81.2 [79.2, 83.1] | 30 |" in text

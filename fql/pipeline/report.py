@@ -213,18 +213,18 @@ def glance(paths: Paths) -> str:
     """The paper's headline numbers beside ours, read from the tables the paper notebooks
     wrote (rows whose table is missing are left out)."""
     rows = []
-    t1 = _csv(paths, "table1")
+    t1 = _csv(paths, "03_table1")
     if t1 is not None:
         for r in t1.itertuples():
             rows.append((f"Table 1: success rate, L_obs = {r.size:g} m (%)", f"{r.paper:.1f}",
                          f"{r.mean:.1f} {ci(r.ci_low, r.ci_high)}", f"{r.seeds}"))
-    f3 = _csv(paths, "figure3_threshold")
+    f3 = _csv(paths, "04_figure3_threshold")
     if f3 is not None:
         for r in f3[np.isfinite(f3["paper"])].itertuples():
             rows.append((f"Figure 3, L_obs = {r.size:g} m: success above {r.paper:g} m/s (%)",
                          "0 (no success above it)",
                          f"{r.success_above_paper_threshold:.1f} (mean over seeds)", f"{r.seeds}"))
-    t2, s2 = _csv(paths, "table2"), _csv(paths, "table2_seeds")
+    t2, s2 = _csv(paths, "05_table2"), _csv(paths, "05_table2_seeds")
     if t2 is not None and s2 is not None:
         replay = t2["replay_outcome"].fillna("").astype(str)
         replay = replay[replay != ""]
@@ -232,7 +232,7 @@ def glance(paths: Paths) -> str:
         rows.append(("Table 2 (v = 0.1 m/s, L_obs = 0.2 m): episode",
                      f"{replay.iloc[-1]} at step {len(replay)} (replayed in our model)",
                      f"{ok} of {int(s2['seeds'].sum())} seeds step over", f"{int(s2['seeds'].sum())}"))
-    t3 = _csv(paths, "table3_random_velocity")
+    t3 = _csv(paths, "06_table3_random_velocity")
     if t3 is not None:
         for r in t3.itertuples():
             rows.append((f"Table 3: {r.what}", f"{r.paper:g} (about)",

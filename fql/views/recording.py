@@ -399,9 +399,6 @@ def training_curves(agents: TrainedAgents, config: FQLConfig) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-TRAINING_ENTITIES = ("/description", "/training/success_rate", "/training/td_error")
-
-
 def log_training(rec: rr.RecordingStream, curves: pd.DataFrame, config: FQLConfig,
                  n_seeds: int) -> None:
     """Log :func:`training_curves` on the ``episode`` timeline (sequence: episodes trained)."""
