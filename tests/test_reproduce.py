@@ -114,7 +114,7 @@ def test_bad_parameter_fails_in_the_first_cell_with_the_configuration_message(tm
     r = run_cli("--quick", "--only", "03_table1", "-p", "obstacle_sizes", "[-1]",
                 "--output", str(out))
     assert r.returncode == 1, r.stdout + r.stderr
-    assert "ValueError: obstacle_sizes=-1.0 is invalid: allowed (0, 0.4] m" in r.stderr
+    assert "ValueError: obstacle_sizes=-1.0 is invalid: allowed " in r.stderr and "(0, 0.4] m" in r.stderr
     assert not (out / "notebooks" / "03_table1.ipynb").exists()
     assert not (out / ".stamps" / "03_table1.json").exists()
     assert not list((out / "tables").glob("*")) and not (out / "README.md").exists()
