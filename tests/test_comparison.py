@@ -103,4 +103,4 @@ def test_baselines_text_and_the_whole_section():
     assert "it differs from the discrete bound at L_obs = 0.4 m" in text
     section = report_section("A\n", "B\n")
     assert section == f"{HEADING}\n\nA\n\nB\n"
-    assert not any(word in HEADING.lower() for word in ("issue", "part ", "spec"))
+    assert HEADING == "## Beyond the paper: the bound and the baselines"  # names its content only
