@@ -74,6 +74,9 @@ def test_rate_intervals_stay_within_0_and_100():
     with pytest.raises(ValueError, match=r"^values=\[101.0\] is invalid: "
                                          r"allowed finite values in \[0, 100\] %"):
         summarize_rates([50.0, 101.0])
+    # a rate of 100 * probability may overshoot by rounding: accepted, the interval still in bounds
+    s = summarize_rates([100.00000000001408, 99.0])
+    assert s["mean"] == (100.00000000001408 + 99.0) / 2 and s["ci_high"] == 100.0
 
 
 @pytest.mark.parametrize("values", [[0.0, 100.0], [100.0, 100.0, 99.0], [0.0, 0.0, 3.0], [50.0, 51.0]])

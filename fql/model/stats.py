@@ -16,6 +16,7 @@ import numpy as np
 from fql.model import checks
 
 PERCENT = (0.0, 100.0)  # the bounds of a success rate (%)
+RATE_SLACK = 1e-9  # %, rounding of 100 * probability tolerated beyond the bounds
 
 Z975 = 1.959963984540054  # standard normal 0.975 quantile
 
@@ -59,8 +60,9 @@ def summarize(values: np.ndarray, bounds: tuple[float, float] = (-math.inf, math
 
 
 def summarize_rates(values: np.ndarray) -> dict[str, float]:
-    """:func:`summarize` of success rates (%): the t interval clipped to [0, 100]."""
-    x = checks.array(values, "values", low=PERCENT[0], high=PERCENT[1], unit="%")
+    """:func:`summarize` of success rates (%): the t interval clipped to [0, 100]. Rates computed
+    as ``100 * probability`` may overshoot a bound by rounding; up to ``RATE_SLACK`` is accepted."""
+    x = checks.array(values, "values", low=PERCENT[0], high=PERCENT[1], unit="%", slack=RATE_SLACK)
     return summarize(x, PERCENT)
 
 
