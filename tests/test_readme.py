@@ -27,7 +27,7 @@ def test_a_changed_table_changes_the_readme(tmp_path):
     for f in Paths().tables.glob("*.csv"):
         (paths.tables / f.name).write_bytes(f.read_bytes())
     text = report.README.read_text(encoding="utf-8")
-    t1 = paths.table("table1")
+    t1 = paths.table("03_table1")
     lines = t1.read_text().splitlines()
     cells = lines[1].split(",")
     cells[3] = "12.345"  # the mean of the first size

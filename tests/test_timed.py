@@ -15,7 +15,7 @@ from fql.model.env import (
     simulate_sequence,
     step_physics,
 )
-from fql.model.policy import run_policy
+from fql.model.policy import run_episodes
 from fql.model.timed import (
     BatchTimedEnv,
     check_duration_set,
@@ -62,14 +62,14 @@ def test_the_batch_env_at_one_second_is_todays_env():
             assert np.array_equal(old.observation(), new.observation())
 
 
-def test_run_timed_policy_at_one_second_is_run_policy():
+def test_run_timed_policy_at_one_second_is_run_episodes():
     cfg = PAPER
     u = np.random.default_rng(3).random((300, cfg.max_steps + 1))
 
     def decide(rows, d, v):
         return np.clip(0.35 * d - v, 0.1, 0.5)
 
-    old, n_old = run_policy(decide, 300, 0.2, NoisyVelocity(0.1, 0.1), cfg, u)
+    old, n_old = run_episodes(decide, 300, 0.2, NoisyVelocity(0.1, 0.1), cfg, u)
     new, n_new, time = run_timed_policy(lambda r, d, v: (decide(r, d, v), np.ones(r.size)), 300, 0.2,
                                         NoisyVelocity(0.1, 0.1), cfg, u)
     assert np.array_equal(old, new) and np.array_equal(n_old, n_new)

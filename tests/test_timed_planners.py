@@ -10,15 +10,10 @@ from fql.model.config import PAPER, FQLConfig
 from fql.model.env import SUCCESS
 from fql.model.protocols import random_velocity_uniforms, test_velocities
 from fql.model.timed import simulate_timed_sequence
-from fql.planners.baselines import (
-    search_constant,
-    search_random,
-    tabular_constant,
-    tabular_random,
-    train_tabular,
-)
 from fql.planners.bound import feasible_continuous, feasible_discrete
 from fql.planners.dp import simulate_dp, solve_dp
+from fql.planners.search import search_constant, search_random
+from fql.planners.tabular import tabular_constant, tabular_random, train_tabular
 from fql.planners.timed_bound import feasible_timed_continuous, feasible_timed_discrete
 from fql.planners.timed_dp import simulate_timed_dp, solve_timed_dp, timed_dp_check
 from fql.planners.timed_search import TimedSearchPlanner, timed_search_constant, timed_search_random

@@ -9,7 +9,7 @@ import pytest
 import fql
 from fql.model.config import PAPER, FQLConfig
 from fql.model.env import SUCCESS, BatchStepOverEnv
-from fql.model.policy import run_policy
+from fql.model.policy import run_episodes
 from fql.model.reference import train_reference
 from fql.model.seeding import agent_generator
 from fql.model.train import train_batch
@@ -122,9 +122,9 @@ def test_current_velocity_is_identical_at_constant_velocity():
     b = train_batch(FQLConfig(episodes=150, v_obs_mode="current"), [0.2], [3]).q
     assert np.array_equal(a, b)
     cfg = FQLConfig(v_obs_mode="current")
-    out, _ = run_policy(lambda rows, d, v: np.full(rows.size, 0.5), 3, 0.1,
+    out, _ = run_episodes(lambda rows, d, v: np.full(rows.size, 0.5), 3, 0.1,
                         ConstantVelocity(np.array([0.0, 0.1, 0.4])), cfg)
-    out2, _ = run_policy(lambda rows, d, v: np.full(rows.size, 0.5), 3, 0.1,
+    out2, _ = run_episodes(lambda rows, d, v: np.full(rows.size, 0.5), 3, 0.1,
                          ConstantVelocity(np.array([0.0, 0.1, 0.4])), PAPER)
     assert np.array_equal(out, out2)
 
@@ -175,7 +175,7 @@ def test_evaluate_variants_small_run(tmp_path):
 
 def test_noise_robustness_rows_per_amplitude_and_planner():
     from fql.model.protocols import random_velocity_uniforms, train_agents
-    from fql.planners.baselines import search_random
+    from fql.planners.search import search_random
 
     cfg = FQLConfig(episodes=30, n_seeds=2, n_test_velocities=10, obstacle_sizes=(0.1,))
     q = train_agents(cfg).q[0]

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from fql.model import checks
 from fql.model.config import FQLConfig, check_obstacle_size
 from fql.model.env import (
     CRASH_LANDING,
@@ -133,16 +134,14 @@ class BatchTimedEnv:
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  band: str = "nominal") -> None:
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise ValueError(f"n={n!r} is invalid: allowed an integer >= 1")
+        n = checks.positive_int(n, "n")
         self.band = check_band(band)
         sizes = np.broadcast_to(np.asarray(obstacle_size, dtype=float), (n,)).copy()
         for s in np.unique(sizes):
             check_obstacle_size(float(s))
         if not initial_distance > 0:
             raise ValueError(f"initial_distance={initial_distance!r} is invalid: allowed > 0 m")
-        if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise ValueError(f"max_steps={max_steps!r} is invalid: allowed an integer >= 1")
+        max_steps = checks.positive_int(max_steps, "max_steps")
         self.n = int(n)
         self.obstacle_size = sizes
         self.velocity = velocity if velocity is not None else UniformConstantVelocity()

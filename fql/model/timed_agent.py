@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fql.model import checks
 from fql.model.agent import pick_tied, rule_base_for
 from fql.model.config import FQLConfig
 from fql.model.env import DT, RUNNING
@@ -134,8 +135,7 @@ class BatchTimedFQL:
     """``n_agents`` independent two-output FQL agents (see the module docstring)."""
 
     def __init__(self, config: FQLConfig, spec: DurationSpec, n_agents: int) -> None:
-        if isinstance(n_agents, bool) or not isinstance(n_agents, (int, np.integer)) or n_agents < 1:
-            raise ValueError(f"n_agents={n_agents!r} is invalid: allowed an integer >= 1")
+        n_agents = checks.positive_int(n_agents, "n_agents")
         check_learner(config)
         self.config, self.spec = config, spec
         self.rule_base = rule_base_for(config)

@@ -159,9 +159,10 @@ Every figure and table of Sabourin, Madani, Yu and Yan (ICINCO 2008) is rebuilt 
 notebooks in `notebooks/` (run in name order by papermill: `python -m fql.pipeline.reproduce`), each set
 against the paper's own number. The paper reports one run per number; here every learned number
 is given over independent seeds: mean, standard deviation, a 95% confidence interval for the
-mean (Student t), min and max, and where the paper's value falls among the seeds (its
-percentile). Figures are in `figures/` (PNG and SVG), tables in `tables/` (CSV and
-Markdown), executed notebooks in `notebooks/` (not committed).
+mean (Student t, clipped to the range the quantity can take: [0, 100] % for a success rate),
+min and max, and where the paper's value falls among the seeds (its percentile). Figures are
+in `figures/` (PNG and SVG), tables in `tables/` (CSV and Markdown), executed notebooks in
+`notebooks/` (not committed).
 
 Same sources, same bytes: training, tests and trials draw from fixed seeds, and this file holds
 no date or timing. `.ci/run` runs `make reproduce` on a clean clone and fails if the committed
@@ -221,18 +222,18 @@ def glance_table(paths: Paths) -> pd.DataFrame | None:
     """The paper's headline numbers beside ours, read from the tables the paper notebooks
     wrote (rows whose table is missing are left out; ``None`` if all are missing)."""
     rows = []
-    t1 = _csv(paths, "table1")
+    t1 = _csv(paths, "03_table1")
     if t1 is not None:
         for r in t1.itertuples():
             rows.append((f"Table 1: success rate, L_obs = {r.size:g} m (%)", f"{r.paper:.1f}",
                          f"{r.mean:.1f} {ci(r.ci_low, r.ci_high)}", f"{r.seeds}"))
-    f3 = _csv(paths, "figure3_threshold")
+    f3 = _csv(paths, "04_figure3_threshold")
     if f3 is not None:
         for r in f3[np.isfinite(f3["paper"])].itertuples():
             rows.append((f"Figure 3, L_obs = {r.size:g} m: success above {r.paper:g} m/s (%)",
                          "0 (no success above it)",
                          f"{r.success_above_paper_threshold:.1f} (mean over seeds)", f"{r.seeds}"))
-    t2, s2 = _csv(paths, "table2"), _csv(paths, "table2_seeds")
+    t2, s2 = _csv(paths, "05_table2"), _csv(paths, "05_table2_seeds")
     if t2 is not None and s2 is not None:
         replay = t2["replay_outcome"].fillna("").astype(str)
         replay = replay[replay != ""]
@@ -240,7 +241,7 @@ def glance_table(paths: Paths) -> pd.DataFrame | None:
         rows.append(("Table 2 (v = 0.1 m/s, L_obs = 0.2 m): episode",
                      f"{replay.iloc[-1]} at step {len(replay)} (replayed in our model)",
                      f"{ok} of {int(s2['seeds'].sum())} seeds step over", f"{int(s2['seeds'].sum())}"))
-    t3 = _csv(paths, "table3_random_velocity")
+    t3 = _csv(paths, "06_table3_random_velocity")
     if t3 is not None:
         for r in t3.itertuples():
             rows.append((f"Table 3: {r.what}", f"{r.paper:g} (about)",
@@ -366,7 +367,7 @@ def readme_glance(paths: Paths) -> str:
 def readme_open_choices(paths: Paths) -> str:
     """README block ``open-choices``: where the paper preset stands against the paper, and which
     reading of the open choices (notebook 10) comes closest to the paper's Table 1."""
-    t1, t3 = _table(paths, "table1"), _table(paths, "table3_random_velocity")
+    t1, t3 = _table(paths, "03_table1"), _table(paths, "06_table3_random_velocity")
     dist = _table(paths, "10_distance_to_paper")
     above = int((t1["mean"] > t1["paper"]).sum())
     r3 = t3.iloc[0]

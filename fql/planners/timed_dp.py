@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fql.model import checks
 from fql.model.config import PAPER, STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
 from fql.model.env import SUCCESS
 from fql.model.timed import DURATIONS, check_duration_set, run_timed_policy
@@ -62,9 +63,14 @@ class TimedDPPolicy:
         n_t = self.durations.size
         return self.lengths[best // n_t], self.durations[best % n_t]
 
-    def decide(self, rows: np.ndarray, d_obs: np.ndarray, v_obs: np.ndarray):
-        """For :func:`fql.model.timed.run_timed_policy`; ``v_obs`` carries no information."""
-        return self.action_for(d_obs)
+    def decide(self, d_obs: float, v_obs: float) -> tuple[float, float]:
+        """Step length (m) and duration (s) at one state; ``v_obs`` carries no information."""
+        s, t = self.action_for(np.array([float(d_obs)]))
+        return float(s[0]), float(t[0])
+
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Step lengths (m) and durations (s) at many states (as :meth:`decide`)."""
+        return self.action_for(np.asarray(d_obs, dtype=float))
 
 
 def _backups(d, lengths, durations, size, lo, hi, h, n) -> list[_Backup]:
@@ -85,9 +91,8 @@ def solve_timed_dp(size: float, base: float = 0.1, amplitude: float = 0.1, cfg: 
     size = check_obstacle_size(size, "size")
     NoisyVelocity(base, amplitude)
     durations = check_duration_set(durations)
-    for name, val, least in (("n_d", n_d, 3), ("n_lengths", n_lengths, 1)):
-        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < least:
-            raise ValueError(f"{name}={val!r} is invalid: allowed an integer >= {least}")
+    n_d = checks.integer(n_d, "n_d", low=3)
+    n_lengths = checks.positive_int(n_lengths, "n_lengths")
     d = np.linspace(0.0, cfg.initial_distance, int(n_d))
     s = np.linspace(STEP_MIN, STEP_MAX, int(n_lengths)) if n_lengths > 1 else np.array([STEP_MAX])
     t = np.asarray(durations, dtype=float)
@@ -107,7 +112,7 @@ def solve_timed_dp(size: float, base: float = 0.1, amplitude: float = 0.1, cfg: 
 
 def simulate_timed_dp(policy: TimedDPPolicy, cfg: FQLConfig, uniforms: np.ndarray) -> np.ndarray:
     """Outcome codes of the DP policy on the random-velocity trials ``uniforms`` (one per row)."""
-    out, _, _ = run_timed_policy(policy.decide, uniforms.shape[0], policy.size,
+    out, _, _ = run_timed_policy(lambda rows, d, v: policy.decide_batch(d, v), uniforms.shape[0], policy.size,
                                  NoisyVelocity(policy.base, policy.amplitude), cfg, uniforms)
     return out
 

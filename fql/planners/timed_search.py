@@ -1,6 +1,6 @@
 """A* footstep search over (length, duration) pairs (docs/model.md §9).
 
-As :class:`fql.planners.baselines.SearchPlanner`, with every action a pair ``(a, T)`` of a
+As :class:`fql.planners.search.SearchPlanner`, with every action a pair ``(a, T)`` of a
 candidate length (m) and duration (s): a node is the predicted gap ``g`` (m), the obstacle
 predicted to keep the velocity ``v = v_obs``. From ``g`` an action continues if ``a < g - v T``
 (new gap ``g - v T - a``) and steps over if ``g > v T`` and ``a > g - v T + L``. Path cost: 1
@@ -23,7 +23,7 @@ import numpy as np
 from fql.model.config import PAPER, FQLConfig, check_obstacle_size
 from fql.model.timed import DURATIONS, check_duration_set, run_timed_policy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
-from fql.planners.baselines import GAP_QUANTUM, MIN_MARGIN
+from fql.planners.search import GAP_QUANTUM, MIN_MARGIN
 
 
 class TimedSearchPlanner:
@@ -109,7 +109,7 @@ class TimedSearchPlanner:
                     heapq.heappush(heap, (k + 1.0 + self._h(g2, v), 0, counter, key2))
         return None
 
-    def decide_one(self, d_obs: float, v_obs: float) -> tuple[float, float]:
+    def decide(self, d_obs: float, v_obs: float) -> tuple[float, float]:
         """The first ``(length, duration)`` of the plan, or the shortest step of 1 s (or of
         the candidate nearest 1 s) when no plan exists."""
         p = self.plan(d_obs, v_obs)
@@ -117,8 +117,10 @@ class TimedSearchPlanner:
             return p[0]
         return self.lengths[0], min(self.durations, key=lambda t: (abs(t - 1.0), t))
 
-    def decide(self, rows: np.ndarray, d_obs: np.ndarray, v_obs: np.ndarray):
-        pairs = [self.decide_one(d, v) for d, v in zip(d_obs.tolist(), v_obs.tolist(), strict=True)]
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Step lengths (m) and durations (s) at many states (as :meth:`decide`)."""
+        pairs = [self.decide(d, v) for d, v in zip(np.asarray(d_obs, float).tolist(),
+                                                   np.asarray(v_obs, float).tolist(), strict=True)]
         return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
 
 
@@ -127,7 +129,8 @@ def timed_search_constant(size: float, velocities: np.ndarray, cfg: FQLConfig = 
     """Outcome codes of the planner (replanning every step) at each constant velocity (m/s)."""
     v = np.asarray(velocities, dtype=float)
     planner = TimedSearchPlanner(size, cfg, durations, **kwargs)
-    out, _, _ = run_timed_policy(planner.decide, v.size, size, ConstantVelocity(v), cfg)
+    out, _, _ = run_timed_policy(lambda rows, d, v: planner.decide_batch(d, v), v.size, size,
+                                 ConstantVelocity(v), cfg)
     return out
 
 
@@ -136,7 +139,7 @@ def timed_search_random(size: float, cfg: FQLConfig, uniforms: np.ndarray, base:
                         **kwargs) -> np.ndarray:
     """Outcome codes of the planner on the random-velocity trials ``uniforms``."""
     planner = TimedSearchPlanner(size, cfg, durations, **kwargs)
-    out, _, _ = run_timed_policy(planner.decide, uniforms.shape[0], size,
+    out, _, _ = run_timed_policy(lambda rows, d, v: planner.decide_batch(d, v), uniforms.shape[0], size,
                                  NoisyVelocity(base, amplitude), cfg, uniforms)
     return out
 

@@ -1,6 +1,6 @@
 """Tabular Watkins Q-learning over (length, duration) pairs (docs/model.md §9).
 
-As :func:`fql.planners.baselines.train_tabular` (same grid of cells over ``(d_obs, v_obs)``,
+As :func:`fql.planners.tabular.train_tabular` (same grid of cells over ``(d_obs, v_obs)``,
 same reward, episodes, training velocities, draws and streams), with every action a pair
 ``(s, T)`` of a candidate length and duration (pair ``i_s * n_T + i_T``) and the world of
 :mod:`fql.model.timed`. With the single duration 1 s it is the one-duration tabular learner,
@@ -20,7 +20,7 @@ from fql.model.seeding import DrawBuffer
 from fql.model.timed import DURATIONS, BatchTimedEnv, check_duration_set, run_timed_policy
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
-from fql.planners.baselines import DRAWS, TabularGrid, tabular_generator
+from fql.planners.tabular import DRAWS, TabularGrid, tabular_generator
 
 
 @dataclass

@@ -31,7 +31,7 @@ from fql.model.timed_agent import (
     timed_random,
     train_timed_agents,
 )
-from fql.planners.baselines import TabularGrid
+from fql.planners.tabular import TabularGrid
 from fql.planners.timed_bound import feasible_timed_continuous, feasible_timed_discrete
 from fql.planners.timed_dp import TimedDPPolicy, simulate_timed_dp, solve_timed_dp
 from fql.planners.timed_search import timed_search_constant, timed_search_random
