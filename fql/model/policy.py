@@ -11,9 +11,10 @@ from collections.abc import Callable
 import numpy as np
 
 from fql.model.agent import rule_base_for
-from fql.model.config import FQLConfig
+from fql.model.config import STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
 from fql.model.env import RUNNING, BatchStepOverEnv, check_step_lengths
-from fql.model.velocity import ConstantVelocity, VelocityProcess
+from fql.model.kernels import fis_arrays, greedy_run
+from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
 
 
 def greedy_table(q: np.ndarray, config: FQLConfig) -> np.ndarray:
@@ -98,6 +99,40 @@ def run_policy(decide: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray
 def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
                config: FQLConfig, uniforms: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
+    """Greedy FQL tables ``(n, rules)`` of step lengths (m), one episode per row, compiled
+    (:func:`fql.model.kernels.greedy_run`) for constant and redrawn velocities; the same
+    outcomes and step counts as :func:`run_greedy_numpy`, which serves the other processes."""
+    tables = np.asarray(tables, dtype=float)
+    n = tables.shape[0]
+    if not isinstance(velocity, (ConstantVelocity, NoisyVelocity)) or tables.ndim != 2 \
+            or tables.shape[1] != config.n_rules:
+        return run_greedy_numpy(tables, sizes, velocity, config, uniforms)
+    u = np.zeros((n, config.max_steps + 1)) if uniforms is None else np.asarray(uniforms, dtype=float)
+    if u.ndim != 2 or u.shape[0] != n or u.shape[1] < config.max_steps + 1:
+        raise ValueError(f"uniforms has shape {u.shape}: allowed (n={n}, >= max_steps + 1 = "
+                         f"{config.max_steps + 1})")
+    sizes_a = np.broadcast_to(np.asarray(sizes, dtype=float), (n,)).copy()
+    for s in np.unique(sizes_a):
+        check_obstacle_size(float(s))
+    constant = isinstance(velocity, ConstantVelocity)
+    v_const = (np.broadcast_to(np.asarray(velocity.velocity, dtype=float), (n,)).copy()
+               if constant else np.zeros(n))
+    v_base, amp = (0.0, 0.0) if constant else (float(velocity.base), float(velocity.amplitude))
+    fis, cv, cd = fis_arrays(rule_base_for(config))
+    outcome, n_steps = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    bad = greedy_run(tables, sizes_a, np.ascontiguousarray(u[:, 0]), u, constant, v_const, v_base,
+                     amp, fis, cv, cd, float(config.initial_distance), config.max_steps,
+                     config.v_obs_mode == "current", outcome, n_steps)
+    if bad >= 0:  # the message of the numpy runner's check
+        run_greedy_numpy(tables[bad:bad + 1], sizes_a[bad:bad + 1], velocity if not constant else
+                         ConstantVelocity(v_const[bad]), config, u[bad:bad + 1])
+        raise ValueError(f"decide(...) of row {bad} is invalid: allowed [{STEP_MIN}, {STEP_MAX}] m")
+    return outcome, n_steps
+
+
+def run_greedy_numpy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
+                     config: FQLConfig, uniforms: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`run_policy` with greedy FQL tables ``(n, rules)`` of step lengths (m), one per row."""
     tables = np.asarray(tables, dtype=float)
     rb = rule_base_for(config)

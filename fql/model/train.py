@@ -1,7 +1,13 @@
-"""Batched training: N independent FQL agents in lock-step, each on its own episodes and stream.
+"""Training N independent FQL agents, each on its own episodes and stream.
 
-Every loop iteration takes one step in every agent's episode; an episode that ends is replaced
-at once by the agent's next one, so all agents consume their streams at the same rate.
+:func:`train_batch` runs the compiled kernel (:mod:`fql.model.kernels`), agents spread over an
+executor (:mod:`fql.model.parallel`); :func:`train_batch_numpy` is the same trainer on numpy
+arrays, all agents in lock-step, kept as a second implementation to test the kernel against:
+both give bit-identical q-tables, snapshots and mean |TD errors|.
+
+In the numpy trainer every loop iteration takes one step in every agent's episode; an episode
+that ends is replaced at once by the agent's next one, so all agents consume their streams at
+the same rate.
 
 Draws of one agent, in order: two uniforms for its first episode (base velocity, velocity of the
 second before the first step), then ``3 R + 3`` uniforms per step (``R`` = number of firing
@@ -13,6 +19,7 @@ from __future__ import annotations
 
 import os
 import sys
+from concurrent.futures import Executor
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +27,8 @@ import numpy as np
 from fql.model.agent import BatchFQL
 from fql.model.config import FQLConfig, check_obstacle_size
 from fql.model.env import RUNNING, BatchStepOverEnv
+from fql.model.kernels import train_agents_kernel
+from fql.model.parallel import default_executor, executor_workers, run_chunks, split
 from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.velocity import NoisyUniformVelocity, UniformConstantVelocity
 
@@ -64,21 +73,73 @@ def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray,
     return sizes, seed_indices
 
 
-def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
-                snapshot_every: int | None = None, progress: bool | None = None,
-                generators: list[np.random.Generator] | None = None) -> TrainResult:
-    """Train one agent per ``(sizes[i], seed_indices[i])`` for ``config.episodes`` episodes.
+INLINE_WORK = 20_000  # agent-episodes below which the default runs in this process
 
-    ``generators`` replaces the agents' streams (tests); by default agent ``i`` draws from
-    :func:`fql.model.seeding.agent_generator` ``(config.seed, sizes[i], seed_indices[i])``.
-    """
+
+def _check(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
+           snapshot_every: int | None, generators: list | None) -> tuple[np.ndarray, np.ndarray]:
     sizes, seed_indices = agent_rows(sizes, seed_indices)
     if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
         raise ValueError(f"snapshot_every={snapshot_every!r} is invalid: allowed "
                          f"[1, episodes={config.episodes}]")
+    if generators is not None and len(generators) != sizes.size:
+        raise ValueError(f"generators has {len(generators)} streams: allowed one per agent "
+                         f"({sizes.size})")
+    return sizes, seed_indices
+
+
+def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
+                snapshot_every: int | None = None, progress: bool | None = None,
+                generators: list[np.random.Generator] | None = None,
+                executor: Executor | None | str = "default") -> TrainResult:
+    """Train one agent per ``(sizes[i], seed_indices[i])`` for ``config.episodes`` episodes.
+
+    ``generators`` replaces the agents' streams (tests); by default agent ``i`` draws from
+    :func:`fql.model.seeding.agent_generator` ``(config.seed, sizes[i], seed_indices[i])``.
+    ``executor``: where the chunks of agents run, any ``concurrent.futures.Executor`` (a
+    process pool, dask's ``Client.get_executor()``), ``None`` for this process, or
+    ``"default"``: :func:`fql.model.parallel.default_executor` (this process for small jobs).
+    The result does not depend on it. The progress bar advances as chunks of agents finish.
+    """
+    sizes, seed_indices = _check(config, sizes, seed_indices, snapshot_every, generators)
     n = sizes.size
-    if generators is not None and len(generators) != n:
-        raise ValueError(f"generators has {len(generators)} streams: allowed one per agent ({n})")
+    if isinstance(executor, str):
+        if executor != "default":
+            raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
+                             "'default'")
+        executor = default_executor() if n > 1 and n * config.episodes >= INLINE_WORK else None
+    chunks = split(n, executor_workers(executor))
+    bar = _progress(n * config.episodes, progress)
+
+    def args_of(c: range) -> tuple:
+        gens = None if generators is None else generators[c.start:c.stop]
+        return config, sizes[c.start:c.stop], seed_indices[c.start:c.stop], snapshot_every, gens
+
+    def done(c: range) -> None:
+        if bar is not None:
+            bar.update(len(c) * config.episodes)
+
+    try:
+        parts = run_chunks(train_agents_kernel, chunks, args_of, executor, done)
+    finally:
+        if bar is not None:
+            bar.close()
+    q = np.concatenate([p["q"] for p in parts])
+    steps = np.concatenate([p["steps"] for p in parts])
+    if not snapshot_every:
+        return TrainResult(q, None, None, steps, snapshot_every)
+    snaps = np.concatenate([p["snapshots"] for p in parts], axis=1)
+    td_sum = np.concatenate([p["td_sum"] for p in parts], axis=1)
+    td_cnt = np.concatenate([p["td_cnt"] for p in parts], axis=1)
+    return TrainResult(q, snaps, td_sum / np.maximum(td_cnt, 1), steps, snapshot_every)
+
+
+def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
+                      snapshot_every: int | None = None, progress: bool | None = None,
+                      generators: list[np.random.Generator] | None = None) -> TrainResult:
+    """:func:`train_batch` on numpy arrays, all agents in lock-step in this process."""
+    sizes, seed_indices = _check(config, sizes, seed_indices, snapshot_every, generators)
+    n = sizes.size
     gens = generators if generators is not None else [
         agent_generator(config.seed, s, i) for s, i in zip(sizes, seed_indices, strict=True)]
     agent = BatchFQL(config, n)

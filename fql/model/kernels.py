@@ -1,0 +1,380 @@
+"""Compiled (numba) FQL training and greedy evaluation, one agent or one episode at a time.
+
+The same equations as :mod:`fql.model.agent` and :mod:`fql.model.train`, written as scalar
+loops over one agent's steps, so that a core runs them at its own speed. Each agent still draws
+from its own numpy stream in the trainer's order (two uniforms for the first episode, then
+``3 R + 3`` per step): the stream is drawn in blocks here and handed to the loop, and since a
+generator's stream does not depend on how it is chunked, every q-table, snapshot and mean
+|TD error| is bit-identical to :func:`fql.model.train.train_batch_numpy`.
+
+Bit-identity rests on doing every floating-point operation as numpy does it: sums over the
+firing rules are taken in rule order starting from the first term (numpy reduces an ``(R, n)``
+array along axis 0 row by row, ``((a0 + a1) + a2) + a3``), ``maximum``/``minimum`` keep numpy's
+choice between equal values, and no fast-math flag is set (numba then leaves every multiply
+and add separate: no fused multiply-add).
+
+Compiled code is cached on disk in ``NUMBA_CACHE_DIR``, by default ``.cache/numba`` at the top
+of the repository (git-ignored), so that only the first run pays the compilation.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(__file__).resolve().parents[2] / ".cache" / "numba"))
+
+import numba  # noqa: E402  (after NUMBA_CACHE_DIR is set)
+import numpy as np  # noqa: E402
+
+from fql.model.config import FQLConfig  # noqa: E402
+from fql.model.env import (  # noqa: E402
+    CRASH_LANDING,
+    CRASH_STANCE,
+    DT,
+    R_CLOSE,
+    R_CRASH,
+    R_FAR,
+    R_READY,
+    R_SUCCESS,
+    READY_HIGH,
+    READY_LOW,
+    RUNNING,
+    STEP_MAX,
+    STEP_MIN,
+    SUCCESS,
+)
+from fql.model.fis import RuleBase  # noqa: E402
+from fql.model.seeding import agent_generator  # noqa: E402
+from fql.model.velocity import NoisyUniformVelocity, UniformConstantVelocity  # noqa: E402
+
+N_FIRE = 4  # firing rules of the two-input rule base (v_obs, d_obs)
+K_DRAWS = 3 * N_FIRE + 3  # uniforms per step
+BLOCK_STEPS = 4096  # steps of uniforms drawn per block and agent (does not change any result)
+
+jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+# -- helpers with numpy's exact semantics ------------------------------------------------------
+@jit
+def _maximum(a, b):
+    return a if (a >= b or a != a) else b  # np.maximum
+
+
+@jit
+def _minimum(a, b):
+    return a if (a <= b or a != a) else b  # np.minimum
+
+
+@jit
+def _bracket(x, low, inv_width, centres, uniform):
+    """:meth:`fql.model.fis.StrongPartition.bracket` of one value: ``(i, w)``."""
+    n = centres.size
+    if uniform:
+        p = _minimum(_maximum((x - low) * inv_width, 0.0), n - 1.0)
+        i = min(np.int64(p), n - 2)
+        return i, p - i
+    xc = _minimum(_maximum(x, centres[0]), centres[n - 1])
+    i = np.searchsorted(centres, xc, side="right") - 1
+    i = min(max(i, 0), n - 2)
+    return i, (xc - centres[i]) / (centres[i + 1] - centres[i])
+
+
+@jit
+def _fire(d_obs, v_obs, fis, cv, cd, rules, alpha):
+    """Eq. (2): the four firing rules (ascending) and strengths, into ``rules`` and ``alpha``."""
+    iv, wv = _bracket(v_obs, fis[0], fis[1], cv, fis[2] != 0.0)
+    jd, wd = _bracket(d_obs, fis[3], fis[4], cd, fis[5] != 0.0)
+    n_d = cd.size
+    base = iv * n_d + jd
+    mv0, md0 = 1.0 - wv, 1.0 - wd
+    rules[0], rules[1], rules[2], rules[3] = base, base + 1, base + n_d, base + n_d + 1
+    alpha[0], alpha[1], alpha[2], alpha[3] = mv0 * md0, mv0 * wd, wv * md0, wv * wd
+
+
+@jit
+def _row_max(q, k):
+    m = q[k, 0]
+    for a in range(1, q.shape[1]):
+        m = _maximum(m, q[k, a])
+    return m
+
+
+@jit
+def _value(q, rules, alpha):
+    """Eq. (6): ``sum_k alpha_k max_l q_k^l``, summed in rule order."""
+    v = alpha[0] * _row_max(q, rules[0])
+    for c in range(1, N_FIRE):
+        v += alpha[c] * _row_max(q, rules[c])
+    return v
+
+
+@jit
+def _pick(q, k, u_tie):
+    """Best action of row ``k``: the ``floor(u count)``-th of the tied best (as ``pick_tied``)."""
+    n_a = q.shape[1]
+    m = _row_max(q, k)
+    count = 0
+    for a in range(n_a):
+        if q[k, a] == m:
+            count += 1
+    target = _minimum(np.floor(u_tie * float(count)), count - 1.0)
+    seen = 0
+    for a in range(n_a):
+        if q[k, a] == m:
+            if float(seen) == target:
+                return a
+            seen += 1
+    return n_a - 1
+
+
+@jit
+def _step(x_rob, x_obs, s, v, size):
+    """:func:`fql.model.env.step_physics` of one episode: ``(x_rob', x_obs', reward, outcome)``."""
+    x_rob_new = x_rob + s
+    x_obs_new = x_obs - v * DT
+    far_side = x_obs_new + size
+    if x_obs_new <= x_rob:
+        return x_rob_new, x_obs_new, R_CRASH, CRASH_STANCE
+    if x_rob_new > far_side:
+        return x_rob_new, x_obs_new, R_SUCCESS, SUCCESS
+    if x_rob_new >= x_obs_new:
+        return x_rob_new, x_obs_new, R_CRASH, CRASH_LANDING
+    gap = x_obs_new - x_rob_new
+    vdt = v * DT
+    if gap >= READY_HIGH * vdt:
+        return x_rob_new, x_obs_new, R_FAR, RUNNING
+    if gap >= READY_LOW * vdt:
+        return x_rob_new, x_obs_new, R_READY, RUNNING
+    return x_rob_new, x_obs_new, R_CLOSE, RUNNING
+
+
+@jit
+def _velocity(base, u, noise):
+    """Training velocity of one second: the base, or ``max(base + U[-a, a], 0)`` with noise."""
+    if noise > 0.0:
+        return _maximum(base + noise * (2.0 * u - 1.0), 0.0)
+    return base
+
+
+@jit
+def _schedule(start, final, has_final, episode, episodes):
+    """:func:`fql.model.config._schedule` of one episode index."""
+    if not has_final:
+        return start
+    frac = _minimum(1.0, float(episode) / max(episodes - 1, 1))
+    return start + (final - start) * frac
+
+
+# -- FQL training ----------------------------------------------------------------------------
+@jit
+def fql_run(u, state, count, q, trace, td_sum, td_cnt, snaps, actions, fis, cv, cd, learner,
+            flags, episodes, max_steps, every, size):
+    """Train one agent over the block of draws ``u (T, 3 R + 3)``; resumable.
+
+    ``state`` = ``[x_rob, x_obs, base, v_obs]`` (m, m, m/s, m/s), ``count`` = ``[steps in the
+    episode, episodes done, steps done]``; ``learner`` = ``[p_greedy, p_greedy_final, beta,
+    beta_final, gamma, gamma lambda, train_v_low, train_v_high, train_noise,
+    initial_distance]``; ``flags`` = ``[has p_greedy_final, has beta_final, traces,
+    terminal_bootstrap, v_obs current]``. Returns the number of rows of ``u`` used (stops when
+    the agent has trained ``episodes`` episodes or at the end of the block).
+    """
+    n_a = actions.size
+    p0, p1, b0, b1 = learner[0], learner[1], learner[2], learner[3]
+    gamma, decay, lo, hi, noise, d0 = (learner[4], learner[5], learner[6], learner[7],
+                                       learner[8], learner[9])
+    has_p, has_b, traces, bootstrap, current = flags[0], flags[1], flags[2], flags[3], flags[4]
+    n_blocks = snaps.shape[0]
+    rules = np.empty(N_FIRE, dtype=np.int64)
+    alpha = np.empty(N_FIRE)
+    local = np.empty(N_FIRE, dtype=np.int64)
+    rules2 = np.empty(N_FIRE, dtype=np.int64)
+    alpha2 = np.empty(N_FIRE)
+    x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
+    n_steps, episode, total = count[0], count[1], count[2]
+    t = 0
+    fired = False  # rules and alpha already hold the firing of the current state
+    while t < u.shape[0] and episode < episodes:
+        ut = u[t]
+        t += 1
+        p_greedy = _schedule(p0, p1, has_p, episode, episodes)
+        beta = _schedule(b0, b1, has_b, episode, episodes)
+        if not fired:
+            _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules, alpha)
+        # epsilon-greedy local actions, then eqs. (3) and (4), summed in rule order
+        for c in range(N_FIRE):
+            if ut[c] < p_greedy:
+                local[c] = _pick(q, rules[c], ut[2 * N_FIRE + c])
+            else:
+                local[c] = min(np.int64(ut[N_FIRE + c] * n_a), n_a - 1)
+        y = alpha[0] * actions[local[0]]
+        big_q = alpha[0] * q[rules[0], local[0]]
+        for c in range(1, N_FIRE):
+            y += alpha[c] * actions[local[c]]  # eq. (3)
+            big_q += alpha[c] * q[rules[c], local[c]]  # eq. (4)
+        drawn = _velocity(base, ut[3 * N_FIRE], noise)
+        v = v_obs if current else drawn  # velocity during the step
+        x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, y, v, size)
+        v_obs = drawn
+        n_steps += 1
+        terminal = outcome != RUNNING
+        truncated = not terminal and n_steps >= max_steps
+        # V(t+1) (eq. 6) from the state before any reset; 0 at a terminal state (no bootstrap)
+        if terminal and not bootstrap:
+            v_next = 0.0
+        else:
+            _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules2, alpha2)
+            v_next = _value(q, rules2, alpha2)
+        if terminal or truncated:
+            base = lo + (hi - lo) * ut[3 * N_FIRE + 1]
+            v_obs = _velocity(base, ut[3 * N_FIRE + 2], noise)
+            x_rob, x_obs, n_steps = 0.0, d0, 0
+        td = reward + gamma * v_next - big_q
+        dq = beta * td  # eq. (5)
+        if not traces:
+            for c in range(N_FIRE):
+                q[rules[c], local[c]] += dq * alpha[c]  # eq. (7)
+        else:  # eq. (7) with traces: e <- gamma lambda e; e[chosen] += alpha; q += dQ e
+            for k in range(q.shape[0]):
+                for a in range(n_a):
+                    trace[k, a] *= decay
+            for c in range(N_FIRE):
+                trace[rules[c], local[c]] += alpha[c]
+            for k in range(q.shape[0]):
+                for a in range(n_a):
+                    q[k, a] += dq * trace[k, a]
+        if every > 0:
+            block = min(episode // every, n_blocks - 1)
+            td_sum[block] += abs(td)
+            td_cnt[block] += 1.0
+        total += 1
+        fired = not (terminal or truncated)  # the next state's firing is rules2, alpha2
+        if fired:
+            rules, rules2 = rules2, rules
+            alpha, alpha2 = alpha2, alpha
+        else:
+            if traces:
+                trace[:, :] = 0.0
+            episode += 1
+            if every > 0 and episode % every == 0:
+                snaps[episode // every - 1] = q
+    state[0], state[1], state[2], state[3] = x_rob, x_obs, base, v_obs
+    count[0], count[1], count[2] = n_steps, episode, total
+    return t
+
+
+def fis_arrays(rule_base: RuleBase) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``[v_low, v_inv_width, v_uniform, d_low, d_inv_width, d_uniform]`` and the centres."""
+    pv, pd_ = rule_base.partitions
+    fis = np.array([pv._low, pv._inv_width, float(pv._uniform),
+                    pd_._low, pd_._inv_width, float(pd_._uniform)])
+    return fis, pv.centres, pd_.centres
+
+
+def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
+                        snapshot_every: int | None = None,
+                        generators: list[np.random.Generator] | None = None
+                        ) -> dict[str, np.ndarray]:
+    """Train agents ``(sizes[i], seed_indices[i])`` one after the other on this core.
+
+    Inputs are checked by the caller (:func:`fql.model.train.train_batch`). Returns ``q (n,
+    rules, A)``, ``snapshots (n_snap, n, rules, A)`` (``n_snap = 0`` without
+    ``snapshot_every``), ``td_sum`` and ``td_cnt (n_blocks, n)`` and ``steps (n,)``.
+    """
+    from fql.model.agent import rule_base_for
+
+    rb = rule_base_for(config)
+    if rb.n_firing != N_FIRE:
+        raise ValueError(f"rule base fires {rb.n_firing} rules: the kernel handles {N_FIRE}")
+    fis, cv, cd = fis_arrays(rb)
+    actions = np.asarray(config.actions, dtype=float)
+    n, n_rules, n_a = len(sizes), rb.n_rules, actions.size
+    every = int(snapshot_every or 0)
+    n_blocks = config.episodes // every if every else 0
+    learner = np.array([config.p_greedy, config.p_greedy_final or 0.0, config.beta,
+                        config.beta_final or 0.0, config.gamma,
+                        config.gamma * config.trace_lambda, config.train_v_low,
+                        config.train_v_high, config.train_noise, config.initial_distance])
+    flags = np.array([config.p_greedy_final is not None, config.beta_final is not None,
+                      config.trace_lambda > 0, config.terminal_bootstrap,
+                      config.v_obs_mode == "current"])
+    q_all = np.full((n, n_rules, n_a), config.q_init)
+    snaps = np.zeros((n_blocks, n, n_rules, n_a))
+    td_sum = np.zeros((max(n_blocks, 1), n))
+    td_cnt = np.zeros((max(n_blocks, 1), n))
+    steps = np.zeros(n, dtype=np.int64)
+    trace = np.zeros((n_rules, n_a))
+    block = np.empty((BLOCK_STEPS, K_DRAWS))
+    if config.train_noise > 0:
+        velocity = NoisyUniformVelocity(config.train_v_low, config.train_v_high, config.train_noise)
+    else:
+        velocity = UniformConstantVelocity(config.train_v_low, config.train_v_high)
+    for i in range(n):
+        g = generators[i] if generators is not None else agent_generator(
+            config.seed, float(sizes[i]), int(seed_indices[i]))
+        first = g.random(2)
+        base = velocity.episode_base(first[:1], np.zeros(1, dtype=np.int64))
+        v_obs = velocity.step_velocity(base, first[1:])
+        state = np.array([0.0, config.initial_distance, base[0], v_obs[0]])
+        count = np.zeros(3, dtype=np.int64)
+        trace[:] = 0.0
+        snap_i = np.zeros((n_blocks, n_rules, n_a))
+        tds, tdc = np.zeros(max(n_blocks, 1)), np.zeros(max(n_blocks, 1))
+        while count[1] < config.episodes:
+            g.random(out=block)
+            fql_run(block, state, count, q_all[i], trace, tds, tdc, snap_i, actions, fis, cv,
+                    cd, learner, flags, config.episodes, config.max_steps, every,
+                    float(sizes[i]))
+        snaps[:, i] = snap_i
+        td_sum[:, i], td_cnt[:, i] = tds, tdc
+        steps[i] = count[2]
+    return {"q": q_all, "snapshots": snaps, "td_sum": td_sum, "td_cnt": td_cnt, "steps": steps}
+
+
+# -- greedy evaluation -----------------------------------------------------------------------
+@jit
+def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
+               initial_distance, max_steps, current, outcome, n_steps):
+    """Greedy episodes, one per row of ``tables (n, rules)`` (step lengths, m).
+
+    Velocity: ``constant`` -> ``v_const[row]`` m/s throughout; otherwise
+    ``v_base + amplitude (2 u - 1)`` redrawn every second from ``u[row, k]`` (column 0: the
+    second before the first step). Writes the outcome codes and step counts; returns the first
+    row whose step left [STEP_MIN, STEP_MAX] (then not simulated further), or -1.
+    """
+    rules = np.empty(N_FIRE, dtype=np.int64)
+    alpha = np.empty(N_FIRE)
+    bad = -1
+    for r in range(tables.shape[0]):
+        if constant:
+            base = v_const[r]
+            v_obs = base
+        else:
+            base = v_base
+            v_obs = base + amplitude * (2.0 * base_u[r] - 1.0)
+        x_rob, x_obs = 0.0, initial_distance
+        out = RUNNING
+        k = 0
+        while True:
+            k += 1
+            _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules, alpha)
+            y = alpha[0] * tables[r, rules[0]]
+            for c in range(1, N_FIRE):
+                y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
+            if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
+                if bad < 0:
+                    bad = r
+                break
+            drawn = base if constant else base + amplitude * (2.0 * u[r, k] - 1.0)
+            v = v_obs if current else drawn
+            x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
+            v_obs = drawn
+            if out != RUNNING or k >= max_steps:
+                break
+        outcome[r] = out
+        n_steps[r] = k
+    return bad
+
+
+__all__ = ["BLOCK_STEPS", "K_DRAWS", "N_FIRE", "fis_arrays", "fql_run", "greedy_run",
+           "train_agents_kernel"]
