@@ -150,3 +150,16 @@ def test_tabular_equals_a_plain_python_watkins_q(size):
     grid = TabularGrid.like_fis(cfg)
     res = train_tabular(cfg, np.array([size]), np.array([2]), grid)
     np.testing.assert_allclose(res.q[0], reference_tabular(cfg, size, 2, grid), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("changes", [{}, {"terminal_bootstrap": True, "max_steps": 4},
+                                     {"v_obs_mode": "current", "q_init": 1.0},
+                                     {"eps_reading": "explore", "gamma": 0.5, "beta": 0.3}])
+def test_compiled_tabular_is_bit_identical_to_the_numpy_loop(changes):
+    cfg = PAPER.replace(episodes=200, **changes)
+    sizes, seeds = np.array([0.1, 0.2, 0.3, 0.4]), np.array([0, 1, 2, 3])
+    for grid in (TabularGrid.like_fis(cfg), TabularGrid.like_fis(cfg, 3), TabularGrid(7, 5)):
+        a = train_tabular(cfg, sizes, seeds, grid)
+        b = train_tabular(cfg, sizes, seeds, grid, compiled=False)
+        assert np.array_equal(a.q, b.q) and np.array_equal(a.steps, b.steps)
+        assert np.abs(a.q).max() > 0.1

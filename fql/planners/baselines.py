@@ -27,6 +27,7 @@ from fql.model.seeding import DrawBuffer, generator, size_key
 from fql.model.stats import summarize
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
+from fql.planners.tabular_kernel import train_tabular_kernel
 
 # ---------------------------------------------------------------------------------------------
 # search planner
@@ -247,7 +248,8 @@ def tabular_generator(root: int, size: float, seed_index: int) -> np.random.Gene
 
 
 def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
-                  grid: TabularGrid | None = None, block: int = 512) -> TabularResult:
+                  grid: TabularGrid | None = None, block: int = 512, compiled: bool = True
+                  ) -> TabularResult:
     """Watkins Q-learning, one agent per ``(sizes[i], seed_indices[i])``, in lock-step.
 
     Per agent: ``cfg.episodes`` episodes, velocity ``U[train_v_low, train_v_high]`` constant in
@@ -257,7 +259,9 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     success or crash (bootstrapped from the pre-reset state on truncation). Its stream:
     :func:`tabular_generator` (the grid does not change the draws). The observation follows
     ``cfg.v_obs_mode``, the initial value ``cfg.q_init``; the FQL-only extras (schedules,
-    traces, training noise) are not used.
+    traces, training noise) are not used. ``compiled`` (default) runs
+    :func:`fql.planners.tabular_kernel.train_tabular_kernel` (bit-identical, agents over the
+    default executor); ``False`` the numpy loop below.
     """
     sizes, seeds = agent_rows(sizes, seed_indices)
     grid = grid or TabularGrid.like_fis(cfg)
@@ -265,6 +269,10 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     acts = np.asarray(cfg.actions, dtype=float)
     n_a = acts.size
     gens = [tabular_generator(cfg.seed, s, i) for s, i in zip(sizes, seeds, strict=True)]
+    if compiled:
+        q, steps = train_tabular_kernel(cfg, sizes, gens, (grid.n_d, grid.n_v, tuple(grid.d_range),
+                                                            tuple(grid.v_range)))
+        return TabularResult(q, sizes, seeds, grid, cfg, steps)
     env = BatchStepOverEnv(n, sizes, UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high),
                            cfg.initial_distance, cfg.max_steps, cfg.v_obs_mode)
     first = np.array([g.random(2) for g in gens])

@@ -1,0 +1,130 @@
+"""Compiled (numba) tabular Watkins Q-learning, one agent at a time, agents over an executor.
+
+The same updates, draws and order as the lock-step numpy loop of
+:func:`fql.planners.baselines.train_tabular` (six uniforms per agent and step: explore-or-not,
+random action, tie-break, the step's velocity, two for a reset), so the q-tables are
+bit-identical to it; the draws come from each agent's own stream in blocks. Helpers with numpy's
+exact semantics (ties, ``maximum``) are those of :mod:`fql.model.kernels`.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+
+import numpy as np
+
+from fql.model.config import FQLConfig
+from fql.model.env import RUNNING
+from fql.model.kernels import _pick, _row_max, _step, jit
+from fql.model.parallel import default_executor, executor_workers, run_chunks, split
+from fql.model.velocity import UniformConstantVelocity
+
+DRAWS = 6  # uniforms per agent and step
+BLOCK_STEPS = 4096  # steps of uniforms drawn per block and agent (does not change any result)
+INLINE_WORK = 20_000  # agent-episodes below which the default runs in this process
+
+
+@jit
+def _index(x, lo, scale, n):
+    """``clip(rint((x - lo) scale), 0, n - 1)`` as an integer (one axis of the grid)."""
+    p = np.rint((x - lo) * scale)
+    p = min(max(p, 0.0), n - 1.0)
+    return np.int64(p)
+
+
+@jit
+def tabular_run(u, state, count, q, actions, grid, n_d, n_v, learner, bootstrap, current,
+                episodes, max_steps, size):
+    """Train one agent over the block of draws ``u (T, 6)``; resumable like
+    :func:`fql.model.kernels.fql_run`. ``grid`` = ``[d_low, d_scale, v_low, v_scale]``,
+    ``learner`` = ``[p_greedy, beta, gamma, train_v_low, train_v_high, initial_distance]``."""
+    n_a = actions.size
+    p_greedy, beta, gamma, lo, hi, d0 = (learner[0], learner[1], learner[2], learner[3],
+                                         learner[4], learner[5])
+    x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
+    n_steps, episode, total = count[0], count[1], count[2]
+    t = 0
+    while t < u.shape[0] and episode < episodes:
+        ut = u[t]
+        t += 1
+        c = (_index(v_obs, grid[2], grid[3], n_v) * n_d
+             + _index(x_obs - x_rob, grid[0], grid[1], n_d))
+        if ut[0] < p_greedy:
+            a = _pick(q, c, ut[2])
+        else:
+            a = min(np.int64(ut[1] * n_a), n_a - 1)
+        drawn = base
+        v = v_obs if current else drawn
+        x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, actions[a], v, size)
+        v_obs = drawn
+        n_steps += 1
+        terminal = outcome != RUNNING
+        truncated = not terminal and n_steps >= max_steps
+        if terminal and not bootstrap:
+            v_next = 0.0
+        else:
+            c2 = (_index(v_obs, grid[2], grid[3], n_v) * n_d
+                  + _index(x_obs - x_rob, grid[0], grid[1], n_d))
+            v_next = _row_max(q, c2)
+        if terminal or truncated:
+            base = lo + (hi - lo) * ut[4]
+            v_obs = base
+            x_rob, x_obs, n_steps = 0.0, d0, 0
+            episode += 1
+        q[c, a] += beta * (reward + gamma * v_next - q[c, a])
+        total += 1
+    state[0], state[1], state[2], state[3] = x_rob, x_obs, base, v_obs
+    count[0], count[1], count[2] = n_steps, episode, total
+    return t
+
+
+def train_chunk(cfg: FQLConfig, sizes: np.ndarray, generators: list[np.random.Generator],
+                shape: tuple[int, int, tuple[float, float], tuple[float, float]]
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """q-tables ``(n, cells, A)`` and steps of agents ``sizes[i]`` drawing from
+    ``generators[i]``, on the grid ``shape = (n_d, n_v, d_range, v_range)``, on this core."""
+    n_d, n_v, d_range, v_range = shape
+    actions = np.asarray(cfg.actions, dtype=float)
+    grid = np.array([d_range[0], (n_d - 1) / (d_range[1] - d_range[0]),
+                     v_range[0], (n_v - 1) / (v_range[1] - v_range[0])])
+    learner = np.array([cfg.p_greedy, cfg.beta, cfg.gamma, cfg.train_v_low, cfg.train_v_high,
+                        cfg.initial_distance])
+    velocity = UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high)
+    n = len(sizes)
+    q = np.full((n, n_d * n_v, actions.size), cfg.q_init)
+    steps = np.zeros(n, dtype=np.int64)
+    block = np.empty((BLOCK_STEPS, DRAWS))
+    for i in range(n):
+        g = generators[i]
+        first = g.random(2)
+        base = velocity.episode_base(first[:1], np.zeros(1, dtype=np.int64))
+        v_obs = velocity.step_velocity(base, first[1:])
+        state = np.array([0.0, cfg.initial_distance, base[0], v_obs[0]])
+        count = np.zeros(3, dtype=np.int64)
+        while count[1] < cfg.episodes:
+            g.random(out=block)
+            tabular_run(block, state, count, q[i], actions, grid, n_d, n_v, learner,
+                        cfg.terminal_bootstrap, cfg.v_obs_mode == "current", cfg.episodes,
+                        cfg.max_steps, float(sizes[i]))
+        steps[i] = count[2]
+    return q, steps
+
+
+def train_tabular_kernel(cfg: FQLConfig, sizes: np.ndarray,
+                         generators: list[np.random.Generator],
+                         shape: tuple[int, int, tuple[float, float], tuple[float, float]],
+                         executor: cf.Executor | None | str = "default"
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`train_chunk` of every agent, chunks of agents on ``executor`` (as in
+    :func:`fql.model.train.train_batch`); the result does not depend on it."""
+    n = len(sizes)
+    if isinstance(executor, str):
+        executor = default_executor() if n > 1 and n * cfg.episodes >= INLINE_WORK else None
+    chunks = split(n, executor_workers(executor))
+    parts = run_chunks(train_chunk, chunks,
+                       lambda c: (cfg, sizes[c.start:c.stop], generators[c.start:c.stop], shape),
+                       executor)
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+__all__ = ["DRAWS", "tabular_run", "train_chunk", "train_tabular_kernel"]
