@@ -1,0 +1,111 @@
+"""Executors: results do not depend on the executor, the number of workers or the split of the
+agents; a real dask.distributed cluster (two worker processes on 127.0.0.1) gives the same bits."""
+
+import concurrent.futures as cf
+
+import numpy as np
+import pytest
+
+from fql.model import parallel
+from fql.model.config import PAPER
+from fql.model.train import train_batch, train_batch_numpy
+from fql.planners.baselines import TabularGrid, tabular_generator, train_tabular
+from fql.planners.tabular_kernel import train_tabular_kernel
+
+CFG = PAPER.replace(episodes=150, trace_lambda=0.3, p_greedy_final=0.9)
+SIZES = np.repeat([0.1, 0.2, 0.3, 0.4], 3)
+SEEDS = np.tile([0, 1, 2], 4)
+
+
+def train(executor):
+    return train_batch(CFG, SIZES, SEEDS, snapshot_every=50, executor=executor)
+
+
+def same(a, b):
+    return (np.array_equal(a.q, b.q) and np.array_equal(a.snapshots, b.snapshots)
+            and np.array_equal(a.td_abs, b.td_abs) and np.array_equal(a.steps, b.steps))
+
+
+@pytest.fixture(scope="module")
+def inline():
+    return train(None)
+
+
+def test_one_and_two_process_workers_are_bit_identical(inline):
+    with cf.ProcessPoolExecutor(1) as one, cf.ProcessPoolExecutor(2) as two:
+        assert same(train(one), inline)
+        assert same(train(two), inline)
+    assert same(inline, train_batch_numpy(CFG, SIZES, SEEDS, snapshot_every=50))
+
+
+def test_the_split_of_the_agents_does_not_change_the_result(inline, monkeypatch):
+    for per_worker in (1, 3, 100):
+        monkeypatch.setattr(parallel, "CHUNKS_PER_WORKER", per_worker)
+        with cf.ThreadPoolExecutor(2) as pool:
+            assert same(train(pool), inline)
+    # an agent's q-table does not depend on which agents are trained beside it
+    alone = train_batch(CFG, SIZES[5:6], SEEDS[5:6], executor=None).q[0]
+    assert np.array_equal(alone, inline.q[5])
+
+
+def test_split_covers_every_item_in_order():
+    for n in (1, 2, 7, 120):
+        for workers in (1, 2, 5):
+            chunks = parallel.split(n, workers)
+            assert [i for c in chunks for i in c] == list(range(n))
+
+
+def test_default_executor_follows_the_environment(monkeypatch):
+    monkeypatch.delenv(parallel.SCHEDULER_ENV, raising=False)
+    monkeypatch.setenv(parallel.WORKERS_ENV, "1")
+    assert parallel.default_executor() is None
+    monkeypatch.setenv(parallel.WORKERS_ENV, "2")
+    pool = parallel.default_executor()
+    assert isinstance(pool, cf.ProcessPoolExecutor) and parallel.executor_workers(pool) == 2
+    assert parallel.default_executor() is pool  # created once, reused
+    monkeypatch.setenv(parallel.WORKERS_ENV, "zero")
+    with pytest.raises(ValueError, match="FQL_WORKERS='zero' is invalid: allowed an integer >= 1"):
+        parallel.default_executor()
+
+
+def test_the_progress_bar_advances_by_chunks(monkeypatch):
+    seen = []
+
+    class Bar:
+        def update(self, k):
+            seen.append(k)
+
+        def close(self):
+            seen.append("closed")
+
+    from fql.model import train as train_module
+    monkeypatch.setattr(train_module, "_progress", lambda total, enabled: Bar())
+    with cf.ThreadPoolExecutor(2) as pool:
+        train_batch(CFG, SIZES, SEEDS, executor=pool, progress=True)
+    assert seen[-1] == "closed" and sum(seen[:-1]) == SIZES.size * CFG.episodes
+    assert len(seen) > 2
+
+
+def test_dask_local_cluster_is_bit_identical(inline):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        executor = client.get_executor()
+        assert parallel.executor_workers(executor) == 2
+        assert same(train(executor), inline)
+        # tabular Q-learning on the cluster too
+        cfg = PAPER.replace(episodes=150)
+        grid = TabularGrid.like_fis(cfg)
+        gens = [tabular_generator(cfg.seed, s, i) for s, i in zip(SIZES, SEEDS, strict=True)]
+        shape = (grid.n_d, grid.n_v, grid.d_range, grid.v_range)
+        q, steps = train_tabular_kernel(cfg, SIZES, gens, shape, executor)
+        ref = train_tabular(cfg, SIZES, SEEDS, grid, compiled=False)
+        assert np.array_equal(q, ref.q) and np.array_equal(steps, ref.steps)
+        # and through the environment variable that points make reproduce at a scheduler
+        with pytest.MonkeyPatch.context() as mp:
+            from fql.model import train as train_module
+            mp.setattr(train_module, "INLINE_WORK", 0)
+            mp.setenv(parallel.SCHEDULER_ENV, cluster.scheduler_address)
+            assert same(train("default"), inline)
+            parallel._CLIENTS.pop(cluster.scheduler_address).close()
