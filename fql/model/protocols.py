@@ -10,6 +10,7 @@ All randomness comes from :mod:`fql.model.seeding` streams derived from ``config
 
 from __future__ import annotations
 
+from concurrent.futures import Executor
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,9 +45,10 @@ class TrainedAgents:
 
 def train_agents(config: FQLConfig, sizes: tuple[float, ...] | None = None,
                  seeds: tuple[int, ...] | None = None, snapshot_every: int | None = None,
-                 progress: bool | None = None) -> TrainedAgents:
+                 progress: bool | None = None, executor: Executor | None | str = "default"
+                 ) -> TrainedAgents:
     """Train ``sizes`` (m) x ``seeds`` (indices) agents (default: ``config.obstacle_sizes`` x
-    ``range(n_seeds)``)."""
+    ``range(n_seeds)``); ``executor`` as in :func:`fql.model.train.train_batch`."""
     sizes_a = np.asarray(config.obstacle_sizes if sizes is None else sizes, dtype=float)
     seeds_a = np.asarray(range(config.n_seeds) if seeds is None else seeds, dtype=np.int64)
     for s in sizes_a:
@@ -55,7 +57,7 @@ def train_agents(config: FQLConfig, sizes: tuple[float, ...] | None = None,
         raise ValueError(f"seeds={seeds_a.tolist()} is invalid: allowed one or more indices >= 0")
     ns, nr = sizes_a.size, seeds_a.size
     res = train_batch(config, np.repeat(sizes_a, nr), np.tile(seeds_a, ns), snapshot_every,
-                      progress)
+                      progress, executor=executor)
     shape = (ns, nr) + res.q.shape[1:]
     snaps = None if res.snapshots is None else res.snapshots.reshape(
         (res.snapshots.shape[0],) + shape)

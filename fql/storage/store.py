@@ -17,7 +17,7 @@ from fql.storage.model_files import SavedModels, load_models, save_models
 from fql.storage.paths import Paths
 
 TRAINING_SOURCES = tuple(f"model/{name}.py" for name in (
-    "config", "env", "velocity", "fis", "agent", "train", "seeding"))
+    "config", "env", "velocity", "fis", "agent", "train", "kernels", "seeding"))
 
 
 def training_code_digest() -> str:
