@@ -1,13 +1,20 @@
-"""Throughput of the batched trainer and latency of a trained planner (``make bench``; not a test).
+"""Throughput of the trainers and latency of a trained planner (``make bench``; not a test).
 
-(a) Training: 120 agents (30 seeds x 4 obstacle sizes) x 10,000 episodes with the batched trainer
-    (``fql.model.train.train_batch``), and the plain-Python scalar reference (``fql.model.reference``) on a
-    few agents in the same run, both as cost per agent-episode, and their ratio.
-(b) Decision latency of a trained planner (``fql.model.policy.GreedyPlanner``): one ``decide`` for one
+(a) Training: 120 agents (30 seeds x 4 obstacle sizes) x 10,000 episodes, paper preset, in one
+    run: the compiled kernel on one core (``fql.model.train.train_batch``, ``executor=None``),
+    the kernel on a pool of 2 worker processes, the numpy lock-step trainer
+    (``train_batch_numpy``), and the plain-Python reference (``fql.model.reference``) on a few
+    agents, extrapolated; ratios between them; the q-tables of the three trainers compared bit
+    for bit. The first-call compile time (empty numba cache, in a fresh process) and the load
+    of the cached code are reported apart from these steady-state figures.
+(b) Greedy evaluation: the constant-velocity test of the 120 agents at 1,000 velocities,
+    compiled against numpy.
+(c) Decision latency of a trained planner (``fql.model.policy.GreedyPlanner``): one ``decide`` for one
     state, and ``decide_batch`` on 10,000 states (per state).
 
-Times are wall-clock (``time.perf_counter``), medians over repeats. Targets (issue 2): the 120
-agents in <= 10 s; one decision <= 20 us; <= 1 us per state in a batch.
+Times are wall-clock (``time.perf_counter``), medians over repeats. Targets: the 120 agents in
+<= 1.0 s on one core and >= 1.8 x that speed on 2 workers; one decision <= 20 us; <= 1 us per
+state in a batch.
 
     python bench/bench.py [--episodes N] [--repeats R] [--ref-agents A] [--ref-episodes E]
 """
@@ -18,20 +25,30 @@ import argparse
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
 
 from fql.model.config import PAPER
-from fql.model.policy import GreedyPlanner
+from fql.model.parallel import process_pool
+from fql.model.policy import GreedyPlanner, evaluate_constant, greedy_table, run_greedy_numpy
+from fql.model.protocols import test_velocities
 from fql.model.reference import train_reference
 from fql.model.seeding import agent_generator
-from fql.model.train import train_batch
+from fql.model.train import train_batch, train_batch_numpy
+from fql.model.velocity import ConstantVelocity
 
-TARGET_TRAIN_S = 10.0  # s for 120 agents x 10,000 episodes
+TARGET_TRAIN_S = 1.0  # s for 120 agents x 10,000 episodes on one core
+TARGET_SPEEDUP_2 = 1.8  # 2 workers vs one core
 TARGET_DECIDE_US = 20.0  # us for one decision
 TARGET_BATCH_US = 1.0  # us per state in a batch of 10,000
+FIRST_CALL = ("import time; t0 = time.perf_counter(); from fql.model.train import train_batch; "
+              "from fql.model.config import PAPER; t1 = time.perf_counter(); "
+              "train_batch(PAPER.replace(episodes=2), [0.2], [0], snapshot_every=1, executor=None); "
+              "print(t1 - t0, time.perf_counter() - t1)")
 
 
 def machine() -> str:
@@ -40,19 +57,31 @@ def machine() -> str:
             f"numpy {np.__version__}, load average {load}")
 
 
-def bench_training(episodes: int, repeats: int) -> tuple[float, float, np.ndarray]:
-    """Median wall time and process CPU time (s) of training the 120 agents, and their q."""
+def agents(episodes: int):
     cfg = PAPER.replace(episodes=episodes)
-    sizes = np.repeat(cfg.obstacle_sizes, cfg.n_seeds)
-    seeds = np.tile(np.arange(cfg.n_seeds), len(cfg.obstacle_sizes))
-    times, cpu, q = [], [], None
+    return (cfg, np.repeat(cfg.obstacle_sizes, cfg.n_seeds),
+            np.tile(np.arange(cfg.n_seeds), len(cfg.obstacle_sizes)))
+
+
+def timed(fn, repeats: int) -> tuple[float, float, object]:
+    """Median wall and process CPU seconds of ``fn()`` over ``repeats``, and its last result."""
+    times, cpu, out = [], [], None
     for _ in range(repeats):
         t0, c0 = time.perf_counter(), time.process_time()
-        res = train_batch(cfg, sizes, seeds, progress=False)
+        out = fn()
         times.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
-        q = res.q
-    return statistics.median(times), statistics.median(cpu), q
+    return statistics.median(times), statistics.median(cpu), out
+
+
+def first_call() -> tuple[float, float, float]:
+    """Seconds of: importing fql, the first call with an empty numba cache (compilation), the
+    first call with the cache filled (loading), each in a fresh process."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        runs = [subprocess.run([sys.executable, "-c", FIRST_CALL], env=env, check=True,
+                               capture_output=True, text=True).stdout.split() for _ in range(2)]
+    return float(runs[1][0]), float(runs[0][1]), float(runs[1][1])
 
 
 def bench_reference(n_agents: int, episodes: int) -> tuple[float, float]:
@@ -95,69 +124,112 @@ def bench_decide_batch(planner: GreedyPlanner, repeats: int, n: int = 10_000) ->
     return statistics.median(times)
 
 
+def evaluation_inputs(q: np.ndarray):
+    cfg = PAPER
+    vel = test_velocities(cfg)
+    tables = greedy_table(q, cfg)
+    n, m = tables.shape[0], vel.size
+    rows = np.repeat(np.arange(n), m)
+    sizes = np.repeat(cfg.obstacle_sizes, cfg.n_seeds)
+    return cfg, tables, sizes, vel, rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=PAPER.episodes, help="episodes per agent (a)")
-    ap.add_argument("--repeats", type=int, default=1, help="repeats of the 120-agent run (a)")
+    ap.add_argument("--repeats", type=int, default=5, help="repeats of the kernel runs (a)")
+    ap.add_argument("--numpy-repeats", type=int, default=1, help="repeats of the numpy run (a)")
     ap.add_argument("--ref-agents", type=int, default=2, help="agents of the scalar reference")
     ap.add_argument("--ref-episodes", type=int, default=2000, help="episodes per reference agent")
     ap.add_argument("--latency-repeats", type=int, default=15, help="repeats of each latency run")
     args = ap.parse_args(argv)
-    for name in ("episodes", "repeats", "ref_agents", "ref_episodes", "latency_repeats"):
+    for name in ("episodes", "repeats", "numpy_repeats", "ref_agents", "ref_episodes",
+                 "latency_repeats"):
         if getattr(args, name) < 1:
             ap.error(f"--{name.replace('_', '-')}={getattr(args, name)} is invalid: allowed >= 1")
 
-    n_agents = PAPER.n_seeds * len(PAPER.obstacle_sizes)
-    print(f"machine: {machine()}")
-    print(f"(a) training, paper preset: {PAPER.n_seeds} seeds x {len(PAPER.obstacle_sizes)} sizes = "
+    cfg, sizes, seeds = agents(args.episodes)
+    n_agents = sizes.size
+    work = n_agents * args.episodes
+    print(f"machine at start: {machine()}")
+    print(f"(a) training, paper preset: {cfg.n_seeds} seeds x {len(cfg.obstacle_sizes)} sizes = "
           f"{n_agents} agents x {args.episodes} episodes")
-    wall, cpu, q = bench_training(args.episodes, args.repeats)
-    batched = wall / (n_agents * args.episodes)
+    t_import, t_compile, t_load = first_call()
+    train_batch(cfg.replace(episodes=2), sizes[:1], seeds[:1], executor=None)  # load the cache
+    pool = process_pool(2)
+    train_batch(cfg.replace(episodes=2), sizes, seeds, executor=pool)  # start the 2 workers
+    k1, k1_cpu, r1 = timed(lambda: train_batch(cfg, sizes, seeds, executor=None), args.repeats)
+    k2, _, r2 = timed(lambda: train_batch(cfg, sizes, seeds, executor=pool), args.repeats)
+    nb, nb_cpu, rn = timed(lambda: train_batch_numpy(cfg, sizes, seeds, progress=False),
+                           args.numpy_repeats)
     ref, ref_cpu = bench_reference(args.ref_agents, args.ref_episodes)
-    batched_cpu = cpu / (n_agents * args.episodes)
-    planner = GreedyPlanner(q[PAPER.n_seeds], PAPER)  # obstacle 0.2 m, seed 0
+    identical = np.array_equal(r1.q, rn.q) and np.array_equal(r2.q, rn.q)
+
+    ecfg, tables, esizes, vel, rows = evaluation_inputs(r1.q)
+    e_k, _, out_k = timed(lambda: evaluate_constant(tables, esizes, vel, ecfg), args.repeats)
+    e_n, _, out_n = timed(lambda: run_greedy_numpy(tables[rows], esizes[rows],
+                                                   ConstantVelocity(np.tile(vel, n_agents)), ecfg)[0],
+                          1)
+    same_eval = np.array_equal(out_k.reshape(-1), out_n)
+
+    planner = GreedyPlanner(r1.q[cfg.n_seeds], cfg)  # obstacle 0.2 m, seed 0
     one = bench_decide(planner, args.latency_repeats)
     per_state = bench_decide_batch(planner, args.latency_repeats)
 
-    rows = [
-        ("batched trainer, 120 agents, wall time", f"{wall:.2f} s",
-         f"median of {args.repeats} run(s); CPU time {cpu:.2f} s"),
-        ("batched trainer, throughput", f"{1 / batched:,.0f} agent-episodes/s",
-         f"{batched * 1e6:.2f} us per agent-episode"),
-        ("scalar reference, per agent-episode", f"{ref * 1e6:.0f} us",
+    rows_out = [
+        ("kernel, 1 core, 120 agents", f"{k1:.3f} s",
+         f"median of {args.repeats}; CPU {k1_cpu:.3f} s; {work / k1:,.0f} agent-episodes/s"),
+        ("kernel, 2 worker processes", f"{k2:.3f} s", f"median of {args.repeats}"),
+        ("numpy lock-step trainer", f"{nb:.2f} s", f"median of {args.numpy_repeats}; CPU {nb_cpu:.2f} s"),
+        ("plain-Python reference, per agent-episode", f"{ref * 1e6:.0f} us",
          f"{args.ref_agents} agents x {args.ref_episodes} episodes; CPU {ref_cpu * 1e6:.0f} us"),
-        (f"scalar reference, 120 agents x {args.episodes} episodes",
-         f"{ref * n_agents * args.episodes:.0f} s", "extrapolated"),
-        ("speed-up batched / reference", f"{ref / batched:.0f} x",
-         f"per agent-episode, wall time; on CPU time {ref_cpu / batched_cpu:.0f} x"),
+        (f"plain-Python reference, 120 agents x {args.episodes}", f"{ref * work:.0f} s",
+         "extrapolated"),
+        ("ratio 2 workers / 1 core", f"{k1 / k2:.2f} x", "speed-up"),
+        ("ratio numpy / kernel 1 core", f"{nb / k1:.1f} x", f"on CPU time {nb_cpu / k1_cpu:.1f} x"),
+        ("ratio reference / kernel 1 core", f"{ref * work / k1:.0f} x",
+         f"on CPU time {ref_cpu * work / k1_cpu:.0f} x"),
+        ("q-tables kernel 1 core = 2 workers = numpy", "yes" if identical else "NO",
+         "np.array_equal"),
+        ("first call, empty numba cache (compile)", f"{t_compile:.1f} s",
+         f"fresh process; importing fql {t_import:.1f} s"),
+        ("first call, numba cache filled (load)", f"{t_load:.2f} s", "fresh process"),
+        ("test sweep 120 agents x 1,000 velocities, compiled", f"{e_k:.3f} s",
+         f"median of {args.repeats}"),
+        ("test sweep, numpy runner", f"{e_n:.2f} s",
+         f"ratio {e_n / e_k:.0f} x; outcomes equal: {'yes' if same_eval else 'NO'}"),
         ("GreedyPlanner.decide, one state", f"{one * 1e6:.2f} us",
          f"median of {args.latency_repeats} x 20,000 calls"),
         ("GreedyPlanner.decide_batch, per state", f"{per_state * 1e9:.0f} ns",
          f"10,000 states, median of {args.latency_repeats}"),
     ]
-    w0, w1 = max(len(r[0]) for r in rows), max(len(r[1]) for r in rows)
+    w0, w1 = max(len(r[0]) for r in rows_out), max(len(r[1]) for r in rows_out)
     print()
     print(f"| {'measure':<{w0}} | {'value':>{w1}} | note")
     print(f"|{'-' * (w0 + 2)}|{'-' * (w1 + 2)}|------")
-    for name, value, note in rows:
+    for name, value, note in rows_out:
         print(f"| {name:<{w0}} | {value:>{w1}} | {note}")
     print()
-    if cpu < 0.8 * wall:
-        print(f"note: the machine is shared (load above): the trainer got {cpu:.1f} s of CPU in "
-              f"{wall:.1f} s of wall time, so the wall figures are pessimistic")
+    print(f"machine at end: {machine()}")
+    if k1_cpu < 0.8 * k1:
+        print(f"note: the machine is shared: the one-core kernel got {k1_cpu:.2f} s of CPU in "
+              f"{k1:.2f} s of wall time, so the wall figures are pessimistic")
     scale = PAPER.episodes / args.episodes
+    unit = "s" + (" (scaled from the episodes run)" if scale != 1 else "")
     checks = [
-        (f"train 120 agents x {PAPER.episodes} episodes <= {TARGET_TRAIN_S:.0f} s (wall)", wall * scale,
-         TARGET_TRAIN_S, "s" + (" (scaled from the episodes run)" if scale != 1 else "")),
-        (f"train 120 agents x {PAPER.episodes} episodes <= {TARGET_TRAIN_S:.0f} s (CPU time)",
-         cpu * scale, TARGET_TRAIN_S, "s" + (" (scaled from the episodes run)" if scale != 1 else "")),
-        (f"one decision <= {TARGET_DECIDE_US:.0f} us", one * 1e6, TARGET_DECIDE_US, "us"),
-        (f"batch decision <= {TARGET_BATCH_US:.0f} us per state", per_state * 1e6, TARGET_BATCH_US, "us"),
+        (f"train 120 agents x {PAPER.episodes} episodes <= {TARGET_TRAIN_S:.1f} s on one core (wall)",
+         k1 * scale, TARGET_TRAIN_S, unit, True),
+        (f"train 120 agents x {PAPER.episodes} episodes <= {TARGET_TRAIN_S:.1f} s on one core (CPU)",
+         k1_cpu * scale, TARGET_TRAIN_S, unit, True),
+        (f"2 workers >= {TARGET_SPEEDUP_2} x one core", k1 / k2, TARGET_SPEEDUP_2, "x", False),
+        (f"one decision <= {TARGET_DECIDE_US:.0f} us", one * 1e6, TARGET_DECIDE_US, "us", True),
+        (f"batch decision <= {TARGET_BATCH_US:.0f} us per state", per_state * 1e6, TARGET_BATCH_US,
+         "us", True),
     ]
-    for text, value, target, unit in checks:
-        verdict = "met" if value <= target else "NOT met"
-        print(f"target {verdict}: {text} (measured {value:.3g} {unit})")
-    return 0
+    for text, value, target, unit_, below in checks:
+        verdict = "met" if (value <= target if below else value >= target) else "NOT met"
+        print(f"target {verdict}: {text} (measured {value:.3g} {unit_})")
+    return 0 if identical and same_eval else 1
 
 
 if __name__ == "__main__":

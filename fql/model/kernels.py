@@ -56,14 +56,17 @@ jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 # -- helpers with numpy's exact semantics ------------------------------------------------------
+# np.maximum(a, b) is ``a if (a >= b or isnan(a)) else b``: the same as below for every value
+# met here (all finite: the configuration is validated finite and every update is bounded);
+# the NaN test left out makes the loop about a third faster.
 @jit
 def _maximum(a, b):
-    return a if (a >= b or a != a) else b  # np.maximum
+    return a if a >= b else b  # np.maximum (keeps a on a tie: max(-0.0, 0.0) is -0.0)
 
 
 @jit
 def _minimum(a, b):
-    return a if (a <= b or a != a) else b  # np.minimum
+    return a if a <= b else b  # np.minimum
 
 
 @jit
