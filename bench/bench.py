@@ -166,6 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     identical = np.array_equal(r1.q, rn.q) and np.array_equal(r2.q, rn.q)
 
     ecfg, tables, esizes, vel, rows = evaluation_inputs(r1.q)
+    evaluate_constant(tables[:1], esizes[:1], vel[:2], ecfg)  # load the compiled runner
     e_k, _, out_k = timed(lambda: evaluate_constant(tables, esizes, vel, ecfg), args.repeats)
     e_n, _, out_n = timed(lambda: run_greedy_numpy(tables[rows], esizes[rows],
                                                    ConstantVelocity(np.tile(vel, n_agents)), ecfg)[0],
