@@ -10,7 +10,7 @@ from fql.model.reference import train_reference
 from fql.model.seeding import agent_generator
 from fql.model.train import train_batch, train_batch_numpy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
-from fql.studies.variants import registry
+from fql.studies.variants import ablation_configs, registry
 
 BASE = PAPER.replace(episodes=120)
 OPTION_GRID = {
@@ -72,6 +72,17 @@ def test_every_trained_study_variant_is_bit_identical():
         sizes = list(cfg.obstacle_sizes)[:2]
         a = train_batch(cfg, sizes, [0] * len(sizes), snapshot_every=20, executor=None)
         b = train_batch_numpy(cfg, sizes, [0] * len(sizes), snapshot_every=20)
+        assert np.array_equal(a.q, b.q), name
+        assert np.array_equal(a.snapshots, b.snapshots), name
+        assert np.array_equal(a.td_abs, b.td_abs), name
+
+
+def test_every_cumulative_ablation_row_is_bit_identical():
+    # the ablation's rows add the improvements one after another (schedule, finer sets, ...)
+    for name, _, cfg in ablation_configs(PAPER.replace(episodes=30)):
+        sizes = list(cfg.obstacle_sizes)[:2]
+        a = train_batch(cfg, sizes, [1] * len(sizes), snapshot_every=10, executor=None)
+        b = train_batch_numpy(cfg, sizes, [1] * len(sizes), snapshot_every=10)
         assert np.array_equal(a.q, b.q), name
         assert np.array_equal(a.snapshots, b.snapshots), name
         assert np.array_equal(a.td_abs, b.td_abs), name
