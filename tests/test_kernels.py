@@ -23,6 +23,8 @@ OPTION_GRID = {
     "traces_bootstrap_truncation": BASE.replace(trace_lambda=0.9, terminal_bootstrap=True,
                                                 max_steps=4),
     "q_init": BASE.replace(q_init=1.0),
+    "traces_negative_zero_init": BASE.replace(trace_lambda=0.5, q_init=-0.0),
+    "traces_finer_sets": BASE.replace(trace_lambda=0.5, d_sets=41, v_sets=11, q_init=-0.5),
     "terminal_bootstrap": BASE.replace(terminal_bootstrap=True),
     "truncation": BASE.replace(max_steps=3, eps_reading="explore"),
     "v_obs_current": BASE.replace(v_obs_mode="current"),

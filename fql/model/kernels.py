@@ -19,6 +19,7 @@ of the repository (git-ignored), so that only the first run pays the compilation
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -171,12 +172,14 @@ def _schedule(start, final, has_final, episode, episodes):
 
 # -- FQL training ----------------------------------------------------------------------------
 @jit
-def fql_run(u, state, count, q, trace, td_sum, td_cnt, snaps, actions, fis, cv, cd, learner,
-            flags, episodes, max_steps, every, size):
+def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions, fis, cv,
+            cd, learner, flags, episodes, max_steps, every, size):
     """Train one agent over the block of draws ``u (T, 3 R + 3)``; resumable.
 
     ``state`` = ``[x_rob, x_obs, base, v_obs]`` (m, m, m/s, m/s), ``count`` = ``[steps in the
-    episode, episodes done, steps done]``; ``learner`` = ``[p_greedy, p_greedy_final, beta,
+    episode, episodes done, steps done, cells in touched]``; ``trace`` (rules, A), ``touched``
+    (the flat cells chosen in this episode, in order) and ``marked`` (rules x A: chosen in this
+    episode) carry the eligibility traces over; ``learner`` = ``[p_greedy, p_greedy_final, beta,
     beta_final, gamma, gamma lambda, train_v_low, train_v_high, train_noise,
     initial_distance]``; ``flags`` = ``[has p_greedy_final, has beta_final, traces,
     terminal_bootstrap, v_obs current]``. Returns the number of rows of ``u`` used (stops when
@@ -187,6 +190,7 @@ def fql_run(u, state, count, q, trace, td_sum, td_cnt, snaps, actions, fis, cv, 
     gamma, decay, lo, hi, noise, d0 = (learner[4], learner[5], learner[6], learner[7],
                                        learner[8], learner[9])
     has_p, has_b, traces, bootstrap, current = flags[0], flags[1], flags[2], flags[3], flags[4]
+    sparse = flags[5]
     n_blocks = snaps.shape[0]
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
@@ -194,7 +198,7 @@ def fql_run(u, state, count, q, trace, td_sum, td_cnt, snaps, actions, fis, cv, 
     rules2 = np.empty(N_FIRE, dtype=np.int64)
     alpha2 = np.empty(N_FIRE)
     x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
-    n_steps, episode, total = count[0], count[1], count[2]
+    n_steps, episode, total, n_touched = count[0], count[1], count[2], count[3]
     t = 0
     fired = False  # rules and alpha already hold the firing of the current state
     while t < u.shape[0] and episode < episodes:
@@ -237,7 +241,7 @@ def fql_run(u, state, count, q, trace, td_sum, td_cnt, snaps, actions, fis, cv, 
         if not traces:
             for c in range(N_FIRE):
                 q[rules[c], local[c]] += dq * alpha[c]  # eq. (7)
-        else:  # eq. (7) with traces: e <- gamma lambda e; e[chosen] += alpha; q += dQ e
+        elif not sparse:  # eq. (7) with traces: e <- gamma lambda e; e[chosen] += alpha; q += dQ e
             for k in range(q.shape[0]):
                 for a in range(n_a):
                     trace[k, a] *= decay
@@ -246,6 +250,21 @@ def fql_run(u, state, count, q, trace, td_sum, td_cnt, snaps, actions, fis, cv, 
             for k in range(q.shape[0]):
                 for a in range(n_a):
                     q[k, a] += dq * trace[k, a]
+        else:  # the same on the cells chosen in this episode: the others have e = 0 exactly,
+            # and q + dQ 0 = q for every q but -0.0 (never met unless q_init is -0.0)
+            for j in range(n_touched):
+                k, a = touched[j] // n_a, touched[j] % n_a
+                trace[k, a] *= decay
+            for c in range(N_FIRE):
+                cell = rules[c] * n_a + local[c]
+                if not marked[cell]:
+                    marked[cell] = True
+                    touched[n_touched] = cell
+                    n_touched += 1
+                trace[rules[c], local[c]] += alpha[c]
+            for j in range(n_touched):
+                k, a = touched[j] // n_a, touched[j] % n_a
+                q[k, a] += dq * trace[k, a]
         if every > 0:
             block = min(episode // every, n_blocks - 1)
             td_sum[block] += abs(td)
@@ -256,13 +275,18 @@ def fql_run(u, state, count, q, trace, td_sum, td_cnt, snaps, actions, fis, cv, 
             rules, rules2 = rules2, rules
             alpha, alpha2 = alpha2, alpha
         else:
-            if traces:
+            if traces and not sparse:
                 trace[:, :] = 0.0
+            elif traces:
+                for j in range(n_touched):
+                    trace[touched[j] // n_a, touched[j] % n_a] = 0.0
+                    marked[touched[j]] = False
+                n_touched = 0
             episode += 1
             if every > 0 and episode % every == 0:
                 snaps[episode // every - 1] = q
     state[0], state[1], state[2], state[3] = x_rob, x_obs, base, v_obs
-    count[0], count[1], count[2] = n_steps, episode, total
+    count[0], count[1], count[2], count[3] = n_steps, episode, total, n_touched
     return t
 
 
@@ -300,13 +324,16 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
                         config.train_v_high, config.train_noise, config.initial_distance])
     flags = np.array([config.p_greedy_final is not None, config.beta_final is not None,
                       config.trace_lambda > 0, config.terminal_bootstrap,
-                      config.v_obs_mode == "current"])
+                      config.v_obs_mode == "current",
+                      not (config.q_init == 0.0 and math.copysign(1.0, config.q_init) < 0)])
     q_all = np.full((n, n_rules, n_a), config.q_init)
     snaps = np.zeros((n_blocks, n, n_rules, n_a))
     td_sum = np.zeros((max(n_blocks, 1), n))
     td_cnt = np.zeros((max(n_blocks, 1), n))
     steps = np.zeros(n, dtype=np.int64)
     trace = np.zeros((n_rules, n_a))
+    touched = np.zeros(n_rules * n_a, dtype=np.int64)
+    marked = np.zeros(n_rules * n_a, dtype=np.bool_)
     block = np.empty((BLOCK_STEPS, K_DRAWS))
     if config.train_noise > 0:
         velocity = NoisyUniformVelocity(config.train_v_low, config.train_v_high, config.train_noise)
@@ -319,15 +346,16 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
         base = velocity.episode_base(first[:1], np.zeros(1, dtype=np.int64))
         v_obs = velocity.step_velocity(base, first[1:])
         state = np.array([0.0, config.initial_distance, base[0], v_obs[0]])
-        count = np.zeros(3, dtype=np.int64)
+        count = np.zeros(4, dtype=np.int64)
         trace[:] = 0.0
+        marked[:] = False
         snap_i = np.zeros((n_blocks, n_rules, n_a))
         tds, tdc = np.zeros(max(n_blocks, 1)), np.zeros(max(n_blocks, 1))
         while count[1] < config.episodes:
             g.random(out=block)
-            fql_run(block, state, count, q_all[i], trace, tds, tdc, snap_i, actions, fis, cv,
-                    cd, learner, flags, config.episodes, config.max_steps, every,
-                    float(sizes[i]))
+            fql_run(block, state, count, q_all[i], trace, touched, marked, tds, tdc, snap_i,
+                    actions, fis, cv, cd, learner, flags, config.episodes, config.max_steps,
+                    every, float(sizes[i]))
         snaps[:, i] = snap_i
         td_sum[:, i], td_cnt[:, i] = tds, tdc
         steps[i] = count[2]
