@@ -33,7 +33,8 @@ import time
 import numpy as np
 
 from fql.model.config import PAPER
-from fql.model.parallel import process_pool
+from fql.model.kernels import train_agents_kernel
+from fql.model.parallel import executor_workers, process_pool, run_chunks, split
 from fql.model.policy import GreedyPlanner, evaluate_constant, greedy_table, run_greedy_numpy
 from fql.model.protocols import test_velocities
 from fql.model.reference import train_reference
@@ -124,6 +125,24 @@ def bench_decide_batch(planner: GreedyPlanner, repeats: int, n: int = 10_000) ->
     return statistics.median(times)
 
 
+def cpu_chunk(*args) -> tuple[int, float]:
+    """One chunk of :func:`train_agents_kernel` in a worker: its process id and CPU seconds."""
+    c0 = time.process_time()
+    train_agents_kernel(*args)
+    return os.getpid(), time.process_time() - c0
+
+
+def worker_cpu(cfg, sizes, seeds, pool) -> list[float]:
+    """CPU seconds each worker of ``pool`` spends on the 120 agents, split as train_batch does."""
+    chunks = split(sizes.size, executor_workers(pool))
+    parts = run_chunks(cpu_chunk, chunks, lambda c: (cfg, sizes[c.start:c.stop],
+                                                     seeds[c.start:c.stop], None, None), pool)
+    per: dict[int, float] = {}
+    for pid, sec in parts:
+        per[pid] = per.get(pid, 0.0) + sec
+    return sorted(per.values(), reverse=True)
+
+
 def evaluation_inputs(q: np.ndarray):
     cfg = PAPER
     vel = test_velocities(cfg)
@@ -160,6 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     train_batch(cfg.replace(episodes=2), sizes, seeds, executor=pool)  # start the 2 workers
     k1, k1_cpu, r1 = timed(lambda: train_batch(cfg, sizes, seeds, executor=None), args.repeats)
     k2, _, r2 = timed(lambda: train_batch(cfg, sizes, seeds, executor=pool), args.repeats)
+    w_cpu = worker_cpu(cfg, sizes, seeds, pool)
     nb, nb_cpu, rn = timed(lambda: train_batch_numpy(cfg, sizes, seeds, progress=False),
                            args.numpy_repeats)
     ref, ref_cpu = bench_reference(args.ref_agents, args.ref_episodes)
@@ -181,12 +201,15 @@ def main(argv: list[str] | None = None) -> int:
         ("kernel, 1 core, 120 agents", f"{k1:.3f} s",
          f"median of {args.repeats}; CPU {k1_cpu:.3f} s; {work / k1:,.0f} agent-episodes/s"),
         ("kernel, 2 worker processes", f"{k2:.3f} s", f"median of {args.repeats}"),
+        ("kernel, 2 workers: CPU of each worker", " / ".join(f"{c:.3f}" for c in w_cpu) + " s",
+         "the larger is the wall time on 2 idle cores"),
         ("numpy lock-step trainer", f"{nb:.2f} s", f"median of {args.numpy_repeats}; CPU {nb_cpu:.2f} s"),
         ("plain-Python reference, per agent-episode", f"{ref * 1e6:.0f} us",
          f"{args.ref_agents} agents x {args.ref_episodes} episodes; CPU {ref_cpu * 1e6:.0f} us"),
         (f"plain-Python reference, 120 agents x {args.episodes}", f"{ref * work:.0f} s",
          "extrapolated"),
-        ("ratio 2 workers / 1 core", f"{k1 / k2:.2f} x", "speed-up"),
+        ("ratio 2 workers / 1 core", f"{k1 / k2:.2f} x",
+         f"speed-up, wall; on CPU (1-core CPU / busier worker's CPU) {k1_cpu / w_cpu[0]:.2f} x"),
         ("ratio numpy / kernel 1 core", f"{nb / k1:.1f} x", f"on CPU time {nb_cpu / k1_cpu:.1f} x"),
         ("ratio reference / kernel 1 core", f"{ref * work / k1:.0f} x",
          f"on CPU time {ref_cpu * work / k1_cpu:.0f} x"),
@@ -222,7 +245,9 @@ def main(argv: list[str] | None = None) -> int:
          k1 * scale, TARGET_TRAIN_S, unit, True),
         (f"train 120 agents x {PAPER.episodes} episodes <= {TARGET_TRAIN_S:.1f} s on one core (CPU)",
          k1_cpu * scale, TARGET_TRAIN_S, unit, True),
-        (f"2 workers >= {TARGET_SPEEDUP_2} x one core", k1 / k2, TARGET_SPEEDUP_2, "x", False),
+        (f"2 workers >= {TARGET_SPEEDUP_2} x one core (wall)", k1 / k2, TARGET_SPEEDUP_2, "x", False),
+        (f"2 workers >= {TARGET_SPEEDUP_2} x one core (CPU of the busier worker)",
+         k1_cpu / w_cpu[0], TARGET_SPEEDUP_2, "x", False),
         (f"one decision <= {TARGET_DECIDE_US:.0f} us", one * 1e6, TARGET_DECIDE_US, "us", True),
         (f"batch decision <= {TARGET_BATCH_US:.0f} us per state", per_state * 1e6, TARGET_BATCH_US,
          "us", True),

@@ -22,7 +22,7 @@ from typing import Any
 
 SCHEDULER_ENV = "FQL_SCHEDULER"
 WORKERS_ENV = "FQL_WORKERS"
-CHUNKS_PER_WORKER = 8  # work items are cut into this many chunks per worker (load balance)
+CHUNKS_PER_WORKER = 16  # work items are cut into this many chunks per worker (load balance)
 
 _POOLS: dict[int, cf.ProcessPoolExecutor] = {}
 _CLIENTS: dict[str, Any] = {}
