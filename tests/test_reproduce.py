@@ -185,7 +185,7 @@ def test_package_digest_changes_with_any_module(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes(tmp_path, sig):
     nb = write_notebook(tmp_path / "nb" / "00_train.ipynb",
-                        f'output_dir = "results"\nquick = False\nepisodes = 4000\n'
+                        f'output_dir = "results"\nquick = False\nepisodes = 2_000_000\n'
                         f'marker = "{tmp_path / "marker"}"', TRAIN_BODY)
     out = tmp_path / "out"
     args = [sys.executable, "-m", "fql.pipeline.reproduce", "--notebooks", str(nb.parent),
@@ -197,7 +197,7 @@ def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes
     while not marker.exists() and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
     assert marker.exists(), proc.communicate()
-    time.sleep(0.8)  # inside training (about 4 s)
+    time.sleep(0.8)  # inside training (a few seconds with the compiled trainer)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
