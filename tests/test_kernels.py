@@ -135,3 +135,21 @@ def test_compiled_greedy_run_rejects_an_invalid_step():
     tables[1, :] = 0.7
     with pytest.raises(ValueError, match="is invalid: allowed"):
         run_greedy(tables, [0.1, 0.1], ConstantVelocity(0.1), cfg)
+
+
+@pytest.mark.parametrize("mode", ["previous", "current"])
+def test_compiled_constant_sweep_equals_numpy(mode):
+    from fql.model.policy import evaluate_constant
+    cfg = PAPER.replace(v_obs_mode=mode, d_sets=9, max_steps=40)
+    tables = greedy_tables(cfg, 12, seed=4)
+    sizes = np.tile([0.1, 0.2, 0.3, 0.4], 3)
+    vel = np.linspace(0.0, 0.4, 101)
+    out = evaluate_constant(tables, sizes, vel, cfg)
+    rows = np.repeat(np.arange(12), vel.size)
+    ref, _ = run_greedy_numpy(tables[rows], sizes[rows], ConstantVelocity(np.tile(vel, 12)), cfg)
+    assert np.array_equal(out.reshape(-1), ref)
+    assert len(set(ref.tolist())) > 1
+    bad = tables.copy()
+    bad[3] = 0.7
+    with pytest.raises(ValueError, match="is invalid: allowed"):
+        evaluate_constant(bad, sizes, vel, cfg)

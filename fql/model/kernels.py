@@ -407,5 +407,36 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
     return bad
 
 
+@jit
+def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps, outcome,
+                 n_steps):
+    """:func:`greedy_run` of every table ``tables[i]`` (obstacle ``sizes[i]``) at every constant
+    velocity ``velocities[j]`` (m/s), into ``outcome`` and ``n_steps`` ``(n, m)``, without
+    repeating the tables per velocity. Returns the first bad row ``i * m + j``, or -1."""
+    rules = np.empty(N_FIRE, dtype=np.int64)
+    alpha = np.empty(N_FIRE)
+    m = velocities.size
+    for r in range(tables.shape[0]):
+        for j in range(m):
+            v = velocities[j]  # the velocity of every second, observed or not
+            x_rob, x_obs = 0.0, initial_distance
+            out = RUNNING
+            k = 0
+            while True:
+                k += 1
+                _fire(x_obs - x_rob, v, fis, cv, cd, rules, alpha)
+                y = alpha[0] * tables[r, rules[0]]
+                for c in range(1, N_FIRE):
+                    y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
+                if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
+                    return r * m + j
+                x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
+                if out != RUNNING or k >= max_steps:
+                    break
+            outcome[r, j] = out
+            n_steps[r, j] = k
+    return -1
+
+
 __all__ = ["BLOCK_STEPS", "K_DRAWS", "N_FIRE", "fis_arrays", "fql_run", "greedy_run",
-           "train_agents_kernel"]
+           "greedy_sweep", "train_agents_kernel"]

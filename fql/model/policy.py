@@ -13,7 +13,7 @@ import numpy as np
 from fql.model.agent import rule_base_for
 from fql.model.config import STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
 from fql.model.env import RUNNING, BatchStepOverEnv, check_step_lengths
-from fql.model.kernels import fis_arrays, greedy_run
+from fql.model.kernels import fis_arrays, greedy_run, greedy_sweep
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
 
 
@@ -153,6 +153,20 @@ def evaluate_constant(tables: np.ndarray, sizes: np.ndarray, velocities: np.ndar
     tables = np.asarray(tables, dtype=float)
     velocities = np.asarray(velocities, dtype=float)
     n, m = tables.shape[0], velocities.size
+    sizes_a = np.broadcast_to(np.asarray(sizes, dtype=float), (n,)).copy()
+    if tables.ndim == 2 and tables.shape[1] == config.n_rules and velocities.ndim == 1 \
+            and np.all(np.isfinite(velocities)) and np.all(velocities >= 0):
+        for s in np.unique(sizes_a):
+            check_obstacle_size(float(s))
+        outcome, n_steps = np.zeros((n, m), dtype=np.int64), np.zeros((n, m), dtype=np.int64)
+        fis, cv, cd = fis_arrays(rule_base_for(config))
+        bad = greedy_sweep(np.ascontiguousarray(tables), sizes_a, velocities, fis, cv, cd,
+                           float(config.initial_distance), config.max_steps, outcome, n_steps)
+        if bad < 0:
+            return outcome
+        # an invalid step: the compiled runner's error message
+        run_greedy(tables[bad // m:bad // m + 1], sizes_a[bad // m:bad // m + 1],
+                   ConstantVelocity(velocities[bad % m]), config)
     rows = np.repeat(np.arange(n), m)
     vel = np.tile(velocities, n)
     out, _ = run_greedy(tables[rows], np.asarray(sizes, dtype=float)[rows],
