@@ -195,7 +195,7 @@ def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes
     """Ctrl-C reaches the whole process group (the kernel too); the run prints one line on
     stderr, nothing else (no traceback, no kernel-client log), and exits 130."""
     nb = write_notebook(tmp_path / "nb" / "00_train.ipynb",
-                        f'output_dir = "results"\nquick = False\nepisodes = 4000\n'
+                        f'output_dir = "results"\nquick = False\nepisodes = 2_000_000\n'
                         f'marker = "{tmp_path / "marker"}"', TRAIN_BODY)
     out = tmp_path / "out"
     args = [sys.executable, "-m", "fql.pipeline.reproduce", "--notebooks", str(nb.parent),
@@ -207,7 +207,7 @@ def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes
     while not marker.exists() and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
     assert marker.exists(), proc.communicate()
-    time.sleep(0.8)  # inside training (about 4 s)
+    time.sleep(0.8)  # inside training (a few seconds with the compiled trainer)
     if group:
         os.killpg(proc.pid, sig)
     else:
