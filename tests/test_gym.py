@@ -11,13 +11,16 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import fql
 from fql.model.config import FQLConfig
-from fql.model.drive import PlannerPolicy, run_episode, run_episodes
+from fql.model.drive import PlannerPolicy, drive_episode, drive_episodes
 from fql.model.env import OUTCOMES, SUCCESS, StepOverEnv
-from fql.model.policy import GreedyPlanner, greedy_table, run_greedy
+from fql.model.policy import GreedyPlanner, greedy_table, run_greedy, run_policy
 from fql.model.protocols import evaluate_agents, train_agents
 from fql.model.protocols import test_velocities as sweep_velocities
 from fql.model.vector_env import ENV_ID, StepOverVectorEnv
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
+from fql.planners.dp import solve_dp
+from fql.planners.search import SearchPlanner
+from fql.planners.tabular import TabularGrid, TabularPlanner, train_tabular
 
 # check_env recommends a normalised action space ([-1, 1] or [0, 1]); the action here is the
 # step length in metres, [0.1, 0.5], by design. That recommendation is the only warning allowed.
@@ -228,7 +231,7 @@ def test_greedy_planner_through_gymnasium_make_equals_the_suite_runner(trained):
                                 np.full(vel.size, 0.2), ConstantVelocity(vel), cfg)
     planner = GreedyPlanner(agents.q[0, 0], cfg)
     env = gymnasium.make(ENV_ID, obstacle_size=0.2)
-    outcomes, steps = run_episodes(env, planner, vel)
+    outcomes, steps = drive_episodes(env, planner, vel)
     assert 0 < np.sum(ours == SUCCESS) < vel.size  # both outcomes occur: a test that can fail
     np.testing.assert_array_equal(outcomes, ours)
     np.testing.assert_array_equal(steps, suite_steps)
@@ -257,7 +260,7 @@ def test_adapter_takes_any_object_with_decide_and_checks_shapes():
 
     # v = 0.1, 0.5 m steps: gaps 1.9, 1.3, 0.7 (reward 0), 0.1 (< 1.1 v: -1), then the near
     # side reaches the stance foot during step 5 (-2)
-    code, steps, total = run_episode(StepOverEnv(0.2, ConstantVelocity(0.1)), Longest(), seed=0)
+    code, steps, total = drive_episode(StepOverEnv(0.2, ConstantVelocity(0.1)), Longest(), seed=0)
     assert (OUTCOMES[code], steps, total) == ("crash_stance", 5, -3.0)
     policy = PlannerPolicy(Longest())
     assert policy(np.zeros((3, 2))).shape == (3, 1) and policy(np.zeros(2)).shape == (1,)
@@ -265,3 +268,24 @@ def test_adapter_takes_any_object_with_decide_and_checks_shapes():
         policy(np.zeros(3))
     with pytest.raises(ValueError, match="planner"):
         PlannerPolicy(object())
+
+
+def every_planner(trained) -> dict[str, object]:
+    """FQL greedy, tabular Q, A* search and the DP policy, each for L = 0.2 m."""
+    cfg, agents = trained
+    grid = TabularGrid.like_fis(cfg)
+    tab = train_tabular(cfg, np.array([0.2]), np.array([0]), grid)
+    return {"FQL": GreedyPlanner(agents.q[0, 0], cfg), "tabular Q": TabularPlanner(tab.q[0], grid, cfg),
+            "A*": SearchPlanner(0.2, cfg), "DP": solve_dp(0.2, 0.1, 0.1, cfg, n_d=251, n_actions=41)}
+
+
+@pytest.mark.parametrize("name", ["FQL", "tabular Q", "A*", "DP"])
+def test_every_planner_drives_gymnasium_make_as_the_suite_runner_does(trained, name):
+    cfg, _ = trained
+    planner = every_planner(trained)[name]
+    vel = sweep_velocities(cfg)[::10]
+    suite, suite_steps = run_policy(planner, vel.size, 0.2, ConstantVelocity(vel), cfg)
+    outcomes, steps = drive_episodes(gymnasium.make(ENV_ID, obstacle_size=0.2), planner, vel)
+    np.testing.assert_array_equal(outcomes, suite)
+    np.testing.assert_array_equal(steps, suite_steps)
+    assert np.any(outcomes == SUCCESS)  # each planner steps over at some velocity

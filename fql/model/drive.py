@@ -4,24 +4,19 @@ Every planner of the suite answers one question, ``decide(d_obs: float, v_obs: f
 (the gap to the obstacle in m and its velocity in m/s, to a step length in m).
 :class:`PlannerPolicy` turns such a planner into a Gymnasium policy, observations to actions,
 for ``"fql/StepOver-v0"`` (one episode) or its vector environment (a batch of them);
-:func:`run_episodes` plays one episode per velocity with it.
+:func:`drive_episodes` plays one episode per velocity with it. The planner interface is
+:class:`fql.model.policy.Planner`; only its ``decide`` is used here.
 """
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Any
 
 import gymnasium
 import numpy as np
 
 from fql.model.env import OUTCOMES
-
-
-class Planner(Protocol):
-    """A footstep planner: the step length (m) for a gap ``d_obs`` (m) and velocity ``v_obs``
-    (m/s)."""
-
-    def decide(self, d_obs: float, v_obs: float) -> float: ...
+from fql.model.policy import Planner
 
 
 class PlannerPolicy:
@@ -44,7 +39,7 @@ class PlannerPolicy:
                          "(d_obs, v_obs)")
 
 
-def run_episode(env: gymnasium.Env, planner: Planner, seed: int | None = None,
+def drive_episode(env: gymnasium.Env, planner: Planner, seed: int | None = None,
                 options: dict[str, Any] | None = None) -> tuple[int, int, float]:
     """One episode of ``env`` driven by ``planner``: ``(outcome code, steps, return)``; the code
     indexes :data:`fql.model.env.OUTCOMES` ("running" when truncated)."""
@@ -59,11 +54,11 @@ def run_episode(env: gymnasium.Env, planner: Planner, seed: int | None = None,
             return OUTCOMES.index(info["outcome"]), steps, total
 
 
-def run_episodes(env: gymnasium.Env, planner: Planner, velocities: np.ndarray
+def drive_episodes(env: gymnasium.Env, planner: Planner, velocities: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
     """One episode per constant velocity (m/s, ``reset(options={"velocity": v})``): the outcome
     codes and the steps of each, as :func:`fql.model.policy.run_policy` returns them."""
     vel = np.asarray(velocities, dtype=float).reshape(-1)
-    res = [run_episode(env, planner, options={"velocity": float(v)}) for v in vel]
+    res = [drive_episode(env, planner, options={"velocity": float(v)}) for v in vel]
     return (np.array([r[0] for r in res], dtype=np.int64),
             np.array([r[1] for r in res], dtype=np.int64))
