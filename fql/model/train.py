@@ -20,6 +20,7 @@ import numpy as np
 from fql.model.agent import BatchFQL
 from fql.model.config import FQLConfig, check_obstacle_size
 from fql.model.env import RUNNING, BatchStepOverEnv
+from fql.model.progress import watched
 from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.velocity import NoisyUniformVelocity, UniformConstantVelocity
 
@@ -46,11 +47,12 @@ class TrainResult:
 def _progress(total: int, enabled: bool | None):
     if enabled is None:
         enabled = sys.stderr.isatty() and not os.environ.get("CI")
-    if not enabled:
-        return None
-    from tqdm.auto import tqdm
+    bar = None
+    if enabled:
+        from tqdm.auto import tqdm
 
-    return tqdm(total=total, desc="training", unit="episode")
+        bar = tqdm(total=total, desc="training", unit="agent-episode", unit_scale=True)
+    return watched(bar, total)  # and to the file the notebook runner watches, when it sets one
 
 
 def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

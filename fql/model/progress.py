@@ -1,0 +1,82 @@
+"""Training progress for a watcher in another process (the notebook runner's terminal line).
+
+When the environment variable :data:`ENV` names a file, a training run writes its progress there
+as one line of JSON, replaced atomically at most every :data:`INTERVAL` seconds and once at the
+end: ``{"desc": str, "n": done, "total": int, "unit": str, "elapsed": seconds, "done": bool}``
+(``n`` and ``total`` count agent-episodes). Without the variable nothing is written. The report
+never changes a result, and a file that cannot be written is skipped silently.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+ENV = "FQL_PROGRESS_FILE"
+INTERVAL = 0.5  # s between two writes of the file
+
+
+class FileProgress:
+    """A tqdm-like counter (``update``, ``close``) that writes its state to ``path``."""
+
+    def __init__(self, path: str | Path, total: int, desc: str = "training",
+                 unit: str = "agent-episode", clock: Callable[[], float] = time.monotonic) -> None:
+        self.path, self.total, self.desc, self.unit = Path(path), int(total), desc, unit
+        self.n, self._clock = 0, clock
+        self._start = self._last = clock()
+        self._write(False)
+
+    def update(self, n: int = 1) -> None:
+        self.n += int(n)
+        if self._clock() - self._last >= INTERVAL:
+            self._write(False)
+
+    def close(self) -> None:
+        self._write(True)
+
+    def _write(self, done: bool) -> None:
+        now = self._clock()
+        self._last = now
+        line = json.dumps({"desc": self.desc, "n": self.n, "total": self.total, "unit": self.unit,
+                           "elapsed": round(now - self._start, 3), "done": done})
+        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+        with contextlib.suppress(OSError):
+            tmp.write_text(line + "\n", encoding="utf-8")
+            os.replace(tmp, self.path)
+
+
+class _Both:
+    """Forward ``update``/``close`` to a progress bar and a :class:`FileProgress`."""
+
+    def __init__(self, *bars) -> None:
+        self.bars = bars
+
+    def update(self, n: int = 1) -> None:
+        for b in self.bars:
+            b.update(n)
+
+    def close(self) -> None:
+        for b in self.bars:
+            b.close()
+
+
+def watched(bar, total: int, desc: str = "training"):
+    """``bar`` (a tqdm bar or ``None``), plus a :class:`FileProgress` when :data:`ENV` is set."""
+    target = os.environ.get(ENV)
+    if not target:
+        return bar
+    report = FileProgress(target, total, desc)
+    return report if bar is None else _Both(bar, report)
+
+
+def read(path: str | Path) -> dict | None:
+    """The latest report in ``path``, or ``None`` (no file yet, or not a report)."""
+    try:
+        state = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return state if isinstance(state, dict) and {"n", "total", "elapsed"} <= set(state) else None
