@@ -15,6 +15,13 @@
   them, or a missing or changed output, reruns it. A notebook writes all its outputs on every
   run; a file it wrote last time and not this time (a renamed figure) is deleted. Trained
   models are not outputs: they are a cache keyed by configuration hash (:mod:`fql.storage.store`).
+- The executed copies are scrubbed of what changes from run to run (times, durations, paths,
+  kernel ids, progress widgets: :mod:`fql.pipeline.executed`), so the same commit gives the
+  same bytes and they are committed under ``results/notebooks/`` like the tables (the quick
+  run's under ``results/quick/notebooks/`` are not).
+- While a notebook runs, the terminal shows its cell, the time since it started and the
+  training progress (:mod:`fql.pipeline.live`): redrawn in place on a terminal, a plain line
+  at most every 10 s otherwise.
 - Interruption safety: a notebook executes into a temporary copy renamed on success, every
   result file is written atomically (:mod:`fql.storage.files`), and the stamp is written last. On
   Ctrl-C or SIGTERM the kernel is killed and temporary files are removed; the next run starts
@@ -50,6 +57,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from fql.model.progress import ENV as PROGRESS_ENV
+from fql.pipeline.executed import write_scrubbed
+from fql.pipeline.live import Live
 from fql.pipeline.report import write_report
 from fql.storage.digest import package_digest, sha256_file
 from fql.storage.files import write_text
@@ -58,7 +68,7 @@ from fql.storage.store import prune_models
 
 ENVIRONMENT = ROOT / "environment.txt"
 RESERVED = ("output_dir", "quick")  # given by the pipeline to every notebook
-PASSED_IF_DECLARED = ("progress",)  # given when the notebook declares it; not in the stamp
+PASSED_IF_DECLARED = ("progress",)  # given (False) when the notebook declares it; not in the stamp
 NOT_OUTPUTS = ("notebooks", ".stamps", "models", "README.md")  # top-level names under <output>
 RUNNING_SUFFIX = ".running.ipynb"
 FAILED_SUFFIX = ".failed.ipynb"
@@ -342,10 +352,14 @@ def _relative(path: Path) -> str:
         return str(path)
 
 
-def execute(notebook: Path, paths: Paths, params: dict[str, Any], progress: bool) -> None:
-    """Run one notebook into a temporary copy, renamed to ``<output>/notebooks/<stem>.ipynb``
-    on success (``<stem>.failed.ipynb`` keeps the copy of a failed run)."""
+def execute(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | None = None) -> None:
+    """Run one notebook into a temporary copy, scrubbed of what changes from run to run
+    (:func:`fql.pipeline.executed.scrub`) and renamed to ``<output>/notebooks/<stem>.ipynb`` on
+    success (``<stem>.failed.ipynb`` keeps the copy of a failed run). ``live`` is told which
+    cell runs (nbclient's ``on_cell_start`` hook)."""
     import papermill
+
+    hooks = {"on_cell_start": live.on_cell_start} if live is not None else {}
 
     paths.notebooks.mkdir(parents=True, exist_ok=True)
     tmp = paths.notebooks / f".{notebook.stem}{RUNNING_SUFFIX}"
@@ -353,9 +367,10 @@ def execute(notebook: Path, paths: Paths, params: dict[str, Any], progress: bool
     try:
         papermill.execute_notebook(
             str(notebook), str(tmp), parameters=params, kernel_name="python3",
-            progress_bar={"desc": notebook.stem, "leave": False} if progress else False,
-            log_output=False, cwd=str(ROOT), start_timeout=120,
-            extra_arguments=["--log-level=CRITICAL"])  # the kernel's own start-up warnings
+            progress_bar=False, log_output=False, cwd=str(ROOT), start_timeout=120,
+            extra_arguments=["--log-level=CRITICAL"],  # the kernel's own start-up warnings
+            **hooks)
+        write_scrubbed(tmp)
     except papermill.PapermillExecutionError:
         os.replace(tmp, failed)
         raise
@@ -368,7 +383,7 @@ def execute(notebook: Path, paths: Paths, params: dict[str, Any], progress: bool
         failed.unlink()
 
 
-def run_one(notebook: Path, paths: Paths, params: dict[str, Any], progress: bool,
+def run_one(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | None,
             force: bool, key: str) -> Outcome:
     if not force and up_to_date(paths, notebook, key):
         with contextlib.suppress(FileNotFoundError):  # a failed copy of an earlier try
@@ -377,7 +392,7 @@ def run_one(notebook: Path, paths: Paths, params: dict[str, Any], progress: bool
     t0 = time.perf_counter()
     before = file_states(paths.root)
     old = read_stamp(stamp_path(paths, notebook)) or {}
-    execute(notebook, paths, params, progress)
+    execute(notebook, paths, params, live)
     after = file_states(paths.root)
     written = sorted(rel for rel, st in after.items() if before.get(rel) != st)
     outputs = {rel: sha256_file(paths.root / rel) for rel in written}
@@ -408,12 +423,17 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
         all_notebooks: list[Path] | None = None, log=print) -> list[Outcome]:
     """Check every notebook's parameters, then run those out of date, then write the report.
 
+    ``progress``: the live status (:class:`fql.pipeline.live.Live`) redrawn in place (True) or
+    as a plain line every 10 s (False); default: in place on a terminal unless ``CI`` is set.
+    Notebooks that declare ``progress`` get False: the runner shows the training progress, and
+    a bar inside the notebook would be saved into its executed copy.
+
     Raises :class:`ParameterError` before any run on a bad parameter, and
     ``papermill.PapermillExecutionError`` when a notebook fails.
     """
     extra = dict(extra or {})
     if progress is None:
-        progress = sys.stderr.isatty() and not os.environ.get("CI")
+        progress = sys.stdout.isatty() and not os.environ.get("CI")
     plans = []
     for nb in notebooks:
         declared = check_parameters(nb, extra)
@@ -421,11 +441,12 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
         params.update(extra)
         for name in PASSED_IF_DECLARED:
             if name in declared and name not in extra:
-                params[name] = bool(progress)
+                params[name] = False
         plans.append((nb, params))
     outcomes = []
     package, environment = package_digest(), environment_digest()
-    with checkout_lock(paths.root), sigterm_as_interrupt():
+    with checkout_lock(paths.root), sigterm_as_interrupt(), _progress_file() as watched:
+        live = Live(log, bool(progress), watched)
         paths.make()
         (paths.root / ".stamps").mkdir(exist_ok=True)  # marks an output folder (own_files)
         remove_temporaries(paths.root)
@@ -434,17 +455,17 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
         try:
             for i, (nb, params) in enumerate(plans, start=1):
                 key = stamp_key(nb, params, paths.root, package, environment)
-                log(f"[{i}/{len(plans)}] {nb.stem} ...", end=" ", flush=True)
+                live.start(f"[{i}/{len(plans)}] {nb.stem}", nb.stem, _cell_count(nb))
                 try:
-                    out = run_one(nb, paths, params, progress, force, key)
+                    with live.ticking():
+                        out = run_one(nb, paths, params, live, force, key)
                 except Exception as exc:
                     exc.fql_notebook = nb.stem  # for the message of main()
                     failed = executed_path(paths, nb, FAILED_SUFFIX)
-                    log("FAILED" + (f" (executed copy: {_relative(failed)})" if failed.exists()
-                                    else ""), flush=True)
+                    live.finish("FAILED" + (f" (executed copy: {_relative(failed)})"
+                                            if failed.exists() else ""))
                     raise
-                log(out.status + (f" ({out.seconds:.1f} s)" if out.status == "ran" else ""),
-                    flush=True)
+                live.finish(out.status + (f" ({out.seconds:.1f} s)" if out.status == "ran" else ""))
                 outcomes.append(out)
         except BaseException as exc:
             with signals_ignored() if isinstance(exc, KeyboardInterrupt) else contextlib.nullcontext():
@@ -465,6 +486,29 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
             log(f"models: deleted {len(pruned)} file(s) that no key can reach "
                 f"(trained by other training code) from {_relative(paths.models)}", flush=True)
     return outcomes
+
+
+def _cell_count(notebook: Path) -> int:
+    """Cells of ``notebook`` once papermill has added its parameters cell."""
+    return len(json.loads(notebook.read_text(encoding="utf-8")).get("cells", [])) + 1
+
+
+@contextlib.contextmanager
+def _progress_file() -> Iterator[Path]:
+    """A file, in a temporary folder, named to the kernel by ``$FQL_PROGRESS_FILE``
+    (:mod:`fql.model.progress`) for as long as the block runs."""
+    import tempfile
+
+    previous = os.environ.get(PROGRESS_ENV)
+    with tempfile.TemporaryDirectory(prefix="fql-progress-") as folder:
+        os.environ[PROGRESS_ENV] = str(Path(folder) / "training.json")
+        try:
+            yield Path(os.environ[PROGRESS_ENV])
+        finally:
+            if previous is None:
+                os.environ.pop(PROGRESS_ENV, None)
+            else:
+                os.environ[PROGRESS_ENV] = previous
 
 
 def _remove_gone(paths: Paths, stems: Sequence[str], log) -> None:
@@ -526,7 +570,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--notebooks", default=str(NOTEBOOKS), help="folder of the notebooks")
     ap.add_argument("--no-report", action="store_true", help="do not write README.md")
     ap.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                    help="progress bars (default: on a terminal unless CI is set)")
+                    help="live status redrawn in place (default: on a terminal unless CI is "
+                    "set); --no-progress: a plain line every 10 s")
     return ap.parse_args(argv)
 
 
