@@ -39,7 +39,7 @@ def test_off_a_terminal_a_plain_line_at_most_every_ten_seconds(tmp_path):
     clock, out = Clock(), Written()
     live = Live(out, tty=False, progress_file=tmp_path / "p.json", clock=clock)
     live.start("[2/3] 02_train", "02_train", 5)
-    live.on_cell_start(code_cell("agents = train(cfg)\nmore"), 3)
+    live.on_cell_start(code_cell("# train\nagents = train(cfg)\nmore"), 3)
     for _ in range(1000):  # 100 s, ticked every 0.1 s
         clock.t += 0.1
         live.tick()
@@ -48,7 +48,7 @@ def test_off_a_terminal_a_plain_line_at_most_every_ten_seconds(tmp_path):
     assert "\r" not in out.text
     status = [line for line in lines if line.startswith("  02_train: ")]
     assert 9 <= len(status) <= 100 / PLAIN_INTERVAL
-    assert status[0] == "  02_train: [10 s] cell 4/5: agents = train(cfg)"
+    assert status[0] == "  02_train: [10 s] cell 4/5: agents = train(cfg)"  # first code line
     assert lines[0].rstrip() == "[2/3] 02_train ..." and lines[-1] == "[2/3] 02_train ran (100.0 s)"
 
 
@@ -100,8 +100,13 @@ def test_the_status_shows_the_training_progress_the_trainer_writes(tmp_path, mon
     bar.update(300_000)  # 75k agent-episodes/s: 12 s to go
     clock.t += PLAIN_INTERVAL
     live.tick()
-    assert out.text.splitlines()[-1] == ("  02_train: [10 s]; training 25% 300.0k/1.2M agent-episodes, "
+    assert out.text.splitlines()[-1] == ("  02_train: [10 s], training 25% 300.0k/1.2M agent-episodes, "
                                          "75.0k/s, ETA 12 s")
+    live.on_cell_start(code_cell("agents = train(cfg)"), 1)
+    clock.t += PLAIN_INTERVAL
+    live.tick()
+    assert out.text.splitlines()[-1] == ("  02_train: [20 s] cell 2/3, training 25% 300.0k/1.2M "
+                                         "agent-episodes, 75.0k/s, ETA 12 s: agents = train(cfg)")
     bar.close()
     assert training_text(progress.read(target)) == ""  # the training has ended
 

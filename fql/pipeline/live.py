@@ -87,7 +87,9 @@ class Live:
             return
         with self._lock:
             self.cell = cell_index + 1
-            self.source = str(cell["source"]).strip().splitlines()[0]
+            lines = [ln.strip() for ln in str(cell["source"]).splitlines()]
+            code = [ln for ln in lines if ln and not ln.startswith("#")]
+            self.source = (code or lines or [""])[0]
 
     def tick(self) -> None:
         """Write the status if it is due (every :attr:`interval` seconds)."""
@@ -119,13 +121,15 @@ class Live:
 
     # ---- the text ------------------------------------------------------------------------------
     def status(self, now: float | None = None) -> str:
-        """``cell 5/12 [0:42]: agents = paper_agents(...); training 45% ...``."""
+        """``[0:42] cell 5/12, training 45% ... ETA 10 s: agents = paper_agents(...)`` (the
+        cell's first line last: on a narrow terminal it is what gets cut)."""
         now = self.clock() if now is None else now
         text = f"[{_seconds(now - self._start)}]"
         if self.cell:
-            text += f" cell {self.cell}/{self.n_cells}: {self.source}"
+            text += f" cell {self.cell}/{self.n_cells}"
         train = training_text(read(self.progress_file)) if self.progress_file else ""
-        return text + (f"; {train}" if train else "")
+        text += f", {train}" if train else ""
+        return text + (f": {self.source}" if self.cell and self.source else "")
 
     def _fit(self, line: str) -> str:
         width = self.width or shutil.get_terminal_size((100, 24)).columns

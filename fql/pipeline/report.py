@@ -161,13 +161,14 @@ against the paper's own number. The paper reports one run per number; here every
 is given over independent seeds: mean, standard deviation, a 95% confidence interval for the
 mean (Student t), min and max, and where the paper's value falls among the seeds (its
 percentile). Figures are in `figures/` (PNG and SVG), tables in `tables/` (CSV and
-Markdown), executed notebooks in `notebooks/` (not committed).
+Markdown), the executed notebooks, with their outputs and figures, in `notebooks/` (each
+linked from its section).
 
 Same sources, same bytes: training, tests and trials draw from fixed seeds, and this file holds
 no date or timing. `.ci/run` runs `make reproduce` on a clean clone and fails if the committed
-`results/tables/` or this file differ from what the code gives, ignoring only the `git commit:`
-line below (a committed report cannot contain the commit it is committed in; the
-`source digest:` line pins the sources instead).
+`results/tables/`, `results/notebooks/` or this file differ from what the code gives, ignoring
+only the `git commit:` line below (a committed report cannot contain the commit it is committed
+in; the `source digest:` line pins the sources instead).
 """
 
 
@@ -274,12 +275,25 @@ def fragments(paths: Paths, stems: Sequence[str] | None = None) -> list[Path]:
     return files
 
 
+def notebook_link(stem: str) -> str:
+    """The line that links a section to its executed notebook (relative to the results folder)."""
+    return f"Executed notebook: [`notebooks/{stem}.ipynb`](notebooks/{stem}.ipynb)"
+
+
+def with_notebook_link(text: str, stem: str) -> str:
+    """A fragment with :func:`notebook_link` after its first heading (at the top if none)."""
+    m = re.search(r"^#+\s+.+$", text, flags=re.M)
+    at = m.end() if m else 0
+    return (text[:at] + "\n\n" + notebook_link(stem) + "\n\n" + text[at:].lstrip("\n")).strip("\n")
+
+
 def build_report(paths: Paths, stems: Sequence[str] | None = None, quick: bool = False,
                  root: Path = ROOT, config: FQLConfig | None = None) -> str:
     """The report text: header, contents, model choices, fragments, provenance."""
 
     cfg = experiment_config(quick) if config is None else config
-    texts = [f.read_text(encoding="utf-8").strip("\n") for f in fragments(paths, stems)]
+    texts = [with_notebook_link(f.read_text(encoding="utf-8").strip("\n"), f.stem)
+             for f in fragments(paths, stems)]
     titles = []
     for t in texts:
         m = re.search(r"^#+\s+(.+)$", t, flags=re.M)
