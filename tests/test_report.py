@@ -88,18 +88,21 @@ def test_git_commit_line_names_head_and_uncommitted_sources_only(tmp_path):
 def test_ci_compares_tables_and_report_ignoring_only_the_git_commit_line(tmp_path):
     ci = (ROOT / ".ci" / "run").read_text()
     assert "make test" in ci and "make reproduce" in ci
-    command = re.search(r"git diff --quiet -I'\^git commit: ' -- results/tables results/README.md",
-                        ci)
-    assert command, ".ci/run must compare results/tables and results/README.md"
+    compared = "results/tables results/notebooks results/README.md README.md"
+    command = re.search(r"git diff --quiet -I'\^git commit: ' -- " + compared, ci)
+    assert command, f".ci/run must compare {compared}"
+    assert f"git ls-files --others --exclude-standard -- {compared}" in ci
     repo = tmp_path / "r"
     (repo / "results" / "tables").mkdir(parents=True)
     readme = repo / "results" / "README.md"
     readme.write_text("a\n```\nsource digest: sha256:1\ngit commit: abc + uncommitted changes\n```\n")
     (repo / "results" / "tables" / "t.csv").write_text("x\n1\n")
+    (repo / "results" / "notebooks").mkdir()
+    (repo / "results" / "notebooks" / "01_a.ipynb").write_text('{"cells": []}\n')
     subprocess.run([*GIT, "init", "-q"], cwd=repo, check=True)
     subprocess.run([*GIT, "add", "-A"], cwd=repo, check=True)
     subprocess.run([*GIT, "commit", "-qm", "x"], cwd=repo, check=True)
-    check = ["git", "diff", "--quiet", "-I^git commit: ", "--", "results/tables", "results/README.md"]
+    check = ["git", "diff", "--quiet", "-I^git commit: ", "--", *compared.split()]
     readme.write_text("a\n```\nsource digest: sha256:1\ngit commit: def\n```\n")
     assert subprocess.run(check, cwd=repo).returncode == 0  # only the commit line moved
     readme.write_text("a\n```\nsource digest: sha256:2\ngit commit: def\n```\n")
@@ -107,6 +110,9 @@ def test_ci_compares_tables_and_report_ignoring_only_the_git_commit_line(tmp_pat
     readme.write_text("a\n```\nsource digest: sha256:1\ngit commit: def\n```\n")
     (repo / "results" / "tables" / "t.csv").write_text("x\n2\n")
     assert subprocess.run(check, cwd=repo).returncode == 1
+    (repo / "results" / "tables" / "t.csv").write_text("x\n1\n")
+    (repo / "results" / "notebooks" / "01_a.ipynb").write_text('{"cells": [1]}\n')
+    assert subprocess.run(check, cwd=repo).returncode == 1  # an executed notebook changed
 
 
 def test_fragment_helpers_format_numbers_and_refuse_bad_stems(tmp_path):
