@@ -45,7 +45,8 @@ def executed_by_hand(root: str) -> nbformat.NotebookNode:
     body.outputs = [
         new_output("stream", name="stdout", text=f"read {root}/results/tables/t.csv and {root}\n"),
         new_output("stream", name="stderr",
-                   text="\rbar:  50%|##   | 1/2\rbar: 100%|####| 2/2\nwarning: kept\n"),
+                   text="\rbar:  50%|##   | 1/2\rbar: 100%|####| 2/2\nwarning: kept\n"
+                        "/tmp/ipykernel_4242/3407439114.py:13: FutureWarning: w\n"),
         new_output("display_data", data={executed.WIDGET_VIEW: {"model_id": "f00"},
                                          "text/plain": "HBox(...)"}),
         new_output("execute_result", data={"text/plain": f"PosixPath('{root}/a')"}, execution_count=2),
@@ -67,7 +68,7 @@ def test_scrub_removes_what_changes_from_run_to_run_and_keeps_the_outputs(tmp_pa
     clean = executed.scrub(executed_by_hand(root), root)
     text = nbformat.writes(clean)
     for varying in ("start_time", "end_time", "duration", "input_path", "output_path",
-                    "environment_variables", "iopub", "widget", "model_id", "0a1b2c3d", root):
+                    "environment_variables", "iopub", "widget", "model_id", "0a1b2c3d", "4242", root):
         assert varying not in text, varying
     assert clean.metadata.papermill == {"parameters": {"x": 2}}
     params, body = clean.cells
@@ -76,7 +77,8 @@ def test_scrub_removes_what_changes_from_run_to_run_and_keeps_the_outputs(tmp_pa
     kinds = [o.output_type for o in body.outputs]
     assert kinds == ["stream", "stream", "execute_result", "error"]  # the widget view is gone
     assert body.outputs[0].text == "read results/tables/t.csv and .\n"
-    assert body.outputs[1].text == "warning: kept\n"  # the bar's redrawn line is gone
+    assert body.outputs[1].text == ("warning: kept\n"  # the bar's redrawn line is gone, and the pid
+                                    "ipykernel/3407439114.py:13: FutureWarning: w\n")
     assert body.outputs[2].data["text/plain"] == "PosixPath('a')"
     assert body.outputs[3].evalue == "at b" and body.outputs[3].traceback == ["File c.py"]
     nbformat.validate(clean)

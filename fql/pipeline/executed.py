@@ -4,8 +4,9 @@
 says nothing about the results: papermill's notebook and cell metadata (start and end times,
 durations, status, input and output paths, environment variables), nbclient's
 ``metadata.execution`` timestamps, the widget state and the widget views (progress bars),
-progress-bar text in streams (lines redrawn with carriage returns), and the absolute path of the
-checkout in text outputs (written relative to it). It gives papermill's injected parameters
+progress-bar text in streams (lines redrawn with carriage returns), the absolute path of the
+checkout in text outputs (written relative to it) and the kernel's process id in the file names
+it gives cells (``/tmp/ipykernel_<pid>/<hash>.py`` in warnings). It gives papermill's injected parameters
 cell a fixed id. What stays: sources, outputs (text, tables, figures as the PNG bytes the
 notebook saved), execution counts, the parameters papermill injected, the kernel spec and the
 language info (pinned by ``environment.txt``). :func:`write_scrubbed` rewrites a file in place,
@@ -31,9 +32,13 @@ KEPT_PAPERMILL = ("parameters",)  # of the notebook's metadata.papermill
 TEXT_MIMES = ("text/plain", "text/html", "text/markdown", "text/latex", "application/javascript")
 
 
+KERNEL_CELL = re.compile(r"[^\s'\"]*/ipykernel_\d+/")  # a cell's file: <tmp>/ipykernel_<pid>/<hash>.py
+
+
 def _relative_paths(text: str, root: str) -> str:
-    """``text`` with the checkout ``root`` written as a relative path (``<root>/x`` -> ``x``)."""
-    return text.replace(root + "/", "").replace(root, ".")
+    """``text`` with the checkout ``root`` written as a relative path (``<root>/x`` -> ``x``) and
+    the kernel's file of a cell (in warnings) without the kernel's process id."""
+    return KERNEL_CELL.sub("ipykernel/", text.replace(root + "/", "").replace(root, "."))
 
 
 def _stream_text(text: str) -> str:
