@@ -129,12 +129,17 @@ def test_a_notebook_run_twice_through_the_runner_gives_byte_identical_executed_c
 def test_every_committed_notebook_is_linked_from_the_readme_and_the_report():
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     report = Paths().report.read_text(encoding="utf-8")
+    figures = {f.read_bytes() for f in Paths().figures.glob("*.png")}
     for nb in sorted(NOTEBOOKS.glob("[0-9]*.ipynb")):
         assert f"(results/notebooks/{nb.stem}.ipynb)" in readme, nb.stem
         assert notebook_link(nb.stem) in report, nb.stem
         executed_copy = Paths().notebooks / nb.name
         assert executed_copy.is_file(), f"{executed_copy} missing: run make reproduce and commit"
-        assert json.loads(executed_copy.read_text(encoding="utf-8"))["cells"], nb.stem
+        saved = json.loads(executed_copy.read_text(encoding="utf-8"))
+        assert saved["cells"] and "widgets" not in saved["metadata"], nb.stem
+        for image in (o["data"]["image/png"] for c in saved["cells"] for o in c.get("outputs", [])
+                      if "image/png" in o.get("data", {})):
+            assert base64.b64decode(image) in figures, f"{nb.stem}: a figure that is not committed"
 
 
 def test_the_link_goes_under_the_sections_heading():
