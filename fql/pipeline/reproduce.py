@@ -321,19 +321,23 @@ def signals_ignored() -> Iterator[None]:
 
 @contextlib.contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
+    """Ctrl-C (SIGINT) and SIGTERM both end the run as ``KeyboardInterrupt``, with logging
+    silenced first: the kernel's client, seeing its kernel die during the clean-up, says
+    nothing (the run prints one line)."""
     def handler(signum, frame):
-        logging.disable(logging.CRITICAL)  # the kernel's clients, dying with it, say nothing
+        logging.disable(logging.CRITICAL)
         raise KeyboardInterrupt(f"signal {signum}")
 
     try:
-        previous = signal.signal(signal.SIGTERM, handler)
+        previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     except ValueError:  # not the main thread
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, h in previous.items():
+            signal.signal(s, h)
 
 
 # ---- running ---------------------------------------------------------------------------------
