@@ -10,7 +10,7 @@ planner and duration setting, with success rates (%) summarised over seeds
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -350,7 +350,119 @@ def outcome_share(outcomes: np.ndarray) -> float:
     return float(100.0 * np.mean(np.asarray(outcomes) == SUCCESS))
 
 
-__all__ = ["CONSTANT", "NO", "RANDOM", "YES", "FQLRun", "agent_tables", "band_difference",
-           "bound_rows", "closing_table", "dp_gain", "dp_rows", "durations_text", "example_trace",
-           "fql_rows", "fql_runs", "learners", "learning_curve", "outcome_share", "search_rows",
+# ---- notebook 12's report section ------------------------------------------------------------
+REPORT_TITLE = "Step duration: choosing the length and the duration of each step"
+REPORT_TABLES = ("closing", "gain", "check", "shortfall", "band")  # keys of report_blocks' tables
+FIGURES = (  # (figure name, caption) in the report's order
+    ("12_gains", "Success with T = 1 s (hollow) and with T chosen (filled), every planner and size."),
+    ("12_step_sequences", "Step sequences on a time axis: each dot a landing, labelled with the "
+                          "step's length and duration; shaded: the obstacle."),
+    ("12_policy_map", "Greedy (s, T) against d_obs: the FQL agent trained on the random process "
+                      "(solid) and the DP policy (dashed), per obstacle size. Far from the "
+                      "obstacle many actions are equally good and the DP takes the first of them "
+                      "(shortest, quickest)."),
+    ("12_learning_curve", "Random-velocity success of the FQL agents during training; dotted: "
+                          "the DP policy."),
+)
+
+
+def protocol_texts(n_velocities: int, base: float, amplitude: float, n_trials: int) -> dict[str, str]:
+    """The two protocols in words, ``{CONSTANT: ..., RANDOM: ...}``: ``n_velocities`` test
+    velocities; ``v = base + U[-amplitude, amplitude]`` m/s per step on ``n_trials`` trials."""
+    return {CONSTANT: f"constant velocity ({n_velocities} test velocities)",
+            RANDOM: f"random velocity v = {base:g} + U[-{amplitude:g}, {amplitude:g}] m/s per step "
+                    f"({n_trials} trials)"}
+
+
+def goal_verdict(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.DataFrame, goal: float,
+                 durations: Sequence[float] = DURATIONS) -> str:
+    """Whether ``run`` (the learner trained on the random process) comes within ``goal``
+    percentage points of the DP policy with T chosen at every size (``short``:
+    :func:`shortfall`); if not, what its learning curve (``curve``: :func:`learning_curve`)
+    says about the budget."""
+    g = short[short["planner"] == run.name]
+    worst = g.loc[g["shortfall (points)"].idxmax()]
+    met = bool((g["shortfall (points)"] <= goal).all())
+    last = curve[curve["episode"] == curve["episode"].max()]
+    first = curve[curve["episode"] == curve["episode"].min()]
+    trend = ", ".join(f"L = {s:g} m: {a:.1f} -> {b:.1f} %" for s, a, b in zip(
+        first["L_obs (m)"], first["mean (%)"], last["mean (%)"], strict=True))
+    verdict = (f"**Goal (within {goal:g} points of the DP policy with T chosen, every size): "
+               + ("reached.**" if met else "not reached.**")
+               + f" The largest shortfall of '{run.name}' ({run.config.episodes} episodes) "
+               f"is {worst['shortfall (points)']:.1f} points at L = {worst['L_obs (m)']:g} m "
+               f"(95% CI [{worst['shortfall ci_low']:.1f}, {worst['shortfall ci_high']:.1f}]).")
+    if not met:
+        verdict += (f" What stops it is measured in the learning curve: from episode "
+                    f"{int(first['episode'].iloc[0])} to {int(last['episode'].iloc[0])} the success on the "
+                    f"trials moves {trend}; the learner has {run.config.n_rules} rules x "
+                    f"{len(cfg.actions) * len(durations)} pairs and this notebook's budget gives it "
+                    f"{run.config.episodes} episodes, far fewer than the 50 000 with which "
+                    "notebook 09's learner (5 actions per rule) came within 2 points of its DP policy at "
+                    "L = 0.1 m. Where the curve is still rising at its last point, more episodes would "
+                    "narrow the gap; where it is flat, the budget is not what limits it.")
+    return verdict
+
+
+def report_blocks(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.DataFrame,
+                  gain: pd.DataFrame, tables: Mapping[str, str], figures: Sequence[str], *,
+                  goal: float, protocols: Mapping[str, str], n_trials: int, check_trials: int,
+                  episodes_paper: int, episodes_improved: int, episodes_random: int,
+                  tabular_episodes: int, durations: Sequence[float] = DURATIONS) -> list[str]:
+    """The blocks of notebook 12's report section, in order (the notebook joins them under
+    :data:`REPORT_TITLE`).
+
+    ``run``: the learner trained on the random process with T chosen; ``short``, ``curve``,
+    ``gain``: :func:`shortfall`, :func:`learning_curve`, :func:`dp_gain`; ``tables``: the
+    Markdown of the tables shown, keyed by :data:`REPORT_TABLES`; ``figures``: the Markdown of
+    :data:`FIGURES`; ``goal``: points below the DP policy allowed; ``protocols``:
+    :func:`protocol_texts`; ``n_trials``, ``check_trials``: the random-velocity trials and the
+    DP check's fresh trials; the episode counts: the training budget."""
+    missing = [k for k in REPORT_TABLES if k not in tables]
+    if missing:
+        raise ValueError(f"tables={sorted(tables)} is invalid: allowed a mapping with the keys "
+                         f"{list(REPORT_TABLES)} (missing {missing})")
+    dp_text = " / ".join(f"{r['DP, T = 1 s (%)']:.1f} -> {r['DP, T in {0.6, 0.8, 1, 1.2, 1.4} s (%)']:.1f}"
+                         for _, r in gain.iterrows())
+    return [
+        "The paper's first future work: every step has a length `s` in [0.1, 0.5] m and a duration `T` in "
+        "[0.6, 1.4] s; during a step the obstacle moves `v T`, `v_obs` is the previous step's displacement "
+        "over its duration, the collision rules are unchanged and eq. (8)'s band stays in units of `v * 1 s` "
+        "(docs/model.md §9). With every `T = 1 s` the world, bound, DP and learners are today's, bit for bit "
+        "(tests). Every planner below is run with `T = 1 s` and choosing `T` (candidates "
+        f"{durations_text(durations)}) on the same protocols and trials: {protocols[CONSTANT]}; "
+        f"{protocols[RANDOM]}; learned planners: mean over {cfg.n_seeds} seeds.",
+        f"Training budget: numpy-batched, sized for about 4 minutes on 2 busy cores: FQL paper preset "
+        f"{episodes_paper} episodes, improved {episodes_improved}, improved trained on the random process "
+        f"{episodes_random}, tabular Q {tabular_episodes} (notebook 09 trains the improved learner for "
+        "50 000 episodes); with and without durations use the same episodes, seeds and streams.",
+        "**Success rate (%), with and without duration control** (constant velocity: bound, A*, tabular Q "
+        "and the learners trained at constant velocity; random velocity: every planner):",
+        tables["closing"],
+        "**DP gain.** Choosing the duration raises the random-velocity optimum at L = 0.1 / 0.2 / 0.3 / "
+        f"0.4 m from {dp_text} % (predicted; the last columns: the policies on the {n_trials} trials). "
+        "A short last step shrinks the obstacle's uncertain displacement (`v T`, uniform on [0, 0.2 T] m) "
+        "that the landing window `s - L` must cover; long steps are for the approach.",
+        tables["gain"],
+        f"The DP predictions against {check_trials} fresh trials (own stream):",
+        tables["check"],
+        "**FQL with durations against its own DP optimum** (random velocity; the DP policy with the 5 "
+        "candidates on the same trials; shortfall in points with its 95% CI over seeds):",
+        tables["shortfall"],
+        goal_verdict(cfg, run, short, curve, goal, durations),
+        "**Eq. (8)'s band, two readings** (learner trained on the random process, joint reading; per-seed "
+        "difference band `v T` minus band `v * 1 s`, points, 95% CI):",
+        tables["band"],
+        *figures,
+        "Rerun recordings of the two example episodes on the `time` timeline with the real durations: "
+        "`rerun/12_constant_velocity.rrd`, `rerun/12_random_velocity.rrd`. Tables: `tables/12_long.csv` "
+        "(every row with its seed statistics), `12_closing`, `12_dp_gain`, `12_dp_check`, `12_shortfall`, "
+        "`12_band`, `12_learning_curve`, `12_example_steps`.",
+    ]
+
+
+__all__ = ["CONSTANT", "FIGURES", "NO", "RANDOM", "REPORT_TABLES", "REPORT_TITLE", "YES", "FQLRun",
+           "agent_tables", "band_difference", "bound_rows", "closing_table", "dp_gain", "dp_rows",
+           "durations_text", "example_trace", "fql_rows", "fql_runs", "goal_verdict", "learners",
+           "learning_curve", "outcome_share", "protocol_texts", "report_blocks", "search_rows",
            "shortfall", "solve_dps", "tabular_rows", "train_runs"]
