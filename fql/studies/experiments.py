@@ -9,7 +9,7 @@ positions and lengths in metres. The paper's own numbers come from :mod:`fql.mod
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -397,3 +397,123 @@ def check_size(config: FQLConfig, size: float, name: str = "size") -> float:
 def check_seed(config: FQLConfig, seed: Any, name: str = "seed") -> int:
     """``seed`` if it is one of the configuration's seed indices ``0..n_seeds-1``."""
     return checks.integer(seed, name, 0, config.n_seeds - 1, "the configuration's seed indices")
+
+
+# ---- the report text of notebooks 05 and 06 ----------------------------------------------
+JOINT_COLUMNS = {"min_deg": "min (deg)", "max_deg": "max (deg)", "limit_low_deg": "limit low (deg)",
+                 "limit_high_deg": "limit high (deg)"}  # report names of fql.views.biped.joint_ranges
+
+
+def _check_tables(tables: Mapping[str, str], keys: tuple[str, ...]) -> None:
+    missing = [k for k in keys if k not in tables]
+    if missing:
+        raise ValueError(f"tables={sorted(tables)} is invalid: allowed a mapping with the keys "
+                         f"{list(keys)} (missing {missing})")
+
+
+def step_columns(shown_seed: int, with_v: bool = False) -> dict[str, str]:
+    """Report names of the columns of :func:`steps_side_by_side` (``with_v``: with v_obs)."""
+    cols = {"step": "step"}
+    if with_v:
+        cols["paper_v_obs"] = "paper: v_obs (m/s)"
+    cols |= {"paper_step": "paper: L_step (m)", "replay_d_before": "paper replayed: d_obs before (m)",
+             "replay_outcome": "paper replayed: outcome"}
+    if with_v:
+        cols["ours_v_obs"] = f"seed {shown_seed}: v_obs (m/s)"
+    cols |= {"ours_d_before": f"seed {shown_seed}: d_obs before (m)",
+             "ours_step": f"seed {shown_seed}: L_step (m)", "ours_outcome": f"seed {shown_seed}: outcome"}
+    return cols
+
+
+def counts_columns(velocity: float) -> dict[str, str]:
+    """Report names of the columns of :func:`outcome_counts` at ``velocity`` (m/s)."""
+    return {"outcome": f"outcome at v = {velocity:g} m/s"}
+
+
+def table2_title(velocity: float, size: float) -> str:
+    """Notebook 05's section title (``velocity`` m/s, ``size`` m)."""
+    return f"Table 2 and Figure 4: v = {velocity:g} m/s, L_obs = {size:g} m"
+
+
+def figure4_captions(hip_height: float, thigh: float, shank: float, obstacle_height: float,
+                     sample_dt: float) -> tuple[tuple[str, str], ...]:
+    """(figure name, caption) of notebook 05's figures; the drawn biped's hip height, thigh,
+    shank and the obstacle's drawn height in m, its sampling step in s."""
+    return (
+        ("05_figure4_footsteps", "Figure 4: the obstacle (rectangle) and both feet (circle: left, "
+                                 "triangle: right) at the start and after every step; left: the paper's "
+                                 "steps replayed, right: ours."),
+        ("05_figure4_joints", "Joint trajectories of the same two episodes (a drawing, beyond the "
+                              "paper): a planar biped with a hip at a fixed height of "
+                              f"{hip_height:g} m and legs of {thigh:g} m + {shank:g} m walks the "
+                              "footsteps, the swing foot on an arc that clears the obstacle drawn "
+                              f"{obstacle_height:g} m high; hip angle from the downward vertical (forward "
+                              "positive) and knee flexion of both legs by inverse kinematics, every "
+                              f"{sample_dt:g} s; dashed: the joint limits every recorded episode stays "
+                              "within."),
+    )
+
+
+def table2_blocks(replay: pd.DataFrame, ours: pd.DataFrame, counts: pd.DataFrame,
+                  tables: Mapping[str, str], figures: Sequence[str], *, shown_seed: int,
+                  velocity: float, size: float, n_seeds: int) -> list[str]:
+    """The blocks of notebook 05's section (under :func:`table2_title`): the paper's sequence
+    replayed (``replay``: :func:`paper_table2_replay`) and our seed's episode (``ours``:
+    :func:`trace_constant`) at ``velocity`` m/s and ``size`` m, how many of the ``n_seeds``
+    seeds step over (``counts``: :func:`outcome_counts`), the Markdown ``tables`` (keys
+    ``steps``, ``counts``, ``joints``) and ``figures`` (of :func:`figure4_captions`)."""
+    _check_tables(tables, ("steps", "counts", "joints"))
+    n_ok = int(counts.loc[counts["outcome"] == "success", "seeds"].sum())
+    return [
+        f"The paper's step lengths, the gap to the obstacle before each step when the paper's "
+        f"sequence is replayed through the model (it steps over at step {len(replay)}: "
+        f"{replay['outcome'].iloc[-1]}), and the greedy episode of our seed {shown_seed} at "
+        f"v = {velocity:g} m/s, L_obs = {size:g} m ({ours['outcome'].iloc[-1]} after {len(ours)} "
+        f"steps). Over all {n_seeds} seeds, {n_ok} step over at this velocity.",
+        tables["steps"],
+        tables["counts"],
+        *figures,
+        tables["joints"],
+        "Tables: `tables/05_table2.csv`, `tables/05_table2_seeds.csv`, `tables/05_figure4_joints.csv`.",
+    ]
+
+
+def table3_title(size: float) -> str:
+    """Notebook 06's section title (``size`` m)."""
+    return f"Table 3 and Figure 5: random velocity, L_obs = {size:g} m"
+
+
+def figure5_captions(paper_success: float) -> tuple[tuple[str, str], ...]:
+    """(figure name, caption) of notebook 06's figures; ``paper_success``: the paper's
+    random-velocity success rate (%)."""
+    return (
+        ("06_figure5_footsteps", "Figure 5: the obstacle (rectangle) and both feet (circle: left, "
+                                 "triangle: right) at the start and after every step, with the step length "
+                                 "and the velocity during it."),
+        ("06_table3_random_velocity", "Success rate over the random-velocity trials, one count per "
+                                      f"seed; dashed: the paper's {paper_success:g}%."),
+    )
+
+
+def table3_blocks(replay: pd.DataFrame, ours: pd.DataFrame, tables: Mapping[str, str],
+                  figures: Sequence[str], *, shown_seed: int, trial: int, n_trials: int, base: float,
+                  amplitude: float) -> list[str]:
+    """The blocks of notebook 06's section (under :func:`table3_title`): the paper's episode
+    replayed (``replay``: :func:`paper_table3_replay`) beside our seed's episode on the draws
+    of ``trial`` (``ours``: :func:`trace_random`) under ``v_k = base + U[-amplitude,
+    amplitude]`` m/s, the success over ``n_trials`` trials, the Markdown ``tables`` (keys
+    ``steps``, ``rate``) and ``figures`` (of :func:`figure5_captions`)."""
+    _check_tables(tables, ("steps", "rate"))
+    return [
+        f"Velocity redrawn every second, v_k = {base:g} + U[-{amplitude:g}, "
+        f"{amplitude:g}] m/s. The paper's episode (its v_obs taken as the velocity of "
+        f"each step when replayed: {replay['outcome'].iloc[-1]} at step {len(replay)}) beside "
+        f"the greedy episode of our seed {shown_seed} on the draws of trial {trial} "
+        f"({ours['outcome'].iloc[-1]} after {len(ours)} steps):",
+        tables["steps"],
+        f"Success rate over {n_trials} trials (the same draws for every seed), paper beside ours:",
+        tables["rate"],
+        *figures,
+        "Tables: `tables/06_table3.csv`, `tables/06_table3_random_velocity.csv`, "
+        "`tables/06_table3_random_velocity_per_seed.csv`.",
+    ]
