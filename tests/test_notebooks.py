@@ -5,7 +5,6 @@ parameter readable by papermill, kernel ``python3``, a report fragment named aft
 from __future__ import annotations
 
 import ast
-import json
 
 import nbformat
 import papermill
@@ -46,5 +45,3 @@ def test_notebook_is_committed_clean_and_follows_the_contract(path):
     # the fragment sections/<stem>.md is named after the notebook
     assert path.stem in "".join(c.source for c in code), \
         f"{path.name}: write its fragment as sections/{path.stem}.md"
-    inputs = json.loads(path.read_text()).get("metadata", {}).get("fql", {}).get("inputs", [])
-    assert isinstance(inputs, list)

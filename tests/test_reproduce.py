@@ -48,22 +48,20 @@ agents = load_or_train(cfg, paths, progress=False)
 write_table(pd.DataFrame({"q": [float(np.abs(agents.q).sum())]}), paths.table("trained"))'''
 
 
-def write_notebook(path: Path, params: str, body: str, inputs: list[str] | None = None) -> Path:
+def write_notebook(path: Path, params: str, body: str) -> Path:
     cell = new_code_cell(params)
     cell.metadata["tags"] = ["parameters"]
     nb = new_notebook(cells=[new_markdown_cell("# fixture"), cell, new_code_cell(body)])
     nb.metadata = {"kernelspec": {"name": "python3", "display_name": "Python 3",
                                   "language": "python"}}
-    if inputs is not None:
-        nb.metadata["fql"] = {"inputs": inputs}
     path.parent.mkdir(parents=True, exist_ok=True)
     nbformat.write(nb, path)
     return path
 
 
-def tiny(tmp_path: Path, inputs: list[str] | None = None) -> Path:
+def tiny(tmp_path: Path) -> Path:
     return write_notebook(tmp_path / "nb" / "00_tiny.ipynb",
-                          'output_dir = "results"\nquick = False\nx = 1', TINY_BODY, inputs)
+                          'output_dir = "results"\nquick = False\nx = 1', TINY_BODY)
 
 
 def statuses(outcomes) -> list[str]:
@@ -132,10 +130,8 @@ def test_bad_parameter_fails_in_the_first_cell_with_the_configuration_message(tm
 
 # ---- stamps: rerun only what is out of date ----------------------------------------------
 def test_stamps_skip_up_to_date_notebooks_and_rerun_on_any_change(tmp_path):
-    nb = tiny(tmp_path, inputs=["inputs/*.txt"])
+    nb = tiny(tmp_path)
     paths = Paths(tmp_path / "out")
-    (paths.root / "inputs").mkdir(parents=True)
-    (paths.root / "inputs" / "data.txt").write_text("one")
 
     def run(**extra):
         return statuses(reproduce.run([nb], paths, False, extra, log=lambda *a, **k: None))
@@ -149,9 +145,6 @@ def test_stamps_skip_up_to_date_notebooks_and_rerun_on_any_change(tmp_path):
     assert run(x=2) == ["ran"]
     assert paths.table("tiny_2").exists() and not paths.table("tiny_1").exists()
     assert run(x=2) == ["up to date"]
-    # a declared input
-    (paths.root / "inputs" / "data.txt").write_text("two")
-    assert run(x=2) == ["ran"]
     # a missing output
     paths.table("tiny_2").unlink()
     assert run(x=2) == ["ran"] and paths.table("tiny_2").exists()
@@ -165,14 +158,13 @@ def test_stamps_skip_up_to_date_notebooks_and_rerun_on_any_change(tmp_path):
 
 def test_stamp_key_covers_package_environment_parameters_but_not_progress(tmp_path):
     nb = tiny(tmp_path)
-    out = tmp_path / "out"
-    key = reproduce.stamp_key(nb, {"x": 1}, out, package="a", environment="e")
-    assert key == reproduce.stamp_key(nb, {"x": 1, "progress": True}, out, package="a",
+    key = reproduce.stamp_key(nb, {"x": 1}, package="a", environment="e")
+    assert key == reproduce.stamp_key(nb, {"x": 1, "progress": True}, package="a",
                                       environment="e")
-    assert key != reproduce.stamp_key(nb, {"x": 1}, out, package="b", environment="e")
-    assert key != reproduce.stamp_key(nb, {"x": 1}, out, package="a", environment="f")
-    assert key != reproduce.stamp_key(nb, {"x": 2}, out, package="a", environment="e")
-    assert reproduce.stamp_key(nb, {"x": 1}, out) != key  # the real package digest
+    assert key != reproduce.stamp_key(nb, {"x": 1}, package="b", environment="e")
+    assert key != reproduce.stamp_key(nb, {"x": 1}, package="a", environment="f")
+    assert key != reproduce.stamp_key(nb, {"x": 2}, package="a", environment="e")
+    assert reproduce.stamp_key(nb, {"x": 1}) != key  # the real package digest
 
 
 def test_package_digest_changes_with_any_module(tmp_path):

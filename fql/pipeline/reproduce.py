@@ -9,10 +9,9 @@
   string) are checked against ``papermill.inspect_notebook`` before anything runs: an unknown
   name stops the run with an error naming it (papermill itself only warns).
 - A notebook reruns only when it is out of date: its stamp ``<output>/.stamps/<stem>.json``
-  holds a hash of the notebook's source, the package (``fql/*.py``), ``environment.txt``, its
-  parameters and its declared inputs (notebook metadata ``{"fql": {"inputs": [globs relative
-  to the output folder]}}``), and the hash of every file the notebook wrote; a change of any of
-  them, or a missing or changed output, reruns it. A notebook writes all its outputs on every
+  holds a hash of the notebook's source, the package (every ``fql/**/*.py``),
+  ``environment.txt`` and its parameters, and the hash of every file the notebook wrote; a
+  change of any of them, or a missing or changed output, reruns it. A notebook writes all its outputs on every
   run; a file it wrote last time and not this time (a renamed figure) is deleted. Trained
   models are not outputs: they are a cache keyed by configuration hash (:mod:`fql.storage.store`).
 - The executed copies are scrubbed of what changes from run to run (times, durations, paths,
@@ -160,38 +159,13 @@ def check_parameters(notebook: Path, extra: dict[str, Any]) -> dict[str, dict]:
     return declared
 
 
-def notebook_inputs(notebook: Path) -> list[str]:
-    """The notebook's declared inputs: metadata ``fql.inputs``, globs relative to the output."""
-    try:
-        meta = json.loads(notebook.read_text(encoding="utf-8")).get("metadata", {})
-    except (OSError, ValueError, AttributeError) as exc:
-        raise _unreadable(notebook, exc) from exc
-    inputs = meta.get("fql", {}).get("inputs", [])
-    if not isinstance(inputs, list) or not all(isinstance(i, str) for i in inputs):
-        raise ParameterError(f"notebook {notebook.stem}: metadata fql.inputs must be a list of "
-                             f"glob strings, got {inputs!r}")
-    return inputs
-
-
-def inputs_digest(patterns: list[str], output: Path) -> dict[str, str]:
-    out = {}
-    for pat in patterns:
-        files = sorted(p for p in output.glob(pat) if p.is_file())
-        if not files:
-            out[pat] = "missing"
-        for f in files:
-            out[f.relative_to(output).as_posix()] = sha256_file(f)
-    return out
-
-
-def stamp_key(notebook: Path, params: dict[str, Any], output: Path,
+def stamp_key(notebook: Path, params: dict[str, Any],
               package: str | None = None, environment: str | None = None) -> str:
     """The hash a notebook's stamp must hold for it to be up to date."""
     blob = {"notebook": sha256_file(notebook),
             "package": package_digest() if package is None else package,
             "environment": environment_digest() if environment is None else environment,
-            "parameters": {k: v for k, v in params.items() if k not in PASSED_IF_DECLARED},
-            "inputs": inputs_digest(notebook_inputs(notebook), output)}
+            "parameters": {k: v for k, v in params.items() if k not in PASSED_IF_DECLARED}}
     return hashlib.sha256(json.dumps(blob, sort_keys=True, default=str).encode()).hexdigest()
 
 
@@ -459,7 +433,7 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
             _remove_gone(paths, [p.stem for p in all_notebooks], log)
         try:
             for i, (nb, params) in enumerate(plans, start=1):
-                key = stamp_key(nb, params, paths.root, package, environment)
+                key = stamp_key(nb, params, package, environment)
                 live.start(f"[{i}/{len(plans)}] {nb.stem}", nb.stem, _cell_count(nb))
                 try:
                     with live.ticking():
