@@ -279,29 +279,9 @@ def _kill_children() -> None:
 
 
 @contextlib.contextmanager
-def signals_ignored() -> Iterator[None]:
-    """Ignore a second Ctrl-C or SIGTERM while cleaning up after the first."""
-    try:
-        previous = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-
-
-@contextlib.contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """Ctrl-C (SIGINT) and SIGTERM both end the run as ``KeyboardInterrupt``, with logging
-    silenced first: the kernel's client, seeing its kernel die during the clean-up, says
-    nothing (the run prints one line)."""
-    def handler(signum, frame):
-        logging.disable(logging.CRITICAL)
-        raise KeyboardInterrupt(f"signal {signum}")
-
+def _handling(handler: Any) -> Iterator[None]:
+    """Ctrl-C (SIGINT) and SIGTERM go to ``handler`` inside the block; the previous handlers
+    come back after it (outside the main thread nothing changes)."""
     try:
         previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     except ValueError:  # not the main thread
@@ -312,6 +292,22 @@ def sigterm_as_interrupt() -> Iterator[None]:
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+def signals_ignored() -> contextlib.AbstractContextManager[None]:
+    """Ignore a second Ctrl-C or SIGTERM while cleaning up after the first."""
+    return _handling(signal.SIG_IGN)
+
+
+def sigterm_as_interrupt() -> contextlib.AbstractContextManager[None]:
+    """Ctrl-C (SIGINT) and SIGTERM both end the run as ``KeyboardInterrupt``, with logging
+    silenced first: the kernel's client, seeing its kernel die during the clean-up, says
+    nothing (the run prints one line)."""
+    def handler(signum, frame):
+        logging.disable(logging.CRITICAL)
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    return _handling(handler)
 
 
 # ---- running ---------------------------------------------------------------------------------
