@@ -2,15 +2,20 @@
 
 The key hashes the learner configuration, the sizes, the seeds, the snapshot interval and the
 source of the modules that training runs through (``TRAINING_SOURCES``), so a change of any of
-them trains anew, and a test-protocol change (test velocities) does not.
+them trains anew, and a test-protocol change (test velocities) does not. Processes that ask for
+the same key at once (notebooks run side by side) train it once: the first holds the key's lock
+file while it trains, the others wait for it and then load its file.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import hashlib
 import json
+import os
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -58,15 +63,51 @@ def load_or_train(config: FQLConfig, paths: Paths, sizes: tuple[float, ...] | No
     seeds = tuple(int(s) for s in (range(config.n_seeds) if seeds is None else seeds))
     fields = key_fields(config, sizes, seeds, snapshot_every)
     path = paths.model(model_key(config, sizes, seeds, snapshot_every))
-    if path.exists():
-        m = load_models(path, expected=config)
-        if m.key == fields:  # every field of the key, as stored in the file
-            return TrainedAgents(m.q, m.sizes, m.seeds, config, m.snapshots, m.td_abs,
-                                 m.snapshot_every or None)
-    t = train_agents(config, sizes, seeds, snapshot_every, progress)
-    save_models(path, SavedModels(t.q, t.sizes, t.seeds, config, t.snapshots, t.td_abs,
-                                  snapshot_every or 0, key=fields))
+    with key_lock(path):  # another process training this key: wait, then load its file
+        if path.exists():
+            m = load_models(path, expected=config)
+            if m.key == fields:  # every field of the key, as stored in the file
+                return TrainedAgents(m.q, m.sizes, m.seeds, config, m.snapshots, m.td_abs,
+                                     m.snapshot_every or None)
+        t = train_agents(config, sizes, seeds, snapshot_every, progress)
+        save_models(path, SavedModels(t.q, t.sizes, t.seeds, config, t.snapshots, t.td_abs,
+                                      snapshot_every or 0, key=fields))
     return t
+
+
+def lock_path(path: Path) -> Path:
+    """The lock file of model file ``path``: ``.<name>.lock.tmp`` beside it (a temporary file,
+    deleted by its holder when done, and by the pipeline's clean-up after an interruption)."""
+    return path.with_name(f".{path.name}.lock.tmp")
+
+
+@contextlib.contextmanager
+def key_lock(path: Path) -> Iterator[None]:
+    """Hold the exclusive lock of model file ``path`` (``fcntl.flock`` on :func:`lock_path`) for
+    the block; another process holding it makes this wait. The lock file is deleted on the way
+    out; a waiter that finds the file it locked deleted or replaced locks the new one."""
+    lock = lock_path(path)
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        fh = open(lock, "a")  # noqa: SIM115 (held for the block)
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+            try:
+                current = os.stat(lock).st_ino == os.fstat(fh.fileno()).st_ino
+            except FileNotFoundError:
+                current = False
+        except BaseException:
+            fh.close()
+            raise
+        if current:
+            break
+        fh.close()  # the holder before us deleted it: lock the file now there
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            lock.unlink()
+        fh.close()
 
 
 def prune_models(paths: Paths) -> list[Path]:
