@@ -39,10 +39,11 @@ venv:
 	if [ -n "$$old" ] && [ "$$old" != "$(BUILT)" ]; then rm -rf "$$old"; fi; \
 	echo "$(VENV) -> $(BUILT)"
 
-## make reproduce [QUICK=1] [ONLY="03_table1 ..."] [ARGS='-p NAME VALUE --force ...']: run every
-## notebook that is out of date (all of notebooks/*.ipynb, in name order), then write the report.
+## make reproduce [QUICK=1] [ONLY="03_table1 ..."] [LANES=N] [ARGS='-p NAME VALUE --force ...']:
+## run every notebook that is out of date (all of notebooks/*.ipynb), LANES at once (default one
+## per core; LANES=1: one after another, in name order), then write the report.
 reproduce: venv
-	$(PY) -m fql.pipeline.reproduce $(if $(QUICK_ON),--quick,) $(if $(ONLY),--only $(ONLY),) $(ARGS)
+	$(PY) -m fql.pipeline.reproduce $(if $(QUICK_ON),--quick,) $(if $(ONLY),--only $(ONLY),) $(if $(strip $(LANES)),--lanes '$(strip $(LANES))',) $(ARGS)
 
 ## make test: lint, the whole test suite, then the quick reproduction.
 test: venv lint

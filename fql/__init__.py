@@ -3,24 +3,29 @@
 The simulator (:mod:`fql.model.env`), the fuzzy inference system (:mod:`fql.model.fis`), the batched
 fuzzy Q-learning agent and trainer (:mod:`fql.model.agent`, :mod:`fql.model.train`), greedy policies
 (:mod:`fql.model.policy`) and the paper's protocols (:mod:`fql.model.protocols`).
+
+The names below load with the module that defines them, on first use (``fql.FQLConfig``, ``from
+fql import train_agents``): ``import fql`` itself imports only gymnasium, to register
+``"fql/StepOver-v0"``, and not numba, pandas, matplotlib, rerun or dask.
 """
 
-from fql.model.config import PAPER, FQLConfig
-from fql.model.env import OUTCOMES, BatchStepOverEnv, StepOverEnv, simulate_sequence
-from fql.model.fis import RuleBase, StrongPartition
-from fql.model.policy import GreedyPlanner
-from fql.model.protocols import (
-                           TrainedAgents,
-                           evaluate_agents,
-                           random_velocity_trials,
-                           success_rate,
-                           test_velocities,
-                           trace_episode,
-                           train_agents,
-)
-from fql.model.vector_env import ENV_ID, StepOverVectorEnv, register_envs
-from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
-from fql.storage.model_files import SavedModels, load_models, save_models
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_SOURCES = {
+    "fql.model.config": ("PAPER", "FQLConfig"),
+    "fql.model.env": ("OUTCOMES", "BatchStepOverEnv", "StepOverEnv", "simulate_sequence"),
+    "fql.model.fis": ("RuleBase", "StrongPartition"),
+    "fql.model.policy": ("GreedyPlanner",),
+    "fql.model.protocols": ("TrainedAgents", "evaluate_agents", "random_velocity_trials",
+                            "success_rate", "test_velocities", "trace_episode", "train_agents"),
+    "fql.model.vector_env": ("ENV_ID", "StepOverVectorEnv", "register_envs"),
+    "fql.model.velocity": ("ConstantVelocity", "NoisyVelocity", "UniformConstantVelocity"),
+    "fql.storage.model_files": ("SavedModels", "load_models", "save_models"),
+}
+_WHERE = {name: module for module, names in _SOURCES.items() for name in names}
 
 __all__ = [
     "PAPER", "FQLConfig", "OUTCOMES", "BatchStepOverEnv", "StepOverEnv", "simulate_sequence",
@@ -31,4 +36,30 @@ __all__ = [
 ]
 __version__ = "0.1.0"
 
-register_envs()  # gymnasium.make("fql/StepOver-v0", ...)
+
+def __getattr__(name: str) -> Any:
+    """A public name, imported from its module on first use (then cached here)."""
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'fql' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))
+
+
+def _register_envs() -> None:
+    """``gymnasium.make("fql/StepOver-v0", ...)`` after ``import fql``: the registration of
+    :func:`fql.model.vector_env.register_envs`, by entry-point names (the simulator loads when
+    gymnasium builds an environment)."""
+    import gymnasium
+
+    if "fql/StepOver-v0" not in gymnasium.registry:
+        gymnasium.register("fql/StepOver-v0", entry_point="fql.model.env:StepOverEnv",
+                           vector_entry_point="fql.model.vector_env:StepOverVectorEnv")
+
+
+_register_envs()

@@ -10,6 +10,12 @@ ETA), which the trainer writes to the file named by ``$FQL_PROGRESS_FILE``
 - elsewhere (CI, a log file): a plain line at most every :data:`PLAIN_INTERVAL` seconds, nothing
   for a notebook shorter than that, never a carriage return.
 
+With notebooks running side by side (``lanes`` > 1) each has its own progress file; a notebook's
+line is written when it ends (``[3/12] 03_table1 ran (2.1 s)``, in the order they end), and the
+status between shows every running notebook: on a terminal one line redrawn in place
+(``running: 02_train [0:05] cell 3/8, training 45% ...; 03_table1 [2 s] cell 2/6``), elsewhere a
+plain line per running notebook every :data:`PLAIN_INTERVAL` seconds.
+
 Nothing of it reaches the executed notebooks. The clock is a parameter, for the tests.
 """
 
@@ -20,6 +26,7 @@ import shutil
 import threading
 import time
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 from fql.model.progress import read
@@ -56,40 +63,72 @@ def training_text(state: dict | None) -> str:
     return text
 
 
+@dataclass
+class _Running:
+    """One running notebook."""
+
+    prefix: str
+    stem: str
+    n_cells: int
+    progress_file: Path | None
+    start: float
+    last: float
+    cell: int = 0
+    source: str = ""
+    shown: bool = False
+
+
 class Live:
-    """The status of the running notebook, written through ``log`` (``print``-like)."""
+    """The status of the running notebooks, written through ``log`` (``print``-like).
+
+    ``progress_file``: the file every notebook's trainer reports to, unless :meth:`start` names
+    one; ``lanes``: how many notebooks run at once (1: one line per notebook, opened when it
+    starts)."""
 
     def __init__(self, log: Callable[..., None], tty: bool, progress_file: Path | None = None,
-                 clock: Callable[[], float] = time.monotonic, width: int | None = None) -> None:
+                 clock: Callable[[], float] = time.monotonic, width: int | None = None,
+                 lanes: int = 1) -> None:
         self.log, self.tty, self.progress_file, self.clock = log, tty, progress_file, clock
         self.interval = TTY_INTERVAL if tty else PLAIN_INTERVAL
-        self.width = width
+        self.width, self.lanes = width, lanes
         self._lock = threading.Lock()
-        self.prefix, self.stem, self.cell, self.n_cells, self.source = "", "", 0, 0, ""
-        self._start = self._last = 0.0
-        self._running, self._shown = False, False
+        self._running: dict[str, _Running] = {}
+        self._last = 0.0
+        self._open = False  # a redrawn status line of several notebooks is on the terminal
 
     # ---- called by the runner and by nbclient's hooks ----------------------------------------
-    def start(self, prefix: str, stem: str, n_cells: int) -> None:
-        """A notebook starts: ``[3/11] 03_table1 ...`` (open line), ``n_cells`` cells."""
+    def start(self, prefix: str, stem: str, n_cells: int, progress_file: Path | None = None) -> None:
+        """A notebook starts: ``[3/11] 03_table1 ...`` (open line, one lane), ``n_cells`` cells,
+        its trainer reporting to ``progress_file`` (default: the one given to the constructor)."""
         with self._lock:
-            self.prefix, self.stem, self.n_cells = prefix, stem, n_cells
-            self.cell, self.source = 0, ""
-            self._start = self._last = self.clock()
-            self._running, self._shown = True, False
-            if self.progress_file is not None:  # a report left by the previous notebook's kernel
-                self.progress_file.unlink(missing_ok=True)
-            self.log(f"{prefix} ...", end=" ", flush=True)
+            now = self.clock()
+            target = progress_file if progress_file is not None else self.progress_file
+            self._running[stem] = _Running(prefix, stem, n_cells, target, now, now)
+            if target is not None:  # a report left by an earlier kernel
+                target.unlink(missing_ok=True)
+            if self.lanes == 1:
+                self._last = now
+                self.log(f"{prefix} ...", end=" ", flush=True)
 
-    def on_cell_start(self, cell, cell_index: int, **_) -> None:
-        """nbclient's ``on_cell_start`` hook: remember the cell (code cells only)."""
+    def on_cell_start(self, cell, cell_index: int, stem: str | None = None, **_) -> None:
+        """nbclient's ``on_cell_start`` hook: remember the cell (code cells only) of notebook
+        ``stem`` (default: the one started last)."""
         if cell.get("cell_type") != "code" or not str(cell.get("source", "")).strip():
             return
         with self._lock:
-            self.cell = cell_index + 1
+            r = self._find(stem)
+            if r is None:
+                return
+            r.cell = cell_index + 1
             lines = [ln.strip() for ln in str(cell["source"]).splitlines()]
             code = [ln for ln in lines if ln and not ln.startswith("#")]
-            self.source = (code or lines or [""])[0]
+            r.source = (code or lines or [""])[0]
+
+    def cell_hook(self, stem: str) -> Callable[..., None]:
+        """The ``on_cell_start`` hook of notebook ``stem``."""
+        def hook(cell, cell_index: int, **kwargs) -> None:
+            self.on_cell_start(cell, cell_index, stem=stem)
+        return hook
 
     def tick(self) -> None:
         """Write the status if it is due (every :attr:`interval` seconds)."""
@@ -97,39 +136,73 @@ class Live:
             now = self.clock()
             if not self._running or now - self._last < self.interval:
                 return
+            if self.lanes == 1:
+                r = self._find(None)
+                if now - r.start < self.interval:
+                    return
+                self._last = now
+                if self.tty:
+                    self.log("\r" + self._fit(f"{r.prefix} ... {self._status(r, now)}") + CLEAR,
+                             end="", flush=True)
+                else:
+                    self.log(("\n" if not r.shown else "") + f"  {r.stem}: {self._status(r, now)}",
+                             flush=True)
+                r.shown = True
+                return
+            due = [r for r in self._running.values() if now - r.start >= self.interval]
+            if not due:
+                return
             self._last = now
             if self.tty:
-                self.log("\r" + self._fit(f"{self.prefix} ... {self.status(now)}") + CLEAR,
-                         end="", flush=True)
-            else:
-                self.log(("\n" if not self._shown else "") + f"  {self.stem}: {self.status(now)}",
+                parts = [f"{r.stem} {self._status(r, now, source=False)}" for r in due]
+                self.log("\r" + self._fit("running: " + "; ".join(parts)) + CLEAR, end="",
                          flush=True)
-            self._shown = True
+                self._open = True
+            else:
+                for r in due:
+                    self.log(f"  {r.stem}: {self._status(r, now)}", flush=True)
 
-    def finish(self, text: str) -> None:
-        """The notebook ended with ``text`` (``ran (12.3 s)``, ``FAILED ...``)."""
+    def finish(self, text: str, stem: str | None = None) -> None:
+        """Notebook ``stem`` (default: the one started last) ended with ``text`` (``ran (12.3
+        s)``, ``FAILED ...``)."""
         with self._lock:
-            if not self._running:
+            r = self._find(stem)
+            if r is None:
                 return
-            self._running = False
-            if self.tty and self._shown:
-                self.log(f"\r{self.prefix} ... {text}{CLEAR}", flush=True)
-            elif self._shown:
-                self.log(f"{self.prefix} {text}", flush=True)
+            del self._running[r.stem]
+            if self.lanes > 1:
+                if self._open:
+                    self.log("\r" + CLEAR, end="", flush=True)  # the status line goes
+                    self._open = False
+                self.log(f"{r.prefix} {text}", flush=True)
+            elif self.tty and r.shown:
+                self.log(f"\r{r.prefix} ... {text}{CLEAR}", flush=True)
+            elif r.shown:
+                self.log(f"{r.prefix} {text}", flush=True)
             else:
                 self.log(text, flush=True)
 
     # ---- the text ------------------------------------------------------------------------------
-    def status(self, now: float | None = None) -> str:
-        """``[0:42] cell 5/12, training 45% ... ETA 10 s: agents = paper_agents(...)`` (the
-        cell's first line last: on a narrow terminal it is what gets cut)."""
-        now = self.clock() if now is None else now
-        text = f"[{_seconds(now - self._start)}]"
-        if self.cell:
-            text += f" cell {self.cell}/{self.n_cells}"
-        train = training_text(read(self.progress_file)) if self.progress_file else ""
+    def status(self, now: float | None = None, stem: str | None = None) -> str:
+        """``[0:42] cell 5/12, training 45% ... ETA 10 s: agents = paper_agents(...)`` of
+        notebook ``stem`` (default: the one started last; the cell's first line last: on a
+        narrow terminal it is what gets cut)."""
+        with self._lock:
+            r = self._find(stem)
+            return "" if r is None else self._status(r, self.clock() if now is None else now)
+
+    def _find(self, stem: str | None) -> _Running | None:
+        if stem is not None:
+            return self._running.get(stem)
+        return next(reversed(self._running.values()), None)
+
+    def _status(self, r: _Running, now: float, source: bool = True) -> str:
+        text = f"[{_seconds(now - r.start)}]"
+        if r.cell:
+            text += f" cell {r.cell}/{r.n_cells}"
+        train = training_text(read(r.progress_file)) if r.progress_file else ""
         text += f", {train}" if train else ""
-        return text + (f": {self.source}" if self.cell and self.source else "")
+        return text + (f": {r.source}" if source and r.cell and r.source else "")
 
     def _fit(self, line: str) -> str:
         width = self.width or shutil.get_terminal_size((100, 24)).columns

@@ -1,10 +1,20 @@
 """``make reproduce``: run every notebook that is out of date through papermill, then the report.
 
     python -m fql.pipeline.reproduce [--quick] [--only NAME ...] [-p NAME VALUE ...] [--force]
+                                     [--lanes N]
 
-- Notebooks ``notebooks/*.ipynb`` run in name order with kernel ``python3`` (papermill's Python
-  API), each given ``output_dir`` ("results", or "results/quick" with ``--quick``) and
-  ``quick``; the executed copies go to ``<output>/notebooks/``.
+- Notebooks ``notebooks/*.ipynb`` run with kernel ``python3`` (papermill's Python API), each
+  given ``output_dir`` ("results", or "results/quick" with ``--quick``) and ``quick``; the
+  executed copies go to ``<output>/notebooks/``.
+- ``--lanes N`` (default ``$FQL_LANES``, else one per core): N notebooks run at once, each lane
+  taking the next notebook when its last one ends; with 1 they run one after another in name
+  order, with more the longest first (by the time each took last, from its stamp; name order for
+  those never run). Notebooks share trained models only through the model store, whose per-key
+  lock makes a notebook wait for the training another one has started
+  (:func:`fql.storage.store.key_lock`), and each writes files of its own, so the results do not
+  depend on the lanes. A notebook's outputs are the files its own kernel wrote
+  (:mod:`fql.pipeline.kernel_setup`). After a failure no further notebook starts; those running
+  finish.
 - Parameters given with ``-p NAME VALUE`` (VALUE read as JSON or a Python literal, else a
   string) are checked against ``papermill.inspect_notebook`` before anything runs: an unknown
   name stops the run with an error naming it (papermill itself only warns).
@@ -19,8 +29,8 @@
   same bytes and they are committed under ``results/notebooks/`` like the tables (the quick
   run's under ``results/quick/notebooks/`` are not).
 - While a notebook runs, the terminal shows its cell, the time since it started and the
-  training progress (:mod:`fql.pipeline.live`): redrawn in place on a terminal, a plain line
-  at most every 10 s otherwise.
+  training progress (:mod:`fql.pipeline.live`; each kernel reports to a file of its own): redrawn
+  in place on a terminal, a plain line at most every 10 s otherwise.
 - Interruption safety: a notebook executes into a temporary copy renamed on success, every
   result file is written atomically (:mod:`fql.storage.files`), and the stamp is written last. On
   Ctrl-C or SIGTERM the kernel is killed and temporary files are removed; the next run starts
@@ -50,20 +60,37 @@ import logging
 import os
 import signal
 import sys
+import threading
 import time
+from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from fql.model.progress import ENV as PROGRESS_ENV
-from fql.pipeline.executed import write_scrubbed
-from fql.pipeline.live import Live
-from fql.pipeline.report import write_report
-from fql.storage.digest import package_digest, sha256_file
-from fql.storage.files import write_text
-from fql.storage.paths import LOCK, NOTEBOOKS, ROOT, Paths
-from fql.storage.store import prune_models
+INTERRUPTED = "interrupted: no partial results kept; rerun to finish"
+
+
+def _interrupted_while_starting(signum, frame) -> None:
+    """Ctrl-C or SIGTERM before :func:`main` handles them (the imports below): nothing has
+    been written yet; the one line, exit 130, no traceback."""
+    print(INTERRUPTED, file=sys.stderr, flush=True)
+    os._exit(130)
+
+
+if __name__ == "__main__":
+    for _sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(_sig, _interrupted_while_starting)
+    # jsonschema (under nbformat) imports this optional IRI-format checker when it is installed;
+    # building its grammar takes about 2 s of the runner's start, and the notebook schema uses
+    # no IRI format: the runner goes without it
+    sys.modules.setdefault("rfc3987_syntax", None)
+
+from fql.pipeline.executed import write_scrubbed  # noqa: E402
+from fql.pipeline.live import Live  # noqa: E402
+from fql.storage.digest import package_digest, sha256_file  # noqa: E402
+from fql.storage.files import write_text  # noqa: E402
+from fql.storage.paths import LOCK, NOTEBOOKS, ROOT, Paths  # noqa: E402
 
 ENVIRONMENT = ROOT / "environment.txt"
 RESERVED = ("output_dir", "quick")  # given by the pipeline to every notebook
@@ -71,6 +98,8 @@ PASSED_IF_DECLARED = ("progress",)  # given (False) when the notebook declares i
 NOT_OUTPUTS = ("notebooks", ".stamps", "models", "README.md")  # top-level names under <output>
 RUNNING_SUFFIX = ".running.ipynb"
 FAILED_SUFFIX = ".failed.ipynb"
+LANES_ENV = "FQL_LANES"  # default of --lanes
+KERNEL_SETUP = Path(__file__).with_name("kernel_setup.py")
 
 
 class ParameterError(ValueError):
@@ -327,14 +356,30 @@ def _relative(path: Path) -> str:
         return str(path)
 
 
-def execute(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | None = None) -> None:
+def kernel_arguments(progress: Path | None = None, journal: Path | None = None,
+                     root: Path | None = None) -> list[str]:
+    """The kernel's command-line options: quiet start-up, and (``progress``) the set-up of
+    :mod:`fql.pipeline.kernel_setup` run before the first cell, outside the notebook."""
+    args = ["--log-level=CRITICAL"]  # the kernel's own start-up warnings
+    if progress is not None:
+        call = (f"__import__('runpy').run_path({str(KERNEL_SETUP)!r})['setup']({str(progress)!r}, "
+                f"{str(journal) if journal else None!r}, {str(root or ROOT)!r})")
+        args.append(f"--IPKernelApp.exec_lines={call}")
+    return args
+
+
+def execute(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | None = None,
+            progress: Path | None = None, journal: Path | None = None,
+            stopping: threading.Event | None = None) -> None:
     """Run one notebook into a temporary copy, scrubbed of what changes from run to run
     (:func:`fql.pipeline.executed.scrub`) and renamed to ``<output>/notebooks/<stem>.ipynb`` on
-    success (``<stem>.failed.ipynb`` keeps the copy of a failed run). ``live`` is told which
-    cell runs (nbclient's ``on_cell_start`` hook)."""
+    success (``<stem>.failed.ipynb`` keeps the copy of a failed run, unless ``stopping`` is set:
+    the run was interrupted). ``live`` is told which cell runs (nbclient's ``on_cell_start``
+    hook); the kernel's trainer reports to ``progress`` and its writes go to ``journal``
+    (:func:`kernel_arguments`)."""
     import papermill
 
-    hooks = {"on_cell_start": live.on_cell_start} if live is not None else {}
+    hooks = {"on_cell_start": live.cell_hook(notebook.stem)} if live is not None else {}
 
     paths.notebooks.mkdir(parents=True, exist_ok=True)
     tmp = paths.notebooks / f".{notebook.stem}{RUNNING_SUFFIX}"
@@ -343,10 +388,14 @@ def execute(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | N
         papermill.execute_notebook(
             str(notebook), str(tmp), parameters=params, kernel_name="python3",
             progress_bar=False, log_output=False, cwd=str(ROOT), start_timeout=120,
-            extra_arguments=["--log-level=CRITICAL"],  # the kernel's own start-up warnings
-            **hooks)
+            extra_arguments=kernel_arguments(progress, journal, paths.root), **hooks)
         write_scrubbed(tmp)
-    except papermill.PapermillExecutionError:
+    except papermill.PapermillExecutionError as exc:
+        if exc.ename == "KeyboardInterrupt" or (stopping is not None and stopping.is_set()):
+            # the kernel was interrupted with the run (Ctrl-C reaches the whole process group)
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
         os.replace(tmp, failed)
         raise
     except BaseException:
@@ -359,7 +408,11 @@ def execute(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | N
 
 
 def run_one(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | None,
-            force: bool, key: str) -> Outcome:
+            force: bool, key: str, progress: Path | None = None, journal: Path | None = None,
+            stopping: threading.Event | None = None) -> Outcome:
+    """Run ``notebook`` unless it is up to date, then write its stamp. Its outputs: the files
+    of the output folder that changed while it ran, and (``journal``, notebooks running side
+    by side) that its kernel wrote."""
     if not force and up_to_date(paths, notebook, key):
         with contextlib.suppress(FileNotFoundError):  # a failed copy of an earlier try
             executed_path(paths, notebook, FAILED_SUFFIX).unlink()
@@ -367,36 +420,92 @@ def run_one(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | N
     t0 = time.perf_counter()
     before = file_states(paths.root)
     old = read_stamp(stamp_path(paths, notebook)) or {}
-    execute(notebook, paths, params, live)
+    if journal is not None:
+        journal.unlink(missing_ok=True)
+    execute(notebook, paths, params, live, progress, journal, stopping)
     after = file_states(paths.root)
-    written = sorted(rel for rel, st in after.items() if before.get(rel) != st)
+    changed = {rel for rel, st in after.items() if before.get(rel) != st}
+    written = sorted(changed if journal is None else changed & kernel_writes(journal, paths.root))
     outputs = {rel: sha256_file(paths.root / rel) for rel in written}
-    _remove_obsolete(paths, notebook, old.get("outputs", {}), outputs)
+    _remove_obsolete(paths, notebook, old.get("outputs", {}), outputs, changed)
+    seconds = time.perf_counter() - t0
     write_text(stamp_path(paths, notebook),  # last: the notebook is done only when this exists
                json.dumps({"key": key, "notebook": notebook.name,
                            "parameters": {k: v for k, v in params.items()
                                           if k not in PASSED_IF_DECLARED},
-                           "outputs": outputs}, indent=1, sort_keys=True, default=str) + "\n")
-    return Outcome(notebook.stem, "ran", time.perf_counter() - t0)
+                           "outputs": outputs, "seconds": round(seconds, 1)},
+                          indent=1, sort_keys=True, default=str) + "\n")
+    return Outcome(notebook.stem, "ran", seconds)
 
 
-def _remove_obsolete(paths: Paths, notebook: Path, old: dict[str, str], new: dict[str, str]) -> None:
+def kernel_writes(journal: Path, root: Path) -> set[str]:
+    """The paths, relative to ``root``, a kernel recorded in ``journal`` (empty if none)."""
+    try:
+        lines = journal.read_text(encoding="utf-8", errors="replace").splitlines()
+    except FileNotFoundError:
+        return set()
+    base = Path(root).resolve()
+    out = set()
+    for line in lines:
+        with contextlib.suppress(ValueError):
+            out.add(Path(line).resolve().relative_to(base).as_posix())
+    return out
+
+
+def _remove_obsolete(paths: Paths, notebook: Path, old: dict[str, str], new: dict[str, str],
+                     changed: set[str] = frozenset()) -> None:
     """Delete files this notebook wrote last time but not this time (renamed figures ...),
-    unless another notebook's stamp claims them or they were changed since."""
+    unless another notebook's stamp claims them, they were changed since, or they were written
+    while it ran (by a notebook running beside it)."""
     others = set()
     for s in (paths.root / ".stamps").glob("*.json"):
         if s.stem != notebook.stem:
             others |= set((read_stamp(s) or {}).get("outputs", {}))
     for rel, digest in old.items():
         f = paths.root / rel
-        if rel not in new and rel not in others and f.is_file() and sha256_file(f) == digest:
+        if (rel not in new and rel not in others and rel not in changed and f.is_file()
+                and sha256_file(f) == digest):
             f.unlink()
+
+
+def default_lanes() -> int:
+    """``$FQL_LANES``, else the cores this process may use."""
+    raw = os.environ.get(LANES_ENV)
+    if raw is None or not raw.strip():
+        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return check_lanes(raw, LANES_ENV)
+
+
+def check_lanes(value: Any, name: str = "lanes") -> int:
+    """``value`` as a number of lanes, or :class:`ParameterError` naming ``name``."""
+    try:
+        lanes = int(str(value).strip())
+    except ValueError:
+        lanes = 0
+    if lanes < 1:
+        raise ParameterError(f"{name}={value} is invalid: allowed an integer >= 1 (notebooks run "
+                             f"at once; 1: one after another)")
+    return lanes
+
+
+def schedule(paths: Paths, notebooks: Sequence[Path], lanes: int) -> list[int]:
+    """The order the notebooks start in: name order with one lane; else the longest first, by
+    the seconds its stamp holds from its last run (stable: name order for the others)."""
+    if lanes == 1:
+        return list(range(len(notebooks)))
+
+    def last(i: int) -> float:
+        seconds = (read_stamp(stamp_path(paths, notebooks[i])) or {}).get("seconds", 0)
+        return float(seconds) if isinstance(seconds, int | float) else 0.0
+
+    return sorted(range(len(notebooks)), key=lambda i: -last(i))
 
 
 def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] | None = None,
         force: bool = False, progress: bool | None = None, report: bool = True,
-        all_notebooks: list[Path] | None = None, log=print) -> list[Outcome]:
-    """Check every notebook's parameters, then run those out of date, then write the report.
+        all_notebooks: list[Path] | None = None, log=print, lanes: int = 1) -> list[Outcome]:
+    """Check every notebook's parameters, then run those out of date, ``lanes`` at a time,
+    then write the report.
 
     ``progress``: the live status (:class:`fql.pipeline.live.Live`) redrawn in place (True) or
     as a plain line every 10 s (False); default: in place on a terminal unless ``CI`` is set.
@@ -404,9 +513,11 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
     a bar inside the notebook would be saved into its executed copy.
 
     Raises :class:`ParameterError` before any run on a bad parameter, and
-    ``papermill.PapermillExecutionError`` when a notebook fails.
+    ``papermill.PapermillExecutionError`` when a notebook fails (the first to fail; no notebook
+    starts after it, those running finish). Returns the outcomes in name order.
     """
     extra = dict(extra or {})
+    lanes = max(1, min(check_lanes(lanes), len(notebooks) or 1))
     if progress is None:
         progress = sys.stdout.isatty() and not os.environ.get("CI")
     plans = []
@@ -418,37 +529,77 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
             if name in declared and name not in extra:
                 params[name] = False
         plans.append((nb, params))
-    outcomes = []
     package, environment = package_digest(), environment_digest()
-    with checkout_lock(paths.root), sigterm_as_interrupt(), _progress_file() as watched:
-        live = Live(log, bool(progress), watched)
+    with checkout_lock(paths.root), sigterm_as_interrupt(), _progress_folder() as folder:
+        live = Live(log, bool(progress), lanes=lanes)
         paths.make()
         (paths.root / ".stamps").mkdir(exist_ok=True)  # marks an output folder (own_files)
         remove_temporaries(paths.root)
         if all_notebooks is not None:
             _remove_gone(paths, [p.stem for p in all_notebooks], log)
-        try:
-            for i, (nb, params) in enumerate(plans, start=1):
-                key = stamp_key(nb, params, package, environment)
-                live.start(f"[{i}/{len(plans)}] {nb.stem}", nb.stem, _cell_count(nb))
+        order = deque(schedule(paths, [nb for nb, _ in plans], lanes))
+        done: dict[int, Outcome] = {}
+        failures: list[BaseException] = []
+        stopping, taking = threading.Event(), threading.Lock()
+
+        def one(i: int) -> None:
+            nb, params = plans[i]
+            key = stamp_key(nb, params, package, environment)
+            progress_file = folder / f"{nb.stem}.json"
+            journal = folder / f"{nb.stem}.written" if lanes > 1 else None
+            live.start(f"[{i + 1}/{len(plans)}] {nb.stem}", nb.stem, _cell_count(nb), progress_file)
+            try:
+                out = run_one(nb, paths, params, live, force, key, progress_file, journal, stopping)
+            except Exception as exc:
+                exc.fql_notebook = nb.stem  # for the message of main()
+                failed = executed_path(paths, nb, FAILED_SUFFIX)
+                live.finish("FAILED" + (f" (executed copy: {_relative(failed)})"
+                                        if failed.exists() else ""), nb.stem)
+                raise
+            live.finish(out.status + (f" ({out.seconds:.1f} s)" if out.status == "ran" else ""),
+                        nb.stem)
+            done[i] = out
+
+        def lane() -> None:
+            while not stopping.is_set():
+                with taking:
+                    if not order or failures:
+                        return
+                    i = order.popleft()
                 try:
-                    with live.ticking():
-                        out = run_one(nb, paths, params, live, force, key)
-                except Exception as exc:
-                    exc.fql_notebook = nb.stem  # for the message of main()
-                    failed = executed_path(paths, nb, FAILED_SUFFIX)
-                    live.finish("FAILED" + (f" (executed copy: {_relative(failed)})"
-                                            if failed.exists() else ""))
-                    raise
-                live.finish(out.status + (f" ({out.seconds:.1f} s)" if out.status == "ran" else ""))
-                outcomes.append(out)
+                    one(i)
+                except BaseException as exc:  # noqa: BLE001 (handed to the main thread)
+                    with taking:
+                        failures.append(exc)
+                    return
+
+        threads = [threading.Thread(target=lane, name=f"fql-lane-{n}", daemon=True)
+                   for n in range(lanes)]
+        try:
+            with live.ticking():
+                for t in threads:
+                    t.start()
+                for t in threads:
+                    while t.is_alive():  # short waits: Ctrl-C and SIGTERM reach this thread
+                        t.join(0.1)
+            if failures:
+                raise failures[0]
         except BaseException as exc:
+            stopping.set()
             if isinstance(exc, KeyboardInterrupt):
                 logging.disable(logging.CRITICAL)  # before the kernel dies: its clients say nothing
             with signals_ignored() if isinstance(exc, KeyboardInterrupt) else contextlib.nullcontext():
+                while any(t.is_alive() for t in threads):  # kill kernels until no lane starts one
+                    _kill_children()
+                    for t in threads:
+                        t.join(0.1)
                 _kill_children()
                 remove_temporaries(paths.root)
             raise
+        outcomes = [done[i] for i in sorted(done)]
+        from fql.pipeline.report import write_report  # numpy, pandas, numba: after the notebooks
+        from fql.storage.store import prune_models
+
         if report:
             stems = [p.stem for p in (all_notebooks if all_notebooks is not None else notebooks)]
             missing = [s for s in stems if not (paths.sections / f"{s}.md").is_file()]
@@ -471,21 +622,13 @@ def _cell_count(notebook: Path) -> int:
 
 
 @contextlib.contextmanager
-def _progress_file() -> Iterator[Path]:
-    """A file, in a temporary folder, named to the kernel by ``$FQL_PROGRESS_FILE``
-    (:mod:`fql.model.progress`) for as long as the block runs."""
+def _progress_folder() -> Iterator[Path]:
+    """A temporary folder for the kernels' progress files and write journals (one of each per
+    notebook, named to its kernel by :func:`kernel_arguments`), for as long as the block runs."""
     import tempfile
 
-    previous = os.environ.get(PROGRESS_ENV)
     with tempfile.TemporaryDirectory(prefix="fql-progress-") as folder:
-        os.environ[PROGRESS_ENV] = str(Path(folder) / "training.json")
-        try:
-            yield Path(os.environ[PROGRESS_ENV])
-        finally:
-            if previous is None:
-                os.environ.pop(PROGRESS_ENV, None)
-            else:
-                os.environ[PROGRESS_ENV] = previous
+        yield Path(folder)
 
 
 def _remove_gone(paths: Paths, stems: Sequence[str], log) -> None:
@@ -546,6 +689,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--output", help="output folder (default results, or results/quick)")
     ap.add_argument("--notebooks", default=str(NOTEBOOKS), help="folder of the notebooks")
     ap.add_argument("--no-report", action="store_true", help="do not write README.md")
+    ap.add_argument("--lanes", metavar="N", help=f"notebooks run at once (default ${LANES_ENV}, "
+                    "else one per core; 1: one after another, in name order)")
     ap.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="live status redrawn in place (default: on a terminal unless CI is "
                     "set); --no-progress: a plain line every 10 s")
@@ -568,10 +713,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not every:
             raise ParameterError(f"no notebooks in {args.notebooks}")
         chosen = select(every, args.only)
+        lanes = default_lanes() if args.lanes is None else check_lanes(args.lanes)
         paths = Paths(args.output or ("results/quick" if args.quick else "results"))
         with sigterm_as_interrupt():
             run(chosen, paths, args.quick, extra, args.force, args.progress, not args.no_report,
-                all_notebooks=every, log=log)
+                all_notebooks=every, log=log, lanes=lanes)
     except ParameterError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -579,7 +725,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         logging.disable(logging.CRITICAL)  # the kernel's clients, dying with it, say nothing
         if log.open_line:
             print(flush=True)  # ends the open progress line, on stdout
-        print("interrupted: no partial results kept; rerun to finish", file=sys.stderr, flush=True)
+        print(INTERRUPTED, file=sys.stderr, flush=True)
         return 130
     except PipelineError as exc:
         print(f"error: {exc}", file=sys.stderr)
