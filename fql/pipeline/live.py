@@ -182,6 +182,11 @@ class Live:
             else:
                 self.log(text, flush=True)
 
+    def forget(self, stem: str) -> None:
+        """Notebook ``stem`` stopped with the run (interrupted): no status line for it."""
+        with self._lock:
+            self._running.pop(stem, None)
+
     # ---- the text ------------------------------------------------------------------------------
     def status(self, now: float | None = None, stem: str | None = None) -> str:
         """``[0:42] cell 5/12, training 45% ... ETA 10 s: agents = paper_agents(...)`` of

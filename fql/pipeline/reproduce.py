@@ -551,6 +551,9 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
             try:
                 out = run_one(nb, paths, params, live, force, key, progress_file, journal, stopping)
             except Exception as exc:
+                if stopping.is_set():  # its kernel was killed by the interruption: no status
+                    live.forget(nb.stem)
+                    raise
                 exc.fql_notebook = nb.stem  # for the message of main()
                 failed = executed_path(paths, nb, FAILED_SUFFIX)
                 live.finish("FAILED" + (f" (executed copy: {_relative(failed)})"
