@@ -258,3 +258,22 @@ def test_side_by_side_the_status_shows_every_running_notebook(tmp_path):
     assert tty.text == "\rrunning: 01_a [2 s]; 02_b [2 s]\x1b[K"
     live.finish("ran (2.0 s)", "01_a")
     assert tty.text.endswith("\r\x1b[K[1/2] 01_a ran (2.0 s)\n")
+
+
+def test_make_passes_lanes_through(tmp_path):
+    folder = tmp_path / "m"
+    folder.mkdir()
+    for name in ("Makefile", "environment.txt", "pyproject.toml"):
+        shutil.copy(ROOT / name, folder / name)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("MAKE")}
+
+    def line(*args: str) -> list[str]:
+        r = subprocess.run(["make", "--no-print-directory", "-C", str(folder), "-n", "reproduce",
+                            *args], env=env, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stderr
+        (cmd,) = [x for x in r.stdout.splitlines() if "-m fql.pipeline.reproduce" in x]
+        return cmd.split()
+
+    assert "--lanes" not in line()  # the runner's default: one per core
+    assert line("LANES=1")[-2:] == ["--lanes", "'1'"]
+    assert line("LANES=2", "QUICK=1")[-3:] == ["--quick", "--lanes", "'2'"]

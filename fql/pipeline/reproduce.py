@@ -551,7 +551,8 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
             try:
                 out = run_one(nb, paths, params, live, force, key, progress_file, journal, stopping)
             except Exception as exc:
-                if stopping.is_set():  # its kernel was killed by the interruption: no status
+                if stopping.is_set() or getattr(exc, "ename", None) == "KeyboardInterrupt":
+                    # its kernel was killed or interrupted with the run: no status line
                     live.forget(nb.stem)
                     raise
                 exc.fql_notebook = nb.stem  # for the message of main()
