@@ -26,6 +26,7 @@ from fql.model.env import (
     STEP_MAX,
     STEP_MIN,
     V_OBS_MODES,
+    V_OBS_STARTS,
     check_obstacle_size,
 )
 
@@ -45,7 +46,9 @@ MAX_TEST_VELOCITIES = 10**6  # outcome arrays are sizes x seeds x test velocitie
 # optional learner fields added beyond the paper (defaults = the paper preset); learner_dict()
 # lists them only when they differ from the default, so the paper preset's model keys stay put
 EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lambda": 0.0,
-                          "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0}
+                          "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0,
+                          **(READING_DEFAULTS := {  # the rule switches of docs/model.md §7
+                              "v_obs_start": "moving"})}
 
 
 @dataclass(frozen=True)
@@ -94,11 +97,18 @@ class FQLConfig:
     q_init: float = 0.0
     """Initial value of every q-cell; any finite number."""
     v_obs_mode: str = "previous"
-    """What ``v_obs`` measures (§2.2): "previous" (the distance covered in the previous second)
-    or "current" (the velocity during the coming step)."""
+    """What ``v_obs`` measures (§2.2, §7.5), in m/s: "previous" (the distance the obstacle
+    covered in the previous second), "current" (the velocity during the coming step) or "gap"
+    (the change of the observed ``d_obs`` over the step just past divided by 1 s, the robot's
+    own step included: at constant velocity ``v + s``, up to 0.9 m/s)."""
     train_noise: float = 0.0
     """m/s: the training velocity is redrawn every step as ``base + U[-train_noise,
     train_noise]`` (clipped at 0) around the episode's base velocity; in [0, 0.4]."""
+    # --- readings of the paper's open choices (docs/model.md §7) ---------------------------
+    v_obs_start: str = "moving"
+    """``v_obs`` before the first step (§2.3, §7.5): "moving" (the obstacle moves for one second
+    before the episode, the robot standing; that second gives the first ``v_obs``) or "zero"
+    (``v_obs = 0`` m/s before the first step; not with ``v_obs_mode="current"``)."""
     # --- protocols (docs/model.md §5) ------------------------------------------------------
     episodes: int = 10_000
     """Training episodes per agent (§5.1); an integer in [1, 10**7]."""
@@ -137,6 +147,9 @@ class FQLConfig:
             object.__setattr__(self, name, check(getattr(self, name), name))
         checks.velocity_bounds("train_v_low", "train_v_high", self.train_v_low, self.train_v_high)
         checks.velocity_bounds("test_v_low", "test_v_high", self.test_v_low, self.test_v_high)
+        if self.v_obs_start == "zero" and self.v_obs_mode == "current":
+            checks.fail("v_obs_start", self.v_obs_start, "'moving' with v_obs_mode='current' (the "
+                        "first v_obs is then the first step's velocity)")
         cells = self.v_sets * self.d_sets * len(self.actions)
         if cells > MAX_Q_CELLS:
             checks.fail("v_sets x d_sets x len(actions)", cells,
@@ -276,6 +289,7 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "q_init": lambda v, n: checks.number(v, n),
     "v_obs_mode": lambda v, n: checks.one_of(v, n, V_OBS_MODES),
     "train_noise": lambda v, n: checks.number(v, n, 0.0, MAX_TRAIN_NOISE, unit="m/s"),
+    "v_obs_start": lambda v, n: checks.one_of(v, n, V_OBS_STARTS),
     "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
     "train_v_low": _velocity,
     "train_v_high": lambda v, n: checks.number(v, n, unit="m/s"),  # >= train_v_low: below
@@ -291,6 +305,17 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "test_v_high": lambda v, n: checks.number(v, n, unit="m/s"),  # >= test_v_low: below
     "seed": lambda v, n: checks.nonnegative_int(v, n, checks.MAX_INDEX, "a 64-bit seed"),
 }
+
+
+def refuse_readings(config: FQLConfig, where: str, allowed: tuple[str, ...] = ()) -> None:
+    """``ValueError`` if a rule switch of docs/model.md §7 (other than ``allowed``) is not at its
+    default in ``config``: ``where`` (e.g. "tabular Q-learning") does not implement it. The
+    FQL trainers, the greedy runners and the plain-Python reference implement them all."""
+    for name, default in READING_DEFAULTS.items():
+        value = getattr(config, name)
+        if name not in allowed and value != default:
+            checks.fail(name, value, f"{default!r} with {where} (the other readings are "
+                        "implemented by the FQL trainers and greedy runners only)")
 
 
 def check_config(config: Any, name: str = "config") -> FQLConfig:

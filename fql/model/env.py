@@ -31,7 +31,8 @@ MAX_OBSTACLE_SIZE = 0.4  # m, longest obstacle (the shortest is any length > 0)
 MAX_VELOCITY = 0.4  # m/s, top of the paper's obstacle velocity range [0, 0.4] (docs/model.md §1.1)
 INITIAL_DISTANCE = 2.5  # m, front foot to the near side at the start (docs/model.md §1.1)
 MAX_STEPS = 100  # steps before truncation (never reached in the paper's settings, §1.5)
-V_OBS_MODES = ("previous", "current")  # what v_obs measures (docs/model.md §2.2)
+V_OBS_MODES = ("previous", "current")  # what v_obs measures (docs/model.md §2.2, §7.5)
+V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md §2.3, §7.5)
 
 # outcome codes of a step
 RUNNING, SUCCESS, CRASH_STANCE, CRASH_LANDING = 0, 1, 2, 3
@@ -104,13 +105,18 @@ class BatchStepOverEnv:
     "current" (a named variant): ``v_obs`` is the velocity during the coming step, drawn one
     step ahead (the reset's second uniform gives the first step's velocity, each step's uniform
     the next step's), so the draws are the same in number and order in both modes.
+
+    ``v_obs_start`` "moving" (docs/model.md §2.3): the reset's second uniform gives the velocity
+    of the second before the first step, the first ``v_obs``; "zero": ``v_obs = 0`` before the
+    first step (the uniform is still consumed).
     """
 
     def __init__(self, n: int, obstacle_size: float | np.ndarray,
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
-                 v_obs_mode: str = "previous") -> None:
+                 v_obs_mode: str = "previous", v_obs_start: str = "moving") -> None:
         self.v_obs_mode = checks.one_of(v_obs_mode, "v_obs_mode", V_OBS_MODES)
+        self.v_obs_start = checks.one_of(v_obs_start, "v_obs_start", V_OBS_STARTS)
         n = checks.positive_int(n, "n")
         sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE, unit="m")
         if sizes.ndim > 1 or sizes.ndim == 1 and sizes.size != n:
@@ -130,6 +136,14 @@ class BatchStepOverEnv:
         self.steps = np.zeros(n, dtype=np.int64)
         self.np_random = np.random.default_rng()
 
+    @classmethod
+    def for_config(cls, config: Any, n: int, obstacle_size: float | np.ndarray,
+                   velocity: VelocityProcess | None) -> BatchStepOverEnv:
+        """The world of a learner configuration (``FQLConfig``: its start, cap and rule
+        switches) with ``n`` episodes of ``obstacle_size`` (m) and ``velocity``."""
+        return cls(n, obstacle_size, velocity, config.initial_distance, config.max_steps,
+                   config.v_obs_mode, config.v_obs_start)
+
     def observation(self) -> np.ndarray:
         """``(n, 2)`` array of ``(d_obs, v_obs)``: gap to the near side (m), and the velocity
         of the second just past (m/s; of the coming step with ``v_obs_mode="current"``)."""
@@ -139,7 +153,8 @@ class BatchStepOverEnv:
         """Start new episodes in ``rows`` (indices) from the given uniforms (one per row)."""
         base = self.velocity.episode_base(u_base, rows)
         self.base[rows] = base
-        self.v_obs[rows] = self.velocity.step_velocity(base, u_pre)
+        self.v_obs[rows] = 0.0 if self.v_obs_start == "zero" else \
+            self.velocity.step_velocity(base, u_pre)
         self.x_rob[rows] = 0.0
         self.x_obs[rows] = self.initial_distance
         self.steps[rows] = 0

@@ -173,7 +173,7 @@ def _schedule(start, final, has_final, episode, episodes):
 # -- FQL training ----------------------------------------------------------------------------
 @jit
 def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions, fis, cv,
-            cd, learner, flags, episodes, max_steps, every, size):
+            cd, learner, flags, episodes, max_steps, every, size, world):
     """Train one agent over the block of draws ``u (T, 3 R + 3)``; resumable.
 
     ``state`` = ``[x_rob, x_obs, base, v_obs]`` (m, m, m/s, m/s), ``count`` = ``[steps in the
@@ -182,8 +182,9 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     episode) carry the eligibility traces over; ``learner`` = ``[p_greedy, p_greedy_final, beta,
     beta_final, gamma, gamma lambda, train_v_low, train_v_high, train_noise,
     initial_distance]``; ``flags`` = ``[has p_greedy_final, has beta_final, traces,
-    terminal_bootstrap, v_obs current]``. Returns the number of rows of ``u`` used (stops when
-    the agent has trained ``episodes`` episodes or at the end of the block).
+    terminal_bootstrap, v_obs current]``; ``world`` = the rule switches of :func:`world_flags`.
+    Returns the number of rows of ``u`` used (stops when the agent has trained ``episodes``
+    episodes or at the end of the block).
     """
     n_a = actions.size
     p0, p1, b0, b1 = learner[0], learner[1], learner[2], learner[3]
@@ -191,6 +192,7 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
                                        learner[8], learner[9])
     has_p, has_b, traces, bootstrap, current = flags[0], flags[1], flags[2], flags[3], flags[4]
     sparse = flags[5]
+    start_zero = world[W_START_ZERO] != 0
     n_blocks = snaps.shape[0]
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
@@ -235,6 +237,8 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
         if terminal or truncated:
             base = lo + (hi - lo) * ut[3 * N_FIRE + 1]
             v_obs = _velocity(base, ut[3 * N_FIRE + 2], noise)
+            if start_zero:
+                v_obs = 0.0
             x_rob, x_obs, n_steps = 0.0, d0, 0
         td = reward + gamma * v_next - big_q
         dq = beta * td  # eq. (5)
@@ -290,6 +294,18 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     return t
 
 
+# the rule switches of the world, one integer each in ``world`` (docs/model.md §7)
+W_START_ZERO = 0  # v_obs_start == "zero": v_obs = 0 before the first step
+N_WORLD = 1
+
+
+def world_flags(config: FQLConfig) -> np.ndarray:
+    """The rule switches of ``config`` as the integer array ``world`` of the compiled runners."""
+    world = np.zeros(N_WORLD, dtype=np.int64)
+    world[W_START_ZERO] = config.v_obs_start == "zero"
+    return world
+
+
 def fis_arrays(rule_base: RuleBase) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``[v_low, v_inv_width, v_uniform, d_low, d_inv_width, d_uniform]`` and the centres."""
     pv, pd_ = rule_base.partitions
@@ -335,6 +351,7 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
     touched = np.zeros(n_rules * n_a, dtype=np.int64)
     marked = np.zeros(n_rules * n_a, dtype=np.bool_)
     block = np.empty((BLOCK_STEPS, K_DRAWS))
+    world = world_flags(config)
     if config.train_noise > 0:
         velocity = NoisyUniformVelocity(config.train_v_low, config.train_v_high, config.train_noise)
     else:
@@ -345,6 +362,8 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
         first = g.random(2)
         base = velocity.episode_base(first[:1], np.zeros(1, dtype=np.int64))
         v_obs = velocity.step_velocity(base, first[1:])
+        if config.v_obs_start == "zero":
+            v_obs[:] = 0.0
         state = np.array([0.0, config.initial_distance, base[0], v_obs[0]])
         count = np.zeros(4, dtype=np.int64)
         trace[:] = 0.0
@@ -355,7 +374,7 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
             g.random(out=block)
             fql_run(block, state, count, q_all[i], trace, touched, marked, tds, tdc, snap_i,
                     actions, fis, cv, cd, learner, flags, config.episodes, config.max_steps,
-                    every, float(sizes[i]))
+                    every, float(sizes[i]), world)
         snaps[:, i] = snap_i
         td_sum[:, i], td_cnt[:, i] = tds, tdc
         steps[i] = count[2]
@@ -365,16 +384,18 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
 # -- greedy evaluation -----------------------------------------------------------------------
 @jit
 def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
-               initial_distance, max_steps, current, outcome, n_steps):
+               initial_distance, max_steps, current, outcome, n_steps, world):
     """Greedy episodes, one per row of ``tables (n, rules)`` (step lengths, m).
 
     Velocity: ``constant`` -> ``v_const[row]`` m/s throughout; otherwise
     ``v_base + amplitude (2 u - 1)`` redrawn every second from ``u[row, k]`` (column 0: the
-    second before the first step). Writes the outcome codes and step counts; returns the first
-    row whose step left [STEP_MIN, STEP_MAX] (then not simulated further), or -1.
+    second before the first step). ``world``: the rule switches of :func:`world_flags`. Writes
+    the outcome codes and step counts; returns the first row whose step left [STEP_MIN,
+    STEP_MAX] (then not simulated further), or -1.
     """
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
+    start_zero = world[W_START_ZERO] != 0
     bad = -1
     for r in range(tables.shape[0]):
         if constant:
@@ -383,6 +404,8 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
         else:
             base = v_base
             v_obs = base + amplitude * (2.0 * base_u[r] - 1.0)
+        if start_zero:
+            v_obs = 0.0
         x_rob, x_obs = 0.0, initial_distance
         out = RUNNING
         k = 0
@@ -409,28 +432,32 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
 
 @jit
 def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps, outcome,
-                 n_steps):
+                 n_steps, world):
     """:func:`greedy_run` of every table ``tables[i]`` (obstacle ``sizes[i]``) at every constant
     velocity ``velocities[j]`` (m/s), into ``outcome`` and ``n_steps`` ``(n, m)``, without
-    repeating the tables per velocity. Returns the first bad row ``i * m + j``, or -1."""
+    repeating the tables per velocity; ``world`` as there. Returns the first bad row ``i * m +
+    j``, or -1."""
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
+    start_zero = world[W_START_ZERO] != 0
     m = velocities.size
     for r in range(tables.shape[0]):
         for j in range(m):
-            v = velocities[j]  # the velocity of every second, observed or not
+            v = velocities[j]  # the velocity of every second
+            v_obs = 0.0 if start_zero else v  # observed before the step
             x_rob, x_obs = 0.0, initial_distance
             out = RUNNING
             k = 0
             while True:
                 k += 1
-                _fire(x_obs - x_rob, v, fis, cv, cd, rules, alpha)
+                _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules, alpha)
                 y = alpha[0] * tables[r, rules[0]]
                 for c in range(1, N_FIRE):
                     y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
                 if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
                     return r * m + j
                 x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
+                v_obs = v
                 if out != RUNNING or k >= max_steps:
                     break
             outcome[r, j] = out
@@ -439,4 +466,4 @@ def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_s
 
 
 __all__ = ["BLOCK_STEPS", "K_DRAWS", "N_FIRE", "fis_arrays", "fql_run", "greedy_run",
-           "greedy_sweep", "train_agents_kernel"]
+           "greedy_sweep", "train_agents_kernel", "world_flags"]

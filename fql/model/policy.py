@@ -20,7 +20,7 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import best_steps, rule_base_for
-from fql.model.config import FQLConfig, check_config
+from fql.model.config import FQLConfig, check_config, refuse_readings
 from fql.model.env import (
     RUNNING,
     STEP_MAX,
@@ -29,7 +29,7 @@ from fql.model.env import (
     check_obstacle_size,
     check_step_lengths,
 )
-from fql.model.kernels import fis_arrays, greedy_run, greedy_sweep
+from fql.model.kernels import fis_arrays, greedy_run, greedy_sweep, world_flags
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
 
 
@@ -137,6 +137,8 @@ def run_policy(planner: Planner, n: int, sizes: np.ndarray | float, velocity: Ve
     if not isinstance(planner, Planner):
         checks.fail("planner", planner, "an object with decide(d_obs, v_obs) and "
                     "decide_batch(d_obs, v_obs) (fql.model.policy.Planner)")
+    if not isinstance(planner, GreedyPlanner):  # the other planners read the default world
+        refuse_readings(check_config(config), f"the planner {type(planner).__name__}")
     return run_episodes(lambda rows, d, v: planner.decide_batch(d, v), n, sizes, velocity,
                         config, uniforms)
 
@@ -161,8 +163,7 @@ def run_episodes(decide_rows: Callable[[np.ndarray, np.ndarray, np.ndarray], np.
     if uniforms.ndim != 2 or uniforms.shape[0] != n or uniforms.shape[1] < config.max_steps + 1:
         raise ValueError(f"uniforms has shape {uniforms.shape}: allowed (n={n}, >= max_steps + 1 = "
                          f"{config.max_steps + 1})")
-    env = BatchStepOverEnv(n, sizes, velocity, config.initial_distance, config.max_steps,
-                           config.v_obs_mode)
+    env = BatchStepOverEnv.for_config(config, n, sizes, velocity)
     env.reset_rows(np.arange(n), uniforms[:, 0], uniforms[:, 0])
     outcome = np.zeros(n, dtype=np.int64)
     n_steps = np.zeros(n, dtype=np.int64)
@@ -206,7 +207,7 @@ def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
     outcome, n_steps = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
     bad = greedy_run(tables, sizes_a, np.ascontiguousarray(u[:, 0]), u, constant, v_const, v_base,
                      amp, fis, cv, cd, float(config.initial_distance), config.max_steps,
-                     config.v_obs_mode == "current", outcome, n_steps)
+                     config.v_obs_mode == "current", outcome, n_steps, world_flags(config))
     if bad >= 0:  # the message of the numpy runner's check
         run_greedy_numpy(tables[bad:bad + 1], sizes_a[bad:bad + 1], velocity if not constant else
                          ConstantVelocity(v_const[bad]), config, u[bad:bad + 1])
@@ -245,7 +246,8 @@ def evaluate_constant(tables: np.ndarray, sizes: np.ndarray, velocities: np.ndar
         outcome, n_steps = np.zeros((n, m), dtype=np.int64), np.zeros((n, m), dtype=np.int64)
         fis, cv, cd = fis_arrays(rule_base_for(config))
         bad = greedy_sweep(np.ascontiguousarray(tables), sizes_a, velocities, fis, cv, cd,
-                           float(config.initial_distance), config.max_steps, outcome, n_steps)
+                           float(config.initial_distance), config.max_steps, outcome, n_steps,
+                           world_flags(config))
         if bad < 0:
             return outcome
         # an invalid step: the compiled runner's error message

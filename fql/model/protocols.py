@@ -143,7 +143,7 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
     rb = rule_base_for(config)
     steps, q_best = greedy_table(q, config), q.max(axis=-1)
     base = process.episode_base(u[:1], np.array([0]))
-    v_obs = float(process.step_velocity(base, u[:1])[0])
+    v_obs = 0.0 if config.v_obs_start == "zero" else float(process.step_velocity(base, u[:1])[0])
     x_rob, x_obs = 0.0, config.initial_distance
     rows = []
     for k in range(1, config.max_steps + 1):

@@ -77,9 +77,10 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
     trace = [[0.0] * n_a for _ in range(cfg.n_rules)]
     current = cfg.v_obs_mode == "current"
     lo, hi = cfg.train_v_low, cfg.train_v_high
+    zero_start = cfg.v_obs_start == "zero"  # v_obs = 0 before the first step
     u0 = rng.random(2)
     base = lo + (hi - lo) * u0[0]
-    v_obs = velocity_draw(cfg, base, u0[1])
+    v_obs = 0.0 if zero_start else velocity_draw(cfg, base, u0[1])
     x_rob, x_obs, n_steps, episode = 0.0, cfg.initial_distance, 0, 0
     while episode < cfg.episodes:
         u = rng.random(3 * N_FIRE + 3)  # explore, action, tie per rule; step, base, pre
@@ -123,7 +124,7 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
         if end or truncated:
             episode += 1
             base = lo + (hi - lo) * u[3 * N_FIRE + 1]
-            v_obs = velocity_draw(cfg, base, u[3 * N_FIRE + 2])
+            v_obs = 0.0 if zero_start else velocity_draw(cfg, base, u[3 * N_FIRE + 2])
             x_rob, x_obs, n_steps = 0.0, cfg.initial_distance, 0
             trace = [[0.0] * n_a for _ in range(cfg.n_rules)]
     return np.array(q)

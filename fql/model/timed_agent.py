@@ -33,7 +33,7 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import pick_tied, rule_base_for
-from fql.model.config import FQLConfig
+from fql.model.config import FQLConfig, refuse_readings
 from fql.model.env import DT, RUNNING
 from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.timed import (
@@ -95,6 +95,7 @@ def check_learner(config: FQLConfig) -> None:
     if config.v_obs_mode != "previous":
         raise ValueError(f"v_obs_mode={config.v_obs_mode!r} is invalid: allowed 'previous' with "
                          "durations")
+    refuse_readings(config, "durations")
 
 
 def draws_per_step(n_firing: int, spec: DurationSpec) -> int:

@@ -157,8 +157,7 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
         velocity = NoisyUniformVelocity(config.train_v_low, config.train_v_high, config.train_noise)
     else:
         velocity = UniformConstantVelocity(config.train_v_low, config.train_v_high)
-    env = BatchStepOverEnv(n, sizes, velocity, config.initial_distance, config.max_steps,
-                           config.v_obs_mode)
+    env = BatchStepOverEnv.for_config(config, n, sizes, velocity)
     n_fire = agent.rule_base.n_firing
     k = draws_per_step(n_fire)
     first = np.array([g.random(2) for g in gens])

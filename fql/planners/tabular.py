@@ -13,7 +13,7 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import best_steps, pick_tied
-from fql.model.config import PAPER, FQLConfig, check_config
+from fql.model.config import PAPER, FQLConfig, check_config, refuse_readings
 from fql.model.env import RUNNING, BatchStepOverEnv
 from fql.model.policy import check_observation, check_observations, run_episodes
 from fql.model.seeding import DrawBuffer, generator, size_key
@@ -109,6 +109,7 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     default executor); ``False`` the numpy loop below.
     """
     check_config(cfg, "cfg")
+    refuse_readings(cfg, "tabular Q-learning")
     sizes, seeds = agent_rows(sizes, seed_indices)
     grid = grid or TabularGrid.like_fis(cfg)
     n = sizes.size
@@ -201,6 +202,7 @@ def run_tabular(q: np.ndarray, grid: TabularGrid, sizes: np.ndarray, velocity: V
                 cfg: FQLConfig, uniforms: np.ndarray | None = None) -> np.ndarray:
     """Outcome codes ``(n,)``: greedy table ``q[i] (cells, A)`` on episode ``i``."""
     tables = best_steps(check_tables(q, grid, check_config(cfg, "cfg"), 1), cfg.actions)
+    refuse_readings(cfg, "tabular Q-learning")
     flat = tables.reshape(-1)
     offset = np.arange(tables.shape[0]) * grid.n_cells
 

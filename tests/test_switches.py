@@ -1,0 +1,128 @@
+"""The rule switches of docs/model.md §7 (readings of the paper's open choices): hand-worked
+cases, the compiled trainer against the numpy trainer (bit for bit) and the plain-Python
+reference, the compiled greedy runners against the numpy ones, the configuration's checks and
+the model key."""
+
+import numpy as np
+import pytest
+
+from fql.model.config import PAPER, READING_DEFAULTS, FQLConfig
+from fql.model.policy import evaluate_constant, run_greedy, run_greedy_numpy
+from fql.model.protocols import trace_episode
+from fql.model.reference import train_reference
+from fql.model.seeding import agent_generator
+from fql.model.train import train_batch, train_batch_numpy
+from fql.model.velocity import ConstantVelocity, NoisyVelocity
+from fql.storage.store import model_key
+
+BASE = PAPER.replace(episodes=150)
+# each switch alone, then mixes (a covering set of the 2^k combinations, not all of them)
+ALONE = {
+    "v_obs_start_zero": {"v_obs_start": "zero"},
+}
+MIXES = {
+}
+GRID = {"default": {}, **ALONE, **MIXES}
+SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
+
+
+def config(name, **extra):
+    return BASE.replace(**GRID[name], **extra)
+
+
+@pytest.mark.parametrize("name", list(GRID))
+def test_kernel_is_bit_identical_to_numpy(name):
+    cfg = config(name)
+    a = train_batch(cfg, SIZES, SEEDS, snapshot_every=50, executor=None)
+    b = train_batch_numpy(cfg, SIZES, SEEDS, snapshot_every=50)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.steps, b.steps)
+    assert np.array_equal(a.snapshots, b.snapshots) and np.array_equal(a.td_abs, b.td_abs)
+    assert np.abs(a.q).max() > 0.1
+
+
+@pytest.mark.parametrize("name", list(GRID))
+def test_kernel_equals_the_reference(name):
+    cfg = config(name)
+    for size, seed in ((0.3, 2), (0.1, 5)):
+        q = train_batch(cfg, [size], [seed], executor=None).q[0]
+        ref = train_reference(cfg, size, agent_generator(cfg.seed, size, seed))
+        np.testing.assert_allclose(q, ref, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", list(ALONE))
+def test_every_switch_changes_training(name):
+    a = train_batch(BASE, [0.2], [0], executor=None).q
+    b = train_batch(config(name), [0.2], [0], executor=None).q
+    assert not np.array_equal(a, b)
+
+
+def random_tables(cfg, n, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.asarray(cfg.actions)[rng.integers(0, len(cfg.actions), (n, cfg.n_rules))]
+
+
+@pytest.mark.parametrize("name", list(GRID))
+def test_compiled_greedy_runners_equal_numpy(name):
+    cfg = config(name, max_steps=40)
+    tables = random_tables(cfg, 40)
+    sizes = np.tile([0.1, 0.2, 0.3, 0.4], 10)
+    vel = np.linspace(0.0, 0.4, 40)
+    u = np.random.default_rng(3).random((40, cfg.max_steps + 1))
+    for velocity, uu in ((ConstantVelocity(vel), None), (NoisyVelocity(0.1, 0.1), u)):
+        out, steps = run_greedy(tables, sizes, velocity, cfg, uu)
+        out2, steps2 = run_greedy_numpy(tables, sizes, velocity, cfg, uu)
+        assert np.array_equal(out, out2) and np.array_equal(steps, steps2)
+        assert len(set(out.tolist())) > 1
+    sweep = evaluate_constant(tables[:8], sizes[:8], vel, cfg)
+    rows = np.repeat(np.arange(8), vel.size)
+    ref, _ = run_greedy_numpy(tables[rows], sizes[rows], ConstantVelocity(np.tile(vel, 8)), cfg)
+    assert np.array_equal(sweep.reshape(-1), ref)
+
+
+def test_the_default_of_every_switch_is_the_paper_preset():
+    for name, default in READING_DEFAULTS.items():
+        assert getattr(PAPER, name) == default
+        assert name not in PAPER.learner_dict()  # the preset's model keys stay put
+
+
+@pytest.mark.parametrize("name", list(ALONE))
+def test_every_switch_changes_the_model_key(name):
+    cfg = config(name)
+    assert cfg.learner_hash() != BASE.learner_hash()
+    assert model_key(cfg, (0.2,), (0,), None) != model_key(BASE, (0.2,), (0,), None)
+    assert FQLConfig.from_dict(cfg.to_dict()) == cfg
+
+
+@pytest.mark.parametrize("field, value", [
+    ("v_obs_start", "still"), ("v_obs_start", 0),
+])
+def test_invalid_values_are_refused(field, value):
+    with pytest.raises(ValueError, match=f"{field}=.* is invalid: allowed"):
+        FQLConfig(**{field: value})
+
+
+def test_refused_combinations():
+    with pytest.raises(ValueError, match="v_obs_start='zero' is invalid: allowed 'moving' with "
+                                         "v_obs_mode='current'"):
+        FQLConfig(v_obs_start="zero", v_obs_mode="current")
+
+
+@pytest.mark.parametrize("name", list(ALONE))
+def test_consumers_without_a_switch_refuse_it(name):
+    from fql.model.timed_agent import check_learner
+    from fql.planners.tabular import train_tabular
+    cfg = config(name)
+    with pytest.raises(ValueError, match="is invalid: allowed .* with durations"):
+        check_learner(cfg)
+    with pytest.raises(ValueError, match="is invalid: allowed .* with tabular Q-learning"):
+        train_tabular(cfg, [0.2], [0])
+
+
+# -- hand-worked cases ---------------------------------------------------------------------
+def test_zero_start_observes_no_velocity_before_the_first_step():
+    q = np.zeros((PAPER.n_rules, len(PAPER.actions)))
+    moving = trace_episode(q, 0.2, PAPER, 0.1)
+    zero = trace_episode(q, 0.2, PAPER.replace(v_obs_start="zero"), 0.1)
+    assert moving["v_obs"].iloc[0] == 0.1 and zero["v_obs"].iloc[0] == 0.0
+    assert (zero["v_obs"].iloc[1:] == 0.1).all()  # from the second step on: the second just past
+    assert np.array_equal(zero["v"], moving["v"])  # the obstacle moves as before
