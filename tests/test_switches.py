@@ -19,8 +19,11 @@ BASE = PAPER.replace(episodes=150)
 # each switch alone, then mixes (a covering set of the 2^k combinations, not all of them)
 ALONE = {
     "v_obs_start_zero": {"v_obs_start": "zero"},
+    "train_velocity_step": {"train_velocity": "step"},
 }
 MIXES = {
+    "step_zero_narrow": {"train_velocity": "step", "v_obs_start": "zero", "train_v_low": 0.05,
+                         "train_v_high": 0.3},
 }
 GRID = {"default": {}, **ALONE, **MIXES}
 SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
@@ -94,7 +97,8 @@ def test_every_switch_changes_the_model_key(name):
 
 
 @pytest.mark.parametrize("field, value", [
-    ("v_obs_start", "still"), ("v_obs_start", 0),
+    ("v_obs_start", "still"), ("v_obs_start", 0), ("train_velocity", "second"),
+    ("train_velocity", None),
 ])
 def test_invalid_values_are_refused(field, value):
     with pytest.raises(ValueError, match=f"{field}=.* is invalid: allowed"):
@@ -105,6 +109,9 @@ def test_refused_combinations():
     with pytest.raises(ValueError, match="v_obs_start='zero' is invalid: allowed 'moving' with "
                                          "v_obs_mode='current'"):
         FQLConfig(v_obs_start="zero", v_obs_mode="current")
+    with pytest.raises(ValueError, match="train_noise=0.1 is invalid: allowed 0 with "
+                                         "train_velocity='step'"):
+        FQLConfig(train_velocity="step", train_noise=0.1)
 
 
 @pytest.mark.parametrize("name", list(ALONE))
@@ -126,3 +133,16 @@ def test_zero_start_observes_no_velocity_before_the_first_step():
     assert moving["v_obs"].iloc[0] == 0.1 and zero["v_obs"].iloc[0] == 0.0
     assert (zero["v_obs"].iloc[1:] == 0.1).all()  # from the second step on: the second just past
     assert np.array_equal(zero["v"], moving["v"])  # the obstacle moves as before
+
+
+def test_step_velocity_is_redrawn_every_second_from_the_training_range():
+    from fql.model.env import BatchStepOverEnv
+    from fql.model.velocity import training_velocity
+    cfg = PAPER.replace(train_velocity="step", train_v_low=0.1, train_v_high=0.3)
+    process = training_velocity(cfg.train_v_low, cfg.train_v_high, per_step=True)
+    env = BatchStepOverEnv.for_config(cfg, 3, 0.1, process)
+    env.reset_rows(np.arange(3), np.array([0.0, 0.5, 1.0]), np.array([0.25, 0.5, 0.75]))
+    np.testing.assert_allclose(env.v_obs, [0.15, 0.2, 0.25])  # the second before the first step
+    _, _, _, v = env.advance(np.full(3, 0.1), np.array([0.0, 0.5, 0.999]))
+    np.testing.assert_allclose(v, [0.1, 0.2, 0.2998])  # each step its own draw
+    np.testing.assert_allclose(env.v_obs, v)

@@ -25,6 +25,7 @@ from fql.model.env import (
     MAX_STEPS,
     STEP_MAX,
     STEP_MIN,
+    TRAIN_VELOCITIES,
     V_OBS_MODES,
     V_OBS_STARTS,
     check_obstacle_size,
@@ -48,7 +49,7 @@ MAX_TEST_VELOCITIES = 10**6  # outcome arrays are sizes x seeds x test velocitie
 EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lambda": 0.0,
                           "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0,
                           **(READING_DEFAULTS := {  # the rule switches of docs/model.md §7
-                              "v_obs_start": "moving"})}
+                              "v_obs_start": "moving", "train_velocity": "episode"})}
 
 
 @dataclass(frozen=True)
@@ -109,6 +110,11 @@ class FQLConfig:
     """``v_obs`` before the first step (§2.3, §7.5): "moving" (the obstacle moves for one second
     before the episode, the robot standing; that second gives the first ``v_obs``) or "zero"
     (``v_obs = 0`` m/s before the first step; not with ``v_obs_mode="current"``)."""
+    train_velocity: str = "episode"
+    """When the training velocity is drawn (§5.1, §7.12): "episode" (once per episode from
+    ``U[train_v_low, train_v_high]`` m/s, constant during it) or "step" (redrawn from that
+    interval every second, the second before the first step included; ``train_noise`` must
+    then be 0)."""
     # --- protocols (docs/model.md §5) ------------------------------------------------------
     episodes: int = 10_000
     """Training episodes per agent (§5.1); an integer in [1, 10**7]."""
@@ -150,6 +156,9 @@ class FQLConfig:
         if self.v_obs_start == "zero" and self.v_obs_mode == "current":
             checks.fail("v_obs_start", self.v_obs_start, "'moving' with v_obs_mode='current' (the "
                         "first v_obs is then the first step's velocity)")
+        if self.train_velocity == "step" and self.train_noise > 0:
+            checks.fail("train_noise", self.train_noise, "0 with train_velocity='step' (the "
+                        "velocity is then redrawn every second from the training range)")
         cells = self.v_sets * self.d_sets * len(self.actions)
         if cells > MAX_Q_CELLS:
             checks.fail("v_sets x d_sets x len(actions)", cells,
@@ -290,6 +299,7 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "v_obs_mode": lambda v, n: checks.one_of(v, n, V_OBS_MODES),
     "train_noise": lambda v, n: checks.number(v, n, 0.0, MAX_TRAIN_NOISE, unit="m/s"),
     "v_obs_start": lambda v, n: checks.one_of(v, n, V_OBS_STARTS),
+    "train_velocity": lambda v, n: checks.one_of(v, n, TRAIN_VELOCITIES),
     "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
     "train_v_low": _velocity,
     "train_v_high": lambda v, n: checks.number(v, n, unit="m/s"),  # >= train_v_low: below

@@ -19,6 +19,7 @@ from fql.model.velocity import (
     NoisyUniformVelocity,
     NoisyVelocity,
     UniformConstantVelocity,
+    UniformStepVelocity,
     VelocityProcess,
 )
 
@@ -33,6 +34,7 @@ INITIAL_DISTANCE = 2.5  # m, front foot to the near side at the start (docs/mode
 MAX_STEPS = 100  # steps before truncation (never reached in the paper's settings, §1.5)
 V_OBS_MODES = ("previous", "current")  # what v_obs measures (docs/model.md §2.2, §7.5)
 V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md §2.3, §7.5)
+TRAIN_VELOCITIES = ("episode", "step")  # when the training velocity is drawn (§7.12)
 
 # outcome codes of a step
 RUNNING, SUCCESS, CRASH_STANCE, CRASH_LANDING = 0, 1, 2, 3
@@ -209,6 +211,8 @@ def velocity_bound(velocity: VelocityProcess) -> float:
         return float(velocity.base + velocity.amplitude)
     if isinstance(velocity, NoisyUniformVelocity):
         return float(velocity.high + velocity.amplitude)
+    if isinstance(velocity, UniformStepVelocity):
+        return float(velocity.high)
     return float(velocity.high)
 
 

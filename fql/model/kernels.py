@@ -47,7 +47,7 @@ from fql.model.env import (  # noqa: E402
 )
 from fql.model.fis import RuleBase  # noqa: E402
 from fql.model.seeding import agent_generator  # noqa: E402
-from fql.model.velocity import NoisyUniformVelocity, UniformConstantVelocity  # noqa: E402
+from fql.model.velocity import training_velocity  # noqa: E402
 
 N_FIRE = 4  # firing rules of the two-input rule base (v_obs, d_obs)
 K_DRAWS = 3 * N_FIRE + 3  # uniforms per step
@@ -193,6 +193,7 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     has_p, has_b, traces, bootstrap, current = flags[0], flags[1], flags[2], flags[3], flags[4]
     sparse = flags[5]
     start_zero = world[W_START_ZERO] != 0
+    per_step = world[W_STEP_VELOCITY] != 0
     n_blocks = snaps.shape[0]
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
@@ -221,7 +222,10 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
         for c in range(1, N_FIRE):
             y += alpha[c] * actions[local[c]]  # eq. (3)
             big_q += alpha[c] * q[rules[c], local[c]]  # eq. (4)
-        drawn = _velocity(base, ut[3 * N_FIRE], noise)
+        if per_step:  # redrawn from U[lo, hi] every second
+            drawn = lo + (hi - lo) * ut[3 * N_FIRE]
+        else:
+            drawn = _velocity(base, ut[3 * N_FIRE], noise)
         v = v_obs if current else drawn  # velocity during the step
         x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, y, v, size)
         v_obs = drawn
@@ -236,7 +240,10 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
             v_next = _value(q, rules2, alpha2)
         if terminal or truncated:
             base = lo + (hi - lo) * ut[3 * N_FIRE + 1]
-            v_obs = _velocity(base, ut[3 * N_FIRE + 2], noise)
+            if per_step:
+                v_obs = lo + (hi - lo) * ut[3 * N_FIRE + 2]
+            else:
+                v_obs = _velocity(base, ut[3 * N_FIRE + 2], noise)
             if start_zero:
                 v_obs = 0.0
             x_rob, x_obs, n_steps = 0.0, d0, 0
@@ -296,13 +303,15 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
 
 # the rule switches of the world, one integer each in ``world`` (docs/model.md §7)
 W_START_ZERO = 0  # v_obs_start == "zero": v_obs = 0 before the first step
-N_WORLD = 1
+W_STEP_VELOCITY = 1  # train_velocity == "step": U[low, high] redrawn every second in training
+N_WORLD = 2
 
 
 def world_flags(config: FQLConfig) -> np.ndarray:
     """The rule switches of ``config`` as the integer array ``world`` of the compiled runners."""
     world = np.zeros(N_WORLD, dtype=np.int64)
     world[W_START_ZERO] = config.v_obs_start == "zero"
+    world[W_STEP_VELOCITY] = config.train_velocity == "step"
     return world
 
 
@@ -352,10 +361,8 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
     marked = np.zeros(n_rules * n_a, dtype=np.bool_)
     block = np.empty((BLOCK_STEPS, K_DRAWS))
     world = world_flags(config)
-    if config.train_noise > 0:
-        velocity = NoisyUniformVelocity(config.train_v_low, config.train_v_high, config.train_noise)
-    else:
-        velocity = UniformConstantVelocity(config.train_v_low, config.train_v_high)
+    velocity = training_velocity(config.train_v_low, config.train_v_high, config.train_noise,
+                                 config.train_velocity == "step")
     for i in range(n):
         g = generators[i] if generators is not None else agent_generator(
             config.seed, float(sizes[i]), int(seed_indices[i]))

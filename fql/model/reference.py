@@ -57,7 +57,10 @@ def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float
 
 
 def velocity_draw(cfg: FQLConfig, base: float, u: float) -> float:
-    """Velocity (m/s) of one second: the base, or ``max(base + U[-a, a], 0)`` with noise ``a``."""
+    """Velocity (m/s) of one second: the base, or ``max(base + U[-a, a], 0)`` with noise ``a``,
+    or ``U[train_v_low, train_v_high]`` redrawn (``train_velocity = "step"``)."""
+    if cfg.train_velocity == "step":
+        return cfg.train_v_low + (cfg.train_v_high - cfg.train_v_low) * u
     a = cfg.train_noise
     return max(base + a * (2.0 * u - 1.0), 0.0) if a > 0 else base
 

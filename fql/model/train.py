@@ -32,7 +32,7 @@ from fql.model.kernels import train_agents_kernel
 from fql.model.parallel import default_executor, executor_workers, run_chunks, split
 from fql.model.progress import watched
 from fql.model.seeding import DrawBuffer, agent_generator
-from fql.model.velocity import NoisyUniformVelocity, UniformConstantVelocity
+from fql.model.velocity import training_velocity
 
 BLOCK = 512  # steps of uniforms drawn per refill (does not change any result)
 
@@ -153,10 +153,8 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     gens = generators if generators is not None else [
         agent_generator(config.seed, s, i) for s, i in zip(sizes, seed_indices, strict=True)]
     agent = BatchFQL(config, n)
-    if config.train_noise > 0:
-        velocity = NoisyUniformVelocity(config.train_v_low, config.train_v_high, config.train_noise)
-    else:
-        velocity = UniformConstantVelocity(config.train_v_low, config.train_v_high)
+    velocity = training_velocity(config.train_v_low, config.train_v_high, config.train_noise,
+                                 config.train_velocity == "step")
     env = BatchStepOverEnv.for_config(config, n, sizes, velocity)
     n_fire = agent.rule_base.n_firing
     k = draws_per_step(n_fire)

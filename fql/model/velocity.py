@@ -100,4 +100,35 @@ class NoisyUniformVelocity:
         return np.maximum(v, 0.0)
 
 
-VelocityProcess = ConstantVelocity | UniformConstantVelocity | NoisyVelocity | NoisyUniformVelocity
+@dataclass(frozen=True)
+class UniformStepVelocity:
+    """Training with a velocity redrawn every second from U[low, high] m/s
+    (``FQLConfig.train_velocity = "step"``); the base drawn at reset is not used."""
+
+    low: float = 0.0
+    high: float = 0.4
+
+    def __post_init__(self) -> None:
+        checks.velocity_bounds("low", "high", self.low, self.high)
+
+    def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        return self.low + (self.high - self.low) * np.asarray(u, dtype=float)
+
+    def step_velocity(self, base: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return self.low + (self.high - self.low) * np.asarray(u, dtype=float)
+
+
+VelocityProcess = (ConstantVelocity | UniformConstantVelocity | NoisyVelocity | NoisyUniformVelocity
+                   | UniformStepVelocity)
+
+
+def training_velocity(low: float, high: float, noise: float = 0.0, per_step: bool = False
+                      ) -> VelocityProcess:
+    """The training process of a configuration: U[low, high] m/s drawn once per episode
+    (``per_step`` False) with ``noise`` m/s redrawn around it every second, or redrawn from
+    U[low, high] every second (``per_step``, no noise)."""
+    if per_step:
+        return UniformStepVelocity(low, high)
+    if noise > 0:
+        return NoisyUniformVelocity(low, high, noise)
+    return UniformConstantVelocity(low, high)
