@@ -20,10 +20,12 @@ BASE = PAPER.replace(episodes=150)
 ALONE = {
     "v_obs_start_zero": {"v_obs_start": "zero"},
     "train_velocity_step": {"train_velocity": "step"},
+    "d_obs_far": {"d_obs_side": "far"},
 }
 MIXES = {
     "step_zero_narrow": {"train_velocity": "step", "v_obs_start": "zero", "train_v_low": 0.05,
                          "train_v_high": 0.3},
+    "far_zero_wide": {"d_obs_side": "far", "v_obs_start": "zero", "d_range": (0.0, 3.0)},
 }
 GRID = {"default": {}, **ALONE, **MIXES}
 SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
@@ -98,7 +100,7 @@ def test_every_switch_changes_the_model_key(name):
 
 @pytest.mark.parametrize("field, value", [
     ("v_obs_start", "still"), ("v_obs_start", 0), ("train_velocity", "second"),
-    ("train_velocity", None),
+    ("train_velocity", None), ("d_obs_side", "middle"), ("d_obs_side", True),
 ])
 def test_invalid_values_are_refused(field, value):
     with pytest.raises(ValueError, match=f"{field}=.* is invalid: allowed"):
@@ -146,3 +148,20 @@ def test_step_velocity_is_redrawn_every_second_from_the_training_range():
     _, _, _, v = env.advance(np.full(3, 0.1), np.array([0.0, 0.5, 0.999]))
     np.testing.assert_allclose(v, [0.1, 0.2, 0.2998])  # each step its own draw
     np.testing.assert_allclose(env.v_obs, v)
+
+
+def test_far_side_observes_the_gap_plus_the_obstacle():
+    from fql.model.env import BatchStepOverEnv, observed_gap
+    from fql.model.reference import observed_gap as reference_gap
+    cfg = PAPER.replace(d_obs_side="far")
+    env = BatchStepOverEnv.for_config(cfg, 2, np.array([0.2, 0.4]), ConstantVelocity(0.1))
+    env.reset_rows(np.arange(2), np.zeros(2), np.zeros(2))
+    np.testing.assert_allclose(env.d_obs(), [2.7, 2.9])  # 2.5 m to the near side + L_obs
+    env.advance(np.array([0.5, 0.3]), np.zeros(2))
+    np.testing.assert_allclose(env.d_obs(), [2.7 - 0.6, 2.9 - 0.4])
+    np.testing.assert_allclose(env.observation()[:, 0], env.d_obs())
+    assert observed_gap(0.5, 1.9, 0.2) == 1.9 - 0.5
+    assert observed_gap(0.5, 1.9, 0.2, "far") == reference_gap(cfg, 0.5, 1.9, 0.2) == 2.1 - 0.5
+    q = np.zeros((PAPER.n_rules, len(PAPER.actions)))
+    trace = trace_episode(q, 0.3, cfg, 0.1)
+    np.testing.assert_allclose(trace["d_obs"], trace["d_after"].shift(1, fill_value=2.5) + 0.3)

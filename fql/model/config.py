@@ -20,6 +20,7 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.env import (
+    D_OBS_SIDES,
     INITIAL_DISTANCE,
     MAX_OBSTACLE_SIZE,
     MAX_STEPS,
@@ -49,7 +50,8 @@ MAX_TEST_VELOCITIES = 10**6  # outcome arrays are sizes x seeds x test velocitie
 EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lambda": 0.0,
                           "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0,
                           **(READING_DEFAULTS := {  # the rule switches of docs/model.md §7
-                              "v_obs_start": "moving", "train_velocity": "episode"})}
+                              "v_obs_start": "moving", "train_velocity": "episode",
+                              "d_obs_side": "near"})}
 
 
 @dataclass(frozen=True)
@@ -110,6 +112,9 @@ class FQLConfig:
     """``v_obs`` before the first step (§2.3, §7.5): "moving" (the obstacle moves for one second
     before the episode, the robot standing; that second gives the first ``v_obs``) or "zero"
     (``v_obs = 0`` m/s before the first step; not with ``v_obs_mode="current"``)."""
+    d_obs_side: str = "near"
+    """Where the observed ``d_obs`` (m) ends (§2.1, §7.17): "near" (the front foot to the near
+    side, ``x_obs - x_rob``) or "far" (to the far side, ``(x_obs + L_obs) - x_rob``)."""
     train_velocity: str = "episode"
     """When the training velocity is drawn (§5.1, §7.12): "episode" (once per episode from
     ``U[train_v_low, train_v_high]`` m/s, constant during it) or "step" (redrawn from that
@@ -299,6 +304,7 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "v_obs_mode": lambda v, n: checks.one_of(v, n, V_OBS_MODES),
     "train_noise": lambda v, n: checks.number(v, n, 0.0, MAX_TRAIN_NOISE, unit="m/s"),
     "v_obs_start": lambda v, n: checks.one_of(v, n, V_OBS_STARTS),
+    "d_obs_side": lambda v, n: checks.one_of(v, n, D_OBS_SIDES),
     "train_velocity": lambda v, n: checks.one_of(v, n, TRAIN_VELOCITIES),
     "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
     "train_v_low": _velocity,

@@ -34,6 +34,7 @@ INITIAL_DISTANCE = 2.5  # m, front foot to the near side at the start (docs/mode
 MAX_STEPS = 100  # steps before truncation (never reached in the paper's settings, §1.5)
 V_OBS_MODES = ("previous", "current")  # what v_obs measures (docs/model.md §2.2, §7.5)
 V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md §2.3, §7.5)
+D_OBS_SIDES = ("near", "far")  # where d_obs is measured to (docs/model.md §2.1, §7.17)
 TRAIN_VELOCITIES = ("episode", "step")  # when the training velocity is drawn (§7.12)
 
 # outcome codes of a step
@@ -79,6 +80,14 @@ def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, 
     return x_rob_new, x_obs_new, reward, outcome
 
 
+def observed_gap(x_rob: Any, x_obs: Any, obstacle_size: Any, d_obs_side: str = "near") -> Any:
+    """The observed ``d_obs`` (m) (docs/model.md §2.1): ``x_obs - x_rob`` to the near side, or
+    ``(x_obs + L_obs) - x_rob`` to the far side (``d_obs_side="far"``)."""
+    if d_obs_side == "far":
+        return (x_obs + obstacle_size) - x_rob
+    return x_obs - x_rob
+
+
 def check_step_lengths(step_length: Any, name: str = "step_length") -> np.ndarray:
     """``step_length`` as a float array, or ``ValueError`` naming ``name`` unless every value is
     a real number (no string, no complex number), finite and in [STEP_MIN, STEP_MAX] m
@@ -110,15 +119,18 @@ class BatchStepOverEnv:
 
     ``v_obs_start`` "moving" (docs/model.md §2.3): the reset's second uniform gives the velocity
     of the second before the first step, the first ``v_obs``; "zero": ``v_obs = 0`` before the
-    first step (the uniform is still consumed).
+    first step (the uniform is still consumed). ``d_obs_side`` "near" (docs/model.md §2.1):
+    ``d_obs = x_obs - x_rob``; "far": ``d_obs = (x_obs + L_obs) - x_rob``, to the far side.
     """
 
     def __init__(self, n: int, obstacle_size: float | np.ndarray,
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
-                 v_obs_mode: str = "previous", v_obs_start: str = "moving") -> None:
+                 v_obs_mode: str = "previous", v_obs_start: str = "moving",
+                 d_obs_side: str = "near") -> None:
         self.v_obs_mode = checks.one_of(v_obs_mode, "v_obs_mode", V_OBS_MODES)
         self.v_obs_start = checks.one_of(v_obs_start, "v_obs_start", V_OBS_STARTS)
+        self.d_obs_side = checks.one_of(d_obs_side, "d_obs_side", D_OBS_SIDES)
         n = checks.positive_int(n, "n")
         sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE, unit="m")
         if sizes.ndim > 1 or sizes.ndim == 1 and sizes.size != n:
@@ -144,12 +156,20 @@ class BatchStepOverEnv:
         """The world of a learner configuration (``FQLConfig``: its start, cap and rule
         switches) with ``n`` episodes of ``obstacle_size`` (m) and ``velocity``."""
         return cls(n, obstacle_size, velocity, config.initial_distance, config.max_steps,
-                   config.v_obs_mode, config.v_obs_start)
+                   config.v_obs_mode, config.v_obs_start, config.d_obs_side)
 
     def observation(self) -> np.ndarray:
         """``(n, 2)`` array of ``(d_obs, v_obs)``: gap to the near side (m), and the velocity
         of the second just past (m/s; of the coming step with ``v_obs_mode="current"``)."""
-        return np.stack([self.x_obs - self.x_rob, self.v_obs], axis=1)
+        return np.stack([self.d_obs(), self.v_obs], axis=1)
+
+    def d_obs(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """The observed ``d_obs`` (m) of every episode, or of ``rows``: the gap from the front
+        foot to the near side, or to the far side with ``d_obs_side="far"``."""
+        x_rob, x_obs = (self.x_rob, self.x_obs) if rows is None else (self.x_rob[rows],
+                                                                      self.x_obs[rows])
+        size = self.obstacle_size if rows is None else self.obstacle_size[rows]
+        return observed_gap(x_rob, x_obs, size, self.d_obs_side)
 
     def reset_rows(self, rows: np.ndarray, u_base: np.ndarray, u_pre: np.ndarray) -> None:
         """Start new episodes in ``rows`` (indices) from the given uniforms (one per row)."""

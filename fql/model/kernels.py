@@ -154,6 +154,14 @@ def _step(x_rob, x_obs, s, v, size):
 
 
 @jit
+def _d_obs(x_rob, x_obs, size, far):
+    """The observed d_obs (m): front foot to the near side, or to the far side with ``far``."""
+    if far:
+        return (x_obs + size) - x_rob
+    return x_obs - x_rob
+
+
+@jit
 def _velocity(base, u, noise):
     """Training velocity of one second: the base, or ``max(base + U[-a, a], 0)`` with noise."""
     if noise > 0.0:
@@ -194,6 +202,7 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     sparse = flags[5]
     start_zero = world[W_START_ZERO] != 0
     per_step = world[W_STEP_VELOCITY] != 0
+    far = world[W_FAR_SIDE] != 0
     n_blocks = snaps.shape[0]
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
@@ -210,7 +219,7 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
         p_greedy = _schedule(p0, p1, has_p, episode, episodes)
         beta = _schedule(b0, b1, has_b, episode, episodes)
         if not fired:
-            _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules, alpha)
+            _fire(_d_obs(x_rob, x_obs, size, far), v_obs, fis, cv, cd, rules, alpha)
         # epsilon-greedy local actions, then eqs. (3) and (4), summed in rule order
         for c in range(N_FIRE):
             if ut[c] < p_greedy:
@@ -236,7 +245,7 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
         if terminal and not bootstrap:
             v_next = 0.0
         else:
-            _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules2, alpha2)
+            _fire(_d_obs(x_rob, x_obs, size, far), v_obs, fis, cv, cd, rules2, alpha2)
             v_next = _value(q, rules2, alpha2)
         if terminal or truncated:
             base = lo + (hi - lo) * ut[3 * N_FIRE + 1]
@@ -304,7 +313,8 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
 # the rule switches of the world, one integer each in ``world`` (docs/model.md §7)
 W_START_ZERO = 0  # v_obs_start == "zero": v_obs = 0 before the first step
 W_STEP_VELOCITY = 1  # train_velocity == "step": U[low, high] redrawn every second in training
-N_WORLD = 2
+W_FAR_SIDE = 2  # d_obs_side == "far": d_obs is measured to the obstacle's far side
+N_WORLD = 3
 
 
 def world_flags(config: FQLConfig) -> np.ndarray:
@@ -312,6 +322,7 @@ def world_flags(config: FQLConfig) -> np.ndarray:
     world = np.zeros(N_WORLD, dtype=np.int64)
     world[W_START_ZERO] = config.v_obs_start == "zero"
     world[W_STEP_VELOCITY] = config.train_velocity == "step"
+    world[W_FAR_SIDE] = config.d_obs_side == "far"
     return world
 
 
@@ -403,6 +414,7 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
     start_zero = world[W_START_ZERO] != 0
+    far = world[W_FAR_SIDE] != 0
     bad = -1
     for r in range(tables.shape[0]):
         if constant:
@@ -418,7 +430,7 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
         k = 0
         while True:
             k += 1
-            _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules, alpha)
+            _fire(_d_obs(x_rob, x_obs, sizes[r], far), v_obs, fis, cv, cd, rules, alpha)
             y = alpha[0] * tables[r, rules[0]]
             for c in range(1, N_FIRE):
                 y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
@@ -447,6 +459,7 @@ def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_s
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
     start_zero = world[W_START_ZERO] != 0
+    far = world[W_FAR_SIDE] != 0
     m = velocities.size
     for r in range(tables.shape[0]):
         for j in range(m):
@@ -457,7 +470,7 @@ def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_s
             k = 0
             while True:
                 k += 1
-                _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules, alpha)
+                _fire(_d_obs(x_rob, x_obs, sizes[r], far), v_obs, fis, cv, cd, rules, alpha)
                 y = alpha[0] * tables[r, rules[0]]
                 for c in range(1, N_FIRE):
                     y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy

@@ -171,7 +171,7 @@ def run_episodes(decide_rows: Callable[[np.ndarray, np.ndarray, np.ndarray], np.
     k = 0
     while live.size:
         k += 1
-        y = check_step_lengths(decide_rows(live, env.x_obs[live] - env.x_rob[live], env.v_obs[live]),
+        y = check_step_lengths(decide_rows(live, env.d_obs(live), env.v_obs[live]),
                                "decide(...)")
         _, out, trunc, _ = env.advance(y, uniforms[live, k], rows=live)
         n_steps[live] += 1

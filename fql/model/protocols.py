@@ -19,7 +19,15 @@ import pandas as pd
 from fql.model import checks
 from fql.model.agent import rule_base_for
 from fql.model.config import FQLConfig, check_config
-from fql.model.env import MAX_OBSTACLE_SIZE, OUTCOMES, RUNNING, SUCCESS, check_obstacle_size, step_physics
+from fql.model.env import (
+    MAX_OBSTACLE_SIZE,
+    OUTCOMES,
+    RUNNING,
+    SUCCESS,
+    check_obstacle_size,
+    observed_gap,
+    step_physics,
+)
 from fql.model.policy import check_q, evaluate_constant, greedy_table, run_greedy
 from fql.model.seeding import generator
 from fql.model.train import train_batch
@@ -147,13 +155,13 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
     x_rob, x_obs = 0.0, config.initial_distance
     rows = []
     for k in range(1, config.max_steps + 1):
-        rules, alpha = rb.fire_columns(np.array([v_obs]), np.array([x_obs - x_rob]))
+        d_obs = observed_gap(x_rob, x_obs, size, config.d_obs_side)
+        rules, alpha = rb.fire_columns(np.array([v_obs]), np.array([d_obs]))
         rules, alpha = rules[:, 0], alpha[:, 0]
         y = float(np.sum(alpha * steps[rules]))  # eq. (3)
         qv = float(np.sum(alpha * q_best[rules]))  # eq. (4)
         drawn = float(process.step_velocity(base, u[k:k + 1])[0])
         v = v_obs if config.v_obs_mode == "current" else drawn  # velocity during the step
-        d_obs = x_obs - x_rob
         xr, xo, r, o = step_physics(x_rob, x_obs, y, v, size)
         x_rob, x_obs = float(xr), float(xo)
         rows.append({"step": k, "d_obs": d_obs, "v_obs": v_obs, "v": v, "step_length": y,

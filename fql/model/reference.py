@@ -41,6 +41,11 @@ def firing(cfg: FQLConfig, d_obs: float, v_obs: float) -> list[tuple[int, float]
     return [(a * cfg.d_sets + b, mv[a] * md[b]) for a in (iv, iv + 1) for b in (jd, jd + 1)]
 
 
+def observed_gap(cfg: FQLConfig, x_rob: float, x_obs: float, size: float) -> float:
+    """d_obs (m): front foot to the near side, or to the far side (``d_obs_side = "far"``)."""
+    return (x_obs + size) - x_rob if cfg.d_obs_side == "far" else x_obs - x_rob
+
+
 def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float
             ) -> tuple[float, float, float, str]:
     """One step of the world (docs/model.md §1.2-1.4): new positions, reward (eqs. 8-9), outcome."""
@@ -89,7 +94,7 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
         u = rng.random(3 * N_FIRE + 3)  # explore, action, tie per rule; step, base, pre
         p_greedy = schedule(cfg.p_greedy, cfg.p_greedy_final, episode, cfg.episodes)
         beta = schedule(cfg.beta, cfg.beta_final, episode, cfg.episodes)
-        fire = firing(cfg, x_obs - x_rob, v_obs)
+        fire = firing(cfg, observed_gap(cfg, x_rob, x_obs, size), v_obs)
         chosen, y, big_q = [], 0.0, 0.0
         for slot, (k, a) in enumerate(fire):
             best = max(q[k])
@@ -108,7 +113,8 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
         v_obs = drawn
         end = out != "running"
         truncated = not end and n_steps >= cfg.max_steps
-        v_next = sum(a * max(q[k]) for k, a in firing(cfg, x_obs - x_rob, v_obs))  # eq. (6)
+        v_next = sum(a * max(q[k]) for k, a in firing(cfg, observed_gap(cfg, x_rob, x_obs, size),
+                                                         v_obs))  # eq. (6)
         if end and not cfg.terminal_bootstrap:
             v_next = 0.0
         dq = beta * (r + cfg.gamma * v_next - big_q)  # eq. (5)

@@ -173,7 +173,7 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     draws = DrawBuffer(gens, k, BLOCK)
     bar = _progress(n * config.episodes, progress)
 
-    rules, alpha = agent.observe(env.x_obs - env.x_rob, env.v_obs)
+    rules, alpha = agent.observe(env.d_obs(), env.v_obs)
     while active.any():
         u = draws.next()
         p_now = None if config.p_greedy_final is None else config.p_greedy_at(episodes)
@@ -187,10 +187,10 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
         # V(t+1) (eq. 6) is needed from the state before the reset only where an episode was
         # truncated, or bootstraps at its end; elsewhere it is 0 for ended episodes.
         pre = truncated | terminal if config.terminal_bootstrap else truncated
-        v_pre = agent.value(*agent.observe(env.x_obs - env.x_rob, env.v_obs)) if pre.any() else None
+        v_pre = agent.value(*agent.observe(env.d_obs(), env.v_obs)) if pre.any() else None
         if idx.size:
             env.reset_rows(idx, u[-2, idx], u[-1, idx])
-        rules2, alpha2 = agent.observe(env.x_obs - env.x_rob, env.v_obs)
+        rules2, alpha2 = agent.observe(env.d_obs(), env.v_obs)
         v_next = agent.value(rules2, alpha2)
         if v_pre is not None:
             v_next = np.where(pre, v_pre, v_next)
