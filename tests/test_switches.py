@@ -21,18 +21,22 @@ ALONE = {
     "v_obs_start_zero": {"v_obs_start": "zero"},
     "train_velocity_step": {"train_velocity": "step"},
     "d_obs_far": {"d_obs_side": "far"},
+    "v_obs_gap": {"v_obs_mode": "gap"},
 }
 MIXES = {
     "step_zero_narrow": {"train_velocity": "step", "v_obs_start": "zero", "train_v_low": 0.05,
                          "train_v_high": 0.3},
     "far_zero_wide": {"d_obs_side": "far", "v_obs_start": "zero", "d_range": (0.0, 3.0)},
+    "gap_far_step": {"v_obs_mode": "gap", "d_obs_side": "far", "train_velocity": "step"},
+    "gap_zero_bootstrap": {"v_obs_mode": "gap", "v_obs_start": "zero", "terminal_bootstrap": True,
+                           "max_steps": 6},
 }
 GRID = {"default": {}, **ALONE, **MIXES}
 SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
 
 
 def config(name, **extra):
-    return BASE.replace(**GRID[name], **extra)
+    return BASE.replace(**{**GRID[name], **extra})
 
 
 @pytest.mark.parametrize("name", list(GRID))
@@ -101,6 +105,7 @@ def test_every_switch_changes_the_model_key(name):
 @pytest.mark.parametrize("field, value", [
     ("v_obs_start", "still"), ("v_obs_start", 0), ("train_velocity", "second"),
     ("train_velocity", None), ("d_obs_side", "middle"), ("d_obs_side", True),
+    ("v_obs_mode", "change"),
 ])
 def test_invalid_values_are_refused(field, value):
     with pytest.raises(ValueError, match=f"{field}=.* is invalid: allowed"):
@@ -125,6 +130,10 @@ def test_consumers_without_a_switch_refuse_it(name):
         check_learner(cfg)
     with pytest.raises(ValueError, match="is invalid: allowed .* with tabular Q-learning"):
         train_tabular(cfg, [0.2], [0])
+    from fql.model.policy import run_policy
+    from fql.planners.search import SearchPlanner
+    with pytest.raises(ValueError, match="is invalid: allowed .* with the planner SearchPlanner"):
+        run_policy(SearchPlanner(0.2), 2, 0.2, ConstantVelocity(0.1), cfg)
 
 
 # -- hand-worked cases ---------------------------------------------------------------------
@@ -165,3 +174,23 @@ def test_far_side_observes_the_gap_plus_the_obstacle():
     q = np.zeros((PAPER.n_rules, len(PAPER.actions)))
     trace = trace_episode(q, 0.3, cfg, 0.1)
     np.testing.assert_allclose(trace["d_obs"], trace["d_after"].shift(1, fill_value=2.5) + 0.3)
+
+
+def test_gap_velocity_is_the_change_of_d_obs_per_second():
+    q = np.zeros((PAPER.n_rules, len(PAPER.actions)))  # every rule steps 0.1 m
+    for side in ("near", "far"):
+        cfg = PAPER.replace(v_obs_mode="gap", d_obs_side=side)
+        t = trace_episode(q, 0.2, cfg, 0.15)
+        assert t["v_obs"].iloc[0] == 0.15  # before the first step: the obstacle alone, 1 s
+        np.testing.assert_allclose(t["v_obs"].iloc[1:], 0.25, atol=1e-12)  # 0.1 m + 0.15 m in 1 s
+        np.testing.assert_allclose(t["v_obs"].iloc[1:],
+                                   (t["d_obs"].values[:-1] - t["d_obs"].values[1:]), atol=0)
+        zero = trace_episode(q, 0.2, cfg.replace(v_obs_start="zero"), 0.15)
+        assert zero["v_obs"].iloc[0] == 0.0
+        np.testing.assert_array_equal(zero["v_obs"].iloc[1:], t["v_obs"].iloc[1:])
+    from fql.model.env import BatchStepOverEnv
+    env = BatchStepOverEnv.for_config(PAPER.replace(v_obs_mode="gap"), 1, 0.2,
+                                      ConstantVelocity(0.1))
+    env.reset_rows(np.arange(1), np.zeros(1), np.zeros(1))
+    env.advance(np.array([0.4]), np.zeros(1))
+    assert env.v_obs[0] == (2.5 - 0.0) - ((2.5 - 0.1) - 0.4)  # 0.5 m covered by both in 1 s

@@ -327,6 +327,9 @@ def refuse_readings(config: FQLConfig, where: str, allowed: tuple[str, ...] = ()
     """``ValueError`` if a rule switch of docs/model.md §7 (other than ``allowed``) is not at its
     default in ``config``: ``where`` (e.g. "tabular Q-learning") does not implement it. The
     FQL trainers, the greedy runners and the plain-Python reference implement them all."""
+    if config.v_obs_mode == "gap":
+        checks.fail("v_obs_mode", "gap", f"'previous' or 'current' with {where} (the other "
+                    "readings are implemented by the FQL trainers and greedy runners only)")
     for name, default in READING_DEFAULTS.items():
         value = getattr(config, name)
         if name not in allowed and value != default:

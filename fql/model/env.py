@@ -32,7 +32,7 @@ MAX_OBSTACLE_SIZE = 0.4  # m, longest obstacle (the shortest is any length > 0)
 MAX_VELOCITY = 0.4  # m/s, top of the paper's obstacle velocity range [0, 0.4] (docs/model.md §1.1)
 INITIAL_DISTANCE = 2.5  # m, front foot to the near side at the start (docs/model.md §1.1)
 MAX_STEPS = 100  # steps before truncation (never reached in the paper's settings, §1.5)
-V_OBS_MODES = ("previous", "current")  # what v_obs measures (docs/model.md §2.2, §7.5)
+V_OBS_MODES = ("previous", "current", "gap")  # what v_obs measures (docs/model.md §2.2, §7.5)
 V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md §2.3, §7.5)
 D_OBS_SIDES = ("near", "far")  # where d_obs is measured to (docs/model.md §2.1, §7.17)
 TRAIN_VELOCITIES = ("episode", "step")  # when the training velocity is drawn (§7.12)
@@ -117,6 +117,10 @@ class BatchStepOverEnv:
     step ahead (the reset's second uniform gives the first step's velocity, each step's uniform
     the next step's), so the draws are the same in number and order in both modes.
 
+    "gap" (a named reading, docs/model.md §7.5): after every step ``v_obs`` is the change of the
+    observed ``d_obs`` over it divided by ``DT`` (the robot's step included), and before the
+    first step the velocity of the second before it (the robot standing).
+
     ``v_obs_start`` "moving" (docs/model.md §2.3): the reset's second uniform gives the velocity
     of the second before the first step, the first ``v_obs``; "zero": ``v_obs = 0`` before the
     first step (the uniform is still consumed). ``d_obs_side`` "near" (docs/model.md §2.1):
@@ -188,12 +192,14 @@ class BatchStepOverEnv:
         Returns ``(reward, outcome, truncated, v)`` for the rows stepped. No reset.
         """
         current = self.v_obs_mode == "current"
+        gap = self.v_obs_mode == "gap"
+        d_before = self.d_obs(rows) if gap else None
         if rows is None:
             drawn = self.velocity.step_velocity(self.base, u_step)
             v = self.v_obs.copy() if current else drawn
             self.x_rob, self.x_obs, reward, outcome = step_physics(
                 self.x_rob, self.x_obs, step_length, v, self.obstacle_size)
-            self.v_obs = drawn
+            self.v_obs = (d_before - self.d_obs()) / DT if gap else drawn
             self.steps += 1
             steps = self.steps
         else:
@@ -201,7 +207,7 @@ class BatchStepOverEnv:
             v = self.v_obs[rows] if current else drawn
             self.x_rob[rows], self.x_obs[rows], reward, outcome = step_physics(
                 self.x_rob[rows], self.x_obs[rows], step_length, v, self.obstacle_size[rows])
-            self.v_obs[rows] = drawn
+            self.v_obs[rows] = (d_before - self.d_obs(rows)) / DT if gap else drawn
             self.steps[rows] += 1
             steps = self.steps[rows]
         truncated = (outcome == RUNNING) & (steps >= self.max_steps)

@@ -203,6 +203,7 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     start_zero = world[W_START_ZERO] != 0
     per_step = world[W_STEP_VELOCITY] != 0
     far = world[W_FAR_SIDE] != 0
+    gap = world[W_GAP] != 0
     n_blocks = snaps.shape[0]
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
@@ -236,8 +237,12 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
         else:
             drawn = _velocity(base, ut[3 * N_FIRE], noise)
         v = v_obs if current else drawn  # velocity during the step
+        if gap:
+            d_before = _d_obs(x_rob, x_obs, size, far)
         x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, y, v, size)
         v_obs = drawn
+        if gap:  # the change of d_obs over the step, per DT
+            v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / DT
         n_steps += 1
         terminal = outcome != RUNNING
         truncated = not terminal and n_steps >= max_steps
@@ -314,7 +319,8 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
 W_START_ZERO = 0  # v_obs_start == "zero": v_obs = 0 before the first step
 W_STEP_VELOCITY = 1  # train_velocity == "step": U[low, high] redrawn every second in training
 W_FAR_SIDE = 2  # d_obs_side == "far": d_obs is measured to the obstacle's far side
-N_WORLD = 3
+W_GAP = 3  # v_obs_mode == "gap": v_obs = the change of d_obs over the step just past / 1 s
+N_WORLD = 4
 
 
 def world_flags(config: FQLConfig) -> np.ndarray:
@@ -323,6 +329,7 @@ def world_flags(config: FQLConfig) -> np.ndarray:
     world[W_START_ZERO] = config.v_obs_start == "zero"
     world[W_STEP_VELOCITY] = config.train_velocity == "step"
     world[W_FAR_SIDE] = config.d_obs_side == "far"
+    world[W_GAP] = config.v_obs_mode == "gap"
     return world
 
 
@@ -415,6 +422,7 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
     alpha = np.empty(N_FIRE)
     start_zero = world[W_START_ZERO] != 0
     far = world[W_FAR_SIDE] != 0
+    gap = world[W_GAP] != 0
     bad = -1
     for r in range(tables.shape[0]):
         if constant:
@@ -440,8 +448,11 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
                 break
             drawn = base if constant else base + amplitude * (2.0 * u[r, k] - 1.0)
             v = v_obs if current else drawn
+            d_before = _d_obs(x_rob, x_obs, sizes[r], far)
             x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
             v_obs = drawn
+            if gap:
+                v_obs = (d_before - _d_obs(x_rob, x_obs, sizes[r], far)) / DT
             if out != RUNNING or k >= max_steps:
                 break
         outcome[r] = out
@@ -460,6 +471,7 @@ def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_s
     alpha = np.empty(N_FIRE)
     start_zero = world[W_START_ZERO] != 0
     far = world[W_FAR_SIDE] != 0
+    gap = world[W_GAP] != 0
     m = velocities.size
     for r in range(tables.shape[0]):
         for j in range(m):
@@ -476,8 +488,11 @@ def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_s
                     y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
                 if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
                     return r * m + j
+                d_before = _d_obs(x_rob, x_obs, sizes[r], far)
                 x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
                 v_obs = v
+                if gap:
+                    v_obs = (d_before - _d_obs(x_rob, x_obs, sizes[r], far)) / DT
                 if out != RUNNING or k >= max_steps:
                     break
             outcome[r, j] = out

@@ -20,6 +20,7 @@ from fql.model import checks
 from fql.model.agent import rule_base_for
 from fql.model.config import FQLConfig, check_config
 from fql.model.env import (
+    DT,
     MAX_OBSTACLE_SIZE,
     OUTCOMES,
     RUNNING,
@@ -170,6 +171,8 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
                      "rules": rules.tolist(), "alpha": alpha.tolist(),
                      "local_steps": steps[rules].tolist()})
         v_obs = drawn
+        if config.v_obs_mode == "gap":  # the change of d_obs over the step (docs/model.md §7.5)
+            v_obs = (d_obs - observed_gap(x_rob, x_obs, size, config.d_obs_side)) / DT
         if int(o) != RUNNING:
             break
     return pd.DataFrame(rows)

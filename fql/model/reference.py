@@ -108,9 +108,12 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
             big_q += a * q[k][j]  # eq. (4)
         drawn = velocity_draw(cfg, base, u[3 * N_FIRE])
         v = v_obs if current else drawn  # velocity during this step
+        d_before = observed_gap(cfg, x_rob, x_obs, size)
         x_rob, x_obs, r, out = outcome(x_rob, x_obs, y, v, size)
         n_steps += 1
         v_obs = drawn
+        if cfg.v_obs_mode == "gap":  # the change of d_obs over the step just past, per 1 s
+            v_obs = (d_before - observed_gap(cfg, x_rob, x_obs, size)) / 1.0
         end = out != "running"
         truncated = not end and n_steps >= cfg.max_steps
         v_next = sum(a * max(q[k]) for k, a in firing(cfg, observed_gap(cfg, x_rob, x_obs, size),
