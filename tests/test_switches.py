@@ -22,6 +22,7 @@ ALONE = {
     "train_velocity_step": {"train_velocity": "step"},
     "d_obs_far": {"d_obs_side": "far"},
     "v_obs_gap": {"v_obs_mode": "gap"},
+    "band_before": {"band_at": "before"},
 }
 MIXES = {
     "step_zero_narrow": {"train_velocity": "step", "v_obs_start": "zero", "train_v_low": 0.05,
@@ -30,6 +31,7 @@ MIXES = {
     "gap_far_step": {"v_obs_mode": "gap", "d_obs_side": "far", "train_velocity": "step"},
     "gap_zero_bootstrap": {"v_obs_mode": "gap", "v_obs_start": "zero", "terminal_bootstrap": True,
                            "max_steps": 6},
+    "band_before_far_q_init": {"band_at": "before", "d_obs_side": "far", "q_init": 2.0},
 }
 GRID = {"default": {}, **ALONE, **MIXES}
 SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
@@ -105,7 +107,7 @@ def test_every_switch_changes_the_model_key(name):
 @pytest.mark.parametrize("field, value", [
     ("v_obs_start", "still"), ("v_obs_start", 0), ("train_velocity", "second"),
     ("train_velocity", None), ("d_obs_side", "middle"), ("d_obs_side", True),
-    ("v_obs_mode", "change"),
+    ("v_obs_mode", "change"), ("band_at", "during"),
 ])
 def test_invalid_values_are_refused(field, value):
     with pytest.raises(ValueError, match=f"{field}=.* is invalid: allowed"):
@@ -194,3 +196,33 @@ def test_gap_velocity_is_the_change_of_d_obs_per_second():
     env.reset_rows(np.arange(1), np.zeros(1), np.zeros(1))
     env.advance(np.array([0.4]), np.zeros(1))
     assert env.v_obs[0] == (2.5 - 0.0) - ((2.5 - 0.1) - 0.4)  # 0.5 m covered by both in 1 s
+
+
+def test_band_before_and_after_on_known_steps():
+    from fql.model.env import step_physics
+    from fql.model.kernels import _band, _step
+    from fql.model.reference import outcome
+    # gap 0.315 m before a 0.1 m step at 0.1 m/s: 0.115 m after, inside [1.1, 1.2) v dt
+    cases = [((0.0, 0.315, 0.1, 0.1), 1.0, 0.0),
+             # at 1 m/s, 1.15 m before a 0.1 m step: 0.05 m after (too close), ready before
+             ((0.0, 1.15, 0.1, 1.0), -1.0, 1.0),
+             ((0.2, 2.5, 0.3, 0.1), 0.0, 0.0)]
+    for (x_rob, x_obs, s, v), after, before in cases:
+        for band, want in (("after", after), ("before", before)):
+            *_, r, o = step_physics(x_rob, x_obs, s, v, 0.2, band)
+            assert int(o) == 0 and float(r) == want
+            assert outcome(x_rob, x_obs, s, v, 0.2, band == "before")[2] == want
+        xr, xo, r, o = _step(x_rob, x_obs, s, v, 0.2)
+        assert r == after and _band(x_obs - x_rob, v) == before
+    # a step that ends the episode earns eq. (9) under both readings
+    assert float(step_physics(0.0, 0.2, 0.5, 0.1, 0.05, "before")[2]) == 2.0
+
+
+def test_band_before_never_fires_in_the_papers_velocity_range():
+    # a running step leaves g' > 0, so the gap before is g' + s + v dt > 0.1 + v dt >= 1.2 v dt
+    from fql.model.env import step_physics
+    rng = np.random.default_rng(0)
+    x_obs, s, v = rng.uniform(0, 2.5, 10_000), rng.uniform(0.1, 0.5, 10_000), rng.uniform(0, 0.4, 10_000)
+    *_, r, o = step_physics(np.zeros(10_000), x_obs, s, v, 0.2, "before")
+    running = o == 0
+    assert running.sum() > 1000 and np.all(r[running] == 0.0)

@@ -20,6 +20,7 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.env import (
+    BAND_ATS,
     D_OBS_SIDES,
     INITIAL_DISTANCE,
     MAX_OBSTACLE_SIZE,
@@ -51,7 +52,7 @@ EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lam
                           "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0,
                           **(READING_DEFAULTS := {  # the rule switches of docs/model.md §7
                               "v_obs_start": "moving", "train_velocity": "episode",
-                              "d_obs_side": "near"})}
+                              "d_obs_side": "near", "band_at": "after"})}
 
 
 @dataclass(frozen=True)
@@ -115,6 +116,10 @@ class FQLConfig:
     d_obs_side: str = "near"
     """Where the observed ``d_obs`` (m) ends (§2.1, §7.17): "near" (the front foot to the near
     side, ``x_obs - x_rob``) or "far" (to the far side, ``(x_obs + L_obs) - x_rob``)."""
+    band_at: str = "after"
+    """Which gap eq. (8)'s band is evaluated on (§1.4, §7.18): "after" (the gap after the step,
+    ``x_obs' - x_rob'``) or "before" (the gap before it, ``x_obs - x_rob``); both against ``1.2 v
+    dt`` and ``1.1 v dt`` with ``v`` the velocity during the step."""
     train_velocity: str = "episode"
     """When the training velocity is drawn (§5.1, §7.12): "episode" (once per episode from
     ``U[train_v_low, train_v_high]`` m/s, constant during it) or "step" (redrawn from that
@@ -305,6 +310,7 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "train_noise": lambda v, n: checks.number(v, n, 0.0, MAX_TRAIN_NOISE, unit="m/s"),
     "v_obs_start": lambda v, n: checks.one_of(v, n, V_OBS_STARTS),
     "d_obs_side": lambda v, n: checks.one_of(v, n, D_OBS_SIDES),
+    "band_at": lambda v, n: checks.one_of(v, n, BAND_ATS),
     "train_velocity": lambda v, n: checks.one_of(v, n, TRAIN_VELOCITIES),
     "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
     "train_v_low": _velocity,

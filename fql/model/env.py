@@ -35,6 +35,7 @@ MAX_STEPS = 100  # steps before truncation (never reached in the paper's setting
 V_OBS_MODES = ("previous", "current", "gap")  # what v_obs measures (docs/model.md §2.2, §7.5)
 V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md §2.3, §7.5)
 D_OBS_SIDES = ("near", "far")  # where d_obs is measured to (docs/model.md §2.1, §7.17)
+BAND_ATS = ("after", "before")  # the gap eq. (8) is evaluated on (docs/model.md §1.4, §7.18)
 TRAIN_VELOCITIES = ("episode", "step")  # when the training velocity is drawn (§7.12)
 
 # outcome codes of a step
@@ -59,13 +60,16 @@ def shaping_reward(gap: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, v: np.ndarray,
-                 obstacle_size: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 obstacle_size: np.ndarray, band_at: str = "after"
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Advance one step of ``DT`` seconds for arrays of episodes.
 
     Returns ``(x_rob', x_obs', reward, outcome)``. The rules, checked with the positions before
     and after the step (exact, since motion is linear and the obstacle flat):
     stance crash if ``x_obs' <= x_rob``; landing crash if ``x_obs' <= x_rob' <= x_obs' + L``;
-    success if ``x_rob' > x_obs' + L``; otherwise eq. (8) on the gap ``x_obs' - x_rob'``.
+    success if ``x_rob' > x_obs' + L``; otherwise eq. (8) on the gap ``x_obs' - x_rob'`` after
+    the step, or (``band_at="before"``, docs/model.md §7.18) on the gap ``x_obs - x_rob``
+    before it.
     """
     x_rob_new = x_rob + step_length
     x_obs_new = x_obs - v * DT
@@ -75,8 +79,9 @@ def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, 
     landing = ~stance & ~success & (x_rob_new >= x_obs_new)
     outcome = np.where(stance, CRASH_STANCE,
                        np.where(success, SUCCESS, np.where(landing, CRASH_LANDING, RUNNING)))
+    band_gap = x_obs - x_rob if band_at == "before" else x_obs_new - x_rob_new
     reward = np.where(success, R_SUCCESS, np.where(stance | landing, R_CRASH,
-                                                   shaping_reward(x_obs_new - x_rob_new, v)))
+                                                   shaping_reward(band_gap, v)))
     return x_rob_new, x_obs_new, reward, outcome
 
 
@@ -125,16 +130,18 @@ class BatchStepOverEnv:
     of the second before the first step, the first ``v_obs``; "zero": ``v_obs = 0`` before the
     first step (the uniform is still consumed). ``d_obs_side`` "near" (docs/model.md §2.1):
     ``d_obs = x_obs - x_rob``; "far": ``d_obs = (x_obs + L_obs) - x_rob``, to the far side.
+    ``band_at`` "after" or "before": the gap eq. (8) is evaluated on (:func:`step_physics`).
     """
 
     def __init__(self, n: int, obstacle_size: float | np.ndarray,
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  v_obs_mode: str = "previous", v_obs_start: str = "moving",
-                 d_obs_side: str = "near") -> None:
+                 d_obs_side: str = "near", band_at: str = "after") -> None:
         self.v_obs_mode = checks.one_of(v_obs_mode, "v_obs_mode", V_OBS_MODES)
         self.v_obs_start = checks.one_of(v_obs_start, "v_obs_start", V_OBS_STARTS)
         self.d_obs_side = checks.one_of(d_obs_side, "d_obs_side", D_OBS_SIDES)
+        self.band_at = checks.one_of(band_at, "band_at", BAND_ATS)
         n = checks.positive_int(n, "n")
         sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE, unit="m")
         if sizes.ndim > 1 or sizes.ndim == 1 and sizes.size != n:
@@ -160,7 +167,7 @@ class BatchStepOverEnv:
         """The world of a learner configuration (``FQLConfig``: its start, cap and rule
         switches) with ``n`` episodes of ``obstacle_size`` (m) and ``velocity``."""
         return cls(n, obstacle_size, velocity, config.initial_distance, config.max_steps,
-                   config.v_obs_mode, config.v_obs_start, config.d_obs_side)
+                   config.v_obs_mode, config.v_obs_start, config.d_obs_side, config.band_at)
 
     def observation(self) -> np.ndarray:
         """``(n, 2)`` array of ``(d_obs, v_obs)``: gap to the near side (m), and the velocity
@@ -198,7 +205,7 @@ class BatchStepOverEnv:
             drawn = self.velocity.step_velocity(self.base, u_step)
             v = self.v_obs.copy() if current else drawn
             self.x_rob, self.x_obs, reward, outcome = step_physics(
-                self.x_rob, self.x_obs, step_length, v, self.obstacle_size)
+                self.x_rob, self.x_obs, step_length, v, self.obstacle_size, self.band_at)
             self.v_obs = (d_before - self.d_obs()) / DT if gap else drawn
             self.steps += 1
             steps = self.steps
@@ -206,7 +213,8 @@ class BatchStepOverEnv:
             drawn = self.velocity.step_velocity(self.base[rows], u_step)
             v = self.v_obs[rows] if current else drawn
             self.x_rob[rows], self.x_obs[rows], reward, outcome = step_physics(
-                self.x_rob[rows], self.x_obs[rows], step_length, v, self.obstacle_size[rows])
+                self.x_rob[rows], self.x_obs[rows], step_length, v, self.obstacle_size[rows],
+                self.band_at)
             self.v_obs[rows] = (d_before - self.d_obs(rows)) / DT if gap else drawn
             self.steps[rows] += 1
             steps = self.steps[rows]

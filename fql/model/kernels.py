@@ -154,6 +154,17 @@ def _step(x_rob, x_obs, s, v, size):
 
 
 @jit
+def _band(gap, v):
+    """Eq. (8) on ``gap`` (m) with the velocity ``v`` (m/s) of the step: 0, +1 or -1."""
+    vdt = v * DT
+    if gap >= READY_HIGH * vdt:
+        return R_FAR
+    if gap >= READY_LOW * vdt:
+        return R_READY
+    return R_CLOSE
+
+
+@jit
 def _d_obs(x_rob, x_obs, size, far):
     """The observed d_obs (m): front foot to the near side, or to the far side with ``far``."""
     if far:
@@ -204,6 +215,7 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     per_step = world[W_STEP_VELOCITY] != 0
     far = world[W_FAR_SIDE] != 0
     gap = world[W_GAP] != 0
+    band_before = world[W_BAND_BEFORE] != 0
     n_blocks = snaps.shape[0]
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
@@ -239,7 +251,10 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
         v = v_obs if current else drawn  # velocity during the step
         if gap:
             d_before = _d_obs(x_rob, x_obs, size, far)
+        g_before = x_obs - x_rob  # the gap before the step (eq. 8 with band_before)
         x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, y, v, size)
+        if band_before and outcome == RUNNING:
+            reward = _band(g_before, v)
         v_obs = drawn
         if gap:  # the change of d_obs over the step, per DT
             v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / DT
@@ -320,7 +335,8 @@ W_START_ZERO = 0  # v_obs_start == "zero": v_obs = 0 before the first step
 W_STEP_VELOCITY = 1  # train_velocity == "step": U[low, high] redrawn every second in training
 W_FAR_SIDE = 2  # d_obs_side == "far": d_obs is measured to the obstacle's far side
 W_GAP = 3  # v_obs_mode == "gap": v_obs = the change of d_obs over the step just past / 1 s
-N_WORLD = 4
+W_BAND_BEFORE = 4  # band_at == "before": eq. (8) on the gap before the step
+N_WORLD = 5
 
 
 def world_flags(config: FQLConfig) -> np.ndarray:
@@ -330,6 +346,7 @@ def world_flags(config: FQLConfig) -> np.ndarray:
     world[W_STEP_VELOCITY] = config.train_velocity == "step"
     world[W_FAR_SIDE] = config.d_obs_side == "far"
     world[W_GAP] = config.v_obs_mode == "gap"
+    world[W_BAND_BEFORE] = config.band_at == "before"
     return world
 
 

@@ -163,7 +163,7 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
         qv = float(np.sum(alpha * q_best[rules]))  # eq. (4)
         drawn = float(process.step_velocity(base, u[k:k + 1])[0])
         v = v_obs if config.v_obs_mode == "current" else drawn  # velocity during the step
-        xr, xo, r, o = step_physics(x_rob, x_obs, y, v, size)
+        xr, xo, r, o = step_physics(x_rob, x_obs, y, v, size, config.band_at)
         x_rob, x_obs = float(xr), float(xo)
         rows.append({"step": k, "d_obs": d_obs, "v_obs": v_obs, "v": v, "step_length": y,
                      "x_rob": x_rob, "x_obs": x_obs, "d_after": x_obs - x_rob,

@@ -46,9 +46,10 @@ def observed_gap(cfg: FQLConfig, x_rob: float, x_obs: float, size: float) -> flo
     return (x_obs + size) - x_rob if cfg.d_obs_side == "far" else x_obs - x_rob
 
 
-def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float
+def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float, before: bool = False
             ) -> tuple[float, float, float, str]:
-    """One step of the world (docs/model.md §1.2-1.4): new positions, reward (eqs. 8-9), outcome."""
+    """One step of the world (docs/model.md §1.2-1.4): new positions, reward (eqs. 8-9), outcome;
+    ``before``: eq. (8) on the gap before the step (``band_at = "before"``, §7.18)."""
     x_rob2, x_obs2 = x_rob + s, x_obs - v
     if x_obs2 <= x_rob:
         return x_rob2, x_obs2, -2.0, "crash_stance"
@@ -56,7 +57,7 @@ def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float
         return x_rob2, x_obs2, 2.0, "success"
     if x_rob2 >= x_obs2:
         return x_rob2, x_obs2, -2.0, "crash_landing"
-    gap = x_obs2 - x_rob2
+    gap = x_obs - x_rob if before else x_obs2 - x_rob2
     r = 0.0 if gap >= 1.2 * v else (1.0 if gap >= 1.1 * v else -1.0)
     return x_rob2, x_obs2, r, "running"
 
@@ -109,7 +110,7 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
         drawn = velocity_draw(cfg, base, u[3 * N_FIRE])
         v = v_obs if current else drawn  # velocity during this step
         d_before = observed_gap(cfg, x_rob, x_obs, size)
-        x_rob, x_obs, r, out = outcome(x_rob, x_obs, y, v, size)
+        x_rob, x_obs, r, out = outcome(x_rob, x_obs, y, v, size, cfg.band_at == "before")
         n_steps += 1
         v_obs = drawn
         if cfg.v_obs_mode == "gap":  # the change of d_obs over the step just past, per 1 s
