@@ -23,6 +23,7 @@ ALONE = {
     "d_obs_far": {"d_obs_side": "far"},
     "v_obs_gap": {"v_obs_mode": "gap"},
     "band_before": {"band_at": "before"},
+    "d_centres_dense": {"d_centres": "dense"},
 }
 MIXES = {
     "step_zero_narrow": {"train_velocity": "step", "v_obs_start": "zero", "train_v_low": 0.05,
@@ -32,6 +33,9 @@ MIXES = {
     "gap_zero_bootstrap": {"v_obs_mode": "gap", "v_obs_start": "zero", "terminal_bootstrap": True,
                            "max_steps": 6},
     "band_before_far_q_init": {"band_at": "before", "d_obs_side": "far", "q_init": 2.0},
+    "dense_gap_far_wide": {"d_centres": "dense", "v_obs_mode": "gap", "d_obs_side": "far",
+                           "d_range": (0.0, 3.0)},
+    "dense_finer_traces": {"d_centres": "dense", "d_sets": 21, "trace_lambda": 0.5},
 }
 GRID = {"default": {}, **ALONE, **MIXES}
 SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
@@ -108,6 +112,7 @@ def test_every_switch_changes_the_model_key(name):
     ("v_obs_start", "still"), ("v_obs_start", 0), ("train_velocity", "second"),
     ("train_velocity", None), ("d_obs_side", "middle"), ("d_obs_side", True),
     ("v_obs_mode", "change"), ("band_at", "during"),
+    ("d_centres", "uneven"),
 ])
 def test_invalid_values_are_refused(field, value):
     with pytest.raises(ValueError, match=f"{field}=.* is invalid: allowed"):
@@ -226,3 +231,28 @@ def test_band_before_never_fires_in_the_papers_velocity_range():
     *_, r, o = step_physics(np.zeros(10_000), x_obs, s, v, 0.2, "before")
     running = o == 0
     assert running.sum() > 1000 and np.all(r[running] == 0.0)
+
+
+def test_dense_centres():
+    from fql.model.agent import rule_base_for
+    from fql.model.policy import GreedyPlanner
+    from fql.model.reference import distance_centres, firing
+    cfg = PAPER.replace(d_centres="dense")
+    c = rule_base_for(cfg).partitions[1].centres
+    np.testing.assert_allclose(c, [0.0, 0.025, 0.1, 0.225, 0.4, 0.625, 0.9, 1.225, 1.6, 2.025,
+                                   2.5], atol=1e-15)  # 2.5 (i / 10)**2
+    np.testing.assert_allclose(distance_centres(cfg), c, rtol=0, atol=1e-15)
+    assert not rule_base_for(cfg).partitions[1]._uniform
+    # d_obs = 0.3 m lies between 0.225 and 0.4: w = 0.075 / 0.175; v_obs = 0.1 between 0.08, 0.16
+    fire = firing(cfg, 0.3, 0.1)
+    w, wv = 0.075 / 0.175, 0.02 / 0.08
+    assert [k for k, _ in fire] == [1 * 11 + 3, 1 * 11 + 4, 2 * 11 + 3, 2 * 11 + 4]
+    np.testing.assert_allclose([a for _, a in fire], [(1 - wv) * (1 - w), (1 - wv) * w,
+                                                      wv * (1 - w), wv * w], atol=1e-15)
+    rules, alpha = rule_base_for(cfg).fire_columns(np.array([0.1]), np.array([0.3]))
+    np.testing.assert_array_equal(rules[:, 0], [k for k, _ in fire])
+    np.testing.assert_allclose(alpha[:, 0], [a for _, a in fire], atol=1e-15)
+    q = np.random.default_rng(1).random((cfg.n_rules, 5))
+    planner = GreedyPlanner(q, cfg)
+    for d, v in ((0.3, 0.1), (2.4, 0.33), (0.01, 0.0), (3.0, 0.5)):
+        assert planner.decide(d, v) == planner.decide_batch(np.array([d]), np.array([v]))[0]

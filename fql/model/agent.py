@@ -23,7 +23,8 @@ from fql.model.fis import RuleBase, paper_rule_base
 
 def rule_base_for(config: FQLConfig) -> RuleBase:
     """The two-input rule base ``(v_obs, d_obs)`` of ``config``'s partitions (docs/model.md §3)."""
-    return paper_rule_base(config.v_sets, config.v_range, config.d_sets, config.d_range)
+    return paper_rule_base(config.v_sets, config.v_range, config.d_sets, config.d_range,
+                           config.d_centres)
 
 
 def pick_tied(best: np.ndarray, u: np.ndarray) -> np.ndarray:

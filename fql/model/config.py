@@ -32,6 +32,7 @@ from fql.model.env import (
     V_OBS_STARTS,
     check_obstacle_size,
 )
+from fql.model.fis import D_CENTRES
 
 PAPER_SIZES = (0.1, 0.2, 0.3, 0.4)  # m, Table 1
 MAX_TRAIN_NOISE = 0.4  # m/s, widest training-velocity noise (the width of the velocity range)
@@ -52,7 +53,7 @@ EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lam
                           "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0,
                           **(READING_DEFAULTS := {  # the rule switches of docs/model.md §7
                               "v_obs_start": "moving", "train_velocity": "episode",
-                              "d_obs_side": "near", "band_at": "after"})}
+                              "d_obs_side": "near", "band_at": "after", "d_centres": "even"})}
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,9 @@ class FQLConfig:
     """Which gap eq. (8)'s band is evaluated on (§1.4, §7.18): "after" (the gap after the step,
     ``x_obs' - x_rob'``) or "before" (the gap before it, ``x_obs - x_rob``); both against ``1.2 v
     dt`` and ``1.1 v dt`` with ``v`` the velocity during the step."""
+    d_centres: str = "even"
+    """Spacing of the ``d_sets`` distance centres over ``d_range`` (§3.1, §7.6): "even" or
+    "dense" (``low + (high - low) (i / (d_sets - 1))**2``, m: denser near the obstacle)."""
     train_velocity: str = "episode"
     """When the training velocity is drawn (§5.1, §7.12): "episode" (once per episode from
     ``U[train_v_low, train_v_high]`` m/s, constant during it) or "step" (redrawn from that
@@ -311,6 +315,7 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "v_obs_start": lambda v, n: checks.one_of(v, n, V_OBS_STARTS),
     "d_obs_side": lambda v, n: checks.one_of(v, n, D_OBS_SIDES),
     "band_at": lambda v, n: checks.one_of(v, n, BAND_ATS),
+    "d_centres": lambda v, n: checks.one_of(v, n, D_CENTRES),
     "train_velocity": lambda v, n: checks.one_of(v, n, TRAIN_VELOCITIES),
     "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
     "train_v_low": _velocity,

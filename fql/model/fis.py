@@ -37,6 +37,14 @@ class StrongPartition:
             raise ValueError(f"n_sets={n_sets!r} is invalid: allowed an integer >= 2")
         return cls(np.linspace(low, high, n_sets))
 
+    @classmethod
+    def quadratic(cls, low: float, high: float, n_sets: int) -> StrongPartition:
+        """``n_sets`` centres ``low + (high - low) (i / (n_sets - 1))**2``, ``i = 0..n_sets-1``:
+        dense near ``low``, sparse near ``high``."""
+        if n_sets < 2:
+            raise ValueError(f"n_sets={n_sets!r} is invalid: allowed an integer >= 2")
+        return cls(low + (high - low) * (np.arange(n_sets) / (n_sets - 1)) ** 2)
+
     @property
     def n_sets(self) -> int:
         return self.centres.size
@@ -114,8 +122,17 @@ class RuleBase:
         return out
 
 
+D_CENTRES = ("even", "dense")  # spacing of the distance centres (docs/model.md §3.1, §7.6)
+
+
 def paper_rule_base(v_sets: int = 6, v_range: tuple[float, float] = (0.0, 0.4),
-                    d_sets: int = 11, d_range: tuple[float, float] = (0.0, 2.5)) -> RuleBase:
-    """The paper's two inputs in rule order ``(v_obs, d_obs)``: rule ``k = i_v * d_sets + i_d``."""
-    return RuleBase([StrongPartition.uniform(*v_range, v_sets),
-                     StrongPartition.uniform(*d_range, d_sets)])
+                    d_sets: int = 11, d_range: tuple[float, float] = (0.0, 2.5),
+                    d_centres: str = "even") -> RuleBase:
+    """The paper's two inputs in rule order ``(v_obs, d_obs)``: rule ``k = i_v * d_sets + i_d``.
+
+    ``d_centres`` "even": the distance centres equally spaced over ``d_range``; "dense":
+    :meth:`StrongPartition.quadratic` (denser near the obstacle)."""
+    if d_centres not in D_CENTRES:
+        raise ValueError(f"d_centres={d_centres!r} is invalid: allowed one of {D_CENTRES!r}")
+    d_part = (StrongPartition.uniform if d_centres == "even" else StrongPartition.quadratic)
+    return RuleBase([StrongPartition.uniform(*v_range, v_sets), d_part(*d_range, d_sets)])

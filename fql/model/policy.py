@@ -101,6 +101,7 @@ class GreedyPlanner:
                    config.v_sets)
         self._d = (config.d_range[0], (config.d_sets - 1) / (config.d_range[1] - config.d_range[0]),
                    config.d_sets)
+        self._plain = config.d_centres == "even"  # decide() by the even-spacing formula
 
     @staticmethod
     def _bracket(x: float, low: float, scale: float, n: int) -> tuple[int, float]:
@@ -111,6 +112,8 @@ class GreedyPlanner:
     def decide(self, d_obs: float, v_obs: float) -> float:
         """One greedy decision in plain Python (eqs. 2-3 over the four firing rules)."""
         d_obs, v_obs = check_observation(d_obs, v_obs)
+        if not self._plain:
+            return float(self.decide_batch(np.array([d_obs]), np.array([v_obs]))[0])
         iv, wv = self._bracket(v_obs, *self._v)
         jd, wd = self._bracket(d_obs, *self._d)
         t, n_d = self._rows, self._d[2]

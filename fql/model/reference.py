@@ -27,6 +27,26 @@ def triangles(x: float, low: float, high: float, n: int) -> list[float]:
     return [1.0 - w if j == i else (w if j == i + 1 else 0.0) for j in range(n)]
 
 
+def distance_centres(cfg: FQLConfig) -> list[float]:
+    """The distance centres (m): even, or ``low + (high - low) (i / (n - 1))**2`` ("dense")."""
+    low, high, n = cfg.d_range[0], cfg.d_range[1], cfg.d_sets
+    if cfg.d_centres == "even":
+        return [low + (high - low) * i / (n - 1) for i in range(n)]
+    return [low + (high - low) * (i / (n - 1)) ** 2 for i in range(n)]
+
+
+def triangles_on(x: float, centres: list[float]) -> tuple[int, list[float]]:
+    """The lower set of the firing pair and the memberships of ``x`` in triangles with their
+    peaks on ``centres`` and their feet on the neighbours' (shoulders at the ends)."""
+    n = len(centres)
+    xc = min(max(x, centres[0]), centres[-1])
+    i = 0
+    while i < n - 2 and centres[i + 1] <= xc:
+        i += 1
+    w = (xc - centres[i]) / (centres[i + 1] - centres[i])
+    return i, [1.0 - w if j == i else (w if j == i + 1 else 0.0) for j in range(n)]
+
+
 def bracket(x: float, low: float, high: float, n: int) -> int:
     """Lower of the two sets whose centres enclose ``x`` (the firing pair, docs/model.md §3.2)."""
     x = min(max(x, low), high)
@@ -36,8 +56,11 @@ def bracket(x: float, low: float, high: float, n: int) -> int:
 def firing(cfg: FQLConfig, d_obs: float, v_obs: float) -> list[tuple[int, float]]:
     """The four (rule, alpha) pairs of the enclosing cell, ascending rule index (eq. 2)."""
     mv = triangles(v_obs, *cfg.v_range, cfg.v_sets)
-    md = triangles(d_obs, *cfg.d_range, cfg.d_sets)
-    iv, jd = bracket(v_obs, *cfg.v_range, cfg.v_sets), bracket(d_obs, *cfg.d_range, cfg.d_sets)
+    iv = bracket(v_obs, *cfg.v_range, cfg.v_sets)
+    if cfg.d_centres == "even":
+        md, jd = triangles(d_obs, *cfg.d_range, cfg.d_sets), bracket(d_obs, *cfg.d_range, cfg.d_sets)
+    else:
+        jd, md = triangles_on(d_obs, distance_centres(cfg))
     return [(a * cfg.d_sets + b, mv[a] * md[b]) for a in (iv, iv + 1) for b in (jd, jd + 1)]
 
 

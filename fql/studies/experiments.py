@@ -17,9 +17,9 @@ import pandas as pd
 
 from fql.model import checks
 from fql.model import paper as pp
+from fql.model.agent import rule_base_for
 from fql.model.config import FQLConfig
 from fql.model.env import OUTCOMES, SUCCESS, check_obstacle_size, simulate_sequence
-from fql.model.fis import StrongPartition
 from fql.model.protocols import (
     TrainedAgents,
     evaluate_agents,
@@ -73,9 +73,9 @@ def membership_curves(config: FQLConfig, points: int = 801) -> dict[str, dict[st
     """Memberships of both inputs on a grid spanning each range: ``{"v_obs": {"x", "mu",
     "centres"}, "d_obs": ...}`` with ``mu`` of shape ``(points, n_sets)`` (docs/model.md §3.1)."""
     out = {}
-    for name, (lo, hi), n in (("v_obs", config.v_range, config.v_sets),
-                              ("d_obs", config.d_range, config.d_sets)):
-        part = StrongPartition.uniform(lo, hi, n)
+    parts = rule_base_for(config).partitions
+    for name, (lo, hi), part in (("v_obs", config.v_range, parts[0]),
+                                 ("d_obs", config.d_range, parts[1])):
         x = np.linspace(lo, hi, points)
         out[name] = {"x": x, "mu": part.memberships(x), "centres": part.centres}
     return out
@@ -85,9 +85,9 @@ def membership_sets(config: FQLConfig) -> pd.DataFrame:
     """One row per fuzzy set: ``input``, ``set`` (1-based), ``low``, ``centre``, ``high``
     (where the membership is 0, 1, 0; an end set is a shoulder: 1 beyond its centre)."""
     rows = []
-    for name, unit, (lo, hi), n in (("v_obs", "m/s", config.v_range, config.v_sets),
-                                    ("d_obs", "m", config.d_range, config.d_sets)):
-        c = np.linspace(lo, hi, n)
+    parts = rule_base_for(config).partitions
+    for name, unit, part in (("v_obs", "m/s", parts[0]), ("d_obs", "m", parts[1])):
+        c, n = part.centres, part.n_sets
         for i in range(n):
             rows.append({"input": name, "unit": unit, "set": i + 1,
                          "low": float(c[max(i - 1, 0)]), "centre": float(c[i]),
