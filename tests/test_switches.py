@@ -24,6 +24,7 @@ ALONE = {
     "v_obs_gap": {"v_obs_mode": "gap"},
     "band_before": {"band_at": "before"},
     "d_centres_dense": {"d_centres": "dense"},
+    "set_ends_triangles": {"set_ends": "triangles"},
 }
 MIXES = {
     "step_zero_narrow": {"train_velocity": "step", "v_obs_start": "zero", "train_v_low": 0.05,
@@ -36,7 +37,18 @@ MIXES = {
     "dense_gap_far_wide": {"d_centres": "dense", "v_obs_mode": "gap", "d_obs_side": "far",
                            "d_range": (0.0, 3.0)},
     "dense_finer_traces": {"d_centres": "dense", "d_sets": 21, "trace_lambda": 0.5},
+    "triangles_far": {"set_ends": "triangles", "d_obs_side": "far"},
+    "triangles_gap_dense_short": {"set_ends": "triangles", "v_obs_mode": "gap",
+                                  "d_centres": "dense", "d_range": (0.0, 2.0)},
+    "triangles_noise_zero": {"set_ends": "triangles", "train_noise": 0.2, "v_obs_start": "zero",
+                             "band_at": "before"},
+    "everything": {"v_obs_mode": "gap", "d_obs_side": "far", "band_at": "before",
+                   "d_centres": "dense", "set_ends": "triangles", "train_velocity": "step",
+                   "v_obs_start": "zero", "eps_reading": "explore", "terminal_bootstrap": True,
+                   "d_range": (0.0, 3.0), "q_init": 2.0},
 }
+# readings that change nothing in the paper's world alone (docs/model.md §7.19)
+SILENT_ALONE = {"set_ends_triangles"}
 GRID = {"default": {}, **ALONE, **MIXES}
 SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
 
@@ -64,7 +76,7 @@ def test_kernel_equals_the_reference(name):
         np.testing.assert_allclose(q, ref, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", list(ALONE))
+@pytest.mark.parametrize("name", sorted(set(ALONE) - SILENT_ALONE))
 def test_every_switch_changes_training(name):
     a = train_batch(BASE, [0.2], [0], executor=None).q
     b = train_batch(config(name), [0.2], [0], executor=None).q
@@ -113,6 +125,7 @@ def test_every_switch_changes_the_model_key(name):
     ("train_velocity", None), ("d_obs_side", "middle"), ("d_obs_side", True),
     ("v_obs_mode", "change"), ("band_at", "during"),
     ("d_centres", "uneven"),
+    ("set_ends", "shoulder"),
 ])
 def test_invalid_values_are_refused(field, value):
     with pytest.raises(ValueError, match=f"{field}=.* is invalid: allowed"):
@@ -256,3 +269,44 @@ def test_dense_centres():
     planner = GreedyPlanner(q, cfg)
     for d, v in ((0.3, 0.1), (2.4, 0.33), (0.01, 0.0), (3.0, 0.5)):
         assert planner.decide(d, v) == planner.decide_batch(np.array([d]), np.array([v]))[0]
+
+
+def test_triangle_end_sets():
+    from fql.model.agent import rule_base_for
+    from fql.model.fis import StrongPartition
+    from fql.model.kernels import _end_scale
+    from fql.model.policy import GreedyPlanner
+    from fql.model.reference import firing
+    part = StrongPartition.uniform(0.0, 2.5, 11, "triangles")  # spacing 0.25 m
+    np.testing.assert_allclose(part.end_scale(np.array([-0.3, -0.05, 0.0, 1.3, 2.5, 2.6, 2.8])),
+                               [0.0, 0.8, 1.0, 1.0, 1.0, 0.6, 0.0], atol=1e-12)
+    mu = part.memberships(np.array([2.6, -0.05, 1.3]))
+    np.testing.assert_allclose(mu[0], [0] * 10 + [0.6], atol=1e-12)  # only the end set
+    np.testing.assert_allclose(mu[1], [0.8] + [0] * 10, atol=1e-12)
+    np.testing.assert_allclose(mu[2], StrongPartition.uniform(0.0, 2.5, 11).memberships(1.3))
+    for x in (-0.3, -0.05, 2.6, 2.8, 1.0):
+        assert _end_scale(x, part.centres) == part.end_scale(np.array([x]))[0]
+    cfg = PAPER.replace(set_ends="triangles")
+    # d = 2.6 m, v = 0.44 m/s: both beyond the last centres; memberships 0.6 and 0.5
+    fire = firing(cfg, 2.6, 0.44)
+    assert [k for k, a in fire if a > 0] == [5 * 11 + 10]
+    np.testing.assert_allclose([a for _, a in fire], [0, 0, 0, 0.3], atol=1e-12)
+    rules, alpha = rule_base_for(cfg).fire_columns(np.array([0.44]), np.array([2.6]))
+    np.testing.assert_allclose(alpha[:, 0], [a for _, a in fire], atol=1e-12)
+    q = np.zeros((cfg.n_rules, 5))
+    q[:, 4] = 1.0  # every rule's best: 0.5 m
+    planner = GreedyPlanner(q, cfg)
+    assert planner.decide(2.6, 0.44) == pytest.approx(0.15)  # 0.3 x 0.5 m
+    assert planner.decide(2.6, 0.1) == pytest.approx(0.6 * 0.5)
+    assert planner.decide(3.0, 0.1) == 0.1  # no rule fires: the shortest step
+    assert GreedyPlanner(q, PAPER).decide(3.0, 0.1) == 0.5  # shoulders
+
+
+def test_triangle_ends_change_nothing_inside_the_centres():
+    # the paper's world observes d_obs <= 2.5 m and v_obs <= 0.4 m/s: inside the centres
+    a = train_batch(BASE, [0.2], [0], executor=None).q
+    b = train_batch(config("set_ends_triangles"), [0.2], [0], executor=None).q
+    assert np.array_equal(a, b)
+    far = train_batch(BASE.replace(d_obs_side="far"), [0.2], [0], executor=None).q
+    far_tri = train_batch(config("triangles_far"), [0.2], [0], executor=None).q
+    assert not np.array_equal(far, far_tri)

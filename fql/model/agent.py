@@ -18,13 +18,14 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.config import FQLConfig
+from fql.model.env import STEP_MIN
 from fql.model.fis import RuleBase, paper_rule_base
 
 
 def rule_base_for(config: FQLConfig) -> RuleBase:
     """The two-input rule base ``(v_obs, d_obs)`` of ``config``'s partitions (docs/model.md §3)."""
     return paper_rule_base(config.v_sets, config.v_range, config.d_sets, config.d_range,
-                           config.d_centres)
+                           config.d_centres, config.set_ends)
 
 
 def pick_tied(best: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -95,6 +96,8 @@ class BatchFQL:
         random = np.minimum((u_action * self.actions.size).astype(np.int64), self.actions.size - 1)
         local = np.where(u_explore < p_greedy, greedy, random)
         y = np.sum(alpha * self.actions[local], axis=0)  # eq. (3)
+        if self.config.set_ends == "triangles":  # strengths may sum to < 1 (docs/model.md §7.19)
+            y = np.maximum(y, STEP_MIN)
         q = np.sum(alpha * self._q_flat[cells + local], axis=0)  # eq. (4)
         return local, y, q
 

@@ -32,7 +32,7 @@ from fql.model.env import (
     V_OBS_STARTS,
     check_obstacle_size,
 )
-from fql.model.fis import D_CENTRES
+from fql.model.fis import D_CENTRES, SET_ENDS
 
 PAPER_SIZES = (0.1, 0.2, 0.3, 0.4)  # m, Table 1
 MAX_TRAIN_NOISE = 0.4  # m/s, widest training-velocity noise (the width of the velocity range)
@@ -53,7 +53,8 @@ EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lam
                           "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0,
                           **(READING_DEFAULTS := {  # the rule switches of docs/model.md §7
                               "v_obs_start": "moving", "train_velocity": "episode",
-                              "d_obs_side": "near", "band_at": "after", "d_centres": "even"})}
+                              "d_obs_side": "near", "band_at": "after", "d_centres": "even",
+                              "set_ends": "shoulders"})}
 
 
 @dataclass(frozen=True)
@@ -124,6 +125,10 @@ class FQLConfig:
     d_centres: str = "even"
     """Spacing of the ``d_sets`` distance centres over ``d_range`` (§3.1, §7.6): "even" or
     "dense" (``low + (high - low) (i / (d_sets - 1))**2``, m: denser near the obstacle)."""
+    set_ends: str = "shoulders"
+    """The end sets of both inputs (§3.1, §7.19): "shoulders" (1 beyond the end centres) or
+    "triangles" (falling to 0 one spacing beyond them; eqs. 2-4 unnormalised, so the strengths
+    sum to less than 1 there, and a step below 0.1 m is taken as 0.1 m)."""
     train_velocity: str = "episode"
     """When the training velocity is drawn (§5.1, §7.12): "episode" (once per episode from
     ``U[train_v_low, train_v_high]`` m/s, constant during it) or "step" (redrawn from that
@@ -316,6 +321,7 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "d_obs_side": lambda v, n: checks.one_of(v, n, D_OBS_SIDES),
     "band_at": lambda v, n: checks.one_of(v, n, BAND_ATS),
     "d_centres": lambda v, n: checks.one_of(v, n, D_CENTRES),
+    "set_ends": lambda v, n: checks.one_of(v, n, SET_ENDS),
     "train_velocity": lambda v, n: checks.one_of(v, n, TRAIN_VELOCITIES),
     "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
     "train_v_low": _velocity,

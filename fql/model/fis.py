@@ -11,15 +11,23 @@ from collections.abc import Sequence
 
 import numpy as np
 
+SET_ENDS = ("shoulders", "triangles")  # the two end sets (docs/model.md §3.1, §7.19)
+
 
 class StrongPartition:
     """Triangular sets on one input whose feet sit on the neighbours' centres.
 
-    Memberships sum to 1 everywhere; inputs outside ``[centres[0], centres[-1]]`` are clipped
-    to the end centre, so the two end sets are shoulders.
+    ``ends="shoulders"``: memberships sum to 1 everywhere; inputs outside ``[centres[0],
+    centres[-1]]`` are clipped to the end centre, so the two end sets are shoulders.
+    ``ends="triangles"``: the end sets are triangles too, their outer foot one spacing beyond
+    the end centre; outside the centres only the end set has a membership, ``1 - (distance to
+    the end centre) / (the end spacing)``, down to 0 (the memberships then sum to less than 1).
     """
 
-    def __init__(self, centres: Sequence[float]) -> None:
+    def __init__(self, centres: Sequence[float], ends: str = "shoulders") -> None:
+        if ends not in SET_ENDS:
+            raise ValueError(f"ends={ends!r} is invalid: allowed one of {SET_ENDS!r}")
+        self.ends = ends
         c = np.asarray(centres, dtype=float)
         if c.ndim != 1 or c.size < 2:
             raise ValueError(f"centres={list(np.ravel(c))} is invalid: allowed >= 2 centres")
@@ -31,19 +39,32 @@ class StrongPartition:
         self._low, self._inv_width = float(c[0]), float((c.size - 1) / (c[-1] - c[0]))
 
     @classmethod
-    def uniform(cls, low: float, high: float, n_sets: int) -> StrongPartition:
+    def uniform(cls, low: float, high: float, n_sets: int, ends: str = "shoulders"
+                ) -> StrongPartition:
         """``n_sets`` centres equally spaced over ``[low, high]``."""
         if n_sets < 2:
             raise ValueError(f"n_sets={n_sets!r} is invalid: allowed an integer >= 2")
-        return cls(np.linspace(low, high, n_sets))
+        return cls(np.linspace(low, high, n_sets), ends)
 
     @classmethod
-    def quadratic(cls, low: float, high: float, n_sets: int) -> StrongPartition:
+    def quadratic(cls, low: float, high: float, n_sets: int, ends: str = "shoulders"
+                  ) -> StrongPartition:
         """``n_sets`` centres ``low + (high - low) (i / (n_sets - 1))**2``, ``i = 0..n_sets-1``:
         dense near ``low``, sparse near ``high``."""
         if n_sets < 2:
             raise ValueError(f"n_sets={n_sets!r} is invalid: allowed an integer >= 2")
-        return cls(low + (high - low) * (np.arange(n_sets) / (n_sets - 1)) ** 2)
+        return cls(low + (high - low) * (np.arange(n_sets) / (n_sets - 1)) ** 2, ends)
+
+    def end_scale(self, x: np.ndarray) -> np.ndarray:
+        """Factor on both memberships of :meth:`bracket` (1 with shoulders, and inside the
+        centres): the end triangles' fall-off outside them, ``max(1 - d / spacing, 0)``."""
+        x = np.asarray(x, dtype=float)
+        if self.ends == "shoulders":
+            return np.ones_like(x)
+        c = self.centres
+        below = np.maximum(1.0 - (c[0] - x) / (c[1] - c[0]), 0.0)
+        above = np.maximum(1.0 - (x - c[-1]) / (c[-1] - c[-2]), 0.0)
+        return np.where(x < c[0], below, np.where(x > c[-1], above, 1.0))
 
     @property
     def n_sets(self) -> int:
@@ -68,7 +89,7 @@ class StrongPartition:
         mu = np.zeros(x.shape + (self.n_sets,))
         np.put_along_axis(mu, i[..., None], (1.0 - w)[..., None], axis=-1)
         np.put_along_axis(mu, (i + 1)[..., None], w[..., None], axis=-1)
-        return mu
+        return mu * self.end_scale(x)[..., None] if self.ends == "triangles" else mu
 
 
 class RuleBase:
@@ -111,6 +132,8 @@ class RuleBase:
             m = np.empty((2, w.size))
             np.subtract(1.0, w, out=m[0])
             m[1] = w
+            if p.ends == "triangles":
+                m *= p.end_scale(columns[j])[None, :]
             alpha = m if alpha is None else (alpha[:, None, :] * m[None, :, :]).reshape(-1, w.size)
         return base[None, :] + self._corner_offset[:, None], alpha
 
@@ -127,12 +150,14 @@ D_CENTRES = ("even", "dense")  # spacing of the distance centres (docs/model.md 
 
 def paper_rule_base(v_sets: int = 6, v_range: tuple[float, float] = (0.0, 0.4),
                     d_sets: int = 11, d_range: tuple[float, float] = (0.0, 2.5),
-                    d_centres: str = "even") -> RuleBase:
+                    d_centres: str = "even", set_ends: str = "shoulders") -> RuleBase:
     """The paper's two inputs in rule order ``(v_obs, d_obs)``: rule ``k = i_v * d_sets + i_d``.
 
     ``d_centres`` "even": the distance centres equally spaced over ``d_range``; "dense":
-    :meth:`StrongPartition.quadratic` (denser near the obstacle)."""
+    :meth:`StrongPartition.quadratic` (denser near the obstacle). ``set_ends``: the end sets
+    of both inputs (:class:`StrongPartition`)."""
     if d_centres not in D_CENTRES:
         raise ValueError(f"d_centres={d_centres!r} is invalid: allowed one of {D_CENTRES!r}")
     d_part = (StrongPartition.uniform if d_centres == "even" else StrongPartition.quadratic)
-    return RuleBase([StrongPartition.uniform(*v_range, v_sets), d_part(*d_range, d_sets)])
+    return RuleBase([StrongPartition.uniform(*v_range, v_sets, set_ends),
+                     d_part(*d_range, d_sets, set_ends)])

@@ -97,6 +97,35 @@ def _fire(d_obs, v_obs, fis, cv, cd, rules, alpha):
 
 
 @jit
+def _end_scale(x, centres):
+    """:meth:`fql.model.fis.StrongPartition.end_scale` of one value (triangular end sets)."""
+    n = centres.size
+    if x < centres[0]:
+        return _maximum(1.0 - (centres[0] - x) / (centres[1] - centres[0]), 0.0)
+    if x > centres[n - 1]:
+        return _maximum(1.0 - (x - centres[n - 1]) / (centres[n - 1] - centres[n - 2]), 0.0)
+    return 1.0
+
+
+@jit
+def _fire_sets(d_obs, v_obs, fis, cv, cd, rules, alpha, triangles):
+    """:func:`_fire`, or with ``triangles`` the same with triangular end sets: each input's
+    two memberships times its :func:`_end_scale` (eq. 2 unnormalised)."""
+    if not triangles:
+        _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
+        return
+    iv, wv = _bracket(v_obs, fis[0], fis[1], cv, fis[2] != 0.0)
+    jd, wd = _bracket(d_obs, fis[3], fis[4], cd, fis[5] != 0.0)
+    sv, sd = _end_scale(v_obs, cv), _end_scale(d_obs, cd)
+    n_d = cd.size
+    base = iv * n_d + jd
+    mv0, mv1 = (1.0 - wv) * sv, wv * sv
+    md0, md1 = (1.0 - wd) * sd, wd * sd
+    rules[0], rules[1], rules[2], rules[3] = base, base + 1, base + n_d, base + n_d + 1
+    alpha[0], alpha[1], alpha[2], alpha[3] = mv0 * md0, mv0 * md1, mv1 * md0, mv1 * md1
+
+
+@jit
 def _row_max(q, k):
     m = q[k, 0]
     for a in range(1, q.shape[1]):
@@ -216,6 +245,7 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     far = world[W_FAR_SIDE] != 0
     gap = world[W_GAP] != 0
     band_before = world[W_BAND_BEFORE] != 0
+    triangles = world[W_TRIANGLES] != 0
     n_blocks = snaps.shape[0]
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
@@ -232,7 +262,8 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
         p_greedy = _schedule(p0, p1, has_p, episode, episodes)
         beta = _schedule(b0, b1, has_b, episode, episodes)
         if not fired:
-            _fire(_d_obs(x_rob, x_obs, size, far), v_obs, fis, cv, cd, rules, alpha)
+            _fire_sets(_d_obs(x_rob, x_obs, size, far), v_obs, fis, cv, cd, rules, alpha,
+                       triangles)
         # epsilon-greedy local actions, then eqs. (3) and (4), summed in rule order
         for c in range(N_FIRE):
             if ut[c] < p_greedy:
@@ -244,6 +275,8 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
         for c in range(1, N_FIRE):
             y += alpha[c] * actions[local[c]]  # eq. (3)
             big_q += alpha[c] * q[rules[c], local[c]]  # eq. (4)
+        if triangles:  # the strengths may sum to < 1: at least the shortest step
+            y = _maximum(y, STEP_MIN)
         if per_step:  # redrawn from U[lo, hi] every second
             drawn = lo + (hi - lo) * ut[3 * N_FIRE]
         else:
@@ -265,7 +298,8 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
         if terminal and not bootstrap:
             v_next = 0.0
         else:
-            _fire(_d_obs(x_rob, x_obs, size, far), v_obs, fis, cv, cd, rules2, alpha2)
+            _fire_sets(_d_obs(x_rob, x_obs, size, far), v_obs, fis, cv, cd, rules2, alpha2,
+                       triangles)
             v_next = _value(q, rules2, alpha2)
         if terminal or truncated:
             base = lo + (hi - lo) * ut[3 * N_FIRE + 1]
@@ -336,7 +370,8 @@ W_STEP_VELOCITY = 1  # train_velocity == "step": U[low, high] redrawn every seco
 W_FAR_SIDE = 2  # d_obs_side == "far": d_obs is measured to the obstacle's far side
 W_GAP = 3  # v_obs_mode == "gap": v_obs = the change of d_obs over the step just past / 1 s
 W_BAND_BEFORE = 4  # band_at == "before": eq. (8) on the gap before the step
-N_WORLD = 5
+W_TRIANGLES = 5  # set_ends == "triangles": end sets fall to 0 one spacing beyond the ends
+N_WORLD = 6
 
 
 def world_flags(config: FQLConfig) -> np.ndarray:
@@ -347,6 +382,7 @@ def world_flags(config: FQLConfig) -> np.ndarray:
     world[W_FAR_SIDE] = config.d_obs_side == "far"
     world[W_GAP] = config.v_obs_mode == "gap"
     world[W_BAND_BEFORE] = config.band_at == "before"
+    world[W_TRIANGLES] = config.set_ends == "triangles"
     return world
 
 
@@ -440,6 +476,7 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
     start_zero = world[W_START_ZERO] != 0
     far = world[W_FAR_SIDE] != 0
     gap = world[W_GAP] != 0
+    triangles = world[W_TRIANGLES] != 0
     bad = -1
     for r in range(tables.shape[0]):
         if constant:
@@ -455,10 +492,13 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
         k = 0
         while True:
             k += 1
-            _fire(_d_obs(x_rob, x_obs, sizes[r], far), v_obs, fis, cv, cd, rules, alpha)
+            _fire_sets(_d_obs(x_rob, x_obs, sizes[r], far), v_obs, fis, cv, cd, rules, alpha,
+                       triangles)
             y = alpha[0] * tables[r, rules[0]]
             for c in range(1, N_FIRE):
                 y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
+            if triangles:
+                y = _maximum(y, STEP_MIN)
             if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
                 if bad < 0:
                     bad = r
@@ -489,6 +529,7 @@ def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_s
     start_zero = world[W_START_ZERO] != 0
     far = world[W_FAR_SIDE] != 0
     gap = world[W_GAP] != 0
+    triangles = world[W_TRIANGLES] != 0
     m = velocities.size
     for r in range(tables.shape[0]):
         for j in range(m):
@@ -499,10 +540,13 @@ def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_s
             k = 0
             while True:
                 k += 1
-                _fire(_d_obs(x_rob, x_obs, sizes[r], far), v_obs, fis, cv, cd, rules, alpha)
+                _fire_sets(_d_obs(x_rob, x_obs, sizes[r], far), v_obs, fis, cv, cd, rules, alpha,
+                           triangles)
                 y = alpha[0] * tables[r, rules[0]]
                 for c in range(1, N_FIRE):
                     y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
+                if triangles:
+                    y = _maximum(y, STEP_MIN)
                 if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
                     return r * m + j
                 d_before = _d_obs(x_rob, x_obs, sizes[r], far)

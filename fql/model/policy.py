@@ -83,6 +83,13 @@ def check_q(q: np.ndarray, config: FQLConfig, leading: int | None = None, name: 
     return checks.array(q, name, what=what)
 
 
+def at_least_shortest(y: np.ndarray, config: FQLConfig) -> np.ndarray:
+    """Eq. (3)'s step ``y`` (m) as taken: with triangular end sets (``set_ends="triangles"``,
+    docs/model.md §7.19) the strengths may sum to less than 1, and a step below ``STEP_MIN``
+    is taken as ``STEP_MIN``; otherwise ``y`` itself."""
+    return np.maximum(y, STEP_MIN) if config.set_ends == "triangles" else y
+
+
 def greedy_table(q: np.ndarray, config: FQLConfig) -> np.ndarray:
     """Step length (m) of each rule's best action: ``q (..., rules, A) -> (..., rules)``."""
     return best_steps(check_q(q, check_config(config)), config.actions)
@@ -101,7 +108,8 @@ class GreedyPlanner:
                    config.v_sets)
         self._d = (config.d_range[0], (config.d_sets - 1) / (config.d_range[1] - config.d_range[0]),
                    config.d_sets)
-        self._plain = config.d_centres == "even"  # decide() by the even-spacing formula
+        # decide() by the even-spacing formula, else through decide_batch
+        self._plain = config.d_centres == "even" and config.set_ends == "shoulders"
 
     @staticmethod
     def _bracket(x: float, low: float, scale: float, n: int) -> tuple[int, float]:
@@ -125,7 +133,8 @@ class GreedyPlanner:
         """Greedy decisions for arrays of states (same shape), vectorised."""
         d, v = check_observations(d_obs, v_obs)
         rules, alpha = self.rule_base.fire_columns(v.ravel(), d.ravel())
-        return np.sum(alpha * self.table[rules], axis=0).reshape(d.shape)
+        y = np.sum(alpha * self.table[rules], axis=0)
+        return at_least_shortest(y, self.config).reshape(d.shape)
 
 
 def run_policy(planner: Planner, n: int, sizes: np.ndarray | float, velocity: VelocityProcess,
@@ -229,7 +238,7 @@ def run_greedy_numpy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityPr
 
     def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> np.ndarray:
         rules, alpha = rb.fire_columns(v, d)
-        return np.sum(alpha * flat[offset[rows] + rules], axis=0)  # eq. (3), greedy
+        return at_least_shortest(np.sum(alpha * flat[offset[rows] + rules], axis=0), config)
 
     return run_episodes(decide, tables.shape[0], sizes, velocity, config, uniforms)
 

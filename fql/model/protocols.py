@@ -29,7 +29,13 @@ from fql.model.env import (
     observed_gap,
     step_physics,
 )
-from fql.model.policy import check_q, evaluate_constant, greedy_table, run_greedy
+from fql.model.policy import (
+    at_least_shortest,
+    check_q,
+    evaluate_constant,
+    greedy_table,
+    run_greedy,
+)
 from fql.model.seeding import generator
 from fql.model.train import train_batch
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
@@ -159,7 +165,7 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
         d_obs = observed_gap(x_rob, x_obs, size, config.d_obs_side)
         rules, alpha = rb.fire_columns(np.array([v_obs]), np.array([d_obs]))
         rules, alpha = rules[:, 0], alpha[:, 0]
-        y = float(np.sum(alpha * steps[rules]))  # eq. (3)
+        y = float(at_least_shortest(np.sum(alpha * steps[rules]), config))  # eq. (3)
         qv = float(np.sum(alpha * q_best[rules]))  # eq. (4)
         drawn = float(process.step_velocity(base, u[k:k + 1])[0])
         v = v_obs if config.v_obs_mode == "current" else drawn  # velocity during the step

@@ -53,6 +53,16 @@ def bracket(x: float, low: float, high: float, n: int) -> int:
     return min(int(math.floor((x - low) / (high - low) * (n - 1))), n - 2)
 
 
+def end_fall(x: float, centres: list[float]) -> float:
+    """Triangular end sets (``set_ends = "triangles"``): outside the centres the end set's
+    membership falls linearly to 0 one spacing beyond its centre; 1 inside."""
+    if x < centres[0]:
+        return max(1.0 - (centres[0] - x) / (centres[1] - centres[0]), 0.0)
+    if x > centres[-1]:
+        return max(1.0 - (x - centres[-1]) / (centres[-1] - centres[-2]), 0.0)
+    return 1.0
+
+
 def firing(cfg: FQLConfig, d_obs: float, v_obs: float) -> list[tuple[int, float]]:
     """The four (rule, alpha) pairs of the enclosing cell, ascending rule index (eq. 2)."""
     mv = triangles(v_obs, *cfg.v_range, cfg.v_sets)
@@ -61,6 +71,11 @@ def firing(cfg: FQLConfig, d_obs: float, v_obs: float) -> list[tuple[int, float]
         md, jd = triangles(d_obs, *cfg.d_range, cfg.d_sets), bracket(d_obs, *cfg.d_range, cfg.d_sets)
     else:
         jd, md = triangles_on(d_obs, distance_centres(cfg))
+    if cfg.set_ends == "triangles":
+        lo, hi, n = cfg.v_range[0], cfg.v_range[1], cfg.v_sets
+        sv = end_fall(v_obs, [lo + (hi - lo) * i / (n - 1) for i in range(n)])
+        sd = end_fall(d_obs, distance_centres(cfg))
+        mv, md = [m * sv for m in mv], [m * sd for m in md]
     return [(a * cfg.d_sets + b, mv[a] * md[b]) for a in (iv, iv + 1) for b in (jd, jd + 1)]
 
 
@@ -130,6 +145,8 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
             chosen.append((k, j, a))
             y += a * cfg.actions[j]  # eq. (3)
             big_q += a * q[k][j]  # eq. (4)
+        if cfg.set_ends == "triangles":  # strengths sum to < 1 outside the centres
+            y = max(y, 0.1)
         drawn = velocity_draw(cfg, base, u[3 * N_FIRE])
         v = v_obs if current else drawn  # velocity during this step
         d_before = observed_gap(cfg, x_rob, x_obs, size)

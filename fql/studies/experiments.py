@@ -83,16 +83,19 @@ def membership_curves(config: FQLConfig, points: int = 801) -> dict[str, dict[st
 
 def membership_sets(config: FQLConfig) -> pd.DataFrame:
     """One row per fuzzy set: ``input``, ``set`` (1-based), ``low``, ``centre``, ``high``
-    (where the membership is 0, 1, 0; an end set is a shoulder: 1 beyond its centre)."""
+    (where the membership is 0, 1, 0; an end set is a shoulder, 1 beyond its centre, or with
+    ``set_ends="triangles"`` a triangle whose outer foot is one spacing beyond it)."""
     rows = []
     parts = rule_base_for(config).partitions
+    tri = config.set_ends == "triangles"
     for name, unit, part in (("v_obs", "m/s", parts[0]), ("d_obs", "m", parts[1])):
         c, n = part.centres, part.n_sets
         for i in range(n):
+            low = c[i - 1] if i > 0 else (c[0] - (c[1] - c[0]) if tri else c[0])
+            high = c[i + 1] if i < n - 1 else (c[-1] + (c[-1] - c[-2]) if tri else c[-1])
             rows.append({"input": name, "unit": unit, "set": i + 1,
-                         "low": float(c[max(i - 1, 0)]), "centre": float(c[i]),
-                         "high": float(c[min(i + 1, n - 1)]),
-                         "shape": "shoulder" if i in (0, n - 1) else "triangle"})
+                         "low": float(low), "centre": float(c[i]), "high": float(high),
+                         "shape": "shoulder" if i in (0, n - 1) and not tri else "triangle"})
     return pd.DataFrame(rows)
 
 
