@@ -25,6 +25,7 @@ ALONE = {
     "band_before": {"band_at": "before"},
     "d_centres_dense": {"d_centres": "dense"},
     "set_ends_triangles": {"set_ends": "triangles"},
+    "test_ties_random": {"test_ties": "random"},
 }
 MIXES = {
     "step_zero_narrow": {"train_velocity": "step", "v_obs_start": "zero", "train_v_low": 0.05,
@@ -42,13 +43,15 @@ MIXES = {
                                   "d_centres": "dense", "d_range": (0.0, 2.0)},
     "triangles_noise_zero": {"set_ends": "triangles", "train_noise": 0.2, "v_obs_start": "zero",
                              "band_at": "before"},
-    "everything": {"v_obs_mode": "gap", "d_obs_side": "far", "band_at": "before",
+    "ties_triangles_far": {"test_ties": "random", "set_ends": "triangles", "d_obs_side": "far"},
+    "everything": {"test_ties": "random", "v_obs_mode": "gap", "d_obs_side": "far", "band_at": "before",
                    "d_centres": "dense", "set_ends": "triangles", "train_velocity": "step",
                    "v_obs_start": "zero", "eps_reading": "explore", "terminal_bootstrap": True,
                    "d_range": (0.0, 3.0), "q_init": 2.0},
 }
-# readings that change nothing in the paper's world alone (docs/model.md §7.19)
-SILENT_ALONE = {"set_ends_triangles"}
+# readings that leave training alone: the end sets in the paper's world (docs/model.md §7.19),
+# and the test-time ties
+SILENT_ALONE = {"set_ends_triangles", "test_ties_random"}
 GRID = {"default": {}, **ALONE, **MIXES}
 SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
 
@@ -125,7 +128,7 @@ def test_every_switch_changes_the_model_key(name):
     ("train_velocity", None), ("d_obs_side", "middle"), ("d_obs_side", True),
     ("v_obs_mode", "change"), ("band_at", "during"),
     ("d_centres", "uneven"),
-    ("set_ends", "shoulder"),
+    ("set_ends", "shoulder"), ("test_ties", "last"),
 ])
 def test_invalid_values_are_refused(field, value):
     with pytest.raises(ValueError, match=f"{field}=.* is invalid: allowed"):
@@ -310,3 +313,37 @@ def test_triangle_ends_change_nothing_inside_the_centres():
     far = train_batch(BASE.replace(d_obs_side="far"), [0.2], [0], executor=None).q
     far_tri = train_batch(config("triangles_far"), [0.2], [0], executor=None).q
     assert not np.array_equal(far, far_tri)
+
+
+def test_random_test_ties():
+    from fql.model.agent import test_steps
+    from fql.model.policy import greedy_table
+    from fql.model.protocols import evaluate_agents
+    from fql.model.reference import test_steps_reference
+    from fql.model.seeding import table_generator
+    cfg = PAPER.replace(test_ties="random")
+    q = np.zeros((3, PAPER.n_rules, 5))  # untrained: all five actions tie
+    q[1, :, 2:] = 1.0  # actions 0.3, 0.4, 0.5 tie
+    q[2] = np.random.default_rng(0).random((PAPER.n_rules, 5))  # no ties
+    first = greedy_table(q, PAPER)
+    rand = greedy_table(q, cfg)
+    assert (first[0] == 0.1).all() and (first[1] == 0.3).all()
+    assert set(rand[0]) == {0.1, 0.2, 0.3, 0.4, 0.5} and set(rand[1]) == {0.3, 0.4, 0.5}
+    np.testing.assert_array_equal(rand[2], first[2])  # no tie: the best, whatever the reading
+    np.testing.assert_array_equal(greedy_table(q, cfg), rand)  # the same table, the same ties
+    np.testing.assert_array_equal(greedy_table(q[1], cfg), rand[1])  # whatever the batch
+    for t in range(3):  # the k-th uniform of the table's stream decides rule k
+        u = table_generator(cfg.seed, q[t]).random(cfg.n_rules).tolist()
+        assert rand[t].tolist() == test_steps_reference(q[t], cfg, u)
+        assert first[t].tolist() == test_steps_reference(q[t], PAPER)
+    # uniform among the tied: over many tables every tied action is about equally frequent
+    many = np.zeros((200, PAPER.n_rules, 5))
+    many[:, :, 0] = np.arange(200)[:, None] * 1e-3 - 1.0  # distinct tables; 4 ties each row
+    counts = np.unique(test_steps(many, cfg), return_counts=True)
+    assert counts[0].tolist() == [0.2, 0.3, 0.4, 0.5]
+    assert counts[1].min() > 0.2 * many[..., 0].size
+    # a different root seed draws other ties; training streams do not move
+    assert not np.array_equal(greedy_table(q, cfg.replace(seed=1))[0], rand[0])
+    out_first = evaluate_agents(q[None, :2], [0.2], PAPER.replace(n_test_velocities=50))
+    out_rand = evaluate_agents(q[None, :2], [0.2], cfg.replace(n_test_velocities=50))
+    assert not np.array_equal(out_first, out_rand)

@@ -20,6 +20,7 @@ from fql.model import checks
 from fql.model.config import FQLConfig
 from fql.model.env import STEP_MIN
 from fql.model.fis import RuleBase, paper_rule_base
+from fql.model.seeding import table_generator
 
 
 def rule_base_for(config: FQLConfig) -> RuleBase:
@@ -43,10 +44,32 @@ def pick_tied(best: np.ndarray, u: np.ndarray) -> np.ndarray:
     return chosen.astype(np.int64).reshape(best.shape[1:])
 
 
-def best_steps(q: np.ndarray, actions: np.ndarray | tuple[float, ...]) -> np.ndarray:
-    """Step length (m) of each row's best action, the first (shortest) best on ties:
-    ``q (..., A) -> (...)``. The one place best actions become step lengths."""
-    return np.asarray(actions, dtype=float)[np.argmax(q, axis=-1)]
+def best_steps(q: np.ndarray, actions: np.ndarray | tuple[float, ...],
+               u_tie: np.ndarray | None = None) -> np.ndarray:
+    """Step length (m) of each row's best action: ``q (..., A) -> (...)``. The one place best
+    actions become step lengths. On ties the first (shortest) best, or with ``u_tie`` (uniforms
+    in [0, 1), of shape ``q.shape[:-1]``) the ``floor(u_tie * count)``-th of the tied best."""
+    if u_tie is None:
+        return np.asarray(actions, dtype=float)[np.argmax(q, axis=-1)]
+    q = np.asarray(q, dtype=float)
+    best = np.moveaxis(q == q.max(axis=-1, keepdims=True), -1, 0)
+    return np.asarray(actions, dtype=float)[pick_tied(best, np.asarray(u_tie, dtype=float))]
+
+
+def test_steps(q: np.ndarray, config: FQLConfig) -> np.ndarray:
+    """The greedy step length (m) of every rule at test time, ``q (..., rules, A) -> (...,
+    rules)``: each rule's best action, on ties the first (``test_ties = "first"``) or one drawn
+    uniformly (``"random"``, docs/model.md §7.8) with the ``k``-th uniform of the table's own
+    stream :func:`fql.model.seeding.table_generator` for rule ``k``."""
+    if config.test_ties == "first":
+        return best_steps(q, config.actions)
+    q = np.asarray(q, dtype=float)
+    tables = q.reshape(-1, *q.shape[-2:])
+    u = np.array([table_generator(config.seed, t).random(t.shape[0]) for t in tables])
+    return best_steps(q, config.actions, u.reshape(q.shape[:-1]))
+
+
+test_steps.__test__ = False  # not a test (a name pytest would collect)
 
 
 def _lower_ones(n: int) -> np.ndarray:
@@ -135,5 +158,5 @@ class BatchFQL:
             self.trace[rows] = 0.0
 
     def greedy_steps(self) -> np.ndarray:
-        """Step length (m) of every rule's best action, first best on ties: (n, rules)."""
-        return best_steps(self.q, self.actions)
+        """Step length (m) of every rule's best action at test time (:func:`test_steps`)."""
+        return test_steps(self.q, self.config)

@@ -37,6 +37,7 @@ from fql.model.fis import D_CENTRES, SET_ENDS
 PAPER_SIZES = (0.1, 0.2, 0.3, 0.4)  # m, Table 1
 MAX_TRAIN_NOISE = 0.4  # m/s, widest training-velocity noise (the width of the velocity range)
 EPS_READINGS = ("greedy", "explore")
+TEST_TIES = ("first", "random")  # ties between best actions at test time (docs/model.md §7.8)
 # Bounds on sizes, so that an absurd value is refused at once instead of ending in a
 # MemoryError or a run without end (each bound is far above anything the notebooks use).
 MAX_SETS = 1000  # fuzzy sets per input (q-tables grow as v_sets x d_sets)
@@ -54,7 +55,7 @@ EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lam
                           **(READING_DEFAULTS := {  # the rule switches of docs/model.md §7
                               "v_obs_start": "moving", "train_velocity": "episode",
                               "d_obs_side": "near", "band_at": "after", "d_centres": "even",
-                              "set_ends": "shoulders"})}
+                              "set_ends": "shoulders", "test_ties": "first"})}
 
 
 @dataclass(frozen=True)
@@ -129,6 +130,10 @@ class FQLConfig:
     """The end sets of both inputs (§3.1, §7.19): "shoulders" (1 beyond the end centres) or
     "triangles" (falling to 0 one spacing beyond them; eqs. 2-4 unnormalised, so the strengths
     sum to less than 1 there, and a step below 0.1 m is taken as 0.1 m)."""
+    test_ties: str = "first"
+    """Ties between a rule's best actions at test time (§4.1, §7.8): "first" (the first best,
+    the shortest step) or "random" (uniform among the tied, from the table's own seeded
+    stream, :func:`fql.model.seeding.table_generator`: the same table, the same choice)."""
     train_velocity: str = "episode"
     """When the training velocity is drawn (§5.1, §7.12): "episode" (once per episode from
     ``U[train_v_low, train_v_high]`` m/s, constant during it) or "step" (redrawn from that
@@ -220,7 +225,8 @@ class FQLConfig:
         return cls(**d)
 
     def learner_dict(self) -> dict[str, Any]:
-        """The fields that change what one trained agent is (not the test protocol)."""
+        """The fields that change what one trained agent is, or how its table acts at test
+        time (``test_ties``), not the test protocol (velocities, trials)."""
         keys = ("v_sets", "v_range", "d_sets", "d_range", "actions", "p_eps", "eps_reading",
                 "beta", "gamma", "terminal_bootstrap", "episodes", "train_v_low",
                 "train_v_high", "initial_distance", "max_steps", "seed")
@@ -322,6 +328,7 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "band_at": lambda v, n: checks.one_of(v, n, BAND_ATS),
     "d_centres": lambda v, n: checks.one_of(v, n, D_CENTRES),
     "set_ends": lambda v, n: checks.one_of(v, n, SET_ENDS),
+    "test_ties": lambda v, n: checks.one_of(v, n, TEST_TIES),
     "train_velocity": lambda v, n: checks.one_of(v, n, TRAIN_VELOCITIES),
     "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
     "train_v_low": _velocity,

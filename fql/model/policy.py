@@ -8,7 +8,8 @@ Every planner (the greedy FQL planner here, :class:`fql.planners.tabular.Tabular
 planner on many episodes.
 
 At test time there is no exploration: every firing rule takes its best action, the first best
-(shortest step) on ties (docs/model.md §4.1), and the step is eq. (3) over those.
+(shortest step) on ties (docs/model.md §4.1; a random one with ``test_ties="random"``, §7.8),
+and the step is eq. (3) over those.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from fql.model import checks
-from fql.model.agent import best_steps, rule_base_for
+from fql.model.agent import rule_base_for, test_steps
 from fql.model.config import FQLConfig, check_config, refuse_readings
 from fql.model.env import (
     RUNNING,
@@ -92,7 +93,7 @@ def at_least_shortest(y: np.ndarray, config: FQLConfig) -> np.ndarray:
 
 def greedy_table(q: np.ndarray, config: FQLConfig) -> np.ndarray:
     """Step length (m) of each rule's best action: ``q (..., rules, A) -> (..., rules)``."""
-    return best_steps(check_q(q, check_config(config)), config.actions)
+    return test_steps(check_q(q, check_config(config)), config)
 
 
 class GreedyPlanner:

@@ -181,3 +181,17 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
             x_rob, x_obs, n_steps = 0.0, cfg.initial_distance, 0
             trace = [[0.0] * n_a for _ in range(cfg.n_rules)]
     return np.array(q)
+
+
+def test_steps_reference(q: np.ndarray, cfg: FQLConfig, u: list[float] | None = None) -> list[float]:
+    """The greedy step (m) of every rule of one table ``q (rules, A)`` at test time: the first
+    best action, or with ``u`` (one uniform per rule) the ``floor(u_k count)``-th of the tied."""
+    out = []
+    for k, row in enumerate(np.asarray(q, dtype=float).tolist()):
+        ties = [j for j, x in enumerate(row) if x == max(row)]
+        j = ties[0] if u is None else ties[min(int(math.floor(u[k] * len(ties))), len(ties) - 1)]
+        out.append(cfg.actions[j])
+    return out
+
+
+test_steps_reference.__test__ = False  # not a test

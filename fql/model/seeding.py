@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-PURPOSES = {"train": 1, "random_velocity": 2, "trace": 3, "dp": 4, "baseline": 5}
+PURPOSES = {"train": 1, "random_velocity": 2, "trace": 3, "dp": 4, "baseline": 5,
+            "test_ties": 6}
 
 
 def size_key(size: float) -> int:
@@ -29,6 +30,17 @@ def generator(root: int, purpose: str, *keys: int) -> np.random.Generator:
 def agent_generator(root: int, size: float, seed_index: int) -> np.random.Generator:
     """The training stream of the agent for obstacle ``size`` (m) and seed ``seed_index``."""
     return generator(root, "train", size_key(size), seed_index)
+
+
+def table_generator(root: int, table: np.ndarray) -> np.random.Generator:
+    """The stream of random test-time ties of one q-table (``FQLConfig.test_ties = "random"``):
+    keyed by the first 8 bytes (little-endian) of the sha256 of the table's float64 bytes, so
+    it belongs to the table whatever batch or protocol it is tested in."""
+    import hashlib
+
+    blob = np.ascontiguousarray(table, dtype=np.float64).tobytes()
+    key = int.from_bytes(hashlib.sha256(blob).digest()[:8], "little")
+    return generator(root, "test_ties", key)
 
 
 class DrawBuffer:
