@@ -34,6 +34,7 @@ from fql.model.protocols import (
     random_velocity_trials,
     random_velocity_uniforms,
     success_rate,
+    test_velocities,
 )
 from fql.model.stats import summarize_rates
 from fql.planners.dp import simulate_dp, solve_dp
@@ -43,6 +44,7 @@ from fql.storage.store import load_or_train, snapshot_interval
 
 RANDOM_SIZE = pp.TABLE3_SIZE  # m, obstacle of the random-velocity protocol (Table 3)
 RANDOM = "random"  # the protocol label of random-velocity rows
+ABOVE = "above"  # the key of the success rate above a velocity (Figure 3's claim)
 
 
 @dataclass(frozen=True)
@@ -198,16 +200,26 @@ def train_or_load(config: FQLConfig, paths: Paths, snapshots: bool = True,
 
 
 def agent_rates(agents: TrainedAgents, n_trials: int = 1000,
-                random_size: float = RANDOM_SIZE) -> dict[Any, np.ndarray]:
+                random_size: float = RANDOM_SIZE,
+                above: tuple[float, float] | None = None) -> dict[Any, np.ndarray]:
     """Per-seed success rates (%): ``{size: (n_seeds,)}`` at the constant test velocities of
     ``agents.config`` (not for agents trained on a noisy velocity), and ``{"random":
     (n_seeds,)}`` over ``n_trials`` random-velocity trials for the agents trained for
-    ``random_size`` (left out if that size was not trained)."""
+    ``random_size`` (left out if that size was not trained). With ``above = (size, v)`` (m,
+    m/s), also ``{"above": (n_seeds,)}``: from the same sweep, the success rate at that size
+    over the test velocities above ``v`` (Figure 3's claim: none above 0.12 m/s at 0.2 m);
+    left out if that size was not trained or no test velocity lies above ``v``."""
     cfg = agents.config
     out: dict[Any, np.ndarray] = {}
     if cfg.train_noise == 0:  # agents trained on a noisy velocity are not tested on Table 1
-        rates = success_rate(evaluate_agents(agents.q, agents.sizes, cfg))
+        outcomes = evaluate_agents(agents.q, agents.sizes, cfg)
+        rates = success_rate(outcomes)
         out = {float(s): rates[i] for i, s in enumerate(agents.sizes)}
+        if above is not None:
+            at = checks.size_position(float(above[0]), agents.sizes)
+            fast = test_velocities(cfg) > float(above[1])
+            if at is not None and fast.any():
+                out[ABOVE] = success_rate(outcomes[at][:, fast])
     hit = checks.size_position(random_size, agents.sizes)
     if hit is not None and n_trials > 0:
         out[RANDOM] = success_rate(random_velocity_trials(agents.q[hit], random_size, cfg,
@@ -379,7 +391,7 @@ def goal_verdict(results: pd.DataFrame, gaps: pd.DataFrame, labels: dict[str, st
     return "\n\n".join(lines)
 
 
-__all__ = ["FINAL_CONSTANT", "FINAL_RANDOM", "IMPROVEMENTS", "NOT_KEPT", "OPEN_CHOICES", "Variant",
+__all__ = ["ABOVE", "FINAL_CONSTANT", "FINAL_RANDOM", "IMPROVEMENTS", "NOT_KEPT", "OPEN_CHOICES", "Variant",
            "ablation_configs", "agent_rates", "choice_configs", "display_table",
            "evaluate_variants", "gaps_to_target", "get", "goal_verdict", "improved_config",
            "noise_robustness", "not_kept_configs", "paper_distance", "registry",
