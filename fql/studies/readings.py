@@ -42,6 +42,7 @@ from fql.model import checks
 from fql.model import paper as pp
 from fql.model.config import FQLConfig
 from fql.model.parallel import default_executor, executor_workers, run_chunks, split
+from fql.model.progress import ENV as PROGRESS_ENV
 from fql.model.progress import watched
 from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities, train_agents
 from fql.storage.paths import Paths
@@ -283,12 +284,18 @@ def summarize_readings(seeds: pd.DataFrame, targets: dict[str, float] = TARGETS,
 
 # ---- screening ---------------------------------------------------------------------------
 def _screen_chunk(configs: list[FQLConfig], names: list[str], n_trials: int) -> list[pd.DataFrame]:
-    """Train (in this process, not stored) and test each configuration: per-seed numbers."""
+    """Train (in this process, not stored) and test each configuration: per-seed numbers. The
+    training runs do not report to the runner's progress file (the screening's bar does)."""
     out = []
-    for name, cfg in zip(names, configs, strict=True):
-        agents = train_agents(cfg, executor=None)
-        nums = per_seed_numbers(agents, n_trials)
-        out.append(pd.DataFrame({"reading": name, "seed": agents.seeds.astype(int), **nums}))
+    saved = os.environ.pop(PROGRESS_ENV, None)
+    try:
+        for name, cfg in zip(names, configs, strict=True):
+            agents = train_agents(cfg, progress=False, executor=None)
+            nums = per_seed_numbers(agents, n_trials)
+            out.append(pd.DataFrame({"reading": name, "seed": agents.seeds.astype(int), **nums}))
+    finally:
+        if saved is not None:
+            os.environ[PROGRESS_ENV] = saved
     return out
 
 

@@ -40,7 +40,7 @@ def effects(eff: pd.DataFrame, n_interactions: int = 10) -> plt.Figure:
     ax1.set_yticks(y, [_factor_label(c) for c in letters], fontsize=8)
     ax1.invert_yaxis()
     ax1.axvline(0, color="black", lw=0.8)
-    ax1.set_xlabel("effect on rms (pp)")
+    ax1.set_xlabel("effect on rms (pp; green: closer to the paper)")
     ax1.set_title("Main effects on rms", fontsize=10)
     ax1.grid(axis="x", alpha=0.3)
 
