@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from fql.model import checks
-from fql.model.config import FQLConfig, check_obstacle_size
+from fql.model.config import FQLConfig, check_obstacle_size, refuse_readings
 from fql.model.env import (
     CRASH_LANDING,
     CRASH_STANCE,
@@ -230,6 +230,7 @@ def run_timed_policy(decide: TimedDecide, n: int, sizes: np.ndarray | float,
     if uniforms.ndim != 2 or uniforms.shape[0] != n or uniforms.shape[1] < config.max_steps + 1:
         raise ValueError(f"uniforms has shape {uniforms.shape}: allowed (n={n}, >= max_steps + 1 = "
                          f"{config.max_steps + 1})")
+    refuse_readings(config, "durations")
     env = BatchTimedEnv(n, sizes, velocity, config.initial_distance, config.max_steps, band)
     env.reset_rows(np.arange(n), uniforms[:, 0], uniforms[:, 0])
     outcome = np.zeros(n, dtype=np.int64)

@@ -12,7 +12,12 @@ the same rate.
 Draws of one agent, in order: two uniforms for its first episode (base velocity, velocity of the
 second before the first step), then ``3 R + 3`` uniforms per step (``R`` = number of firing
 rules): ``R`` explore-or-not, ``R`` random-action, ``R`` tie-break, one for the velocity during
-the step, and two for the next episode should this step end the current one.
+the step, and two for the next episode should this step end the current one. The rule switches
+of docs/model.md §7 keep this order and count: ``train_velocity="step"`` draws the step's
+velocity from the step's velocity uniform and the second before an episode from its second
+uniform, ``v_obs_start="zero"`` still draws (and ignores) that second uniform, and random
+test-time ties (``test_ties``) come from a stream of their own
+(:func:`fql.model.seeding.table_generator`), never from the training streams.
 """
 
 from __future__ import annotations

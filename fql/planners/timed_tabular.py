@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fql.model.agent import pick_tied
-from fql.model.config import FQLConfig
+from fql.model.config import FQLConfig, refuse_readings
 from fql.model.env import RUNNING
 from fql.model.seeding import DrawBuffer
 from fql.model.timed import DURATIONS, BatchTimedEnv, check_duration_set, run_timed_policy
@@ -40,6 +40,7 @@ def train_timed_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndar
                         grid: TabularGrid | None = None, durations: tuple[float, ...] = DURATIONS,
                         block: int = 512) -> TimedTabular:
     """Watkins Q-learning over (length, duration) pairs, one agent per row, in lock-step."""
+    refuse_readings(cfg, "durations")
     sizes, seeds = agent_rows(sizes, seed_indices)
     durations = check_duration_set(durations)
     grid = grid or TabularGrid.like_fis(cfg)
