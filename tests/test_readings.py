@@ -187,6 +187,7 @@ def test_verdict_names_a_reading_that_holds_every_number():
     assert "rms 0.5 points" in text
     assert "Today's preset, confirmed the same way: rms 20.0 points, 0 of 6 inside." in text
     assert "at least one of the 256 screened readings" in text
+    assert "random velocity, L = 0.1 m: 3 of 256. Screened readings holding all 6 at once: 1." in text
 
 
 def test_verdict_names_the_closest_reading_and_the_numbers_out_of_reach():
@@ -200,6 +201,7 @@ def test_verdict_names_the_closest_reading_and_the_numbers_out_of_reach():
     assert "no screened reading reaches" in text
     assert "Figure 3: success above 0.12 m/s, L = 0.2 m (0; screened means from 3.2 to 81.4" in text
     assert text.count("Table 1, L = 0.1 m (") == 0  # reachable numbers are not listed as unreachable
+    assert "Table 1, L = 0.1 m: 4 of 256" in text and "L = 0.2 m: 0 of 256" not in text
 
 
 def test_confirmation_shown_marks_the_numbers_inside():
@@ -261,3 +263,51 @@ def test_a_small_screen_and_confirmation_end_to_end(tmp_path):
     assert rd.verdict(confirmed, rd.number_ranges(summary), table).startswith("**")
     for n, c in itertools.product(rd.NUMBERS, [seeds, cs]):
         assert ((c[n] >= 0) & (c[n] <= 100)).all()
+
+
+def test_the_committed_section_is_rebuilt_from_the_committed_tables():
+    """results/README.md's section of notebook 13, byte for byte, from results/tables and the
+    notebook's default parameters."""
+    from fql.pipeline.report import figure, section, with_notebook_link
+    from fql.storage.files import markdown_table
+    from fql.storage.store import experiment_config
+
+    paths = Paths()
+    report = paths.report.read_text(encoding="utf-8")
+    if f"## {rd.REPORT_TITLE}" not in report:
+        pytest.skip("no notebook 13 section in the committed report")
+    cfg = experiment_config(False)
+    screen_cfg = cfg.replace(n_seeds=5)
+    read = {k: pd.read_csv(paths.table(f"13_{k}")) for k in ("screening", "ranges", "confirmation")}
+    shown = pd.read_csv(paths.table("13_confirmation_shown"), dtype=str, keep_default_na=False)
+    top = read["screening"].head(10)[["rank", "reading", "second readings", *rd.NUMBERS, "rms", "inside"]]
+    text = section(rd.REPORT_TITLE, *rd.report_blocks(
+        rd.plan_blocks(screen_cfg, 5, 30, 1, 4, 1000), markdown_table(rd.factor_table(screen_cfg)),
+        rd.plan_changes(screen_cfg),
+        markdown_table(top.rename(columns=rd.NUMBER_LABELS).round(2), "%.1f"),
+        markdown_table(read["ranges"].drop(columns=["number"]).round(1), "%.1f"),
+        markdown_table(shown), rd.verdict(read["confirmation"], read["ranges"], read["screening"]),
+        figure("13_effects", rd.FIGURE_CAPTION),
+        ["13_factors", "13_screening", "13_screening_seeds", "13_ranges", "13_effects",
+         "13_confirmation", "13_confirmation_shown", "13_confirmation_seeds"]))
+    assert with_notebook_link(text.strip("\n"), "13_which_reading") in report
+
+
+@pytest.mark.parametrize("run", [0, 143, 255])
+def test_the_shapes_traced_episode_is_the_tested_episode(run):
+    """The shapes are measured on traced episodes (fql.model.protocols.trace_episode); under
+    every reading they end as the compiled test runs of the same agent end."""
+    from fql.model.env import OUTCOMES
+    from fql.model.protocols import random_velocity_trials, train_agents
+    from fql.studies import experiments as ex
+
+    base = FQLConfig(episodes=300, n_seeds=3, n_test_velocities=50)
+    cfg = rd.reading_variants(rd.design(), base)[run].apply(base)
+    agents = train_agents(cfg, executor=None)
+    const = ex.outcomes_at(agents, pp.TABLE2_SIZE, pp.TABLE2_V)
+    rand = random_velocity_trials(agents.q[0], pp.TABLE3_SIZE, cfg, n_trials=5)
+    for j, seed in enumerate(agents.seeds):
+        t2 = ex.trace_constant(agents, pp.TABLE2_SIZE, int(seed), pp.TABLE2_V)
+        assert t2["outcome"].iloc[-1] == const["outcome"].iloc[j]
+        t3 = ex.trace_random(agents, pp.TABLE3_SIZE, int(seed), 2, 5)
+        assert t3["outcome"].iloc[-1] == OUTCOMES[int(rand[j, 2])]

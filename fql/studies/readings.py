@@ -557,6 +557,7 @@ def verdict(confirmed: pd.DataFrame, ranges: pd.DataFrame, screening: pd.DataFra
         lines.append(f"Today's preset, confirmed the same way: rms {p['rms']:.1f} points, "
                      f"{int(p['inside'])} of {k} inside.")
     unreached = ranges[ranges["readings inside"] == 0]
+    reached = ranges[ranges["readings inside"] > 0]
     n_read = int(ranges["readings"].iloc[0])
     if len(unreached):
         lines.append(f"Published numbers that no screened reading reaches (the paper's value lies "
@@ -566,9 +567,12 @@ def verdict(confirmed: pd.DataFrame, ranges: pd.DataFrame, screening: pd.DataFra
                          f"to {r['highest 95%']:.1f})" for _, r in unreached.iterrows()) + ".")
     else:
         lines.append(f"Every published number lies inside the seed range of at least one of the "
-                     f"{n_read} screened readings (" + "; ".join(
-                         f"{r['what']}: {int(r['readings inside'])}" for _, r in ranges.iterrows())
-                     + f" readings); {n_screen_full} screened reading(s) hold all {k} at once.")
+                     f"{n_read} screened readings.")
+    if len(reached):
+        lines.append(f"Screened readings whose {span} seed range contains the paper's value: "
+                     + "; ".join(f"{r['what']}: {int(r['readings inside'])} of {n_read}"
+                                 for _, r in reached.iterrows())
+                     + f". Screened readings holding all {k} at once: {n_screen_full}.")
     return "\n\n".join(lines)
 
 
