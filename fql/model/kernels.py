@@ -54,6 +54,7 @@ K_DRAWS = 3 * N_FIRE + 3  # uniforms per step
 BLOCK_STEPS = 4096  # steps of uniforms drawn per block and agent (does not change any result)
 
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+jit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
 # -- helpers with numpy's exact semantics ------------------------------------------------------
@@ -107,7 +108,7 @@ def _end_scale(x, centres):
     return 1.0
 
 
-@jit
+@jit_inline
 def _fire_sets(d_obs, v_obs, fis, cv, cd, rules, alpha, triangles):
     """:func:`_fire`, or with ``triangles`` the same with triangular end sets: each input's
     two memberships times its :func:`_end_scale` (eq. 2 unnormalised)."""
@@ -282,15 +283,13 @@ def _fql_run_readings(u, state, count, q, trace, touched, marked, td_sum, td_cnt
         else:
             drawn = _velocity(base, ut[3 * N_FIRE], noise)
         v = v_obs if current else drawn  # velocity during the step
-        if gap:
-            d_before = _d_obs(x_rob, x_obs, size, far)
+        d_before = _d_obs(x_rob, x_obs, size, far)
         g_before = x_obs - x_rob  # the gap before the step (eq. 8 with band_before)
         x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, y, v, size)
         if band_before and outcome == RUNNING:
             reward = _band(g_before, v)
-        v_obs = drawn
-        if gap:  # the change of d_obs over the step, per DT
-            v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / DT
+        # v_obs after the step: the draw, or the change of d_obs over the step per DT
+        v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / DT if gap else drawn
         n_steps += 1
         terminal = outcome != RUNNING
         truncated = not terminal and n_steps >= max_steps
