@@ -354,3 +354,24 @@ def test_random_test_ties():
     out_first = evaluate_agents(q[None, :2], [0.2], PAPER.replace(n_test_velocities=50))
     out_rand = evaluate_agents(q[None, :2], [0.2], cfg.replace(n_test_velocities=50))
     assert not np.array_equal(out_first, out_rand)
+
+
+@pytest.mark.parametrize("name", list(GRID))
+def test_traced_episodes_equal_the_compiled_greedy_runner(name):
+    # the traced episode (a scalar loop of its own) against the compiled runner, per episode
+    cfg = config(name, max_steps=40)
+    rng = np.random.default_rng(5)
+    idx = rng.integers(0, len(cfg.actions), (6, cfg.n_rules))
+    q = np.zeros((6, cfg.n_rules, len(cfg.actions)))
+    np.put_along_axis(q, idx[..., None], 1.0, axis=-1)  # one best action per rule
+    tables = np.asarray(cfg.actions)[idx]
+    sizes = np.array([0.1, 0.2, 0.3, 0.4, 0.2, 0.1])
+    u = rng.random((6, cfg.max_steps + 1))
+    for velocity, uu in ((ConstantVelocity(0.13), None), (NoisyVelocity(0.1, 0.1), u)):
+        out, steps = run_greedy(tables, sizes, velocity, cfg, uu)
+        for i in range(6):
+            t = trace_episode(q[i], sizes[i], cfg, 0.13 if uu is None else velocity,
+                              None if uu is None else uu[i])
+            assert len(t) == steps[i]
+            assert t["outcome"].iloc[-1] == ("running", "success", "crash_stance",
+                                             "crash_landing")[out[i]]
