@@ -124,6 +124,18 @@ def test_effects_recover_a_synthetic_response_exactly():
     assert list(top["term"]) == ["AB", "KL"]
 
 
+def test_effects_text_names_the_largest_effects_on_rms():
+    x = rd.design()
+    col = {c: x[:, i] for i, c in enumerate(rd.LETTERS)}
+    y = 10 - 2.0 * col["K"] + 1.0 * col["A"] + 0.5 * col["D"] + 0.25 * col["L"] \
+        + 0.75 * col["A"] * col["K"] - 0.3 * col["B"] * col["C"] + 0.1 * col["E"] * col["F"]
+    text = rd.effects_text(rd.effects(x, pd.DataFrame({"rms": y}), ["rms"]))
+    assert "Largest main effects: K (`train_velocity = \"step\"`) -4.0; A (`v_obs_mode = \"gap\"`) " \
+        "+2.0; D (`eps_reading = \"explore\"`) +1.0." in text
+    assert "interactions: A x K +1.5; B x C -0.6; E x F +0.2 (" in text
+    assert "L (" not in text
+
+
 def test_effects_of_unavailable_factors_are_blank_and_shapes_are_checked():
     x = rd.design()
     y = pd.DataFrame({"y": x[:, 0].astype(float)})
@@ -287,7 +299,7 @@ def test_the_committed_section_is_rebuilt_from_the_committed_tables():
         markdown_table(top.rename(columns=rd.NUMBER_LABELS).round(2), "%.1f"),
         markdown_table(read["ranges"].drop(columns=["number"]).round(1), "%.1f"),
         markdown_table(shown), rd.verdict(read["confirmation"], read["ranges"], read["screening"]),
-        figure("13_effects", rd.FIGURE_CAPTION),
+        rd.effects_text(pd.read_csv(paths.table("13_effects"))), figure("13_effects", rd.FIGURE_CAPTION),
         ["13_factors", "13_screening", "13_screening_seeds", "13_ranges", "13_effects",
          "13_confirmation", "13_confirmation_shown", "13_confirmation_seeds"]))
     assert with_notebook_link(text.strip("\n"), "13_which_reading") in report

@@ -405,6 +405,24 @@ def largest_interactions(eff: pd.DataFrame, response: str = "rms", n: int = 10) 
     return g.loc[order].head(n).reset_index(drop=True)
 
 
+def effects_text(eff: pd.DataFrame, n_main: int = 3, n_interactions: int = 3) -> str:
+    """The largest effects on ``rms``, as a sentence: the ``n_main`` main effects and the
+    ``n_interactions`` two-factor interactions of largest absolute size (pp; negative = the
+    second reading brings the numbers closer to the paper's)."""
+    g = eff[(eff["response"] == "rms") & (eff["kind"] == "main")].dropna(subset=["effect"])
+    main = g.loc[g["effect"].abs().sort_values(ascending=False, kind="stable").index].head(n_main)
+    top = largest_interactions(eff, "rms", n_interactions)
+    field = {f.letter: f.field for f in FACTORS}
+    value = {f.letter: _fmt(f.values[1]) for f in FACTORS}
+    mains = "; ".join(f"{t} (`{field[t]} = {value[t]}`) {e:+.1f}" for t, e in zip(
+        main["term"], main["effect"], strict=True))
+    pairs = "; ".join(f"{t[0]} x {t[1]} {e:+.1f}" for t, e in zip(top["term"], top["effect"], strict=True))
+    return (f"**Effects on rms** (points; negative: the second reading brings the six numbers "
+            f"closer to the paper's). Largest main effects: {mains}. Largest two-factor "
+            f"interactions: {pairs} (an interaction is half the difference between a choice's "
+            f"effect with the other choice at its second reading and at its first).")
+
+
 # ---- confirmation ------------------------------------------------------------------------
 def pick_confirmed(table: pd.DataFrame, variants: Sequence[Variant], base: FQLConfig,
                    best: int = 4, preset: str = "R000") -> list[Variant]:
@@ -654,11 +672,11 @@ FIGURE_CAPTION = ("Effects of each open choice (second reading minus today's): m
 
 
 def report_blocks(plan: Sequence[str], factors_md: str, changes: Sequence[str], top_md: str,
-                  ranges_md: str, confirmation_md: str, verdict_text: str, figure_md: str,
-                  tables: Sequence[str]) -> list[str]:
+                  ranges_md: str, confirmation_md: str, verdict_text: str, effects_md: str,
+                  figure_md: str, tables: Sequence[str]) -> list[str]:
     """The report section's blocks, in order: the plan and the space (before any result), the
     changes of plan, the screening's best rows, the ranges, the confirmation, the verdict, the
-    figure and the list of tables."""
+    effects (:func:`effects_text`), the figure and the list of tables."""
     return [
         "The paper leaves choices open that move its numbers (docs/model.md §7). This study "
         "searches the readings of twelve of them together, with a plan fixed before any result "
@@ -669,7 +687,7 @@ def report_blocks(plan: Sequence[str], factors_md: str, changes: Sequence[str], 
         "**Each number over all screened readings** (%):", ranges_md,
         "**Confirmation** (mean [5 %, 95 %] over seeds, `*` where the paper's value is inside; "
         "threshold: mean highest successful velocity at 0.2 m):", confirmation_md,
-        verdict_text, figure_md,
+        verdict_text, effects_md, figure_md,
         "Tables: " + ", ".join(f"`tables/{t}.csv`" for t in tables) + ".",
     ]
 
@@ -677,6 +695,7 @@ def report_blocks(plan: Sequence[str], factors_md: str, changes: Sequence[str], 
 __all__ = ["BASE", "FACTORS", "FIGURE_CAPTION", "GENERATORS", "LETTERS", "NUMBERS", "NUMBER_LABELS",
            "PLAN_CHANGES", "RANGE", "REPORT_TITLE", "TARGETS", "Factor", "confirm",
            "confirmation_shown", "confirmation_table", "defining_words", "design", "effects",
+           "effects_text",
            "factor_table", "has_paper_shape", "largest_interactions", "number_ranges",
            "per_seed_numbers", "pick_confirmed", "plan_blocks", "plan_changes", "reading_label",
            "reading_name", "reading_variants", "report_blocks", "resolution", "rms_gap", "roman", "screen",
