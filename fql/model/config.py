@@ -50,12 +50,14 @@ MAX_SEEDS = 10_000  # agents per size (all of them trained in one batch)
 MAX_TEST_VELOCITIES = 10**6  # outcome arrays are sizes x seeds x test velocities
 # optional learner fields added beyond the paper (defaults = the paper preset); learner_dict()
 # lists them only when they differ from the default, so the paper preset's model keys stay put
+# The rule switches of docs/model.md §7 (readings of the paper's open choices), at their
+# defaults; only the FQL trainers, the greedy runners and the reference implement the others.
+READING_DEFAULTS = {"v_obs_start": "moving", "d_obs_side": "near", "band_at": "after",
+                    "d_centres": "even", "set_ends": "shoulders", "test_ties": "first",
+                    "train_velocity": "episode"}
 EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lambda": 0.0,
                           "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0,
-                          **(READING_DEFAULTS := {  # the rule switches of docs/model.md §7
-                              "v_obs_start": "moving", "train_velocity": "episode",
-                              "d_obs_side": "near", "band_at": "after", "d_centres": "even",
-                              "set_ends": "shoulders", "test_ties": "first"})}
+                          **READING_DEFAULTS}
 
 
 @dataclass(frozen=True)
