@@ -252,11 +252,20 @@ def test_the_notebook_states_the_plan_before_any_code_runs():
 
 
 # ---- end to end, small -------------------------------------------------------------------
-def test_a_small_screen_and_confirmation_end_to_end(tmp_path):
+def test_a_small_screen_and_confirmation_end_to_end(tmp_path, monkeypatch):
+    import concurrent.futures as cf
+    import multiprocessing
+
     base = FQLConfig(episodes=60, n_seeds=2, n_test_velocities=40)
     x = rd.design()[[0, 1, 2, 200]]
     vs = rd.reading_variants(x, base)
-    seeds = rd.screen(vs, base, 20, progress=False)
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
+    pool = cf.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context(method))
+    monkeypatch.setattr(rd, "default_executor", lambda: pool)  # a pool this test shuts down
+    try:
+        seeds = rd.screen(vs, base, 20, progress=False)
+    finally:
+        pool.shutdown()
     assert list(seeds.columns) == ["reading", "seed", *rd.NUMBERS]
     assert len(seeds) == 4 * 2
     again = rd._screen_chunk([v.apply(base) for v in vs], [v.name for v in vs], 20)
