@@ -27,14 +27,17 @@ episode's start. The reset draws two uniforms at the very start, as in the one-o
 
 from __future__ import annotations
 
+from concurrent.futures import Executor
 from dataclasses import dataclass
 
 import numpy as np
 
 from fql.model import checks
 from fql.model.agent import pick_tied, rule_base_for
-from fql.model.config import FQLConfig
+from fql.model.config import FQLConfig, check_config
 from fql.model.env import DT, RUNNING
+from fql.model.kernels import fis_arrays
+from fql.model.parallel import default_executor, executor_workers, run_chunks, split
 from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.timed import (
     DURATIONS,
@@ -43,7 +46,8 @@ from fql.model.timed import (
     check_duration_set,
     run_timed_policy,
 )
-from fql.model.train import agent_rows
+from fql.model.timed_kernels import timed_greedy, train_timed_kernel
+from fql.model.train import agent_rows, progress_bar
 from fql.model.velocity import (
     ConstantVelocity,
     NoisyUniformVelocity,
@@ -225,23 +229,81 @@ def training_velocity(config: FQLConfig) -> VelocityProcess:
     return UniformConstantVelocity(config.train_v_low, config.train_v_high)
 
 
-def train_timed(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_indices: np.ndarray,
-                generators: list[np.random.Generator] | None = None,
-                snapshot_every: int | None = None, progress: bool | None = None
-                ) -> tuple[tuple[np.ndarray, ...], np.ndarray, list | None]:
-    """Train one agent per ``(sizes[i], seed_indices[i])`` for ``config.episodes`` episodes, in
-    lock-step (an ended episode is replaced at once by the agent's next one).
+INLINE_WORK = 20_000  # agent-episodes below which the default runs in this process
 
-    Returns the q-tables (one ``(n, rules, A)`` per table), the steps per agent and, with
-    ``snapshot_every``, the tables after every ``snapshot_every`` of each agent's episodes.
-    """
+
+def _check(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_indices: np.ndarray,
+           snapshot_every: int | None, generators: list | None) -> tuple[np.ndarray, np.ndarray]:
+    check_config(config)
+    check_learner(config)
+    if not isinstance(spec, DurationSpec):
+        raise ValueError(f"spec={spec!r} is invalid: allowed a DurationSpec")
     sizes, seed_indices = agent_rows(sizes, seed_indices)
     if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
         raise ValueError(f"snapshot_every={snapshot_every!r} is invalid: allowed "
                          f"[1, episodes={config.episodes}]")
+    if generators is not None and len(generators) != sizes.size:
+        raise ValueError(f"generators has {len(generators)} streams: allowed one per agent "
+                         f"({sizes.size})")
+    return sizes, seed_indices
+
+
+def train_timed(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_indices: np.ndarray,
+                generators: list[np.random.Generator] | None = None,
+                snapshot_every: int | None = None, progress: bool | None = None,
+                executor: Executor | None | str = "default"
+                ) -> tuple[tuple[np.ndarray, ...], np.ndarray, list | None]:
+    """Train one agent per ``(sizes[i], seed_indices[i])`` for ``config.episodes`` episodes.
+
+    The compiled kernel (:func:`fql.model.timed_kernels.train_timed_kernel`), agents spread
+    over ``executor`` as in :func:`fql.model.train.train_batch` (an ``Executor``, ``None``
+    for this process, or ``"default"``); bit-identical to :func:`train_timed_numpy` whatever
+    the executor. ``generators`` replaces the agents' streams (tests).
+
+    Returns the q-tables (one ``(n, rules, A)`` per table), the steps per agent and, with
+    ``snapshot_every``, the tables after every ``snapshot_every`` of each agent's episodes
+    (one tuple of tables ``(n, rules, A)`` per snapshot).
+    """
+    sizes, seed_indices = _check(config, spec, sizes, seed_indices, snapshot_every, generators)
     n = sizes.size
-    if generators is not None and len(generators) != n:
-        raise ValueError(f"generators has {len(generators)} streams: allowed one per agent ({n})")
+    if isinstance(executor, str):
+        if executor != "default":
+            raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
+                             "'default'")
+        executor = default_executor() if n > 1 and n * config.episodes >= INLINE_WORK else None
+    chunks = split(n, executor_workers(executor))
+    bar = progress_bar(n * config.episodes, progress, f"training ({spec.label()})")
+
+    def args_of(c: range) -> tuple:
+        gens = None if generators is None else generators[c.start:c.stop]
+        return config, spec, sizes[c.start:c.stop], seed_indices[c.start:c.stop], snapshot_every, gens
+
+    def done(c: range) -> None:
+        if bar is not None:
+            bar.update(len(c) * config.episodes)
+
+    try:
+        parts = run_chunks(train_timed_kernel, chunks, args_of, executor, done)
+    finally:
+        if bar is not None:
+            bar.close()
+    q = tuple(np.concatenate([p["q"][j] for p in parts]) for j in range(len(parts[0]["q"])))
+    steps = np.concatenate([p["steps"] for p in parts])
+    if not snapshot_every:
+        return q, steps, None
+    snaps = [np.concatenate([p["snapshots"][j] for p in parts], axis=1)
+             for j in range(len(q))]
+    return q, steps, [tuple(s[k] for s in snaps) for k in range(snaps[0].shape[0])]
+
+
+def train_timed_numpy(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray,
+                      seed_indices: np.ndarray, generators: list[np.random.Generator] | None = None,
+                      snapshot_every: int | None = None, progress: bool | None = None
+                      ) -> tuple[tuple[np.ndarray, ...], np.ndarray, list | None]:
+    """:func:`train_timed` on numpy arrays, all agents in lock-step in this process (an ended
+    episode is replaced at once by the agent's next one)."""
+    sizes, seed_indices = _check(config, spec, sizes, seed_indices, snapshot_every, generators)
+    n = sizes.size
     gens = generators if generators is not None else [
         agent_generator(config.seed, s, i) for s, i in zip(sizes, seed_indices, strict=True)]
     agent = BatchTimedFQL(config, spec, n)
@@ -257,11 +319,7 @@ def train_timed(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_i
     steps = np.zeros(n, dtype=np.int64)
     active = np.ones(n, dtype=bool)
     draws = DrawBuffer(gens, draws_per_step(n_fire, spec), BLOCK)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=n * config.episodes, desc=f"training ({spec.label()})", unit="episode")
+    bar = progress_bar(n * config.episodes, progress, f"training ({spec.label()})")
     rules, alpha = agent.observe(env.x_obs - env.x_rob, env.v_obs)
     while active.any():
         u = draws.next()
@@ -345,10 +403,64 @@ def greedy_decider(tables_s: np.ndarray, tables_t: np.ndarray, config: FQLConfig
     return decide
 
 
+def _greedy_compiled(ts: np.ndarray, tt: np.ndarray, sizes: np.ndarray, config: FQLConfig,
+                     band: str, velocities: np.ndarray | None, uniforms: np.ndarray | None,
+                     base: float = 0.0, amplitude: float = 0.0) -> np.ndarray | None:
+    """Outcome codes ``(n, m)`` of greedy tables ``ts``/``tt (n, rules)`` by the compiled
+    runner (:func:`fql.model.timed_kernels.timed_greedy`); ``None`` if a step or a duration
+    leaves its range (the numpy runner then gives the error)."""
+    n = ts.shape[0]
+    m = velocities.size if uniforms is None else uniforms.shape[0]
+    fis, cv, cd = fis_arrays(rule_base_for(config))
+    outcome = np.zeros((n, m), dtype=np.int64)
+    n_steps, time = np.zeros((n, m), dtype=np.int64), np.zeros((n, m))
+    constant = uniforms is None
+    bad = timed_greedy(np.ascontiguousarray(ts, dtype=float), np.ascontiguousarray(tt, dtype=float),
+                       np.asarray(sizes, dtype=float),
+                       np.asarray(velocities if constant else np.zeros(0), dtype=float),
+                       np.zeros((0, 1)) if constant else np.ascontiguousarray(uniforms, dtype=float),
+                       constant, float(base), float(amplitude), fis, cv, cd,
+                       float(config.initial_distance), config.max_steps, band == "step",
+                       outcome, n_steps, time)
+    return None if bad >= 0 else outcome
+
+
 def timed_constant(agents: TimedAgents, velocities: np.ndarray) -> np.ndarray:
     """Outcome codes ``(n_sizes, n_seeds, n_velocities)`` of the greedy agents at each
     constant velocity (m/s), tested with the eq. (8) band of their spec (it does not change
-    outcomes)."""
+    outcomes). Compiled; the same outcomes as :func:`timed_constant_numpy`."""
+    vel = checks.array(velocities, "velocities", low=0.0, unit="m/s").ravel()
+    ts, tt = greedy_tables(agents.q, agents.config, agents.spec)
+    ns, nr, n_rules = ts.shape
+    sizes = np.repeat(np.asarray(agents.sizes, dtype=float), nr)
+    out = _greedy_compiled(ts.reshape(-1, n_rules), tt.reshape(-1, n_rules), sizes, agents.config,
+                           agents.spec.band, vel, None)
+    if out is None:
+        return timed_constant_numpy(agents, vel)  # raises the numpy runner's error
+    return out.reshape(ns, nr, vel.size)
+
+
+def timed_random(agents: TimedAgents, size_index: int, uniforms: np.ndarray, base: float = 0.1,
+                 amplitude: float = 0.1) -> np.ndarray:
+    """Outcome codes ``(n_seeds, n_trials)`` of the agents for ``agents.sizes[size_index]`` on
+    the random-velocity trials ``uniforms (n_trials, max_steps + 1)`` (common numbers),
+    velocity ``base + U[-amplitude, amplitude]`` m/s per step. Compiled; the same outcomes as
+    :func:`timed_random_numpy`."""
+    NoisyVelocity(base, amplitude)  # validates base and amplitude
+    u = np.asarray(uniforms, dtype=float)
+    if u.ndim != 2 or u.shape[1] < agents.config.max_steps + 1:
+        raise ValueError(f"uniforms has shape {u.shape}: allowed (n_trials, >= max_steps + 1 = "
+                         f"{agents.config.max_steps + 1})")
+    ts, tt = greedy_tables(tuple(q[size_index] for q in agents.q), agents.config, agents.spec)
+    sizes = np.full(ts.shape[0], float(agents.sizes[size_index]))
+    out = _greedy_compiled(ts, tt, sizes, agents.config, agents.spec.band, None, u, base, amplitude)
+    if out is None:
+        return timed_random_numpy(agents, size_index, u, base, amplitude)
+    return out
+
+
+def timed_constant_numpy(agents: TimedAgents, velocities: np.ndarray) -> np.ndarray:
+    """:func:`timed_constant` with :func:`fql.model.timed.run_timed_policy` (numpy)."""
     ts, tt = greedy_tables(agents.q, agents.config, agents.spec)
     ns, nr, n_rules = ts.shape
     vel = np.asarray(velocities, dtype=float)
@@ -361,10 +473,9 @@ def timed_constant(agents: TimedAgents, velocities: np.ndarray) -> np.ndarray:
     return out.reshape(ns, nr, m)
 
 
-def timed_random(agents: TimedAgents, size_index: int, uniforms: np.ndarray, base: float = 0.1,
-                 amplitude: float = 0.1) -> np.ndarray:
-    """Outcome codes ``(n_seeds, n_trials)`` of the agents for ``agents.sizes[size_index]`` on
-    the random-velocity trials ``uniforms (n_trials, max_steps + 1)`` (common numbers)."""
+def timed_random_numpy(agents: TimedAgents, size_index: int, uniforms: np.ndarray,
+                       base: float = 0.1, amplitude: float = 0.1) -> np.ndarray:
+    """:func:`timed_random` with :func:`fql.model.timed.run_timed_policy` (numpy)."""
     ts, tt = greedy_tables(tuple(q[size_index] for q in agents.q), agents.config, agents.spec)
     nr, n_rules = ts.shape
     m = uniforms.shape[0]
@@ -378,5 +489,6 @@ def timed_random(agents: TimedAgents, size_index: int, uniforms: np.ndarray, bas
 
 __all__ = ["FIXED", "READINGS", "BatchTimedFQL", "DurationSpec", "TimedAgents", "check_learner",
            "combine_duration", "draws_per_step", "greedy_decider", "greedy_tables",
-           "timed_constant", "timed_random", "train_timed", "train_timed_agents",
-           "training_velocity"]
+           "timed_constant", "timed_constant_numpy", "timed_random",
+           "timed_random_numpy", "train_timed", "train_timed_agents",
+           "train_timed_numpy", "training_velocity"]

@@ -54,15 +54,18 @@ class TrainResult:
     snapshot_every: int | None
 
 
-def _progress(total: int, enabled: bool | None):
+def progress_bar(total: int, enabled: bool | None, desc: str = "training"):
+    """A progress bar of ``total`` agent-episodes (``update``/``close``), or ``None``: a tqdm
+    bar when ``enabled`` (``None``: on a terminal outside CI), plus the watcher's file
+    (:func:`fql.model.progress.watched`)."""
     if enabled is None:
         enabled = sys.stderr.isatty() and not os.environ.get("CI")
     bar = None
     if enabled:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=total, desc="training", unit="agent-episode", unit_scale=True)
-    return watched(bar, total)  # and to the file the notebook runner watches, when it sets one
+        bar = tqdm(total=total, desc=desc, unit="agent-episode", unit_scale=True)
+    return watched(bar, total, desc)  # and to the file the notebook runner watches, when it sets one
 
 
 def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -119,7 +122,7 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
                              "'default'")
         executor = default_executor() if n > 1 and n * config.episodes >= INLINE_WORK else None
     chunks = split(n, executor_workers(executor))
-    bar = _progress(n * config.episodes, progress)
+    bar = progress_bar(n * config.episodes, progress)
 
     def args_of(c: range) -> tuple:
         gens = None if generators is None else generators[c.start:c.stop]
@@ -174,7 +177,7 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     active = np.ones(n, dtype=bool)
     rows = np.arange(n)
     draws = DrawBuffer(gens, k, BLOCK)
-    bar = _progress(n * config.episodes, progress)
+    bar = progress_bar(n * config.episodes, progress)
 
     rules, alpha = agent.observe(env.x_obs - env.x_rob, env.v_obs)
     while active.any():
