@@ -79,7 +79,7 @@ def test_the_progress_bar_advances_by_chunks(monkeypatch):
             seen.append("closed")
 
     from fql.model import train as train_module
-    monkeypatch.setattr(train_module, "_progress", lambda total, enabled: Bar())
+    monkeypatch.setattr(train_module, "progress_bar", lambda total, enabled, desc="": Bar())
     with cf.ThreadPoolExecutor(2) as pool:
         train_batch(CFG, SIZES, SEEDS, executor=pool, progress=True)
     assert seen[-1] == "closed" and sum(seen[:-1]) == SIZES.size * CFG.episodes
