@@ -55,6 +55,7 @@ lint: venv
 ## make bench: throughput and latency figures (not a test).
 bench: venv
 	$(PY) bench/bench.py
+	$(PY) bench/bench_timed.py
 	@if [ -f bench/bench_baselines.py ]; then $(PY) bench/bench_baselines.py; fi
 
 ## make lab [LAB_ARGS=...]: serve the notebooks with JupyterLab and print its URL (open it in a
