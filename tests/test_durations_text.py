@@ -27,8 +27,9 @@ def small(shortfalls: tuple[float, float] = (1.0, 3.0)):
     short = pd.DataFrame({"planner": [run.name, run.name, "other"], "L_obs (m)": [0.1, 0.2, 0.1],
                           "shortfall (points)": [*shortfalls, 50.0],
                           "shortfall ci_low": [0.5, 2.25, 40.0], "shortfall ci_high": [1.5, 3.75, 60.0]})
-    curve = pd.DataFrame({"episode": [5, 5, 30, 30], "L_obs (m)": [0.1, 0.2, 0.1, 0.2],
-                          "mean (%)": [40.0, 30.0, 91.25, 80.0]})
+    curve = pd.DataFrame({"episode": [5, 5, 20, 20, 30, 30], "L_obs (m)": [0.1, 0.2] * 3,
+                          "mean (%)": [40.0, 30.0, 90.0, 70.0, 91.25, 80.0],
+                          "ci_low (%)": [0, 0, 0, 0, 89.0, 79.0], "ci_high (%)": [0, 0, 0, 0, 93.5, 81.0]})
     gain = pd.DataFrame({FIXED_DP: [99.0, 93.75], CHOSEN_DP: [100.0, 99.5]})
     return cfg, run, short, curve, gain
 
@@ -45,10 +46,27 @@ def test_goal_verdict_reached_and_not():
     assert text.startswith("**Goal (within 2 points of the DP policy with T chosen, every size): "
                            "not reached.**")
     assert f"The largest shortfall of '{run.name}' (30 episodes) is 3.0 points at L = 0.2 m" in text
-    assert "(95% CI [2.2, 3.8])." in text  # the worst size's CI, not the other planner's
+    assert "(95% CI [2.2, 3.8]);" in text  # the worst size's CI, not the other planner's
     assert "from episode 5 to 30 the success on the trials moves L = 0.1 m: 40.0 -> 91.2 %, " \
            "L = 0.2 m: 30.0 -> 80.0 %;" in text
-    assert f"{run.config.n_rules} rules x {len(cfg.actions) * len(DURATIONS)} pairs" in text
+    assert f"{run.config.n_rules} rules x {len(cfg.actions) * len(DURATIONS)} (length, duration) pairs" \
+        in text
+    assert "within 2 points at L = 0.1 m." in text
+    # last step of the curve: +1.2 at 0.1 (CI half-width 2.25: flat), +10.0 at 0.2 (1.0: rising)
+    assert "over the last 10 episodes it changes by +1.2 at L = 0.1 m, +10.0 at L = 0.2 m points, " \
+           "more than the last point's 95% CI half-width at L = 0.2 m (still rising" in text
+    assert "within it at L = 0.1 m (flat" in text
+    assert "The same learner with T = 1 s" not in text  # without the long table
+    long = pd.DataFrame({"protocol": du.RANDOM, "L_obs (m)": [0.1, 0.2, 0.1, 0.2],
+                         "planner": [f"FQL {run.label}"] * 2 + ["DP policy"] * 2,
+                         "duration": du.NO, "mean (%)": [97.0, 90.0, 100.0, 94.5]})
+    short["FQL mean (%)"], short["DP policy (%)"] = [99.0, 96.5, 0.0], [100.0, 99.5, 0.0]
+    with_long = du.goal_verdict(cfg, run, short, curve, 2.0, DURATIONS, long)
+    assert with_long.startswith(text)
+    assert with_long.endswith("The same learner with T = 1 s (same episodes, seeds and streams) ends "
+                              "3.0, 4.5 points below its own DP policy with T = 1 s at L = 0.1 / 0.2 m; "
+                              "choosing T moves the FQL mean by +2.0, +6.5 points where it moves the DP "
+                              "policy by +0.0, +5.0 (L = 0.1 / 0.2 m).")
     reached = du.goal_verdict(cfg, run, short, curve, 3.0)
     assert "every size): reached.**" in reached and "learning curve" not in reached
     # a wrong number changes the text
@@ -87,11 +105,12 @@ def test_the_committed_section_is_rebuilt_from_the_committed_tables():
         pytest.skip("no notebook 12 section in the committed report")
     cfg = experiment_config(False)
     n_trials, check_trials, goal = 1000, 10_000, 2.0
-    episodes = dict(episodes_paper=2000, episodes_improved=2000, episodes_random=3000, tabular_episodes=2000)
+    episodes = dict(episodes_paper=10_000, episodes_improved=50_000, episodes_random=100_000,
+                    tabular_episodes=2000)
     runs = du.fql_runs(cfg, episodes["episodes_paper"], episodes["episodes_improved"],
                        episodes["episodes_random"], 0.1, 0.1, DURATIONS)
     read = {k: pd.read_csv(paths.table(f"12_{k}")) for k in
-            ("closing", "dp_gain", "dp_check", "shortfall", "band", "learning_curve")}
+            ("closing", "dp_gain", "dp_check", "shortfall", "band", "learning_curve", "long")}
     dps = du.solve_dps(cfg, (2001, 161), {"T = 1 s": (1.0,), "5 candidates": DURATIONS}, 0.1, 0.1)
     gain = read["dp_gain"].copy()
     for name, col in (("T = 1 s", FIXED_DP), ("5 candidates", CHOSEN_DP)):
@@ -105,5 +124,5 @@ def test_the_committed_section_is_rebuilt_from_the_committed_tables():
         cfg, runs[goal_run(runs)], read["shortfall"], read["learning_curve"], gain, tables,
         [figure(n, c) for n, c in du.FIGURES], goal=goal,
         protocols=du.protocol_texts(cfg.n_test_velocities, 0.1, 0.1, n_trials), n_trials=n_trials,
-        check_trials=check_trials, durations=DURATIONS, **episodes))
+        check_trials=check_trials, durations=DURATIONS, long=read["long"], **episodes))
     assert "\n\n" + with_notebook_link(text.strip("\n"), "12_step_duration") + "\n\n## " in report

@@ -185,3 +185,10 @@ def test_greedy_evaluation_refuses_bad_trials():
         timed_random(agents, 0, np.zeros((3, cfg.max_steps + 1)), 0.1, 0.3)
     with pytest.raises(ValueError, match="velocities=.* is invalid"):
         timed_constant(agents, np.array([-1.0]))
+
+
+def test_greedy_decider_refuses_tables_of_another_rule_base():
+    improved = PAPER.replace(d_sets=41, v_sets=11)
+    with pytest.raises(ValueError, match=r"allowed two equal shapes \(n, rules=66\)"):
+        timed_agent.greedy_decider(np.zeros((1, improved.n_rules)), np.ones((1, improved.n_rules)),
+                                   PAPER)

@@ -392,7 +392,11 @@ def greedy_decider(tables_s: np.ndarray, tables_t: np.ndarray, config: FQLConfig
     """``decide(rows, d_obs, v_obs) -> (s, T)`` with greedy tables ``(n, rules)`` (row ``i``
     uses table ``i``): eq. (3) per component over the firing rules."""
     rb = rule_base_for(config)
-    fs, ft = np.asarray(tables_s, dtype=float).reshape(-1), np.asarray(tables_t, dtype=float).reshape(-1)
+    tables_s, tables_t = np.asarray(tables_s, dtype=float), np.asarray(tables_t, dtype=float)
+    if tables_s.ndim != 2 or tables_s.shape != tables_t.shape or tables_s.shape[1] != rb.n_rules:
+        raise ValueError(f"tables of shape {tables_s.shape} and {tables_t.shape} are invalid: "
+                         f"allowed two equal shapes (n, rules={rb.n_rules}) for this config")
+    fs, ft = tables_s.reshape(-1), tables_t.reshape(-1)
     offset = np.arange(tables_s.shape[0]) * tables_s.shape[1]
 
     def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray):

@@ -208,13 +208,14 @@ def fql_runs(cfg: FQLConfig, episodes_paper: int, episodes_improved: int, episod
              ) -> list[FQLRun]:
     """Every FQL population of notebook 12, in table order: the paper preset and the improved
     learner with T = 1 s and with both readings of the two outputs; the learner trained on the
-    random process with T = 1 s and the joint reading, with eq. (8)'s band in units of
-    ``v * 1 s`` and of ``v T``."""
+    random process with T = 1 s, both readings with eq. (8)'s band in units of ``v * 1 s``, and
+    the joint reading with the band in units of ``v T``."""
     runs = []
     for key, (label, c, const) in learners(cfg, episodes_paper, episodes_improved, episodes_random,
                                            base, amplitude).items():
         if key == "improved_random":
-            specs = [FIXED, DurationSpec(durations, "joint"), DurationSpec(durations, "joint", "step")]
+            specs = [FIXED, DurationSpec(durations, "joint"), DurationSpec(durations, "independent"),
+                     DurationSpec(durations, "joint", "step")]
         else:
             specs = [FIXED, DurationSpec(durations, "joint"), DurationSpec(durations, "independent")]
         runs += [FQLRun(key, label, c, s, const) for s in specs]
@@ -374,12 +375,39 @@ def protocol_texts(n_velocities: int, base: float, amplitude: float, n_trials: i
                     f"({n_trials} trials)"}
 
 
+def _curve_end(curve: pd.DataFrame) -> pd.DataFrame:
+    """Per size, the learning curve's last step: episodes between its last two points, the change
+    of the mean over them (points) and the 95% CI half-width of the last point (points)."""
+    points = sorted(curve["episode"].unique())
+    last = curve[curve["episode"] == points[-1]].set_index("L_obs (m)")
+    prev = curve[curve["episode"] == points[-2 if len(points) > 1 else -1]].set_index("L_obs (m)")
+    return pd.DataFrame({"episodes": points[-1] - points[-2 if len(points) > 1 else -1],
+                         "change": last["mean (%)"] - prev["mean (%)"],
+                         "half": (last["ci_high (%)"] - last["ci_low (%)"]) / 2})
+
+
+def _fixed_gap(run: FQLRun, long: pd.DataFrame) -> list[tuple[float, float, float]]:
+    """Per size, ``(L, FQL mean, DP policy)`` (%) of the same learner with T = 1 s (random
+    velocity), from the long table."""
+    g = long[long["protocol"] == RANDOM]
+    fql = g[(g["planner"] == f"FQL {run.label}") & (g["duration"] == NO)]
+    dp = g[(g["planner"] == "DP policy") & (g["duration"] == NO)]
+    out = []
+    for _, r in fql.iterrows():
+        d = dp[np.isclose(dp["L_obs (m)"], r["L_obs (m)"])]
+        if len(d):
+            out.append((float(r["L_obs (m)"]), float(r["mean (%)"]), float(d["mean (%)"].iloc[0])))
+    return out
+
+
 def goal_verdict(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.DataFrame, goal: float,
-                 durations: Sequence[float] = DURATIONS) -> str:
+                 durations: Sequence[float] = DURATIONS, long: pd.DataFrame | None = None) -> str:
     """Whether ``run`` (the learner trained on the random process) comes within ``goal``
     percentage points of the DP policy with T chosen at every size (``short``:
-    :func:`shortfall`); if not, what its learning curve (``curve``: :func:`learning_curve`)
-    says about the budget."""
+    :func:`shortfall`); if not, what stops it, measured: its learning curve (``curve``:
+    :func:`learning_curve`; still rising or flat at its last step, against the 95% CI of the
+    last point) and, with the long table ``long``, the same learner with T = 1 s against its
+    own DP policy with T = 1 s."""
     g = short[short["planner"] == run.name]
     worst = g.loc[g["shortfall (points)"].idxmax()]
     met = bool((g["shortfall (points)"] <= goal).all())
@@ -387,20 +415,43 @@ def goal_verdict(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.Dat
     first = curve[curve["episode"] == curve["episode"].min()]
     trend = ", ".join(f"L = {s:g} m: {a:.1f} -> {b:.1f} %" for s, a, b in zip(
         first["L_obs (m)"], first["mean (%)"], last["mean (%)"], strict=True))
+    within = [f"{r['L_obs (m)']:g}" for _, r in g.iterrows() if r["shortfall (points)"] <= goal]
     verdict = (f"**Goal (within {goal:g} points of the DP policy with T chosen, every size): "
                + ("reached.**" if met else "not reached.**")
                + f" The largest shortfall of '{run.name}' ({run.config.episodes} episodes) "
                f"is {worst['shortfall (points)']:.1f} points at L = {worst['L_obs (m)']:g} m "
-               f"(95% CI [{worst['shortfall ci_low']:.1f}, {worst['shortfall ci_high']:.1f}]).")
-    if not met:
-        verdict += (f" What stops it is measured in the learning curve: from episode "
-                    f"{int(first['episode'].iloc[0])} to {int(last['episode'].iloc[0])} the success on the "
-                    f"trials moves {trend}; the learner has {run.config.n_rules} rules x "
-                    f"{len(cfg.actions) * len(durations)} pairs and this notebook's budget gives it "
-                    f"{run.config.episodes} episodes, far fewer than the 50 000 with which "
-                    "notebook 09's learner (5 actions per rule) came within 2 points of its DP policy at "
-                    "L = 0.1 m. Where the curve is still rising at its last point, more episodes would "
-                    "narrow the gap; where it is flat, the budget is not what limits it.")
+               f"(95% CI [{worst['shortfall ci_low']:.1f}, {worst['shortfall ci_high']:.1f}])")
+    if met:
+        return verdict + "."
+    verdict += (f"; within {goal:g} points at " + (f"L = {', '.join(within)} m" if within else "no size")
+                + ".")
+    end = _curve_end(curve)
+    rising = [f"{s:g}" for s, r in end.iterrows() if r["change"] > r["half"]]
+    flat = [f"{s:g}" for s, r in end.iterrows() if r["change"] <= r["half"]]
+    changes = ", ".join(f"{r['change']:+.1f} at L = {s:g} m" for s, r in end.iterrows())
+    verdict += (f" What stops it, measured. Training: from episode {int(first['episode'].iloc[0])} "
+                f"to {int(last['episode'].iloc[0])} the success on the trials moves {trend}; over the "
+                f"last {int(end['episodes'].iloc[0])} episodes it changes by {changes} points, "
+                + (f"more than the last point's 95% CI half-width at L = {', '.join(rising)} m "
+                   "(still rising: more episodes narrow the gap there)" if rising else "")
+                + ("; " if rising and flat else "")
+                + (f"within it at L = {', '.join(flat)} m (flat: the budget is no longer what "
+                   "limits it there)" if flat else "")
+                + f". The learner has {run.config.n_rules} rules x {len(cfg.actions) * len(durations)} "
+                f"(length, duration) pairs, {len(durations)} times the {len(cfg.actions)} actions per rule "
+                "of the one-output learner.")
+    gaps = _fixed_gap(run, long) if long is not None else []
+    chosen = {round(float(r["L_obs (m)"]), 6): r for _, r in g.iterrows()}
+    gaps = [x for x in gaps if round(x[0], 6) in chosen]
+    if gaps:
+        sizes_text = " / ".join(f"{s:g}" for s, _, _ in gaps)
+        below = ", ".join(f"{dp - m:.1f}" for _, m, dp in gaps)
+        fql_gain = ", ".join(f"{chosen[round(s, 6)]['FQL mean (%)'] - m:+.1f}" for s, m, _ in gaps)
+        dp_gain_ = ", ".join(f"{chosen[round(s, 6)]['DP policy (%)'] - dp:+.1f}" for s, _, dp in gaps)
+        verdict += (f" The same learner with T = 1 s (same episodes, seeds and streams) ends {below} "
+                    f"points below its own DP policy with T = 1 s at L = {sizes_text} m; choosing T "
+                    f"moves the FQL mean by {fql_gain} points where it moves the DP policy by "
+                    f"{dp_gain_} (L = {sizes_text} m).")
     return verdict
 
 
@@ -408,7 +459,8 @@ def report_blocks(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.Da
                   gain: pd.DataFrame, tables: Mapping[str, str], figures: Sequence[str], *,
                   goal: float, protocols: Mapping[str, str], n_trials: int, check_trials: int,
                   episodes_paper: int, episodes_improved: int, episodes_random: int,
-                  tabular_episodes: int, durations: Sequence[float] = DURATIONS) -> list[str]:
+                  tabular_episodes: int, durations: Sequence[float] = DURATIONS,
+                  long: pd.DataFrame | None = None) -> list[str]:
     """The blocks of notebook 12's report section, in order (the notebook joins them under
     :data:`REPORT_TITLE`).
 
@@ -417,7 +469,8 @@ def report_blocks(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.Da
     Markdown of the tables shown, keyed by :data:`REPORT_TABLES`; ``figures``: the Markdown of
     :data:`FIGURES`; ``goal``: points below the DP policy allowed; ``protocols``:
     :func:`protocol_texts`; ``n_trials``, ``check_trials``: the random-velocity trials and the
-    DP check's fresh trials; the episode counts: the training budget."""
+    DP check's fresh trials; the episode counts: the training budget; ``long``: the long table
+    (every row), for the verdict's comparison with the learner's T = 1 s version."""
     missing = [k for k in REPORT_TABLES if k not in tables]
     if missing:
         raise ValueError(f"tables={sorted(tables)} is invalid: allowed a mapping with the keys "
@@ -432,10 +485,12 @@ def report_blocks(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.Da
         "(tests). Every planner below is run with `T = 1 s` and choosing `T` (candidates "
         f"{durations_text(durations)}) on the same protocols and trials: {protocols[CONSTANT]}; "
         f"{protocols[RANDOM]}; learned planners: mean over {cfg.n_seeds} seeds.",
-        f"Training budget: numpy-batched, sized for about 4 minutes on 2 busy cores: FQL paper preset "
-        f"{episodes_paper} episodes, improved {episodes_improved}, improved trained on the random process "
-        f"{episodes_random}, tabular Q {tabular_episodes} (notebook 09 trains the improved learner for "
-        "50 000 episodes); with and without durations use the same episodes, seeds and streams.",
+        f"Training budget (the compiled two-output trainer, bit-identical to the numpy one, over every "
+        f"core): FQL paper preset {episodes_paper} episodes, improved {episodes_improved}, improved "
+        f"trained on the random process {episodes_random}, tabular Q {tabular_episodes} (the paper "
+        f"trains {FQLConfig().episodes} episodes, notebook 09 its improved learner "
+        f"{improved_config(FQLConfig(), FINAL_CONSTANT).episodes}); with and without durations use the "
+        "same episodes, seeds and streams.",
         "**Success rate (%), with and without duration control** (constant velocity: bound, A*, tabular Q "
         "and the learners trained at constant velocity; random velocity: every planner):",
         tables["closing"],
@@ -449,7 +504,7 @@ def report_blocks(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.Da
         "**FQL with durations against its own DP optimum** (random velocity; the DP policy with the 5 "
         "candidates on the same trials; shortfall in points with its 95% CI over seeds):",
         tables["shortfall"],
-        goal_verdict(cfg, run, short, curve, goal, durations),
+        goal_verdict(cfg, run, short, curve, goal, durations, long),
         "**Eq. (8)'s band, two readings** (learner trained on the random process, joint reading; per-seed "
         "difference band `v T` minus band `v * 1 s`, points, 95% CI):",
         tables["band"],
