@@ -14,14 +14,11 @@ sweep at 1,000 velocities and 1,000 random-velocity trials per size), compiled a
 from __future__ import annotations
 
 import argparse
-import os
-import platform
-import statistics
 import sys
-import time
 
 import numpy as np
 
+from bench import machine, timed  # bench/bench.py (this folder is on the path)
 from fql.model.config import PAPER
 from fql.model.parallel import process_pool
 from fql.model.protocols import random_velocity_uniforms, test_velocities
@@ -35,23 +32,6 @@ from fql.model.timed_agent import (
     train_timed,
     train_timed_numpy,
 )
-
-
-def machine() -> str:
-    load = " ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "n/a"
-    return (f"{platform.machine()}, nproc {os.cpu_count()}, Python {platform.python_version()}, "
-            f"numpy {np.__version__}, load average {load}")
-
-
-def timed(fn, repeats: int) -> tuple[float, float, object]:
-    """Median wall and process CPU seconds of ``fn()`` over ``repeats``, and its last result."""
-    times, cpu, out = [], [], None
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    return statistics.median(times), statistics.median(cpu), out
 
 
 def same(a, b) -> bool:

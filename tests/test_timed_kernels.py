@@ -10,6 +10,7 @@ import pytest
 
 from fql.model import progress as progress_module
 from fql.model import timed_agent
+from fql.model import train as train_module
 from fql.model.config import PAPER
 from fql.model.protocols import random_velocity_uniforms, test_velocities
 from fql.model.seeding import agent_generator
@@ -115,7 +116,7 @@ def test_one_and_two_workers_and_any_split_are_bit_identical(monkeypatch):
         with cf.ProcessPoolExecutor(1) as one, cf.ProcessPoolExecutor(2) as two:
             assert same(run(one, spec), inline)
             assert same(run(two, spec), inline)
-        monkeypatch.setattr(timed_agent, "split", lambda n, w: [range(0, 5), range(5, n)])
+        monkeypatch.setattr(train_module, "split", lambda n, w: [range(0, 5), range(5, n)])
         with cf.ThreadPoolExecutor(2) as pool:
             assert same(run(pool, spec), inline)
         monkeypatch.undo()
@@ -141,7 +142,7 @@ def test_the_progress_bar_and_the_watchers_file_reach_the_total(monkeypatch, tmp
     state = json.loads(target.read_text())
     assert state["done"] and state["n"] == state["total"] == SIZES.size * cfg.episodes
     assert "joint" in state["desc"]
-    monkeypatch.setattr(timed_agent, "progress_bar", lambda total, enabled, desc: Bar())
+    monkeypatch.setattr(train_module, "progress_bar", lambda total, enabled, desc: Bar())
     with cf.ThreadPoolExecutor(2) as pool:
         train_timed(cfg, SPECS["joint"], SIZES, SEEDS, executor=pool, progress=True)
     assert seen[-1] == "closed" and sum(seen[:-1]) == SIZES.size * cfg.episodes and len(seen) > 2

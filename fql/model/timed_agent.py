@@ -37,7 +37,6 @@ from fql.model.agent import pick_tied, rule_base_for
 from fql.model.config import FQLConfig, check_config
 from fql.model.env import DT, RUNNING
 from fql.model.kernels import fis_arrays
-from fql.model.parallel import default_executor, executor_workers, run_chunks, split
 from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.timed import (
     DURATIONS,
@@ -47,7 +46,7 @@ from fql.model.timed import (
     run_timed_policy,
 )
 from fql.model.timed_kernels import timed_greedy, train_timed_kernel
-from fql.model.train import agent_rows, progress_bar
+from fql.model.train import agent_rows, progress_bar, run_agents
 from fql.model.velocity import (
     ConstantVelocity,
     NoisyUniformVelocity,
@@ -229,9 +228,6 @@ def training_velocity(config: FQLConfig) -> VelocityProcess:
     return UniformConstantVelocity(config.train_v_low, config.train_v_high)
 
 
-INLINE_WORK = 20_000  # agent-episodes below which the default runs in this process
-
-
 def _check(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_indices: np.ndarray,
            snapshot_every: int | None, generators: list | None) -> tuple[np.ndarray, np.ndarray]:
     check_config(config)
@@ -265,28 +261,13 @@ def train_timed(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_i
     (one tuple of tables ``(n, rules, A)`` per snapshot).
     """
     sizes, seed_indices = _check(config, spec, sizes, seed_indices, snapshot_every, generators)
-    n = sizes.size
-    if isinstance(executor, str):
-        if executor != "default":
-            raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
-                             "'default'")
-        executor = default_executor() if n > 1 and n * config.episodes >= INLINE_WORK else None
-    chunks = split(n, executor_workers(executor))
-    bar = progress_bar(n * config.episodes, progress, f"training ({spec.label()})")
 
     def args_of(c: range) -> tuple:
         gens = None if generators is None else generators[c.start:c.stop]
         return config, spec, sizes[c.start:c.stop], seed_indices[c.start:c.stop], snapshot_every, gens
 
-    def done(c: range) -> None:
-        if bar is not None:
-            bar.update(len(c) * config.episodes)
-
-    try:
-        parts = run_chunks(train_timed_kernel, chunks, args_of, executor, done)
-    finally:
-        if bar is not None:
-            bar.close()
+    parts = run_agents(train_timed_kernel, sizes.size, config.episodes, args_of, executor, progress,
+                       f"training ({spec.label()})")
     q = tuple(np.concatenate([p["q"][j] for p in parts]) for j in range(len(parts[0]["q"])))
     steps = np.concatenate([p["steps"] for p in parts])
     if not snapshot_every:

@@ -19,8 +19,10 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -101,6 +103,32 @@ def _check(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     return sizes, seed_indices
 
 
+def run_agents(fn: Callable[..., Any], n: int, episodes: int, args_of: Callable[[range], tuple],
+               executor: Executor | None | str = "default", progress: bool | None = None,
+               desc: str = "training") -> list[Any]:
+    """``fn(*args_of(chunk))`` for contiguous chunks of the agents ``range(n)``, on ``executor``
+    (an ``Executor``, ``None`` for this process, or ``"default"``:
+    :func:`fql.model.parallel.default_executor`, this process for small jobs), with a progress
+    bar of ``n * episodes`` agent-episodes advancing as chunks finish; the results in order."""
+    if isinstance(executor, str):
+        if executor != "default":
+            raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
+                             "'default'")
+        executor = default_executor() if n > 1 and n * episodes >= INLINE_WORK else None
+    chunks = split(n, executor_workers(executor))
+    bar = progress_bar(n * episodes, progress, desc)
+
+    def done(c: range) -> None:
+        if bar is not None:
+            bar.update(len(c) * episodes)
+
+    try:
+        return run_chunks(fn, chunks, args_of, executor, done)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
                 snapshot_every: int | None = None, progress: bool | None = None,
                 generators: list[np.random.Generator] | None = None,
@@ -115,28 +143,12 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     The result does not depend on it. The progress bar advances as chunks of agents finish.
     """
     sizes, seed_indices = _check(config, sizes, seed_indices, snapshot_every, generators)
-    n = sizes.size
-    if isinstance(executor, str):
-        if executor != "default":
-            raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
-                             "'default'")
-        executor = default_executor() if n > 1 and n * config.episodes >= INLINE_WORK else None
-    chunks = split(n, executor_workers(executor))
-    bar = progress_bar(n * config.episodes, progress)
 
     def args_of(c: range) -> tuple:
         gens = None if generators is None else generators[c.start:c.stop]
         return config, sizes[c.start:c.stop], seed_indices[c.start:c.stop], snapshot_every, gens
 
-    def done(c: range) -> None:
-        if bar is not None:
-            bar.update(len(c) * config.episodes)
-
-    try:
-        parts = run_chunks(train_agents_kernel, chunks, args_of, executor, done)
-    finally:
-        if bar is not None:
-            bar.close()
+    parts = run_agents(train_agents_kernel, sizes.size, config.episodes, args_of, executor, progress)
     q = np.concatenate([p["q"] for p in parts])
     steps = np.concatenate([p["steps"] for p in parts])
     if not snapshot_every:
