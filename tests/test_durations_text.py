@@ -55,8 +55,15 @@ def test_goal_verdict_reached_and_not():
     # last step of the curve: +1.2 at 0.1 (CI half-width 2.25: flat), +10.0 at 0.2 (1.0: rising)
     assert "over the last 10 episodes it changes by +1.2 at L = 0.1 m, +10.0 at L = 0.2 m points, " \
            "more than the last point's 95% CI half-width at L = 0.2 m (still rising" in text
-    assert "within it at L = 0.1 m (flat" in text
+    assert "within it at L = 0.1 m (slow: each further 10 episodes adds less than" in text
     assert "The same learner with T = 1 s" not in text  # without the long table
+    other = pd.concat([short, pd.DataFrame({
+        "planner": [f"FQL {run.label}, independent"] * 2, "L_obs (m)": [0.1, 0.2],
+        "shortfall (points)": [0.5, 2.5], "shortfall ci_low": [0.0, 2.0],
+        "shortfall ci_high": [1.0, 3.0]})], ignore_index=True)
+    assert (f"of the one-output learner. '{run.name[:-7]}, "
+            "independent': largest shortfall 2.5 points at L = 0.2 m, within 2 points at L = 0.1 m.") \
+        in du.goal_verdict(cfg, run, other, curve, 2.0)
     long = pd.DataFrame({"protocol": du.RANDOM, "L_obs (m)": [0.1, 0.2, 0.1, 0.2],
                          "planner": [f"FQL {run.label}"] * 2 + ["DP policy"] * 2,
                          "duration": du.NO, "mean (%)": [97.0, 90.0, 100.0, 94.5]})

@@ -34,7 +34,7 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import pick_tied, rule_base_for
-from fql.model.config import FQLConfig, check_config
+from fql.model.config import FQLConfig
 from fql.model.env import DT, RUNNING
 from fql.model.kernels import fis_arrays
 from fql.model.seeding import DrawBuffer, agent_generator
@@ -46,7 +46,7 @@ from fql.model.timed import (
     run_timed_policy,
 )
 from fql.model.timed_kernels import timed_greedy, train_timed_kernel
-from fql.model.train import agent_rows, progress_bar, run_agents
+from fql.model.train import check_inputs, progress_bar, run_agents
 from fql.model.velocity import (
     ConstantVelocity,
     NoisyUniformVelocity,
@@ -230,18 +230,10 @@ def training_velocity(config: FQLConfig) -> VelocityProcess:
 
 def _check(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_indices: np.ndarray,
            snapshot_every: int | None, generators: list | None) -> tuple[np.ndarray, np.ndarray]:
-    check_config(config)
     check_learner(config)
     if not isinstance(spec, DurationSpec):
         raise ValueError(f"spec={spec!r} is invalid: allowed a DurationSpec")
-    sizes, seed_indices = agent_rows(sizes, seed_indices)
-    if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
-        raise ValueError(f"snapshot_every={snapshot_every!r} is invalid: allowed "
-                         f"[1, episodes={config.episodes}]")
-    if generators is not None and len(generators) != sizes.size:
-        raise ValueError(f"generators has {len(generators)} streams: allowed one per agent "
-                         f"({sizes.size})")
-    return sizes, seed_indices
+    return check_inputs(config, sizes, seed_indices, snapshot_every, generators)
 
 
 def train_timed(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_indices: np.ndarray,

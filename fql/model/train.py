@@ -90,8 +90,11 @@ def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray,
 INLINE_WORK = 20_000  # agent-episodes below which the default runs in this process
 
 
-def _check(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
-           snapshot_every: int | None, generators: list | None) -> tuple[np.ndarray, np.ndarray]:
+def check_inputs(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
+                 snapshot_every: int | None, generators: list | None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """A trainer's inputs checked (the configuration, one row per agent, the snapshot interval,
+    one stream per agent): the agents' sizes and seed indices."""
     check_config(config)
     sizes, seed_indices = agent_rows(sizes, seed_indices)
     if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
@@ -142,7 +145,7 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     ``"default"``: :func:`fql.model.parallel.default_executor` (this process for small jobs).
     The result does not depend on it. The progress bar advances as chunks of agents finish.
     """
-    sizes, seed_indices = _check(config, sizes, seed_indices, snapshot_every, generators)
+    sizes, seed_indices = check_inputs(config, sizes, seed_indices, snapshot_every, generators)
 
     def args_of(c: range) -> tuple:
         gens = None if generators is None else generators[c.start:c.stop]
@@ -163,7 +166,7 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
                       snapshot_every: int | None = None, progress: bool | None = None,
                       generators: list[np.random.Generator] | None = None) -> TrainResult:
     """:func:`train_batch` on numpy arrays, all agents in lock-step in this process."""
-    sizes, seed_indices = _check(config, sizes, seed_indices, snapshot_every, generators)
+    sizes, seed_indices = check_inputs(config, sizes, seed_indices, snapshot_every, generators)
     n = sizes.size
     gens = generators if generators is not None else [
         agent_generator(config.seed, s, i) for s, i in zip(sizes, seed_indices, strict=True)]

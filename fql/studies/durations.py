@@ -435,11 +435,19 @@ def goal_verdict(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.Dat
                 + (f"more than the last point's 95% CI half-width at L = {', '.join(rising)} m "
                    "(still rising: more episodes narrow the gap there)" if rising else "")
                 + ("; " if rising and flat else "")
-                + (f"within it at L = {', '.join(flat)} m (flat: the budget is no longer what "
-                   "limits it there)" if flat else "")
+                + (f"within it at L = {', '.join(flat)} m (slow: each further "
+                   f"{int(end['episodes'].iloc[0])} episodes adds less than the seeds' spread "
+                   "there)" if flat else "")
                 + f". The learner has {run.config.n_rules} rules x {len(cfg.actions) * len(durations)} "
                 f"(length, duration) pairs, {len(durations)} times the {len(cfg.actions)} actions per rule "
                 "of the one-output learner.")
+    others = short[short["planner"].str.startswith(f"FQL {run.label},") & (short["planner"] != run.name)]
+    for name, o in others.groupby("planner", sort=False):
+        w = o.loc[o["shortfall (points)"].idxmax()]
+        ok = [f"{x:g}" for x, y in zip(o["L_obs (m)"], o["shortfall (points)"], strict=True) if y <= goal]
+        verdict += (f" '{name}': largest shortfall {w['shortfall (points)']:.1f} points at "
+                    f"L = {w['L_obs (m)']:g} m, within {goal:g} points at "
+                    + (f"L = {', '.join(ok)} m." if ok else "no size."))
     gaps = _fixed_gap(run, long) if long is not None else []
     chosen = {round(float(r["L_obs (m)"]), 6): r for _, r in g.iterrows()}
     gaps = [x for x in gaps if round(x[0], 6) in chosen]
