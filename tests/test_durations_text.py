@@ -55,7 +55,7 @@ def test_goal_verdict_reached_and_not():
     # last step of the curve: +1.2 at 0.1 (CI half-width 2.25: flat), +10.0 at 0.2 (1.0: rising)
     assert "over the last 10 episodes it changes by +1.2 at L = 0.1 m, +10.0 at L = 0.2 m points, " \
            "more than the last point's 95% CI half-width at L = 0.2 m (still rising" in text
-    assert "within it at L = 0.1 m (slow: each further 10 episodes adds less than" in text
+    assert "within it at L = 0.1 m (slow, which does not show a plateau" in text
     assert "The same learner with T = 1 s" not in text  # without the long table
     other = pd.concat([short, pd.DataFrame({
         "planner": [f"FQL {run.label}, independent"] * 2, "L_obs (m)": [0.1, 0.2],

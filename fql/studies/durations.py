@@ -435,9 +435,8 @@ def goal_verdict(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.Dat
                 + (f"more than the last point's 95% CI half-width at L = {', '.join(rising)} m "
                    "(still rising: more episodes narrow the gap there)" if rising else "")
                 + ("; " if rising and flat else "")
-                + (f"within it at L = {', '.join(flat)} m (slow: each further "
-                   f"{int(end['episodes'].iloc[0])} episodes adds less than the seeds' spread "
-                   "there)" if flat else "")
+                + (f"within it at L = {', '.join(flat)} m (slow, which does not show a plateau: "
+                   "small gains can add up over more intervals)" if flat else "")
                 + f". The learner has {run.config.n_rules} rules x {len(cfg.actions) * len(durations)} "
                 f"(length, duration) pairs, {len(durations)} times the {len(cfg.actions)} actions per rule "
                 "of the one-output learner.")
