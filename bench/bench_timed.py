@@ -41,7 +41,7 @@ def same(a, b) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=2000, help="episodes per agent")
+    ap.add_argument("--episodes", type=int, default=PAPER.episodes, help="episodes per agent")
     ap.add_argument("--repeats", type=int, default=3, help="repeats of the kernel runs")
     ap.add_argument("--numpy-repeats", type=int, default=1, help="repeats of the numpy runs")
     args = ap.parse_args(argv)
