@@ -25,7 +25,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fql.model import checks
 from fql.model.config import FQLConfig, check_obstacle_size
 from fql.model.env import (
     CRASH_LANDING,
@@ -43,9 +42,10 @@ from fql.model.env import (
     READY_LOW,
     RUNNING,
     SUCCESS,
+    BatchStepOverEnv,
     check_step_lengths,
 )
-from fql.model.velocity import UniformConstantVelocity, VelocityProcess
+from fql.model.velocity import VelocityProcess
 
 T_MIN, T_MAX = 0.6, 1.4  # s, shortest and longest step duration
 DURATIONS = (0.6, 0.8, 1.0, 1.2, 1.4)  # s, the learners' and planners' candidate durations
@@ -109,8 +109,10 @@ def timed_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray,
     return x_rob_new, x_obs_new, reward, outcome
 
 
-class BatchTimedEnv:
-    """``n`` independent step-over episodes with step durations, on numpy arrays.
+class BatchTimedEnv(BatchStepOverEnv):
+    """``n`` independent step-over episodes with step durations, on numpy arrays: the episodes
+    of :class:`fql.model.env.BatchStepOverEnv` (same construction, reset and observation) with
+    a duration for every step.
 
     ## Observation
     ``(n, 2)`` array of ``(d_obs, v_obs)``: the gap (m) between the front foot and the near
@@ -134,39 +136,14 @@ class BatchTimedEnv:
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  band: str = "nominal") -> None:
-        n = checks.positive_int(n, "n")
         self.band = check_band(band)
-        sizes = np.broadcast_to(np.asarray(obstacle_size, dtype=float), (n,)).copy()
-        for s in np.unique(sizes):
-            check_obstacle_size(float(s))
-        if not initial_distance > 0:
-            raise ValueError(f"initial_distance={initial_distance!r} is invalid: allowed > 0 m")
-        max_steps = checks.positive_int(max_steps, "max_steps")
-        self.n = int(n)
-        self.obstacle_size = sizes
-        self.velocity = velocity if velocity is not None else UniformConstantVelocity()
-        self.initial_distance = float(initial_distance)
-        self.max_steps = int(max_steps)
-        self.x_rob = np.zeros(n)
-        self.x_obs = np.full(n, self.initial_distance)
-        self.base = np.zeros(n)
-        self.v_obs = np.zeros(n)
-        self.time = np.zeros(n)
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.np_random = np.random.default_rng()
-
-    def observation(self) -> np.ndarray:
-        return np.stack([self.x_obs - self.x_rob, self.v_obs], axis=1)
+        super().__init__(n, obstacle_size, velocity, initial_distance, max_steps)
+        self.time = np.zeros(self.n)
 
     def reset_rows(self, rows: np.ndarray, u_base: np.ndarray, u_pre: np.ndarray) -> None:
         """Start new episodes in ``rows`` (indices) from the given uniforms (one per row)."""
-        base = self.velocity.episode_base(u_base, rows)
-        self.base[rows] = base
-        self.v_obs[rows] = self.velocity.step_velocity(base, u_pre)
-        self.x_rob[rows] = 0.0
-        self.x_obs[rows] = self.initial_distance
+        super().reset_rows(rows, u_base, u_pre)
         self.time[rows] = 0.0
-        self.steps[rows] = 0
 
     def advance(self, step_length: np.ndarray, duration: np.ndarray, u_step: np.ndarray,
                 rows: np.ndarray | None = None
@@ -193,14 +170,6 @@ class BatchTimedEnv:
             steps = self.steps[rows]
         truncated = (outcome == RUNNING) & (steps >= self.max_steps)
         return reward, outcome, truncated, v
-
-    def reset(self, seed: int | None = None, options: dict | None = None
-              ) -> tuple[np.ndarray, dict]:
-        if seed is not None:
-            self.np_random = np.random.default_rng(seed)
-        self.reset_rows(np.arange(self.n), self.np_random.random(self.n),
-                        self.np_random.random(self.n))
-        return self.observation(), {}
 
     def step(self, action: tuple[np.ndarray, np.ndarray]
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
