@@ -36,8 +36,8 @@ from fql.model.kernels import (
     N_FIRE,
     _fire,
     _minimum,
-    _row_max,
     _schedule,
+    _value,
     _velocity,
     fis_arrays,
     jit,
@@ -106,15 +106,6 @@ def _choose(q, rules, ut, first, p_greedy, local):
 
 
 @jit
-def _table_value(q, rules, alpha):
-    """Eq. (6) on one table, summed in rule order."""
-    v = alpha[0] * _row_max(q, rules[0])
-    for c in range(1, N_FIRE):
-        v += alpha[c] * _row_max(q, rules[c])
-    return v
-
-
-@jit
 def timed_run(u, state, count, q0, q1, snaps0, snaps1, out_s, out_t, fis, cv, cd, learner, flags,
               episodes, max_steps, every, size):
     """Train one two-output agent over the block of draws ``u (T, K)``; resumable.
@@ -180,9 +171,9 @@ def timed_run(u, state, count, q0, q1, snaps0, snaps1, out_s, out_t, fis, cv, cd
             v_next = 0.0
         else:  # eq. (6) from the state before any reset (averaged over two tables)
             _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules2, alpha2)
-            v_next = _table_value(q0, rules2, alpha2)
+            v_next = _value(q0, rules2, alpha2)
             if two:
-                v_next = 0.5 * (v_next + _table_value(q1, rules2, alpha2))
+                v_next = 0.5 * (v_next + _value(q1, rules2, alpha2))
         if terminal or truncated:
             base = lo + (hi - lo) * ut[k_vel + 1]
             v_obs = _velocity(base, ut[k_vel + 2], noise)
