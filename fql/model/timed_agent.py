@@ -27,6 +27,7 @@ episode's start. The reset draws two uniforms at the very start, as in the one-o
 
 from __future__ import annotations
 
+from concurrent.futures import Executor
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +36,7 @@ from fql.model import checks
 from fql.model.agent import pick_tied, rule_base_for
 from fql.model.config import FQLConfig, refuse_readings
 from fql.model.env import DT, RUNNING
+from fql.model.kernels import fis_arrays
 from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.timed import (
     DURATIONS,
@@ -43,7 +45,8 @@ from fql.model.timed import (
     check_duration_set,
     run_timed_policy,
 )
-from fql.model.train import agent_rows
+from fql.model.timed_kernels import timed_greedy, train_timed_kernel
+from fql.model.train import check_inputs, progress_bar, run_agents
 from fql.model.velocity import (
     ConstantVelocity,
     NoisyUniformVelocity,
@@ -226,23 +229,55 @@ def training_velocity(config: FQLConfig) -> VelocityProcess:
     return UniformConstantVelocity(config.train_v_low, config.train_v_high)
 
 
+def _check(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_indices: np.ndarray,
+           snapshot_every: int | None, generators: list | None) -> tuple[np.ndarray, np.ndarray]:
+    check_learner(config)
+    if not isinstance(spec, DurationSpec):
+        raise ValueError(f"spec={spec!r} is invalid: allowed a DurationSpec")
+    return check_inputs(config, sizes, seed_indices, snapshot_every, generators)
+
+
 def train_timed(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_indices: np.ndarray,
                 generators: list[np.random.Generator] | None = None,
-                snapshot_every: int | None = None, progress: bool | None = None
+                snapshot_every: int | None = None, progress: bool | None = None,
+                executor: Executor | None | str = "default"
                 ) -> tuple[tuple[np.ndarray, ...], np.ndarray, list | None]:
-    """Train one agent per ``(sizes[i], seed_indices[i])`` for ``config.episodes`` episodes, in
-    lock-step (an ended episode is replaced at once by the agent's next one).
+    """Train one agent per ``(sizes[i], seed_indices[i])`` for ``config.episodes`` episodes.
+
+    The compiled kernel (:func:`fql.model.timed_kernels.train_timed_kernel`), agents spread
+    over ``executor`` as in :func:`fql.model.train.train_batch` (an ``Executor``, ``None``
+    for this process, or ``"default"``); bit-identical to :func:`train_timed_numpy` whatever
+    the executor. ``generators`` replaces the agents' streams (tests).
 
     Returns the q-tables (one ``(n, rules, A)`` per table), the steps per agent and, with
-    ``snapshot_every``, the tables after every ``snapshot_every`` of each agent's episodes.
+    ``snapshot_every``, the tables after every ``snapshot_every`` of each agent's episodes
+    (one tuple of tables ``(n, rules, A)`` per snapshot).
     """
-    sizes, seed_indices = agent_rows(sizes, seed_indices)
-    if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
-        raise ValueError(f"snapshot_every={snapshot_every!r} is invalid: allowed "
-                         f"[1, episodes={config.episodes}]")
+    sizes, seed_indices = _check(config, spec, sizes, seed_indices, snapshot_every, generators)
+
+    def args_of(c: range) -> tuple:
+        gens = None if generators is None else generators[c.start:c.stop]
+        return config, spec, sizes[c.start:c.stop], seed_indices[c.start:c.stop], snapshot_every, gens
+
+    parts = run_agents(train_timed_kernel, sizes.size, config.episodes, args_of, executor, progress,
+                       f"training ({spec.label()})")
+    q = tuple(np.concatenate([p["q"][j] for p in parts]) for j in range(len(parts[0]["q"])))
+    steps = np.concatenate([p["steps"] for p in parts])
+    if not snapshot_every:
+        return q, steps, None
+    snaps = [np.concatenate([p["snapshots"][j] for p in parts], axis=1)
+             for j in range(len(q))]
+    return q, steps, [tuple(s[k] for s in snaps) for k in range(snaps[0].shape[0])]
+
+
+def train_timed_numpy(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray,
+                      seed_indices: np.ndarray, generators: list[np.random.Generator] | None = None,
+                      snapshot_every: int | None = None, progress: bool | None = None
+                      ) -> tuple[tuple[np.ndarray, ...], np.ndarray, list | None]:
+    """:func:`train_timed` on numpy arrays, all agents in lock-step in this process (an ended
+    episode is replaced at once by the agent's next one)."""
+    sizes, seed_indices = _check(config, spec, sizes, seed_indices, snapshot_every, generators)
     n = sizes.size
-    if generators is not None and len(generators) != n:
-        raise ValueError(f"generators has {len(generators)} streams: allowed one per agent ({n})")
     gens = generators if generators is not None else [
         agent_generator(config.seed, s, i) for s, i in zip(sizes, seed_indices, strict=True)]
     agent = BatchTimedFQL(config, spec, n)
@@ -258,11 +293,7 @@ def train_timed(config: FQLConfig, spec: DurationSpec, sizes: np.ndarray, seed_i
     steps = np.zeros(n, dtype=np.int64)
     active = np.ones(n, dtype=bool)
     draws = DrawBuffer(gens, draws_per_step(n_fire, spec), BLOCK)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=n * config.episodes, desc=f"training ({spec.label()})", unit="episode")
+    bar = progress_bar(n * config.episodes, progress, f"training ({spec.label()})")
     rules, alpha = agent.observe(env.x_obs - env.x_rob, env.v_obs)
     while active.any():
         u = draws.next()
@@ -335,7 +366,11 @@ def greedy_decider(tables_s: np.ndarray, tables_t: np.ndarray, config: FQLConfig
     """``decide(rows, d_obs, v_obs) -> (s, T)`` with greedy tables ``(n, rules)`` (row ``i``
     uses table ``i``): eq. (3) per component over the firing rules."""
     rb = rule_base_for(config)
-    fs, ft = np.asarray(tables_s, dtype=float).reshape(-1), np.asarray(tables_t, dtype=float).reshape(-1)
+    tables_s, tables_t = np.asarray(tables_s, dtype=float), np.asarray(tables_t, dtype=float)
+    if tables_s.ndim != 2 or tables_s.shape != tables_t.shape or tables_s.shape[1] != rb.n_rules:
+        raise ValueError(f"tables of shape {tables_s.shape} and {tables_t.shape} are invalid: "
+                         f"allowed two equal shapes (n, rules={rb.n_rules}) for this config")
+    fs, ft = tables_s.reshape(-1), tables_t.reshape(-1)
     offset = np.arange(tables_s.shape[0]) * tables_s.shape[1]
 
     def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray):
@@ -346,10 +381,64 @@ def greedy_decider(tables_s: np.ndarray, tables_t: np.ndarray, config: FQLConfig
     return decide
 
 
+def _greedy_compiled(ts: np.ndarray, tt: np.ndarray, sizes: np.ndarray, config: FQLConfig,
+                     band: str, velocities: np.ndarray | None, uniforms: np.ndarray | None,
+                     base: float = 0.0, amplitude: float = 0.0) -> np.ndarray | None:
+    """Outcome codes ``(n, m)`` of greedy tables ``ts``/``tt (n, rules)`` by the compiled
+    runner (:func:`fql.model.timed_kernels.timed_greedy`); ``None`` if a step or a duration
+    leaves its range (the numpy runner then gives the error)."""
+    n = ts.shape[0]
+    m = velocities.size if uniforms is None else uniforms.shape[0]
+    fis, cv, cd = fis_arrays(rule_base_for(config))
+    outcome = np.zeros((n, m), dtype=np.int64)
+    n_steps, time = np.zeros((n, m), dtype=np.int64), np.zeros((n, m))
+    constant = uniforms is None
+    bad = timed_greedy(np.ascontiguousarray(ts, dtype=float), np.ascontiguousarray(tt, dtype=float),
+                       np.asarray(sizes, dtype=float),
+                       np.asarray(velocities if constant else np.zeros(0), dtype=float),
+                       np.zeros((0, 1)) if constant else np.ascontiguousarray(uniforms, dtype=float),
+                       constant, float(base), float(amplitude), fis, cv, cd,
+                       float(config.initial_distance), config.max_steps, band == "step",
+                       outcome, n_steps, time)
+    return None if bad >= 0 else outcome
+
+
 def timed_constant(agents: TimedAgents, velocities: np.ndarray) -> np.ndarray:
     """Outcome codes ``(n_sizes, n_seeds, n_velocities)`` of the greedy agents at each
     constant velocity (m/s), tested with the eq. (8) band of their spec (it does not change
-    outcomes)."""
+    outcomes). Compiled; the same outcomes as :func:`timed_constant_numpy`."""
+    vel = checks.array(velocities, "velocities", low=0.0, unit="m/s").ravel()
+    ts, tt = greedy_tables(agents.q, agents.config, agents.spec)
+    ns, nr, n_rules = ts.shape
+    sizes = np.repeat(np.asarray(agents.sizes, dtype=float), nr)
+    out = _greedy_compiled(ts.reshape(-1, n_rules), tt.reshape(-1, n_rules), sizes, agents.config,
+                           agents.spec.band, vel, None)
+    if out is None:
+        return timed_constant_numpy(agents, vel)  # raises the numpy runner's error
+    return out.reshape(ns, nr, vel.size)
+
+
+def timed_random(agents: TimedAgents, size_index: int, uniforms: np.ndarray, base: float = 0.1,
+                 amplitude: float = 0.1) -> np.ndarray:
+    """Outcome codes ``(n_seeds, n_trials)`` of the agents for ``agents.sizes[size_index]`` on
+    the random-velocity trials ``uniforms (n_trials, max_steps + 1)`` (common numbers),
+    velocity ``base + U[-amplitude, amplitude]`` m/s per step. Compiled; the same outcomes as
+    :func:`timed_random_numpy`."""
+    NoisyVelocity(base, amplitude)  # validates base and amplitude
+    u = np.asarray(uniforms, dtype=float)
+    if u.ndim != 2 or u.shape[1] < agents.config.max_steps + 1:
+        raise ValueError(f"uniforms has shape {u.shape}: allowed (n_trials, >= max_steps + 1 = "
+                         f"{agents.config.max_steps + 1})")
+    ts, tt = greedy_tables(tuple(q[size_index] for q in agents.q), agents.config, agents.spec)
+    sizes = np.full(ts.shape[0], float(agents.sizes[size_index]))
+    out = _greedy_compiled(ts, tt, sizes, agents.config, agents.spec.band, None, u, base, amplitude)
+    if out is None:
+        return timed_random_numpy(agents, size_index, u, base, amplitude)
+    return out
+
+
+def timed_constant_numpy(agents: TimedAgents, velocities: np.ndarray) -> np.ndarray:
+    """:func:`timed_constant` with :func:`fql.model.timed.run_timed_policy` (numpy)."""
     ts, tt = greedy_tables(agents.q, agents.config, agents.spec)
     ns, nr, n_rules = ts.shape
     vel = np.asarray(velocities, dtype=float)
@@ -362,10 +451,9 @@ def timed_constant(agents: TimedAgents, velocities: np.ndarray) -> np.ndarray:
     return out.reshape(ns, nr, m)
 
 
-def timed_random(agents: TimedAgents, size_index: int, uniforms: np.ndarray, base: float = 0.1,
-                 amplitude: float = 0.1) -> np.ndarray:
-    """Outcome codes ``(n_seeds, n_trials)`` of the agents for ``agents.sizes[size_index]`` on
-    the random-velocity trials ``uniforms (n_trials, max_steps + 1)`` (common numbers)."""
+def timed_random_numpy(agents: TimedAgents, size_index: int, uniforms: np.ndarray,
+                       base: float = 0.1, amplitude: float = 0.1) -> np.ndarray:
+    """:func:`timed_random` with :func:`fql.model.timed.run_timed_policy` (numpy)."""
     ts, tt = greedy_tables(tuple(q[size_index] for q in agents.q), agents.config, agents.spec)
     nr, n_rules = ts.shape
     m = uniforms.shape[0]
@@ -379,5 +467,6 @@ def timed_random(agents: TimedAgents, size_index: int, uniforms: np.ndarray, bas
 
 __all__ = ["FIXED", "READINGS", "BatchTimedFQL", "DurationSpec", "TimedAgents", "check_learner",
            "combine_duration", "draws_per_step", "greedy_decider", "greedy_tables",
-           "timed_constant", "timed_random", "train_timed", "train_timed_agents",
-           "training_velocity"]
+           "timed_constant", "timed_constant_numpy", "timed_random",
+           "timed_random_numpy", "train_timed", "train_timed_agents",
+           "train_timed_numpy", "training_velocity"]
