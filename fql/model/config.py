@@ -20,18 +20,24 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.env import (
+    BAND_ATS,
+    D_OBS_SIDES,
     INITIAL_DISTANCE,
     MAX_OBSTACLE_SIZE,
     MAX_STEPS,
     STEP_MAX,
     STEP_MIN,
+    TRAIN_VELOCITIES,
     V_OBS_MODES,
+    V_OBS_STARTS,
     check_obstacle_size,
 )
+from fql.model.fis import D_CENTRES, SET_ENDS
 
 PAPER_SIZES = (0.1, 0.2, 0.3, 0.4)  # m, Table 1
 MAX_TRAIN_NOISE = 0.4  # m/s, widest training-velocity noise (the width of the velocity range)
 EPS_READINGS = ("greedy", "explore")
+TEST_TIES = ("first", "random")  # ties between best actions at test time (docs/model.md §7.8)
 # Bounds on sizes, so that an absurd value is refused at once instead of ending in a
 # MemoryError or a run without end (each bound is far above anything the notebooks use).
 MAX_SETS = 1000  # fuzzy sets per input (q-tables grow as v_sets x d_sets)
@@ -44,8 +50,14 @@ MAX_SEEDS = 10_000  # agents per size (all of them trained in one batch)
 MAX_TEST_VELOCITIES = 10**6  # outcome arrays are sizes x seeds x test velocities
 # optional learner fields added beyond the paper (defaults = the paper preset); learner_dict()
 # lists them only when they differ from the default, so the paper preset's model keys stay put
+# The rule switches of docs/model.md §7 (readings of the paper's open choices), at their
+# defaults; only the FQL trainers, the greedy runners and the reference implement the others.
+READING_DEFAULTS = {"v_obs_start": "moving", "d_obs_side": "near", "band_at": "after",
+                    "d_centres": "even", "set_ends": "shoulders", "test_ties": "first",
+                    "train_velocity": "episode"}
 EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lambda": 0.0,
-                          "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0}
+                          "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0,
+                          **READING_DEFAULTS}
 
 
 @dataclass(frozen=True)
@@ -94,11 +106,41 @@ class FQLConfig:
     q_init: float = 0.0
     """Initial value of every q-cell; any finite number."""
     v_obs_mode: str = "previous"
-    """What ``v_obs`` measures (§2.2): "previous" (the distance covered in the previous second)
-    or "current" (the velocity during the coming step)."""
+    """What ``v_obs`` measures (§2.2, §7.5), in m/s: "previous" (the distance the obstacle
+    covered in the previous second), "current" (the velocity during the coming step) or "gap"
+    (the change of the observed ``d_obs`` over the step just past divided by 1 s, the robot's
+    own step included: at constant velocity ``v + s``, up to 0.9 m/s)."""
     train_noise: float = 0.0
     """m/s: the training velocity is redrawn every step as ``base + U[-train_noise,
     train_noise]`` (clipped at 0) around the episode's base velocity; in [0, 0.4]."""
+    # --- readings of the paper's open choices (docs/model.md §7) ---------------------------
+    v_obs_start: str = "moving"
+    """``v_obs`` before the first step (§2.3, §7.5): "moving" (the obstacle moves for one second
+    before the episode, the robot standing; that second gives the first ``v_obs``) or "zero"
+    (``v_obs = 0`` m/s before the first step; not with ``v_obs_mode="current"``)."""
+    d_obs_side: str = "near"
+    """Where the observed ``d_obs`` (m) ends (§2.1, §7.17): "near" (the front foot to the near
+    side, ``x_obs - x_rob``) or "far" (to the far side, ``(x_obs + L_obs) - x_rob``)."""
+    band_at: str = "after"
+    """Which gap eq. (8)'s band is evaluated on (§1.4, §7.18): "after" (the gap after the step,
+    ``x_obs' - x_rob'``) or "before" (the gap before it, ``x_obs - x_rob``); both against ``1.2 v
+    dt`` and ``1.1 v dt`` with ``v`` the velocity during the step."""
+    d_centres: str = "even"
+    """Spacing of the ``d_sets`` distance centres over ``d_range`` (§3.1, §7.6): "even" or
+    "dense" (``low + (high - low) (i / (d_sets - 1))**2``, m: denser near the obstacle)."""
+    set_ends: str = "shoulders"
+    """The end sets of both inputs (§3.1, §7.19): "shoulders" (1 beyond the end centres) or
+    "triangles" (falling to 0 one spacing beyond them; eqs. 2-4 unnormalised, so the strengths
+    sum to less than 1 there, and a step below 0.1 m is taken as 0.1 m)."""
+    test_ties: str = "first"
+    """Ties between a rule's best actions at test time (§4.1, §7.8): "first" (the first best,
+    the shortest step) or "random" (uniform among the tied, from the table's own seeded
+    stream, :func:`fql.model.seeding.table_generator`: the same table, the same choice)."""
+    train_velocity: str = "episode"
+    """When the training velocity is drawn (§5.1, §7.12): "episode" (once per episode from
+    ``U[train_v_low, train_v_high]`` m/s, constant during it) or "step" (redrawn from that
+    interval every second, the second before the first step included; ``train_noise`` must
+    then be 0)."""
     # --- protocols (docs/model.md §5) ------------------------------------------------------
     episodes: int = 10_000
     """Training episodes per agent (§5.1); an integer in [1, 10**7]."""
@@ -137,6 +179,12 @@ class FQLConfig:
             object.__setattr__(self, name, check(getattr(self, name), name))
         checks.velocity_bounds("train_v_low", "train_v_high", self.train_v_low, self.train_v_high)
         checks.velocity_bounds("test_v_low", "test_v_high", self.test_v_low, self.test_v_high)
+        if self.v_obs_start == "zero" and self.v_obs_mode == "current":
+            checks.fail("v_obs_start", self.v_obs_start, "'moving' with v_obs_mode='current' (the "
+                        "first v_obs is then the first step's velocity)")
+        if self.train_velocity == "step" and self.train_noise > 0:
+            checks.fail("train_noise", self.train_noise, "0 with train_velocity='step' (the "
+                        "velocity is then redrawn every second from the training range)")
         cells = self.v_sets * self.d_sets * len(self.actions)
         if cells > MAX_Q_CELLS:
             checks.fail("v_sets x d_sets x len(actions)", cells,
@@ -179,7 +227,8 @@ class FQLConfig:
         return cls(**d)
 
     def learner_dict(self) -> dict[str, Any]:
-        """The fields that change what one trained agent is (not the test protocol)."""
+        """The fields that change what one trained agent is, or how its table acts at test
+        time (``test_ties``), not the test protocol (velocities, trials)."""
         keys = ("v_sets", "v_range", "d_sets", "d_range", "actions", "p_eps", "eps_reading",
                 "beta", "gamma", "terminal_bootstrap", "episodes", "train_v_low",
                 "train_v_high", "initial_distance", "max_steps", "seed")
@@ -276,6 +325,13 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "q_init": lambda v, n: checks.number(v, n),
     "v_obs_mode": lambda v, n: checks.one_of(v, n, V_OBS_MODES),
     "train_noise": lambda v, n: checks.number(v, n, 0.0, MAX_TRAIN_NOISE, unit="m/s"),
+    "v_obs_start": lambda v, n: checks.one_of(v, n, V_OBS_STARTS),
+    "d_obs_side": lambda v, n: checks.one_of(v, n, D_OBS_SIDES),
+    "band_at": lambda v, n: checks.one_of(v, n, BAND_ATS),
+    "d_centres": lambda v, n: checks.one_of(v, n, D_CENTRES),
+    "set_ends": lambda v, n: checks.one_of(v, n, SET_ENDS),
+    "test_ties": lambda v, n: checks.one_of(v, n, TEST_TIES),
+    "train_velocity": lambda v, n: checks.one_of(v, n, TRAIN_VELOCITIES),
     "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
     "train_v_low": _velocity,
     "train_v_high": lambda v, n: checks.number(v, n, unit="m/s"),  # >= train_v_low: below
@@ -291,6 +347,20 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "test_v_high": lambda v, n: checks.number(v, n, unit="m/s"),  # >= test_v_low: below
     "seed": lambda v, n: checks.nonnegative_int(v, n, checks.MAX_INDEX, "a 64-bit seed"),
 }
+
+
+def refuse_readings(config: FQLConfig, where: str, allowed: tuple[str, ...] = ()) -> None:
+    """``ValueError`` if a rule switch of docs/model.md §7 (other than ``allowed``) is not at its
+    default in ``config``: ``where`` (e.g. "tabular Q-learning") does not implement it. The
+    FQL trainers, the greedy runners and the plain-Python reference implement them all."""
+    if config.v_obs_mode == "gap":
+        checks.fail("v_obs_mode", "gap", f"'previous' or 'current' with {where} (the other "
+                    "readings are implemented by the FQL trainers and greedy runners only)")
+    for name, default in READING_DEFAULTS.items():
+        value = getattr(config, name)
+        if name not in allowed and value != default:
+            checks.fail(name, value, f"{default!r} with {where} (the other readings are "
+                        "implemented by the FQL trainers and greedy runners only)")
 
 
 def check_config(config: Any, name: str = "config") -> FQLConfig:

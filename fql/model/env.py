@@ -19,6 +19,7 @@ from fql.model.velocity import (
     NoisyUniformVelocity,
     NoisyVelocity,
     UniformConstantVelocity,
+    UniformStepVelocity,
     VelocityProcess,
 )
 
@@ -31,7 +32,11 @@ MAX_OBSTACLE_SIZE = 0.4  # m, longest obstacle (the shortest is any length > 0)
 MAX_VELOCITY = 0.4  # m/s, top of the paper's obstacle velocity range [0, 0.4] (docs/model.md §1.1)
 INITIAL_DISTANCE = 2.5  # m, front foot to the near side at the start (docs/model.md §1.1)
 MAX_STEPS = 100  # steps before truncation (never reached in the paper's settings, §1.5)
-V_OBS_MODES = ("previous", "current")  # what v_obs measures (docs/model.md §2.2)
+V_OBS_MODES = ("previous", "current", "gap")  # what v_obs measures (docs/model.md §2.2, §7.5)
+V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md §2.3, §7.5)
+D_OBS_SIDES = ("near", "far")  # where d_obs is measured to (docs/model.md §2.1, §7.17)
+BAND_ATS = ("after", "before")  # the gap eq. (8) is evaluated on (docs/model.md §1.4, §7.18)
+TRAIN_VELOCITIES = ("episode", "step")  # when the training velocity is drawn (§7.12)
 
 # outcome codes of a step
 RUNNING, SUCCESS, CRASH_STANCE, CRASH_LANDING = 0, 1, 2, 3
@@ -55,13 +60,16 @@ def shaping_reward(gap: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, v: np.ndarray,
-                 obstacle_size: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 obstacle_size: np.ndarray, band_at: str = "after"
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Advance one step of ``DT`` seconds for arrays of episodes.
 
     Returns ``(x_rob', x_obs', reward, outcome)``. The rules, checked with the positions before
     and after the step (exact, since motion is linear and the obstacle flat):
     stance crash if ``x_obs' <= x_rob``; landing crash if ``x_obs' <= x_rob' <= x_obs' + L``;
-    success if ``x_rob' > x_obs' + L``; otherwise eq. (8) on the gap ``x_obs' - x_rob'``.
+    success if ``x_rob' > x_obs' + L``; otherwise eq. (8) on the gap ``x_obs' - x_rob'`` after
+    the step, or (``band_at="before"``, docs/model.md §7.18) on the gap ``x_obs - x_rob``
+    before it.
     """
     x_rob_new = x_rob + step_length
     x_obs_new = x_obs - v * DT
@@ -71,9 +79,18 @@ def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, 
     landing = ~stance & ~success & (x_rob_new >= x_obs_new)
     outcome = np.where(stance, CRASH_STANCE,
                        np.where(success, SUCCESS, np.where(landing, CRASH_LANDING, RUNNING)))
+    band_gap = x_obs - x_rob if band_at == "before" else x_obs_new - x_rob_new
     reward = np.where(success, R_SUCCESS, np.where(stance | landing, R_CRASH,
-                                                   shaping_reward(x_obs_new - x_rob_new, v)))
+                                                   shaping_reward(band_gap, v)))
     return x_rob_new, x_obs_new, reward, outcome
+
+
+def observed_gap(x_rob: Any, x_obs: Any, obstacle_size: Any, d_obs_side: str = "near") -> Any:
+    """The observed ``d_obs`` (m) (docs/model.md §2.1): ``x_obs - x_rob`` to the near side, or
+    ``(x_obs + L_obs) - x_rob`` to the far side (``d_obs_side="far"``)."""
+    if d_obs_side == "far":
+        return (x_obs + obstacle_size) - x_rob
+    return x_obs - x_rob
 
 
 def check_step_lengths(step_length: Any, name: str = "step_length") -> np.ndarray:
@@ -104,13 +121,27 @@ class BatchStepOverEnv:
     "current" (a named variant): ``v_obs`` is the velocity during the coming step, drawn one
     step ahead (the reset's second uniform gives the first step's velocity, each step's uniform
     the next step's), so the draws are the same in number and order in both modes.
+
+    "gap" (a named reading, docs/model.md §7.5): after every step ``v_obs`` is the change of the
+    observed ``d_obs`` over it divided by ``DT`` (the robot's step included), and before the
+    first step the velocity of the second before it (the robot standing).
+
+    ``v_obs_start`` "moving" (docs/model.md §2.3): the reset's second uniform gives the velocity
+    of the second before the first step, the first ``v_obs``; "zero": ``v_obs = 0`` before the
+    first step (the uniform is still consumed). ``d_obs_side`` "near" (docs/model.md §2.1):
+    ``d_obs = x_obs - x_rob``; "far": ``d_obs = (x_obs + L_obs) - x_rob``, to the far side.
+    ``band_at`` "after" or "before": the gap eq. (8) is evaluated on (:func:`step_physics`).
     """
 
     def __init__(self, n: int, obstacle_size: float | np.ndarray,
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
-                 v_obs_mode: str = "previous") -> None:
+                 v_obs_mode: str = "previous", v_obs_start: str = "moving",
+                 d_obs_side: str = "near", band_at: str = "after") -> None:
         self.v_obs_mode = checks.one_of(v_obs_mode, "v_obs_mode", V_OBS_MODES)
+        self.v_obs_start = checks.one_of(v_obs_start, "v_obs_start", V_OBS_STARTS)
+        self.d_obs_side = checks.one_of(d_obs_side, "d_obs_side", D_OBS_SIDES)
+        self.band_at = checks.one_of(band_at, "band_at", BAND_ATS)
         n = checks.positive_int(n, "n")
         sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE, unit="m")
         if sizes.ndim > 1 or sizes.ndim == 1 and sizes.size != n:
@@ -130,16 +161,33 @@ class BatchStepOverEnv:
         self.steps = np.zeros(n, dtype=np.int64)
         self.np_random = np.random.default_rng()
 
+    @classmethod
+    def for_config(cls, config: Any, n: int, obstacle_size: float | np.ndarray,
+                   velocity: VelocityProcess | None) -> BatchStepOverEnv:
+        """The world of a learner configuration (``FQLConfig``: its start, cap and rule
+        switches) with ``n`` episodes of ``obstacle_size`` (m) and ``velocity``."""
+        return cls(n, obstacle_size, velocity, config.initial_distance, config.max_steps,
+                   config.v_obs_mode, config.v_obs_start, config.d_obs_side, config.band_at)
+
     def observation(self) -> np.ndarray:
         """``(n, 2)`` array of ``(d_obs, v_obs)``: gap to the near side (m), and the velocity
         of the second just past (m/s; of the coming step with ``v_obs_mode="current"``)."""
-        return np.stack([self.x_obs - self.x_rob, self.v_obs], axis=1)
+        return np.stack([self.d_obs(), self.v_obs], axis=1)
+
+    def d_obs(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """The observed ``d_obs`` (m) of every episode, or of ``rows``: the gap from the front
+        foot to the near side, or to the far side with ``d_obs_side="far"``."""
+        x_rob, x_obs = (self.x_rob, self.x_obs) if rows is None else (self.x_rob[rows],
+                                                                      self.x_obs[rows])
+        size = self.obstacle_size if rows is None else self.obstacle_size[rows]
+        return observed_gap(x_rob, x_obs, size, self.d_obs_side)
 
     def reset_rows(self, rows: np.ndarray, u_base: np.ndarray, u_pre: np.ndarray) -> None:
         """Start new episodes in ``rows`` (indices) from the given uniforms (one per row)."""
         base = self.velocity.episode_base(u_base, rows)
         self.base[rows] = base
-        self.v_obs[rows] = self.velocity.step_velocity(base, u_pre)
+        self.v_obs[rows] = 0.0 if self.v_obs_start == "zero" else \
+            self.velocity.step_velocity(base, u_pre)
         self.x_rob[rows] = 0.0
         self.x_obs[rows] = self.initial_distance
         self.steps[rows] = 0
@@ -151,20 +199,23 @@ class BatchStepOverEnv:
         Returns ``(reward, outcome, truncated, v)`` for the rows stepped. No reset.
         """
         current = self.v_obs_mode == "current"
+        gap = self.v_obs_mode == "gap"
+        d_before = self.d_obs(rows) if gap else None
         if rows is None:
             drawn = self.velocity.step_velocity(self.base, u_step)
             v = self.v_obs.copy() if current else drawn
             self.x_rob, self.x_obs, reward, outcome = step_physics(
-                self.x_rob, self.x_obs, step_length, v, self.obstacle_size)
-            self.v_obs = drawn
+                self.x_rob, self.x_obs, step_length, v, self.obstacle_size, self.band_at)
+            self.v_obs = (d_before - self.d_obs()) / DT if gap else drawn
             self.steps += 1
             steps = self.steps
         else:
             drawn = self.velocity.step_velocity(self.base[rows], u_step)
             v = self.v_obs[rows] if current else drawn
             self.x_rob[rows], self.x_obs[rows], reward, outcome = step_physics(
-                self.x_rob[rows], self.x_obs[rows], step_length, v, self.obstacle_size[rows])
-            self.v_obs[rows] = drawn
+                self.x_rob[rows], self.x_obs[rows], step_length, v, self.obstacle_size[rows],
+                self.band_at)
+            self.v_obs[rows] = (d_before - self.d_obs(rows)) / DT if gap else drawn
             self.steps[rows] += 1
             steps = self.steps[rows]
         truncated = (outcome == RUNNING) & (steps >= self.max_steps)
@@ -194,6 +245,8 @@ def velocity_bound(velocity: VelocityProcess) -> float:
         return float(velocity.base + velocity.amplitude)
     if isinstance(velocity, NoisyUniformVelocity):
         return float(velocity.high + velocity.amplitude)
+    if isinstance(velocity, UniformStepVelocity):
+        return float(velocity.high)
     return float(velocity.high)
 
 

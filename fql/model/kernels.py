@@ -47,13 +47,14 @@ from fql.model.env import (  # noqa: E402
 )
 from fql.model.fis import RuleBase  # noqa: E402
 from fql.model.seeding import agent_generator  # noqa: E402
-from fql.model.velocity import NoisyUniformVelocity, UniformConstantVelocity  # noqa: E402
+from fql.model.velocity import training_velocity  # noqa: E402
 
 N_FIRE = 4  # firing rules of the two-input rule base (v_obs, d_obs)
 K_DRAWS = 3 * N_FIRE + 3  # uniforms per step
 BLOCK_STEPS = 4096  # steps of uniforms drawn per block and agent (does not change any result)
 
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+jit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
 # -- helpers with numpy's exact semantics ------------------------------------------------------
@@ -94,6 +95,35 @@ def _fire(d_obs, v_obs, fis, cv, cd, rules, alpha):
     mv0, md0 = 1.0 - wv, 1.0 - wd
     rules[0], rules[1], rules[2], rules[3] = base, base + 1, base + n_d, base + n_d + 1
     alpha[0], alpha[1], alpha[2], alpha[3] = mv0 * md0, mv0 * wd, wv * md0, wv * wd
+
+
+@jit
+def _end_scale(x, centres):
+    """:meth:`fql.model.fis.StrongPartition.end_scale` of one value (triangular end sets)."""
+    n = centres.size
+    if x < centres[0]:
+        return _maximum(1.0 - (centres[0] - x) / (centres[1] - centres[0]), 0.0)
+    if x > centres[n - 1]:
+        return _maximum(1.0 - (x - centres[n - 1]) / (centres[n - 1] - centres[n - 2]), 0.0)
+    return 1.0
+
+
+@jit_inline
+def _fire_sets(d_obs, v_obs, fis, cv, cd, rules, alpha, triangles):
+    """:func:`_fire`, or with ``triangles`` the same with triangular end sets: each input's
+    two memberships times its :func:`_end_scale` (eq. 2 unnormalised)."""
+    if not triangles:
+        _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
+        return
+    iv, wv = _bracket(v_obs, fis[0], fis[1], cv, fis[2] != 0.0)
+    jd, wd = _bracket(d_obs, fis[3], fis[4], cd, fis[5] != 0.0)
+    sv, sd = _end_scale(v_obs, cv), _end_scale(d_obs, cd)
+    n_d = cd.size
+    base = iv * n_d + jd
+    mv0, mv1 = (1.0 - wv) * sv, wv * sv
+    md0, md1 = (1.0 - wd) * sd, wd * sd
+    rules[0], rules[1], rules[2], rules[3] = base, base + 1, base + n_d, base + n_d + 1
+    alpha[0], alpha[1], alpha[2], alpha[3] = mv0 * md0, mv0 * md1, mv1 * md0, mv1 * md1
 
 
 @jit
@@ -154,6 +184,34 @@ def _step(x_rob, x_obs, s, v, size):
 
 
 @jit
+def _any_set(world):
+    """Whether any rule switch of ``world`` (:func:`world_flags`) is on."""
+    for i in range(world.size):
+        if world[i] != 0:
+            return True
+    return False
+
+
+@jit
+def _band(gap, v):
+    """Eq. (8) on ``gap`` (m) with the velocity ``v`` (m/s) of the step: 0, +1 or -1."""
+    vdt = v * DT
+    if gap >= READY_HIGH * vdt:
+        return R_FAR
+    if gap >= READY_LOW * vdt:
+        return R_READY
+    return R_CLOSE
+
+
+@jit
+def _d_obs(x_rob, x_obs, size, far):
+    """The observed d_obs (m): front foot to the near side, or to the far side with ``far``."""
+    if far:
+        return (x_obs + size) - x_rob
+    return x_obs - x_rob
+
+
+@jit
 def _velocity(base, u, noise):
     """Training velocity of one second: the base, or ``max(base + U[-a, a], 0)`` with noise."""
     if noise > 0.0:
@@ -172,8 +230,142 @@ def _schedule(start, final, has_final, episode, episodes):
 
 # -- FQL training ----------------------------------------------------------------------------
 @jit
+def _fql_run_readings(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions,
+                      fis, cv, cd, learner, flags, episodes, max_steps, every, size, world):
+    """:func:`fql_run` with the rule switches of ``world`` (:func:`world_flags`; docs/model.md §7):
+    the first v_obs, the per-step training velocity, d_obs to the far side, v_obs as the
+    change of d_obs, eq. (8) before the step and triangular end sets. The same draws."""
+    n_a = actions.size
+    p0, p1, b0, b1 = learner[0], learner[1], learner[2], learner[3]
+    gamma, decay, lo, hi, noise, d0 = (learner[4], learner[5], learner[6], learner[7],
+                                       learner[8], learner[9])
+    has_p, has_b, traces, bootstrap, current = flags[0], flags[1], flags[2], flags[3], flags[4]
+    sparse = flags[5]
+    start_zero = world[W_START_ZERO] != 0
+    per_step = world[W_STEP_VELOCITY] != 0
+    far = world[W_FAR_SIDE] != 0
+    gap = world[W_GAP] != 0
+    band_before = world[W_BAND_BEFORE] != 0
+    triangles = world[W_TRIANGLES] != 0
+    n_blocks = snaps.shape[0]
+    rules = np.empty(N_FIRE, dtype=np.int64)
+    alpha = np.empty(N_FIRE)
+    local = np.empty(N_FIRE, dtype=np.int64)
+    rules2 = np.empty(N_FIRE, dtype=np.int64)
+    alpha2 = np.empty(N_FIRE)
+    x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
+    n_steps, episode, total, n_touched = count[0], count[1], count[2], count[3]
+    t = 0
+    fired = False  # rules and alpha already hold the firing of the current state
+    while t < u.shape[0] and episode < episodes:
+        ut = u[t]
+        t += 1
+        p_greedy = _schedule(p0, p1, has_p, episode, episodes)
+        beta = _schedule(b0, b1, has_b, episode, episodes)
+        if not fired:
+            _fire_sets(_d_obs(x_rob, x_obs, size, far), v_obs, fis, cv, cd, rules, alpha,
+                       triangles)
+        # epsilon-greedy local actions, then eqs. (3) and (4), summed in rule order
+        for c in range(N_FIRE):
+            if ut[c] < p_greedy:
+                local[c] = _pick(q, rules[c], ut[2 * N_FIRE + c])
+            else:
+                local[c] = min(np.int64(ut[N_FIRE + c] * n_a), n_a - 1)
+        y = alpha[0] * actions[local[0]]
+        big_q = alpha[0] * q[rules[0], local[0]]
+        for c in range(1, N_FIRE):
+            y += alpha[c] * actions[local[c]]  # eq. (3)
+            big_q += alpha[c] * q[rules[c], local[c]]  # eq. (4)
+        if triangles:  # the strengths may sum to < 1: at least the shortest step
+            y = _maximum(y, STEP_MIN)
+        if per_step:  # redrawn from U[lo, hi] every second
+            drawn = lo + (hi - lo) * ut[3 * N_FIRE]
+        else:
+            drawn = _velocity(base, ut[3 * N_FIRE], noise)
+        v = v_obs if current else drawn  # velocity during the step
+        d_before = _d_obs(x_rob, x_obs, size, far)
+        g_before = x_obs - x_rob  # the gap before the step (eq. 8 with band_before)
+        x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, y, v, size)
+        if band_before and outcome == RUNNING:
+            reward = _band(g_before, v)
+        # v_obs after the step: the draw, or the change of d_obs over the step per DT
+        v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / DT if gap else drawn
+        n_steps += 1
+        terminal = outcome != RUNNING
+        truncated = not terminal and n_steps >= max_steps
+        # V(t+1) (eq. 6) from the state before any reset; 0 at a terminal state (no bootstrap)
+        if terminal and not bootstrap:
+            v_next = 0.0
+        else:
+            _fire_sets(_d_obs(x_rob, x_obs, size, far), v_obs, fis, cv, cd, rules2, alpha2,
+                       triangles)
+            v_next = _value(q, rules2, alpha2)
+        if terminal or truncated:
+            base = lo + (hi - lo) * ut[3 * N_FIRE + 1]
+            if per_step:
+                v_obs = lo + (hi - lo) * ut[3 * N_FIRE + 2]
+            else:
+                v_obs = _velocity(base, ut[3 * N_FIRE + 2], noise)
+            if start_zero:
+                v_obs = 0.0
+            x_rob, x_obs, n_steps = 0.0, d0, 0
+        td = reward + gamma * v_next - big_q
+        dq = beta * td  # eq. (5)
+        if not traces:
+            for c in range(N_FIRE):
+                q[rules[c], local[c]] += dq * alpha[c]  # eq. (7)
+        elif not sparse:  # eq. (7) with traces: e <- gamma lambda e; e[chosen] += alpha; q += dQ e
+            for k in range(q.shape[0]):
+                for a in range(n_a):
+                    trace[k, a] *= decay
+            for c in range(N_FIRE):
+                trace[rules[c], local[c]] += alpha[c]
+            for k in range(q.shape[0]):
+                for a in range(n_a):
+                    q[k, a] += dq * trace[k, a]
+        else:  # the same on the cells chosen in this episode: the others have e = 0 exactly,
+            # and q + dQ 0 = q for every q but -0.0 (never met unless q_init is -0.0)
+            for j in range(n_touched):
+                k, a = touched[j] // n_a, touched[j] % n_a
+                trace[k, a] *= decay
+            for c in range(N_FIRE):
+                cell = rules[c] * n_a + local[c]
+                if not marked[cell]:
+                    marked[cell] = True
+                    touched[n_touched] = cell
+                    n_touched += 1
+                trace[rules[c], local[c]] += alpha[c]
+            for j in range(n_touched):
+                k, a = touched[j] // n_a, touched[j] % n_a
+                q[k, a] += dq * trace[k, a]
+        if every > 0:
+            block = min(episode // every, n_blocks - 1)
+            td_sum[block] += abs(td)
+            td_cnt[block] += 1.0
+        total += 1
+        fired = not (terminal or truncated)  # the next state's firing is rules2, alpha2
+        if fired:
+            rules, rules2 = rules2, rules
+            alpha, alpha2 = alpha2, alpha
+        else:
+            if traces and not sparse:
+                trace[:, :] = 0.0
+            elif traces:
+                for j in range(n_touched):
+                    trace[touched[j] // n_a, touched[j] % n_a] = 0.0
+                    marked[touched[j]] = False
+                n_touched = 0
+            episode += 1
+            if every > 0 and episode % every == 0:
+                snaps[episode // every - 1] = q
+    state[0], state[1], state[2], state[3] = x_rob, x_obs, base, v_obs
+    count[0], count[1], count[2], count[3] = n_steps, episode, total, n_touched
+    return t
+
+
+@jit
 def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions, fis, cv,
-            cd, learner, flags, episodes, max_steps, every, size):
+            cd, learner, flags, episodes, max_steps, every, size, world):
     """Train one agent over the block of draws ``u (T, 3 R + 3)``; resumable.
 
     ``state`` = ``[x_rob, x_obs, base, v_obs]`` (m, m, m/s, m/s), ``count`` = ``[steps in the
@@ -182,9 +374,16 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     episode) carry the eligibility traces over; ``learner`` = ``[p_greedy, p_greedy_final, beta,
     beta_final, gamma, gamma lambda, train_v_low, train_v_high, train_noise,
     initial_distance]``; ``flags`` = ``[has p_greedy_final, has beta_final, traces,
-    terminal_bootstrap, v_obs current]``. Returns the number of rows of ``u`` used (stops when
-    the agent has trained ``episodes`` episodes or at the end of the block).
+    terminal_bootstrap, v_obs current]``; ``world`` = the rule switches of :func:`world_flags`
+    (any set: :func:`_fql_run_readings`, the same loop with the switches; this one is the
+    default world's, kept apart so that its speed does not pay for them). Returns the number
+    of rows of ``u`` used (stops when the agent has trained ``episodes`` episodes or at the end
+    of the block).
     """
+    if _any_set(world):
+        return _fql_run_readings(u, state, count, q, trace, touched, marked, td_sum, td_cnt,
+                                 snaps, actions, fis, cv, cd, learner, flags, episodes,
+                                 max_steps, every, size, world)
     n_a = actions.size
     p0, p1, b0, b1 = learner[0], learner[1], learner[2], learner[3]
     gamma, decay, lo, hi, noise, d0 = (learner[4], learner[5], learner[6], learner[7],
@@ -290,6 +489,28 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     return t
 
 
+# the rule switches of the world, one integer each in ``world`` (docs/model.md §7)
+W_START_ZERO = 0  # v_obs_start == "zero": v_obs = 0 before the first step
+W_STEP_VELOCITY = 1  # train_velocity == "step": U[low, high] redrawn every second in training
+W_FAR_SIDE = 2  # d_obs_side == "far": d_obs is measured to the obstacle's far side
+W_GAP = 3  # v_obs_mode == "gap": v_obs = the change of d_obs over the step just past / 1 s
+W_BAND_BEFORE = 4  # band_at == "before": eq. (8) on the gap before the step
+W_TRIANGLES = 5  # set_ends == "triangles": end sets fall to 0 one spacing beyond the ends
+N_WORLD = 6
+
+
+def world_flags(config: FQLConfig) -> np.ndarray:
+    """The rule switches of ``config`` as the integer array ``world`` of the compiled runners."""
+    world = np.zeros(N_WORLD, dtype=np.int64)
+    world[W_START_ZERO] = config.v_obs_start == "zero"
+    world[W_STEP_VELOCITY] = config.train_velocity == "step"
+    world[W_FAR_SIDE] = config.d_obs_side == "far"
+    world[W_GAP] = config.v_obs_mode == "gap"
+    world[W_BAND_BEFORE] = config.band_at == "before"
+    world[W_TRIANGLES] = config.set_ends == "triangles"
+    return world
+
+
 def fis_arrays(rule_base: RuleBase) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``[v_low, v_inv_width, v_uniform, d_low, d_inv_width, d_uniform]`` and the centres."""
     pv, pd_ = rule_base.partitions
@@ -335,16 +556,17 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
     touched = np.zeros(n_rules * n_a, dtype=np.int64)
     marked = np.zeros(n_rules * n_a, dtype=np.bool_)
     block = np.empty((BLOCK_STEPS, K_DRAWS))
-    if config.train_noise > 0:
-        velocity = NoisyUniformVelocity(config.train_v_low, config.train_v_high, config.train_noise)
-    else:
-        velocity = UniformConstantVelocity(config.train_v_low, config.train_v_high)
+    world = world_flags(config)
+    velocity = training_velocity(config.train_v_low, config.train_v_high, config.train_noise,
+                                 config.train_velocity == "step")
     for i in range(n):
         g = generators[i] if generators is not None else agent_generator(
             config.seed, float(sizes[i]), int(seed_indices[i]))
         first = g.random(2)
         base = velocity.episode_base(first[:1], np.zeros(1, dtype=np.int64))
         v_obs = velocity.step_velocity(base, first[1:])
+        if config.v_obs_start == "zero":
+            v_obs[:] = 0.0
         state = np.array([0.0, config.initial_distance, base[0], v_obs[0]])
         count = np.zeros(4, dtype=np.int64)
         trace[:] = 0.0
@@ -355,7 +577,7 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
             g.random(out=block)
             fql_run(block, state, count, q_all[i], trace, touched, marked, tds, tdc, snap_i,
                     actions, fis, cv, cd, learner, flags, config.episodes, config.max_steps,
-                    every, float(sizes[i]))
+                    every, float(sizes[i]), world)
         snaps[:, i] = snap_i
         td_sum[:, i], td_cnt[:, i] = tds, tdc
         steps[i] = count[2]
@@ -364,15 +586,70 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
 
 # -- greedy evaluation -----------------------------------------------------------------------
 @jit
+def _greedy_run_readings(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv,
+                         cd, initial_distance, max_steps, current, outcome, n_steps, world):
+    """:func:`greedy_run` with the rule switches of ``world`` (:func:`world_flags`)."""
+    rules = np.empty(N_FIRE, dtype=np.int64)
+    alpha = np.empty(N_FIRE)
+    start_zero = world[W_START_ZERO] != 0
+    far = world[W_FAR_SIDE] != 0
+    gap = world[W_GAP] != 0
+    triangles = world[W_TRIANGLES] != 0
+    bad = -1
+    for r in range(tables.shape[0]):
+        if constant:
+            base = v_const[r]
+            v_obs = base
+        else:
+            base = v_base
+            v_obs = base + amplitude * (2.0 * base_u[r] - 1.0)
+        if start_zero:
+            v_obs = 0.0
+        x_rob, x_obs = 0.0, initial_distance
+        out = RUNNING
+        k = 0
+        while True:
+            k += 1
+            _fire_sets(_d_obs(x_rob, x_obs, sizes[r], far), v_obs, fis, cv, cd, rules, alpha,
+                       triangles)
+            y = alpha[0] * tables[r, rules[0]]
+            for c in range(1, N_FIRE):
+                y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
+            if triangles:
+                y = _maximum(y, STEP_MIN)
+            if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
+                if bad < 0:
+                    bad = r
+                break
+            drawn = base if constant else base + amplitude * (2.0 * u[r, k] - 1.0)
+            v = v_obs if current else drawn
+            d_before = _d_obs(x_rob, x_obs, sizes[r], far)
+            x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
+            v_obs = drawn
+            if gap:
+                v_obs = (d_before - _d_obs(x_rob, x_obs, sizes[r], far)) / DT
+            if out != RUNNING or k >= max_steps:
+                break
+        outcome[r] = out
+        n_steps[r] = k
+    return bad
+
+
+@jit
 def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
-               initial_distance, max_steps, current, outcome, n_steps):
+               initial_distance, max_steps, current, outcome, n_steps, world):
     """Greedy episodes, one per row of ``tables (n, rules)`` (step lengths, m).
 
     Velocity: ``constant`` -> ``v_const[row]`` m/s throughout; otherwise
     ``v_base + amplitude (2 u - 1)`` redrawn every second from ``u[row, k]`` (column 0: the
-    second before the first step). Writes the outcome codes and step counts; returns the first
-    row whose step left [STEP_MIN, STEP_MAX] (then not simulated further), or -1.
+    second before the first step). ``world``: the rule switches of :func:`world_flags` (any
+    set: :func:`_greedy_run_readings`). Writes the outcome codes and step counts; returns the
+    first row whose step left [STEP_MIN, STEP_MAX] (then not simulated further), or -1.
     """
+    if _any_set(world):
+        return _greedy_run_readings(tables, sizes, base_u, u, constant, v_const, v_base,
+                                    amplitude, fis, cv, cd, initial_distance, max_steps, current,
+                                    outcome, n_steps, world)
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
     bad = -1
@@ -408,11 +685,56 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
 
 
 @jit
+def _greedy_sweep_readings(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps,
+                           outcome, n_steps, world):
+    """:func:`greedy_sweep` with the rule switches of ``world`` (:func:`world_flags`)."""
+    rules = np.empty(N_FIRE, dtype=np.int64)
+    alpha = np.empty(N_FIRE)
+    start_zero = world[W_START_ZERO] != 0
+    far = world[W_FAR_SIDE] != 0
+    gap = world[W_GAP] != 0
+    triangles = world[W_TRIANGLES] != 0
+    m = velocities.size
+    for r in range(tables.shape[0]):
+        for j in range(m):
+            v = velocities[j]  # the velocity of every second
+            v_obs = 0.0 if start_zero else v  # observed before the step
+            x_rob, x_obs = 0.0, initial_distance
+            out = RUNNING
+            k = 0
+            while True:
+                k += 1
+                _fire_sets(_d_obs(x_rob, x_obs, sizes[r], far), v_obs, fis, cv, cd, rules, alpha,
+                           triangles)
+                y = alpha[0] * tables[r, rules[0]]
+                for c in range(1, N_FIRE):
+                    y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
+                if triangles:
+                    y = _maximum(y, STEP_MIN)
+                if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
+                    return r * m + j
+                d_before = _d_obs(x_rob, x_obs, sizes[r], far)
+                x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
+                v_obs = v
+                if gap:
+                    v_obs = (d_before - _d_obs(x_rob, x_obs, sizes[r], far)) / DT
+                if out != RUNNING or k >= max_steps:
+                    break
+            outcome[r, j] = out
+            n_steps[r, j] = k
+    return -1
+
+
+@jit
 def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps, outcome,
-                 n_steps):
+                 n_steps, world):
     """:func:`greedy_run` of every table ``tables[i]`` (obstacle ``sizes[i]``) at every constant
     velocity ``velocities[j]`` (m/s), into ``outcome`` and ``n_steps`` ``(n, m)``, without
-    repeating the tables per velocity. Returns the first bad row ``i * m + j``, or -1."""
+    repeating the tables per velocity; ``world`` as there (any set:
+    :func:`_greedy_sweep_readings`). Returns the first bad row ``i * m + j``, or -1."""
+    if _any_set(world):
+        return _greedy_sweep_readings(tables, sizes, velocities, fis, cv, cd, initial_distance,
+                                      max_steps, outcome, n_steps, world)
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
     m = velocities.size
@@ -439,4 +761,4 @@ def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_s
 
 
 __all__ = ["BLOCK_STEPS", "K_DRAWS", "N_FIRE", "fis_arrays", "fql_run", "greedy_run",
-           "greedy_sweep", "train_agents_kernel"]
+           "greedy_sweep", "train_agents_kernel", "world_flags"]

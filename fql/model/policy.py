@@ -8,7 +8,8 @@ Every planner (the greedy FQL planner here, :class:`fql.planners.tabular.Tabular
 planner on many episodes.
 
 At test time there is no exploration: every firing rule takes its best action, the first best
-(shortest step) on ties (docs/model.md §4.1), and the step is eq. (3) over those.
+(shortest step) on ties (docs/model.md §4.1; a random one with ``test_ties="random"``, §7.8),
+and the step is eq. (3) over those.
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from fql.model import checks
-from fql.model.agent import best_steps, rule_base_for
-from fql.model.config import FQLConfig, check_config
+from fql.model.agent import rule_base_for, test_steps
+from fql.model.config import FQLConfig, check_config, refuse_readings
 from fql.model.env import (
     RUNNING,
     STEP_MAX,
@@ -29,7 +30,7 @@ from fql.model.env import (
     check_obstacle_size,
     check_step_lengths,
 )
-from fql.model.kernels import fis_arrays, greedy_run, greedy_sweep
+from fql.model.kernels import fis_arrays, greedy_run, greedy_sweep, world_flags
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
 
 
@@ -83,9 +84,16 @@ def check_q(q: np.ndarray, config: FQLConfig, leading: int | None = None, name: 
     return checks.array(q, name, what=what)
 
 
+def at_least_shortest(y: np.ndarray, config: FQLConfig) -> np.ndarray:
+    """Eq. (3)'s step ``y`` (m) as taken: with triangular end sets (``set_ends="triangles"``,
+    docs/model.md §7.19) the strengths may sum to less than 1, and a step below ``STEP_MIN``
+    is taken as ``STEP_MIN``; otherwise ``y`` itself."""
+    return np.maximum(y, STEP_MIN) if config.set_ends == "triangles" else y
+
+
 def greedy_table(q: np.ndarray, config: FQLConfig) -> np.ndarray:
     """Step length (m) of each rule's best action: ``q (..., rules, A) -> (..., rules)``."""
-    return best_steps(check_q(q, check_config(config)), config.actions)
+    return test_steps(check_q(q, check_config(config)), config)
 
 
 class GreedyPlanner:
@@ -101,6 +109,8 @@ class GreedyPlanner:
                    config.v_sets)
         self._d = (config.d_range[0], (config.d_sets - 1) / (config.d_range[1] - config.d_range[0]),
                    config.d_sets)
+        # decide() by the even-spacing formula, else through decide_batch
+        self._plain = config.d_centres == "even" and config.set_ends == "shoulders"
 
     @staticmethod
     def _bracket(x: float, low: float, scale: float, n: int) -> tuple[int, float]:
@@ -111,6 +121,8 @@ class GreedyPlanner:
     def decide(self, d_obs: float, v_obs: float) -> float:
         """One greedy decision in plain Python (eqs. 2-3 over the four firing rules)."""
         d_obs, v_obs = check_observation(d_obs, v_obs)
+        if not self._plain:
+            return float(self.decide_batch(np.array([d_obs]), np.array([v_obs]))[0])
         iv, wv = self._bracket(v_obs, *self._v)
         jd, wd = self._bracket(d_obs, *self._d)
         t, n_d = self._rows, self._d[2]
@@ -122,7 +134,8 @@ class GreedyPlanner:
         """Greedy decisions for arrays of states (same shape), vectorised."""
         d, v = check_observations(d_obs, v_obs)
         rules, alpha = self.rule_base.fire_columns(v.ravel(), d.ravel())
-        return np.sum(alpha * self.table[rules], axis=0).reshape(d.shape)
+        y = np.sum(alpha * self.table[rules], axis=0)
+        return at_least_shortest(y, self.config).reshape(d.shape)
 
 
 def run_policy(planner: Planner, n: int, sizes: np.ndarray | float, velocity: VelocityProcess,
@@ -137,6 +150,8 @@ def run_policy(planner: Planner, n: int, sizes: np.ndarray | float, velocity: Ve
     if not isinstance(planner, Planner):
         checks.fail("planner", planner, "an object with decide(d_obs, v_obs) and "
                     "decide_batch(d_obs, v_obs) (fql.model.policy.Planner)")
+    if not isinstance(planner, GreedyPlanner):  # the other planners read the default world
+        refuse_readings(check_config(config), f"the planner {type(planner).__name__}")
     return run_episodes(lambda rows, d, v: planner.decide_batch(d, v), n, sizes, velocity,
                         config, uniforms)
 
@@ -161,8 +176,7 @@ def run_episodes(decide_rows: Callable[[np.ndarray, np.ndarray, np.ndarray], np.
     if uniforms.ndim != 2 or uniforms.shape[0] != n or uniforms.shape[1] < config.max_steps + 1:
         raise ValueError(f"uniforms has shape {uniforms.shape}: allowed (n={n}, >= max_steps + 1 = "
                          f"{config.max_steps + 1})")
-    env = BatchStepOverEnv(n, sizes, velocity, config.initial_distance, config.max_steps,
-                           config.v_obs_mode)
+    env = BatchStepOverEnv.for_config(config, n, sizes, velocity)
     env.reset_rows(np.arange(n), uniforms[:, 0], uniforms[:, 0])
     outcome = np.zeros(n, dtype=np.int64)
     n_steps = np.zeros(n, dtype=np.int64)
@@ -170,7 +184,7 @@ def run_episodes(decide_rows: Callable[[np.ndarray, np.ndarray, np.ndarray], np.
     k = 0
     while live.size:
         k += 1
-        y = check_step_lengths(decide_rows(live, env.x_obs[live] - env.x_rob[live], env.v_obs[live]),
+        y = check_step_lengths(decide_rows(live, env.d_obs(live), env.v_obs[live]),
                                "decide(...)")
         _, out, trunc, _ = env.advance(y, uniforms[live, k], rows=live)
         n_steps[live] += 1
@@ -206,7 +220,7 @@ def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
     outcome, n_steps = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
     bad = greedy_run(tables, sizes_a, np.ascontiguousarray(u[:, 0]), u, constant, v_const, v_base,
                      amp, fis, cv, cd, float(config.initial_distance), config.max_steps,
-                     config.v_obs_mode == "current", outcome, n_steps)
+                     config.v_obs_mode == "current", outcome, n_steps, world_flags(config))
     if bad >= 0:  # the message of the numpy runner's check
         run_greedy_numpy(tables[bad:bad + 1], sizes_a[bad:bad + 1], velocity if not constant else
                          ConstantVelocity(v_const[bad]), config, u[bad:bad + 1])
@@ -225,7 +239,7 @@ def run_greedy_numpy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityPr
 
     def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> np.ndarray:
         rules, alpha = rb.fire_columns(v, d)
-        return np.sum(alpha * flat[offset[rows] + rules], axis=0)  # eq. (3), greedy
+        return at_least_shortest(np.sum(alpha * flat[offset[rows] + rules], axis=0), config)
 
     return run_episodes(decide, tables.shape[0], sizes, velocity, config, uniforms)
 
@@ -245,7 +259,8 @@ def evaluate_constant(tables: np.ndarray, sizes: np.ndarray, velocities: np.ndar
         outcome, n_steps = np.zeros((n, m), dtype=np.int64), np.zeros((n, m), dtype=np.int64)
         fis, cv, cd = fis_arrays(rule_base_for(config))
         bad = greedy_sweep(np.ascontiguousarray(tables), sizes_a, velocities, fis, cv, cd,
-                           float(config.initial_distance), config.max_steps, outcome, n_steps)
+                           float(config.initial_distance), config.max_steps, outcome, n_steps,
+                           world_flags(config))
         if bad < 0:
             return outcome
         # an invalid step: the compiled runner's error message

@@ -12,15 +12,22 @@ the same rate.
 Draws of one agent, in order: two uniforms for its first episode (base velocity, velocity of the
 second before the first step), then ``3 R + 3`` uniforms per step (``R`` = number of firing
 rules): ``R`` explore-or-not, ``R`` random-action, ``R`` tie-break, one for the velocity during
-the step, and two for the next episode should this step end the current one.
+the step, and two for the next episode should this step end the current one. The rule switches
+of docs/model.md §7 keep this order and count: ``train_velocity="step"`` draws the step's
+velocity from the step's velocity uniform and the second before an episode from its second
+uniform, ``v_obs_start="zero"`` still draws (and ignores) that second uniform, and random
+test-time ties (``test_ties``) come from a stream of their own
+(:func:`fql.model.seeding.table_generator`), never from the training streams.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -32,7 +39,7 @@ from fql.model.kernels import train_agents_kernel
 from fql.model.parallel import default_executor, executor_workers, run_chunks, split
 from fql.model.progress import watched
 from fql.model.seeding import DrawBuffer, agent_generator
-from fql.model.velocity import NoisyUniformVelocity, UniformConstantVelocity
+from fql.model.velocity import training_velocity
 
 BLOCK = 512  # steps of uniforms drawn per refill (does not change any result)
 
@@ -54,15 +61,18 @@ class TrainResult:
     snapshot_every: int | None
 
 
-def _progress(total: int, enabled: bool | None):
+def progress_bar(total: int, enabled: bool | None, desc: str = "training"):
+    """A progress bar of ``total`` agent-episodes (``update``/``close``), or ``None``: a tqdm
+    bar when ``enabled`` (``None``: on a terminal outside CI), plus the watcher's file
+    (:func:`fql.model.progress.watched`)."""
     if enabled is None:
         enabled = sys.stderr.isatty() and not os.environ.get("CI")
     bar = None
     if enabled:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=total, desc="training", unit="agent-episode", unit_scale=True)
-    return watched(bar, total)  # and to the file the notebook runner watches, when it sets one
+        bar = tqdm(total=total, desc=desc, unit="agent-episode", unit_scale=True)
+    return watched(bar, total, desc)  # and to the file the notebook runner watches, when it sets one
 
 
 def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -85,8 +95,11 @@ def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray,
 INLINE_WORK = 20_000  # agent-episodes below which the default runs in this process
 
 
-def _check(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
-           snapshot_every: int | None, generators: list | None) -> tuple[np.ndarray, np.ndarray]:
+def check_inputs(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
+                 snapshot_every: int | None, generators: list | None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """A trainer's inputs checked (the configuration, one row per agent, the snapshot interval,
+    one stream per agent): the agents' sizes and seed indices."""
     check_config(config)
     sizes, seed_indices = agent_rows(sizes, seed_indices)
     if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
@@ -96,6 +109,32 @@ def _check(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
         raise ValueError(f"generators has {len(generators)} streams: allowed one per agent "
                          f"({sizes.size})")
     return sizes, seed_indices
+
+
+def run_agents(fn: Callable[..., Any], n: int, episodes: int, args_of: Callable[[range], tuple],
+               executor: Executor | None | str = "default", progress: bool | None = None,
+               desc: str = "training") -> list[Any]:
+    """``fn(*args_of(chunk))`` for contiguous chunks of the agents ``range(n)``, on ``executor``
+    (an ``Executor``, ``None`` for this process, or ``"default"``:
+    :func:`fql.model.parallel.default_executor`, this process for small jobs), with a progress
+    bar of ``n * episodes`` agent-episodes advancing as chunks finish; the results in order."""
+    if isinstance(executor, str):
+        if executor != "default":
+            raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
+                             "'default'")
+        executor = default_executor() if n > 1 and n * episodes >= INLINE_WORK else None
+    chunks = split(n, executor_workers(executor))
+    bar = progress_bar(n * episodes, progress, desc)
+
+    def done(c: range) -> None:
+        if bar is not None:
+            bar.update(len(c) * episodes)
+
+    try:
+        return run_chunks(fn, chunks, args_of, executor, done)
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
@@ -111,29 +150,13 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     ``"default"``: :func:`fql.model.parallel.default_executor` (this process for small jobs).
     The result does not depend on it. The progress bar advances as chunks of agents finish.
     """
-    sizes, seed_indices = _check(config, sizes, seed_indices, snapshot_every, generators)
-    n = sizes.size
-    if isinstance(executor, str):
-        if executor != "default":
-            raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
-                             "'default'")
-        executor = default_executor() if n > 1 and n * config.episodes >= INLINE_WORK else None
-    chunks = split(n, executor_workers(executor))
-    bar = _progress(n * config.episodes, progress)
+    sizes, seed_indices = check_inputs(config, sizes, seed_indices, snapshot_every, generators)
 
     def args_of(c: range) -> tuple:
         gens = None if generators is None else generators[c.start:c.stop]
         return config, sizes[c.start:c.stop], seed_indices[c.start:c.stop], snapshot_every, gens
 
-    def done(c: range) -> None:
-        if bar is not None:
-            bar.update(len(c) * config.episodes)
-
-    try:
-        parts = run_chunks(train_agents_kernel, chunks, args_of, executor, done)
-    finally:
-        if bar is not None:
-            bar.close()
+    parts = run_agents(train_agents_kernel, sizes.size, config.episodes, args_of, executor, progress)
     q = np.concatenate([p["q"] for p in parts])
     steps = np.concatenate([p["steps"] for p in parts])
     if not snapshot_every:
@@ -148,17 +171,14 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
                       snapshot_every: int | None = None, progress: bool | None = None,
                       generators: list[np.random.Generator] | None = None) -> TrainResult:
     """:func:`train_batch` on numpy arrays, all agents in lock-step in this process."""
-    sizes, seed_indices = _check(config, sizes, seed_indices, snapshot_every, generators)
+    sizes, seed_indices = check_inputs(config, sizes, seed_indices, snapshot_every, generators)
     n = sizes.size
     gens = generators if generators is not None else [
         agent_generator(config.seed, s, i) for s, i in zip(sizes, seed_indices, strict=True)]
     agent = BatchFQL(config, n)
-    if config.train_noise > 0:
-        velocity = NoisyUniformVelocity(config.train_v_low, config.train_v_high, config.train_noise)
-    else:
-        velocity = UniformConstantVelocity(config.train_v_low, config.train_v_high)
-    env = BatchStepOverEnv(n, sizes, velocity, config.initial_distance, config.max_steps,
-                           config.v_obs_mode)
+    velocity = training_velocity(config.train_v_low, config.train_v_high, config.train_noise,
+                                 config.train_velocity == "step")
+    env = BatchStepOverEnv.for_config(config, n, sizes, velocity)
     n_fire = agent.rule_base.n_firing
     k = draws_per_step(n_fire)
     first = np.array([g.random(2) for g in gens])
@@ -174,9 +194,9 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     active = np.ones(n, dtype=bool)
     rows = np.arange(n)
     draws = DrawBuffer(gens, k, BLOCK)
-    bar = _progress(n * config.episodes, progress)
+    bar = progress_bar(n * config.episodes, progress)
 
-    rules, alpha = agent.observe(env.x_obs - env.x_rob, env.v_obs)
+    rules, alpha = agent.observe(env.d_obs(), env.v_obs)
     while active.any():
         u = draws.next()
         p_now = None if config.p_greedy_final is None else config.p_greedy_at(episodes)
@@ -190,10 +210,10 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
         # V(t+1) (eq. 6) is needed from the state before the reset only where an episode was
         # truncated, or bootstraps at its end; elsewhere it is 0 for ended episodes.
         pre = truncated | terminal if config.terminal_bootstrap else truncated
-        v_pre = agent.value(*agent.observe(env.x_obs - env.x_rob, env.v_obs)) if pre.any() else None
+        v_pre = agent.value(*agent.observe(env.d_obs(), env.v_obs)) if pre.any() else None
         if idx.size:
             env.reset_rows(idx, u[-2, idx], u[-1, idx])
-        rules2, alpha2 = agent.observe(env.x_obs - env.x_rob, env.v_obs)
+        rules2, alpha2 = agent.observe(env.d_obs(), env.v_obs)
         v_next = agent.value(rules2, alpha2)
         if v_pre is not None:
             v_next = np.where(pre, v_pre, v_next)
