@@ -109,12 +109,11 @@ def _end_scale(x, centres):
 
 
 @jit_inline
-def _fire_sets(d_obs, v_obs, fis, cv, cd, rules, alpha, triangles):
-    """:func:`_fire`, or with ``triangles`` the same with triangular end sets: each input's
-    two memberships times its :func:`_end_scale` (eq. 2 unnormalised)."""
-    if not triangles:
-        _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
-        return
+def _fire_ends(d_obs, v_obs, fis, cv, cd, rules, alpha):
+    """:func:`_fire` with triangular end sets: each input's two memberships times its
+    :func:`_end_scale` (eq. 2 unnormalised). Called apart from :func:`_fire` (``if triangles:
+    _fire_ends(...) else: _fire(...)``): folding the two into one function with the flag as an
+    argument makes the default loops about four times slower, even with the flag constant."""
     iv, wv = _bracket(v_obs, fis[0], fis[1], cv, fis[2] != 0.0)
     jd, wd = _bracket(d_obs, fis[3], fis[4], cd, fis[5] != 0.0)
     sv, sd = _end_scale(v_obs, cv), _end_scale(d_obs, cd)
@@ -230,23 +229,29 @@ def _schedule(start, final, has_final, episode, episodes):
 
 # -- FQL training ----------------------------------------------------------------------------
 @jit
-def _fql_run_readings(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions,
-                      fis, cv, cd, learner, flags, episodes, max_steps, every, size, world):
-    """:func:`fql_run` with the rule switches of ``world`` (:func:`world_flags`; docs/model.md §7):
-    the first v_obs, the per-step training velocity, d_obs to the far side, v_obs as the
-    change of d_obs, eq. (8) before the step and triangular end sets. The same draws."""
+def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions, fis, cv,
+             cd, learner, flags, episodes, max_steps, every, size, world):
+    """The loop of :func:`fql_run`. ``world``: the rule switches of :func:`world_flags`
+    (docs/model.md §7: the first v_obs, the per-step training velocity, d_obs to the far side,
+    v_obs as the change of d_obs, eq. (8) before the step, triangular end sets; the same
+    draws), or ``None`` for the default world: numba then compiles a version of its own in
+    which every switch is the constant ``False`` and its branches are folded away, as fast as
+    a loop written without them."""
     n_a = actions.size
     p0, p1, b0, b1 = learner[0], learner[1], learner[2], learner[3]
     gamma, decay, lo, hi, noise, d0 = (learner[4], learner[5], learner[6], learner[7],
                                        learner[8], learner[9])
     has_p, has_b, traces, bootstrap, current = flags[0], flags[1], flags[2], flags[3], flags[4]
     sparse = flags[5]
-    start_zero = world[W_START_ZERO] != 0
-    per_step = world[W_STEP_VELOCITY] != 0
-    far = world[W_FAR_SIDE] != 0
-    gap = world[W_GAP] != 0
-    band_before = world[W_BAND_BEFORE] != 0
-    triangles = world[W_TRIANGLES] != 0
+    if world is None:  # the default world: every switch off, known when compiling
+        start_zero = per_step = far = gap = band_before = triangles = False
+    else:
+        start_zero = world[W_START_ZERO] != 0
+        per_step = world[W_STEP_VELOCITY] != 0
+        far = world[W_FAR_SIDE] != 0
+        gap = world[W_GAP] != 0
+        band_before = world[W_BAND_BEFORE] != 0
+        triangles = world[W_TRIANGLES] != 0
     n_blocks = snaps.shape[0]
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
@@ -263,8 +268,11 @@ def _fql_run_readings(u, state, count, q, trace, touched, marked, td_sum, td_cnt
         p_greedy = _schedule(p0, p1, has_p, episode, episodes)
         beta = _schedule(b0, b1, has_b, episode, episodes)
         if not fired:
-            _fire_sets(_d_obs(x_rob, x_obs, size, far), v_obs, fis, cv, cd, rules, alpha,
-                       triangles)
+            d_obs = _d_obs(x_rob, x_obs, size, far)
+            if triangles:
+                _fire_ends(d_obs, v_obs, fis, cv, cd, rules, alpha)
+            else:
+                _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
         # epsilon-greedy local actions, then eqs. (3) and (4), summed in rule order
         for c in range(N_FIRE):
             if ut[c] < p_greedy:
@@ -297,8 +305,11 @@ def _fql_run_readings(u, state, count, q, trace, touched, marked, td_sum, td_cnt
         if terminal and not bootstrap:
             v_next = 0.0
         else:
-            _fire_sets(_d_obs(x_rob, x_obs, size, far), v_obs, fis, cv, cd, rules2, alpha2,
-                       triangles)
+            d_obs = _d_obs(x_rob, x_obs, size, far)
+            if triangles:
+                _fire_ends(d_obs, v_obs, fis, cv, cd, rules2, alpha2)
+            else:
+                _fire(d_obs, v_obs, fis, cv, cd, rules2, alpha2)
             v_next = _value(q, rules2, alpha2)
         if terminal or truncated:
             base = lo + (hi - lo) * ut[3 * N_FIRE + 1]
@@ -375,118 +386,17 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     beta_final, gamma, gamma lambda, train_v_low, train_v_high, train_noise,
     initial_distance]``; ``flags`` = ``[has p_greedy_final, has beta_final, traces,
     terminal_bootstrap, v_obs current]``; ``world`` = the rule switches of :func:`world_flags`
-    (any set: :func:`_fql_run_readings`, the same loop with the switches; this one is the
-    default world's, kept apart so that its speed does not pay for them). Returns the number
+    (all off: the loop :func:`_fql_run` compiled for ``world=None``, so that the default
+    world's speed does not pay for the switches). Returns the number
     of rows of ``u`` used (stops when the agent has trained ``episodes`` episodes or at the end
     of the block).
     """
     if _any_set(world):
-        return _fql_run_readings(u, state, count, q, trace, touched, marked, td_sum, td_cnt,
-                                 snaps, actions, fis, cv, cd, learner, flags, episodes,
-                                 max_steps, every, size, world)
-    n_a = actions.size
-    p0, p1, b0, b1 = learner[0], learner[1], learner[2], learner[3]
-    gamma, decay, lo, hi, noise, d0 = (learner[4], learner[5], learner[6], learner[7],
-                                       learner[8], learner[9])
-    has_p, has_b, traces, bootstrap, current = flags[0], flags[1], flags[2], flags[3], flags[4]
-    sparse = flags[5]
-    n_blocks = snaps.shape[0]
-    rules = np.empty(N_FIRE, dtype=np.int64)
-    alpha = np.empty(N_FIRE)
-    local = np.empty(N_FIRE, dtype=np.int64)
-    rules2 = np.empty(N_FIRE, dtype=np.int64)
-    alpha2 = np.empty(N_FIRE)
-    x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
-    n_steps, episode, total, n_touched = count[0], count[1], count[2], count[3]
-    t = 0
-    fired = False  # rules and alpha already hold the firing of the current state
-    while t < u.shape[0] and episode < episodes:
-        ut = u[t]
-        t += 1
-        p_greedy = _schedule(p0, p1, has_p, episode, episodes)
-        beta = _schedule(b0, b1, has_b, episode, episodes)
-        if not fired:
-            _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules, alpha)
-        # epsilon-greedy local actions, then eqs. (3) and (4), summed in rule order
-        for c in range(N_FIRE):
-            if ut[c] < p_greedy:
-                local[c] = _pick(q, rules[c], ut[2 * N_FIRE + c])
-            else:
-                local[c] = min(np.int64(ut[N_FIRE + c] * n_a), n_a - 1)
-        y = alpha[0] * actions[local[0]]
-        big_q = alpha[0] * q[rules[0], local[0]]
-        for c in range(1, N_FIRE):
-            y += alpha[c] * actions[local[c]]  # eq. (3)
-            big_q += alpha[c] * q[rules[c], local[c]]  # eq. (4)
-        drawn = _velocity(base, ut[3 * N_FIRE], noise)
-        v = v_obs if current else drawn  # velocity during the step
-        x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, y, v, size)
-        v_obs = drawn
-        n_steps += 1
-        terminal = outcome != RUNNING
-        truncated = not terminal and n_steps >= max_steps
-        # V(t+1) (eq. 6) from the state before any reset; 0 at a terminal state (no bootstrap)
-        if terminal and not bootstrap:
-            v_next = 0.0
-        else:
-            _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules2, alpha2)
-            v_next = _value(q, rules2, alpha2)
-        if terminal or truncated:
-            base = lo + (hi - lo) * ut[3 * N_FIRE + 1]
-            v_obs = _velocity(base, ut[3 * N_FIRE + 2], noise)
-            x_rob, x_obs, n_steps = 0.0, d0, 0
-        td = reward + gamma * v_next - big_q
-        dq = beta * td  # eq. (5)
-        if not traces:
-            for c in range(N_FIRE):
-                q[rules[c], local[c]] += dq * alpha[c]  # eq. (7)
-        elif not sparse:  # eq. (7) with traces: e <- gamma lambda e; e[chosen] += alpha; q += dQ e
-            for k in range(q.shape[0]):
-                for a in range(n_a):
-                    trace[k, a] *= decay
-            for c in range(N_FIRE):
-                trace[rules[c], local[c]] += alpha[c]
-            for k in range(q.shape[0]):
-                for a in range(n_a):
-                    q[k, a] += dq * trace[k, a]
-        else:  # the same on the cells chosen in this episode: the others have e = 0 exactly,
-            # and q + dQ 0 = q for every q but -0.0 (never met unless q_init is -0.0)
-            for j in range(n_touched):
-                k, a = touched[j] // n_a, touched[j] % n_a
-                trace[k, a] *= decay
-            for c in range(N_FIRE):
-                cell = rules[c] * n_a + local[c]
-                if not marked[cell]:
-                    marked[cell] = True
-                    touched[n_touched] = cell
-                    n_touched += 1
-                trace[rules[c], local[c]] += alpha[c]
-            for j in range(n_touched):
-                k, a = touched[j] // n_a, touched[j] % n_a
-                q[k, a] += dq * trace[k, a]
-        if every > 0:
-            block = min(episode // every, n_blocks - 1)
-            td_sum[block] += abs(td)
-            td_cnt[block] += 1.0
-        total += 1
-        fired = not (terminal or truncated)  # the next state's firing is rules2, alpha2
-        if fired:
-            rules, rules2 = rules2, rules
-            alpha, alpha2 = alpha2, alpha
-        else:
-            if traces and not sparse:
-                trace[:, :] = 0.0
-            elif traces:
-                for j in range(n_touched):
-                    trace[touched[j] // n_a, touched[j] % n_a] = 0.0
-                    marked[touched[j]] = False
-                n_touched = 0
-            episode += 1
-            if every > 0 and episode % every == 0:
-                snaps[episode // every - 1] = q
-    state[0], state[1], state[2], state[3] = x_rob, x_obs, base, v_obs
-    count[0], count[1], count[2], count[3] = n_steps, episode, total, n_touched
-    return t
+        return _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps,
+                        actions, fis, cv, cd, learner, flags, episodes, max_steps, every, size,
+                        world)
+    return _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions,
+                    fis, cv, cd, learner, flags, episodes, max_steps, every, size, None)
 
 
 # the rule switches of the world, one integer each in ``world`` (docs/model.md §7)
@@ -586,15 +496,18 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
 
 # -- greedy evaluation -----------------------------------------------------------------------
 @jit
-def _greedy_run_readings(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv,
-                         cd, initial_distance, max_steps, current, outcome, n_steps, world):
-    """:func:`greedy_run` with the rule switches of ``world`` (:func:`world_flags`)."""
+def _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
+                initial_distance, max_steps, current, outcome, n_steps, world):
+    """The loop of :func:`greedy_run`; ``world``: the switches, or ``None`` (as :func:`_fql_run`)."""
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
-    start_zero = world[W_START_ZERO] != 0
-    far = world[W_FAR_SIDE] != 0
-    gap = world[W_GAP] != 0
-    triangles = world[W_TRIANGLES] != 0
+    if world is None:  # the default world (as in :func:`_fql_run`)
+        start_zero = far = gap = triangles = False
+    else:
+        start_zero = world[W_START_ZERO] != 0
+        far = world[W_FAR_SIDE] != 0
+        gap = world[W_GAP] != 0
+        triangles = world[W_TRIANGLES] != 0
     bad = -1
     for r in range(tables.shape[0]):
         if constant:
@@ -610,8 +523,11 @@ def _greedy_run_readings(tables, sizes, base_u, u, constant, v_const, v_base, am
         k = 0
         while True:
             k += 1
-            _fire_sets(_d_obs(x_rob, x_obs, sizes[r], far), v_obs, fis, cv, cd, rules, alpha,
-                       triangles)
+            d_obs = _d_obs(x_rob, x_obs, sizes[r], far)
+            if triangles:
+                _fire_ends(d_obs, v_obs, fis, cv, cd, rules, alpha)
+            else:
+                _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
             y = alpha[0] * tables[r, rules[0]]
             for c in range(1, N_FIRE):
                 y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
@@ -642,58 +558,31 @@ def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, f
 
     Velocity: ``constant`` -> ``v_const[row]`` m/s throughout; otherwise
     ``v_base + amplitude (2 u - 1)`` redrawn every second from ``u[row, k]`` (column 0: the
-    second before the first step). ``world``: the rule switches of :func:`world_flags` (any
-    set: :func:`_greedy_run_readings`). Writes the outcome codes and step counts; returns the
-    first row whose step left [STEP_MIN, STEP_MAX] (then not simulated further), or -1.
+    second before the first step). ``world``: the rule switches of :func:`world_flags` (the
+    loop :func:`_greedy_run`, compiled apart for the default world). Writes the outcome codes
+    and step counts; returns the first row whose step left [STEP_MIN, STEP_MAX] (then not
+    simulated further), or -1.
     """
     if _any_set(world):
-        return _greedy_run_readings(tables, sizes, base_u, u, constant, v_const, v_base,
-                                    amplitude, fis, cv, cd, initial_distance, max_steps, current,
-                                    outcome, n_steps, world)
-    rules = np.empty(N_FIRE, dtype=np.int64)
-    alpha = np.empty(N_FIRE)
-    bad = -1
-    for r in range(tables.shape[0]):
-        if constant:
-            base = v_const[r]
-            v_obs = base
-        else:
-            base = v_base
-            v_obs = base + amplitude * (2.0 * base_u[r] - 1.0)
-        x_rob, x_obs = 0.0, initial_distance
-        out = RUNNING
-        k = 0
-        while True:
-            k += 1
-            _fire(x_obs - x_rob, v_obs, fis, cv, cd, rules, alpha)
-            y = alpha[0] * tables[r, rules[0]]
-            for c in range(1, N_FIRE):
-                y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
-            if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
-                if bad < 0:
-                    bad = r
-                break
-            drawn = base if constant else base + amplitude * (2.0 * u[r, k] - 1.0)
-            v = v_obs if current else drawn
-            x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
-            v_obs = drawn
-            if out != RUNNING or k >= max_steps:
-                break
-        outcome[r] = out
-        n_steps[r] = k
-    return bad
+        return _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv,
+                           cd, initial_distance, max_steps, current, outcome, n_steps, world)
+    return _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
+                       initial_distance, max_steps, current, outcome, n_steps, None)
 
 
 @jit
-def _greedy_sweep_readings(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps,
-                           outcome, n_steps, world):
-    """:func:`greedy_sweep` with the rule switches of ``world`` (:func:`world_flags`)."""
+def _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps, outcome,
+                  n_steps, world):
+    """The loop of :func:`greedy_sweep`; ``world``: the switches, or ``None`` (as :func:`_fql_run`)."""
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
-    start_zero = world[W_START_ZERO] != 0
-    far = world[W_FAR_SIDE] != 0
-    gap = world[W_GAP] != 0
-    triangles = world[W_TRIANGLES] != 0
+    if world is None:  # the default world (as in :func:`_fql_run`)
+        start_zero = far = gap = triangles = False
+    else:
+        start_zero = world[W_START_ZERO] != 0
+        far = world[W_FAR_SIDE] != 0
+        gap = world[W_GAP] != 0
+        triangles = world[W_TRIANGLES] != 0
     m = velocities.size
     for r in range(tables.shape[0]):
         for j in range(m):
@@ -704,8 +593,11 @@ def _greedy_sweep_readings(tables, sizes, velocities, fis, cv, cd, initial_dista
             k = 0
             while True:
                 k += 1
-                _fire_sets(_d_obs(x_rob, x_obs, sizes[r], far), v_obs, fis, cv, cd, rules, alpha,
-                           triangles)
+                d_obs = _d_obs(x_rob, x_obs, sizes[r], far)
+                if triangles:
+                    _fire_ends(d_obs, v_obs, fis, cv, cd, rules, alpha)
+                else:
+                    _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
                 y = alpha[0] * tables[r, rules[0]]
                 for c in range(1, N_FIRE):
                     y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
@@ -730,34 +622,14 @@ def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_s
                  n_steps, world):
     """:func:`greedy_run` of every table ``tables[i]`` (obstacle ``sizes[i]``) at every constant
     velocity ``velocities[j]`` (m/s), into ``outcome`` and ``n_steps`` ``(n, m)``, without
-    repeating the tables per velocity; ``world`` as there (any set:
-    :func:`_greedy_sweep_readings`). Returns the first bad row ``i * m + j``, or -1."""
+    repeating the tables per velocity; ``world`` as there (the loop
+    :func:`_greedy_sweep`, compiled apart for the default world). Returns the first bad row
+    ``i * m + j``, or -1."""
     if _any_set(world):
-        return _greedy_sweep_readings(tables, sizes, velocities, fis, cv, cd, initial_distance,
-                                      max_steps, outcome, n_steps, world)
-    rules = np.empty(N_FIRE, dtype=np.int64)
-    alpha = np.empty(N_FIRE)
-    m = velocities.size
-    for r in range(tables.shape[0]):
-        for j in range(m):
-            v = velocities[j]  # the velocity of every second, observed or not
-            x_rob, x_obs = 0.0, initial_distance
-            out = RUNNING
-            k = 0
-            while True:
-                k += 1
-                _fire(x_obs - x_rob, v, fis, cv, cd, rules, alpha)
-                y = alpha[0] * tables[r, rules[0]]
-                for c in range(1, N_FIRE):
-                    y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
-                if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
-                    return r * m + j
-                x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
-                if out != RUNNING or k >= max_steps:
-                    break
-            outcome[r, j] = out
-            n_steps[r, j] = k
-    return -1
+        return _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance,
+                             max_steps, outcome, n_steps, world)
+    return _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps,
+                         outcome, n_steps, None)
 
 
 __all__ = ["BLOCK_STEPS", "K_DRAWS", "N_FIRE", "fis_arrays", "fql_run", "greedy_run",
