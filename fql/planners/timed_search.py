@@ -11,6 +11,10 @@ and ``c_max = (max(a) - L) / (2 T_min)`` its largest value. So the plan has the 
 and, among those, the widest velocity margin. Heuristic: each step shortens the gap by at most
 ``max(a) + v max(T)``, a lower bound on the steps left, so A* returns an optimal plan. With the
 single duration 1 s it is the one-duration search planner, decision for decision.
+
+Decisions run compiled (:mod:`fql.planners.timed_search_kernel`); :meth:`TimedSearchPlanner.plan`
+and :meth:`TimedSearchPlanner.decide_python` are the same search in Python, the second engine
+the compiled one is tested against (decision for decision).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from fql.model.config import PAPER, FQLConfig, check_obstacle_size
 from fql.model.timed import DURATIONS, check_duration_set, run_timed_policy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
 from fql.planners.search import GAP_QUANTUM, MIN_MARGIN
+from fql.planners.timed_search_kernel import first_actions
 
 
 class TimedSearchPlanner:
@@ -109,19 +114,35 @@ class TimedSearchPlanner:
                     heapq.heappush(heap, (k + 1.0 + self._h(g2, v), 0, counter, key2))
         return None
 
-    def decide(self, d_obs: float, v_obs: float) -> tuple[float, float]:
-        """The first ``(length, duration)`` of the plan, or the shortest step of 1 s (or of
-        the candidate nearest 1 s) when no plan exists."""
+    def _fallback(self) -> tuple[float, float]:
+        """The shortest step of 1 s (or of the candidate nearest 1 s), when no plan exists."""
+        return self.lengths[0], min(self.durations, key=lambda t: (abs(t - 1.0), t))
+
+    def decide_python(self, d_obs: float, v_obs: float) -> tuple[float, float]:
+        """:meth:`decide` from :meth:`plan` in Python (the second engine)."""
         p = self.plan(d_obs, v_obs)
         if p:
             return p[0]
-        return self.lengths[0], min(self.durations, key=lambda t: (abs(t - 1.0), t))
+        return self._fallback()
+
+    def decide(self, d_obs: float, v_obs: float) -> tuple[float, float]:
+        """The first ``(length, duration)`` of the plan, or the shortest step of 1 s (or of
+        the candidate nearest 1 s) when no plan exists (compiled)."""
+        s, t = self.decide_batch(np.array([float(d_obs)]), np.array([float(v_obs)]))
+        return float(s[0]), float(t[0])
 
     def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Step lengths (m) and durations (s) at many states (as :meth:`decide`)."""
-        pairs = [self.decide(d, v) for d, v in zip(np.asarray(d_obs, float).tolist(),
-                                                   np.asarray(v_obs, float).tolist(), strict=True)]
-        return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+        """Step lengths (m) and durations (s) at many states (as :meth:`decide`; compiled)."""
+        d = np.asarray(d_obs, dtype=float).ravel()
+        v = np.asarray(v_obs, dtype=float).ravel()
+        lengths, durations = np.array(self.lengths), np.array(self.durations)
+        ia, it = first_actions(d, v, lengths, durations, self.size, self.clearance_weight, self.c_max,
+                               self.max_expansions, self.min_margin, GAP_QUANTUM)
+        none = ia < 0
+        fallback = self._fallback()
+        s = np.where(none, fallback[0], lengths[np.maximum(ia, 0)])
+        t = np.where(none, fallback[1], durations[np.maximum(it, 0)])
+        return s, t
 
 
 def timed_search_constant(size: float, velocities: np.ndarray, cfg: FQLConfig = PAPER,
