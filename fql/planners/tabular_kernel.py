@@ -17,6 +17,7 @@ from fql.model.config import FQLConfig
 from fql.model.env import RUNNING
 from fql.model.kernels import _pick, _row_max, _step, jit
 from fql.model.parallel import default_executor, executor_workers, run_chunks, split
+from fql.model.timed_kernels import _timed_step
 from fql.model.velocity import UniformConstantVelocity
 
 DRAWS = 6  # uniforms per agent and step
@@ -78,11 +79,59 @@ def tabular_run(u, state, count, q, actions, grid, n_d, n_v, learner, bootstrap,
     return t
 
 
+@jit
+def timed_tabular_run(u, state, count, q, pair_s, pair_t, grid, n_d, n_v, learner, bootstrap,
+                      episodes, max_steps, size):
+    """:func:`tabular_run` over (length, duration) pairs ``pair_s``/``pair_t`` (m, s) in the
+    world with durations (eq. 8's nominal band; ``v_obs`` the previous step's velocity), as
+    the lock-step loop of :func:`fql.planners.timed_tabular.train_timed_tabular`."""
+    n_a = pair_s.size
+    p_greedy, beta, gamma, lo, hi, d0 = (learner[0], learner[1], learner[2], learner[3],
+                                         learner[4], learner[5])
+    x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
+    n_steps, episode, total = count[0], count[1], count[2]
+    t = 0
+    while t < u.shape[0] and episode < episodes:
+        ut = u[t]
+        t += 1
+        c = (_index(v_obs, grid[2], grid[3], n_v) * n_d
+             + _index(x_obs - x_rob, grid[0], grid[1], n_d))
+        if ut[0] < p_greedy:
+            a = _pick(q, c, ut[2])
+        else:
+            a = min(np.int64(ut[1] * n_a), n_a - 1)
+        v = base
+        x_rob, x_obs, reward, outcome = _timed_step(x_rob, x_obs, pair_s[a], pair_t[a], v, size, False)
+        v_obs = v
+        n_steps += 1
+        terminal = outcome != RUNNING
+        truncated = not terminal and n_steps >= max_steps
+        if terminal and not bootstrap:
+            v_next = 0.0
+        else:
+            c2 = (_index(v_obs, grid[2], grid[3], n_v) * n_d
+                  + _index(x_obs - x_rob, grid[0], grid[1], n_d))
+            v_next = _row_max(q, c2)
+        if terminal or truncated:
+            base = lo + (hi - lo) * ut[4]
+            v_obs = base
+            x_rob, x_obs, n_steps = 0.0, d0, 0
+            episode += 1
+        q[c, a] += beta * (reward + gamma * v_next - q[c, a])
+        total += 1
+    state[0], state[1], state[2], state[3] = x_rob, x_obs, base, v_obs
+    count[0], count[1], count[2] = n_steps, episode, total
+    return t
+
+
 def train_chunk(cfg: FQLConfig, sizes: np.ndarray, generators: list[np.random.Generator],
-                shape: tuple[int, int, tuple[float, float], tuple[float, float]]
+                shape: tuple[int, int, tuple[float, float], tuple[float, float]],
+                pairs: tuple[np.ndarray, np.ndarray] | None = None
                 ) -> tuple[np.ndarray, np.ndarray]:
     """q-tables ``(n, cells, A)`` and steps of agents ``sizes[i]`` drawing from
-    ``generators[i]``, on the grid ``shape = (n_d, n_v, d_range, v_range)``, on this core."""
+    ``generators[i]``, on the grid ``shape = (n_d, n_v, d_range, v_range)``, on this core;
+    with ``pairs = (lengths, durations)`` the learner over those (length, duration) pairs in the
+    world with durations (:func:`timed_tabular_run`)."""
     n_d, n_v, d_range, v_range = shape
     actions = np.asarray(cfg.actions, dtype=float)
     grid = np.array([d_range[0], (n_d - 1) / (d_range[1] - d_range[0]),
@@ -91,7 +140,8 @@ def train_chunk(cfg: FQLConfig, sizes: np.ndarray, generators: list[np.random.Ge
                         cfg.initial_distance])
     velocity = UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high)
     n = len(sizes)
-    q = np.full((n, n_d * n_v, actions.size), cfg.q_init)
+    n_a = actions.size if pairs is None else pairs[0].size
+    q = np.full((n, n_d * n_v, n_a), cfg.q_init)
     steps = np.zeros(n, dtype=np.int64)
     block = np.empty((BLOCK_STEPS, DRAWS))
     for i in range(n):
@@ -103,9 +153,14 @@ def train_chunk(cfg: FQLConfig, sizes: np.ndarray, generators: list[np.random.Ge
         count = np.zeros(3, dtype=np.int64)
         while count[1] < cfg.episodes:
             g.random(out=block)
-            tabular_run(block, state, count, q[i], actions, grid, n_d, n_v, learner,
-                        cfg.terminal_bootstrap, cfg.v_obs_mode == "current", cfg.episodes,
-                        cfg.max_steps, float(sizes[i]))
+            if pairs is None:
+                tabular_run(block, state, count, q[i], actions, grid, n_d, n_v, learner,
+                            cfg.terminal_bootstrap, cfg.v_obs_mode == "current", cfg.episodes,
+                            cfg.max_steps, float(sizes[i]))
+            else:
+                timed_tabular_run(block, state, count, q[i], pairs[0], pairs[1], grid, n_d, n_v,
+                                  learner, cfg.terminal_bootstrap, cfg.episodes, cfg.max_steps,
+                                  float(sizes[i]))
         steps[i] = count[2]
     return q, steps
 
@@ -113,18 +168,20 @@ def train_chunk(cfg: FQLConfig, sizes: np.ndarray, generators: list[np.random.Ge
 def train_tabular_kernel(cfg: FQLConfig, sizes: np.ndarray,
                          generators: list[np.random.Generator],
                          shape: tuple[int, int, tuple[float, float], tuple[float, float]],
-                         executor: cf.Executor | None | str = "default"
+                         executor: cf.Executor | None | str = "default",
+                         pairs: tuple[np.ndarray, np.ndarray] | None = None
                          ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`train_chunk` of every agent, chunks of agents on ``executor`` (as in
-    :func:`fql.model.train.train_batch`); the result does not depend on it."""
+    :func:`fql.model.train.train_batch`); the result does not depend on it. ``pairs``: as
+    :func:`train_chunk`."""
     n = len(sizes)
     if isinstance(executor, str):
         executor = default_executor() if n > 1 and n * cfg.episodes >= INLINE_WORK else None
     chunks = split(n, executor_workers(executor))
     parts = run_chunks(train_chunk, chunks,
-                       lambda c: (cfg, sizes[c.start:c.stop], generators[c.start:c.stop], shape),
+                       lambda c: (cfg, sizes[c.start:c.stop], generators[c.start:c.stop], shape, pairs),
                        executor)
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
-__all__ = ["DRAWS", "tabular_run", "train_chunk", "train_tabular_kernel"]
+__all__ = ["DRAWS", "tabular_run", "timed_tabular_run", "train_chunk", "train_tabular_kernel"]

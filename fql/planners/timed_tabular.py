@@ -21,6 +21,7 @@ from fql.model.timed import DURATIONS, BatchTimedEnv, check_duration_set, run_ti
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
 from fql.planners.tabular import DRAWS, TabularGrid, tabular_generator
+from fql.planners.tabular_kernel import train_tabular_kernel
 
 
 @dataclass
@@ -38,8 +39,11 @@ class TimedTabular:
 
 def train_timed_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
                         grid: TabularGrid | None = None, durations: tuple[float, ...] = DURATIONS,
-                        block: int = 512) -> TimedTabular:
-    """Watkins Q-learning over (length, duration) pairs, one agent per row, in lock-step."""
+                        block: int = 512, compiled: bool = True) -> TimedTabular:
+    """Watkins Q-learning over (length, duration) pairs, one agent per row. ``compiled``
+    (default) runs :func:`fql.planners.tabular_kernel.train_tabular_kernel` over the pairs
+    (bit-identical q-tables, agents over the default executor); ``False`` the numpy lock-step
+    loop below (the second engine)."""
     refuse_readings(cfg, "durations")
     sizes, seeds = agent_rows(sizes, seed_indices)
     durations = check_duration_set(durations)
@@ -49,6 +53,10 @@ def train_timed_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndar
     pair_t = np.tile(np.asarray(durations, dtype=float), len(cfg.actions))
     n_a = pair_s.size
     gens = [tabular_generator(cfg.seed, s, i) for s, i in zip(sizes, seeds, strict=True)]
+    if compiled:
+        q, _ = train_tabular_kernel(cfg, sizes, gens, (grid.n_d, grid.n_v, tuple(grid.d_range),
+                                                       tuple(grid.v_range)), pairs=(pair_s, pair_t))
+        return TimedTabular(q, sizes, seeds, grid, pair_s, pair_t)
     env = BatchTimedEnv(n, sizes, UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high),
                         cfg.initial_distance, cfg.max_steps)
     first = np.array([g.random(2) for g in gens])
