@@ -95,13 +95,14 @@ def train_timed_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndar
     return TimedTabular(q, sizes, seeds, grid, pair_s, pair_t)
 
 
-def _decider(tab: TimedTabular, q: np.ndarray):
-    best = np.argmax(q, axis=-1)  # (n, cells), first best on ties
+def _decider(tab: TimedTabular, rows: np.ndarray, m: int):
+    """Greedy decisions of episodes ``k`` played by agent ``rows[k // m]`` (m episodes each)."""
+    best = np.argmax(tab.q[rows], axis=-1)  # (len(rows), cells), first best on ties
     flat = best.reshape(-1)
-    offset = np.arange(best.shape[0]) * tab.grid.n_cells
+    offset = np.repeat(np.arange(best.shape[0]) * tab.grid.n_cells, m)
 
-    def decide(rows, d, v):
-        p = flat[offset[rows] + tab.grid.cell(d, v)]
+    def decide(episodes, d, v):
+        p = flat[offset[episodes] + tab.grid.cell(d, v)]
         return tab.pair_s[p], tab.pair_t[p]
 
     return decide
@@ -114,7 +115,7 @@ def timed_tabular_constant(tab: TimedTabular, rows: np.ndarray, velocities: np.n
     rows = np.asarray(rows)
     m = vel.size
     r = np.repeat(rows, m)
-    out, _, _ = run_timed_policy(_decider(tab, tab.q[r]), r.size, tab.sizes[r],
+    out, _, _ = run_timed_policy(_decider(tab, rows, m), r.size, tab.sizes[r],
                                  ConstantVelocity(np.tile(vel, rows.size)), cfg)
     return out.reshape(rows.size, m)
 
@@ -125,7 +126,7 @@ def timed_tabular_random(tab: TimedTabular, rows: np.ndarray, cfg: FQLConfig, un
     rows = np.asarray(rows)
     m = uniforms.shape[0]
     r = np.repeat(rows, m)
-    out, _, _ = run_timed_policy(_decider(tab, tab.q[r]), r.size, tab.sizes[r],
+    out, _, _ = run_timed_policy(_decider(tab, rows, m), r.size, tab.sizes[r],
                                  NoisyVelocity(base, amplitude), cfg, np.tile(uniforms, (rows.size, 1)))
     return out.reshape(rows.size, m)
 
