@@ -21,6 +21,7 @@ from fql.model.timed import DURATIONS, BatchTimedEnv, check_duration_set, run_ti
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
 from fql.planners.tabular import DRAWS, TabularGrid, tabular_generator
+from fql.planners.tabular_kernel import train_tabular_kernel
 
 
 @dataclass
@@ -38,8 +39,11 @@ class TimedTabular:
 
 def train_timed_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
                         grid: TabularGrid | None = None, durations: tuple[float, ...] = DURATIONS,
-                        block: int = 512) -> TimedTabular:
-    """Watkins Q-learning over (length, duration) pairs, one agent per row, in lock-step."""
+                        block: int = 512, compiled: bool = True) -> TimedTabular:
+    """Watkins Q-learning over (length, duration) pairs, one agent per row. ``compiled``
+    (default) runs :func:`fql.planners.tabular_kernel.train_tabular_kernel` over the pairs
+    (bit-identical q-tables, agents over the default executor); ``False`` the numpy lock-step
+    loop below (the second engine)."""
     refuse_readings(cfg, "durations")
     sizes, seeds = agent_rows(sizes, seed_indices)
     durations = check_duration_set(durations)
@@ -49,6 +53,10 @@ def train_timed_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndar
     pair_t = np.tile(np.asarray(durations, dtype=float), len(cfg.actions))
     n_a = pair_s.size
     gens = [tabular_generator(cfg.seed, s, i) for s, i in zip(sizes, seeds, strict=True)]
+    if compiled:
+        q, _ = train_tabular_kernel(cfg, sizes, gens, (grid.n_d, grid.n_v, tuple(grid.d_range),
+                                                       tuple(grid.v_range)), pairs=(pair_s, pair_t))
+        return TimedTabular(q, sizes, seeds, grid, pair_s, pair_t)
     env = BatchTimedEnv(n, sizes, UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high),
                         cfg.initial_distance, cfg.max_steps)
     first = np.array([g.random(2) for g in gens])
@@ -87,13 +95,14 @@ def train_timed_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndar
     return TimedTabular(q, sizes, seeds, grid, pair_s, pair_t)
 
 
-def _decider(tab: TimedTabular, q: np.ndarray):
-    best = np.argmax(q, axis=-1)  # (n, cells), first best on ties
+def _decider(tab: TimedTabular, rows: np.ndarray, m: int):
+    """Greedy decisions of episodes ``k`` played by agent ``rows[k // m]`` (m episodes each)."""
+    best = np.argmax(tab.q[rows], axis=-1)  # (len(rows), cells), first best on ties
     flat = best.reshape(-1)
-    offset = np.arange(best.shape[0]) * tab.grid.n_cells
+    offset = np.repeat(np.arange(best.shape[0]) * tab.grid.n_cells, m)
 
-    def decide(rows, d, v):
-        p = flat[offset[rows] + tab.grid.cell(d, v)]
+    def decide(episodes, d, v):
+        p = flat[offset[episodes] + tab.grid.cell(d, v)]
         return tab.pair_s[p], tab.pair_t[p]
 
     return decide
@@ -106,7 +115,7 @@ def timed_tabular_constant(tab: TimedTabular, rows: np.ndarray, velocities: np.n
     rows = np.asarray(rows)
     m = vel.size
     r = np.repeat(rows, m)
-    out, _, _ = run_timed_policy(_decider(tab, tab.q[r]), r.size, tab.sizes[r],
+    out, _, _ = run_timed_policy(_decider(tab, rows, m), r.size, tab.sizes[r],
                                  ConstantVelocity(np.tile(vel, rows.size)), cfg)
     return out.reshape(rows.size, m)
 
@@ -117,7 +126,7 @@ def timed_tabular_random(tab: TimedTabular, rows: np.ndarray, cfg: FQLConfig, un
     rows = np.asarray(rows)
     m = uniforms.shape[0]
     r = np.repeat(rows, m)
-    out, _, _ = run_timed_policy(_decider(tab, tab.q[r]), r.size, tab.sizes[r],
+    out, _, _ = run_timed_policy(_decider(tab, rows, m), r.size, tab.sizes[r],
                                  NoisyVelocity(base, amplitude), cfg, np.tile(uniforms, (rows.size, 1)))
     return out.reshape(rows.size, m)
 
