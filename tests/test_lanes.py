@@ -25,7 +25,7 @@ from fql.storage.paths import ROOT, Paths
 
 # trains (or loads) the one model every notebook asks for, writes a table, a file opened
 # directly and a report section; its kernel's time window goes to a file outside the output
-SHARED_BODY = '''import hashlib, json, pathlib, time
+SHARED_BODY = '''import hashlib, json, os, pathlib, time
 import pandas as pd
 from fql.model.config import FQLConfig
 from fql.pipeline.report import section, write_section
@@ -33,6 +33,11 @@ from fql.storage.files import write_table
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train
 t0 = time.monotonic()
+barrier = os.environ.get("FQL_TEST_BARRIER")
+if barrier:  # wait (at most 60 s) until a second notebook has started: overlap by construction
+    pathlib.Path(barrier, stem).touch()
+    while len(os.listdir(barrier)) < 2 and time.monotonic() < t0 + 60:
+        time.sleep(0.05)
 paths = Paths(output_dir).make()
 agents = load_or_train(FQLConfig(episodes=300, n_seeds=2, obstacle_sizes=(0.2,)), paths, progress=False)
 digest = hashlib.sha256(agents.q.tobytes()).hexdigest()[:16]
@@ -68,7 +73,8 @@ def tree(root: Path) -> dict[str, bytes]:
     return out
 
 
-def test_two_lanes_give_the_bytes_and_stamps_of_one_and_train_the_shared_model_once(tmp_path):
+def test_two_lanes_give_the_bytes_and_stamps_of_one_and_train_the_shared_model_once(
+        tmp_path, monkeypatch):
     windows = tmp_path / "windows"
     notebooks = shared(tmp_path / "nb", windows)
     paths = Paths(tmp_path / "out")
@@ -77,7 +83,11 @@ def test_two_lanes_give_the_bytes_and_stamps_of_one_and_train_the_shared_model_o
         shutil.rmtree(paths.root, ignore_errors=True)
         shutil.rmtree(windows, ignore_errors=True)
         windows.mkdir()
+        if lanes == 2:  # the first two notebooks wait for each other; never met with one lane
+            (tmp_path / f"barrier{lanes}").mkdir()
+            monkeypatch.setenv("FQL_TEST_BARRIER", str(tmp_path / f"barrier{lanes}"))
         outcomes = reproduce.run(notebooks, paths, False, log=quiet, lanes=lanes)
+        monkeypatch.delenv("FQL_TEST_BARRIER", raising=False)
         assert [o.status for o in outcomes] == ["ran"] * 4
         assert [o.notebook for o in outcomes] == [nb.stem for nb in notebooks]  # name order
         got[lanes] = tree(paths.root)
@@ -105,7 +115,11 @@ def test_a_failure_in_one_lane_lets_the_other_finish_and_starts_nothing_more(tmp
     slow = write_notebook(folder / "00_slow.ipynb", params, '''import time
 from fql.pipeline.report import section, write_section
 from fql.storage.paths import Paths
-time.sleep(4)
+failed = Paths(output_dir).notebooks / "01_fail.failed.ipynb"
+t0 = time.monotonic()
+while not failed.exists() and time.monotonic() < t0 + 60:  # ends after the other lane failed
+    time.sleep(0.05)
+time.sleep(0.5)
 write_section(Paths(output_dir).make(), "00_slow", section("Slow", "done"))''')
     write_notebook(folder / "01_fail.ipynb", params, "raise RuntimeError('broken on purpose')")
     write_notebook(folder / "02_after.ipynb", params, "raise AssertionError('started after a failure')")
