@@ -45,3 +45,13 @@ def test_notebook_is_committed_clean_and_follows_the_contract(path):
     # the fragment sections/<stem>.md is named after the notebook
     assert path.stem in "".join(c.source for c in code), \
         f"{path.name}: write its fragment as sections/{path.stem}.md"
+
+
+@pytest.mark.parametrize("path", BOOKS, ids=[p.stem for p in BOOKS])
+def test_a_notebook_deletes_no_file(path):
+    """Outputs a notebook no longer makes are removed by the runner, from the notebook's own
+    stamp; a notebook deleting files itself would take those of notebooks beside it (a
+    recordings notebook once removed every other notebook's ``.rrd``)."""
+    code = "".join(c.source for c in nbformat.read(path, as_version=4).cells if c.cell_type == "code")
+    for call in (".unlink(", "os.remove(", "os.unlink(", "rmtree(", ".rmdir("):
+        assert call not in code, f"{path.name} calls {call}: leave stale outputs to the runner"

@@ -10,8 +10,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import rerun as rr
+import rerun.blueprint as rrb
 
 from fql.model.config import FQLConfig, check_obstacle_size
+from fql.model.env import MAX_OBSTACLE_SIZE, STEP_MAX
 from fql.views.recording import APP_EPISODES, COLORS, LEFT, NS, OBSTACLE_HEIGHT, RIGHT, swing_foot, write_rrd
 
 SIZE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
@@ -142,6 +144,33 @@ def learning_curve(curve: pd.DataFrame, targets: dict[float, float]) -> plt.Figu
 SAMPLES_PER_STEP = 20  # samples of the motion within one step, whatever its duration
 
 
+def timed_blueprint(config: FQLConfig) -> rrb.Blueprint:
+    """The side view framed on the walk (m; heights drawn downwards, flipped as in
+    :func:`fql.views.recording.episode_blueprint`), the events and description, and the
+    planner's series (length and gap, duration, v_obs, reward); time panel on ``time``."""
+    x_max = float(config.initial_distance) + MAX_OBSTACLE_SIZE + STEP_MAX + 0.1
+    world = rrb.Spatial2DView(origin="/", contents=["/world/**"],
+                              name="world, side view (m; blue: left foot, orange: right foot)",
+                              visual_bounds=rrb.VisualBounds2D(x_range=(-0.25, x_max),
+                                                               y_range=(-0.5, 0.1)))
+    series = rrb.Vertical(
+        rrb.TimeSeriesView(name="step length, d_obs (m)",
+                           contents=["/planner/step_length", "/planner/d_obs"]),
+        rrb.TimeSeriesView(name="step duration (s)", contents=["/planner/duration"]),
+        rrb.TimeSeriesView(name="v_obs (m/s)", contents=["/planner/v_obs"]),
+        rrb.TimeSeriesView(name="reward", contents=["/planner/reward"]))
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(world, rrb.Tabs(rrb.TextLogView(origin="events", name="events"),
+                                         rrb.TextDocumentView(origin="description",
+                                                              name="description")),
+                         row_shares=[3, 2]),
+            series, column_shares=[3, 2]),
+        rrb.TimePanel(timeline="time", expanded=True),
+        rrb.SelectionPanel(state="collapsed"),
+        collapse_panels=False)
+
+
 def record_timed_episode(path: Path, trace: pd.DataFrame, config: FQLConfig, size: float,
                          name: str, notes: str = "") -> Path:
     """Write one traced episode with durations (:func:`fql.studies.durations.example_trace`)
@@ -196,7 +225,7 @@ def record_timed_episode(path: Path, trace: pd.DataFrame, config: FQLConfig, siz
             if r.outcome != "running":
                 rec.log("events/outcome", rr.TextLog(f"{r.outcome} at {r.t_end:.2f} s (step {k})"))
 
-    return write_rrd(path, name, APP_EPISODES + "-timed", None, fill)
+    return write_rrd(path, name, APP_EPISODES + "-timed", timed_blueprint(config), fill)
 
 
 __all__ = ["gains", "learning_curve", "policy_map", "record_timed_episode", "step_sequences"]
