@@ -13,10 +13,9 @@ import sys
 import time
 from pathlib import Path
 
-import psutil
 import pytest
 from test_live import Clock, Written, code_cell
-from test_reproduce import ENV, INTERRUPTED, TRAIN_BODY, quiet, write_notebook
+from test_reproduce import ENV, INTERRUPTED, TRAIN_BODY, assert_kernel_gone, quiet, write_notebook
 
 from fql.pipeline import reproduce
 from fql.pipeline.kernel_setup import PROGRESS_ENV, written_path
@@ -168,13 +167,7 @@ def test_interrupting_two_lanes_kills_both_kernels_and_leaves_no_partial_files(t
     assert err == INTERRUPTED, err
     assert out_text == "", out_text  # no notebook ended: nothing printed
     for marker in markers:
-        kernel = int(marker.read_text())
-        for _ in range(50):
-            if not psutil.pid_exists(kernel) or psutil.Process(kernel).status() == psutil.STATUS_ZOMBIE:
-                break
-            time.sleep(0.1)
-        else:
-            pytest.fail(f"kernel {kernel} still running")
+        assert_kernel_gone(marker)
     left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
     assert left == [], left  # no model, lock, table, executed or failed notebook, temp file
 

@@ -74,6 +74,16 @@ def run_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
 
 
 # ---- parameters, checked before anything runs --------------------------------------------
+
+def assert_kernel_gone(marker: Path) -> None:
+    """The kernel whose pid ``marker`` holds has exited (or is a zombie) within 5 s."""
+    kernel = int(marker.read_text())
+    for _ in range(50):
+        if not psutil.pid_exists(kernel) or psutil.Process(kernel).status() == psutil.STATUS_ZOMBIE:
+            return
+        time.sleep(0.1)
+    pytest.fail(f"kernel {kernel} still running")
+
 def test_unknown_parameter_stops_the_run_naming_it(tmp_path, capsys):
     out = tmp_path / "out"
     code = reproduce.main(["--only", "03_table1", "-p", "obstacle_size", "[0.1]",
@@ -208,13 +218,7 @@ def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes
     assert proc.returncode == 130, err
     assert err == INTERRUPTED, err
     assert out_text == "[1/1] 00_train ... \n"
-    kernel = int(marker.read_text())
-    for _ in range(50):
-        if not psutil.pid_exists(kernel) or psutil.Process(kernel).status() == psutil.STATUS_ZOMBIE:
-            break
-        time.sleep(0.1)
-    else:
-        pytest.fail(f"kernel {kernel} still running")
+    assert_kernel_gone(marker)
     left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
     assert left == [], left  # no model, table, executed notebook, temp file
     marker.unlink()
