@@ -86,6 +86,7 @@ if __name__ == "__main__":
     # no IRI format: the runner goes without it
     sys.modules.setdefault("rfc3987_syntax", None)
 
+from fql.pipeline import kernel_server  # noqa: E402
 from fql.pipeline.executed import write_scrubbed  # noqa: E402
 from fql.pipeline.live import Live  # noqa: E402
 from fql.storage.digest import package_digest, sha256_file  # noqa: E402
@@ -370,16 +371,22 @@ def kernel_arguments(progress: Path | None = None, journal: Path | None = None,
 
 def execute(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | None = None,
             progress: Path | None = None, journal: Path | None = None,
-            stopping: threading.Event | None = None) -> None:
+            stopping: threading.Event | None = None,
+            kernels: kernel_server.Server | None = None) -> None:
     """Run one notebook into a temporary copy, scrubbed of what changes from run to run
     (:func:`fql.pipeline.executed.scrub`) and renamed to ``<output>/notebooks/<stem>.ipynb`` on
     success (``<stem>.failed.ipynb`` keeps the copy of a failed run, unless ``stopping`` is set:
     the run was interrupted). ``live`` is told which cell runs (nbclient's ``on_cell_start``
     hook); the kernel's trainer reports to ``progress`` and its writes go to ``journal``
-    (:func:`kernel_arguments`)."""
+    (:func:`kernel_arguments`). ``kernels``: the server that forks the kernel
+    (:mod:`fql.pipeline.kernel_server`), or None to start it the usual way."""
     import papermill
 
-    hooks = {"on_cell_start": live.cell_hook(notebook.stem)} if live is not None else {}
+    hooks: dict[str, Any] = ({"on_cell_start": live.cell_hook(notebook.stem)}
+                             if live is not None else {})
+    address = kernels.address() if kernels is not None else None
+    if address is not None:
+        hooks["kernel_manager_class"] = kernel_server.kernel_manager_class(address)
 
     paths.notebooks.mkdir(parents=True, exist_ok=True)
     tmp = paths.notebooks / f".{notebook.stem}{RUNNING_SUFFIX}"
@@ -409,10 +416,11 @@ def execute(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | N
 
 def run_one(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | None,
             force: bool, key: str, progress: Path | None = None, journal: Path | None = None,
-            stopping: threading.Event | None = None) -> Outcome:
+            stopping: threading.Event | None = None,
+            kernels: kernel_server.Server | None = None) -> Outcome:
     """Run ``notebook`` unless it is up to date, then write its stamp. Its outputs: the files
     of the output folder that changed while it ran, and (``journal``, notebooks running side
-    by side) that its kernel wrote."""
+    by side) that its kernel wrote. ``kernels``: as for :func:`execute`."""
     if not force and up_to_date(paths, notebook, key):
         with contextlib.suppress(FileNotFoundError):  # a failed copy of an earlier try
             executed_path(paths, notebook, FAILED_SUFFIX).unlink()
@@ -422,7 +430,7 @@ def run_one(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | N
     old = read_stamp(stamp_path(paths, notebook)) or {}
     if journal is not None:
         journal.unlink(missing_ok=True)
-    execute(notebook, paths, params, live, progress, journal, stopping)
+    execute(notebook, paths, params, live, progress, journal, stopping, kernels)
     after = file_states(paths.root)
     changed = {rel for rel, st in after.items() if before.get(rel) != st}
     written = sorted(changed if journal is None else changed & kernel_writes(journal, paths.root))
@@ -530,7 +538,8 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
                 params[name] = False
         plans.append((nb, params))
     package, environment = package_digest(), environment_digest()
-    with checkout_lock(paths.root), sigterm_as_interrupt(), _progress_folder() as folder:
+    with checkout_lock(paths.root), sigterm_as_interrupt(), _progress_folder() as folder, \
+            kernel_server.started(folder) as kernels:
         live = Live(log, bool(progress), lanes=lanes)
         paths.make()
         (paths.root / ".stamps").mkdir(exist_ok=True)  # marks an output folder (own_files)
@@ -549,7 +558,8 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
             journal = folder / f"{nb.stem}.written" if lanes > 1 else None
             live.start(f"[{i + 1}/{len(plans)}] {nb.stem}", nb.stem, _cell_count(nb), progress_file)
             try:
-                out = run_one(nb, paths, params, live, force, key, progress_file, journal, stopping)
+                out = run_one(nb, paths, params, live, force, key, progress_file, journal, stopping,
+                              kernels)
             except Exception as exc:
                 if stopping.is_set() or getattr(exc, "ename", None) == "KeyboardInterrupt":
                     # its kernel was killed or interrupted with the run: no status line
