@@ -144,13 +144,20 @@ def _value(q, rules, alpha):
 
 @jit
 def _pick(q, k, u_tie):
-    """Best action of row ``k``: the ``floor(u count)``-th of the tied best (as ``pick_tied``)."""
+    """Best action of row ``k``: the ``floor(u count)``-th of the tied best (as ``pick_tied``),
+    in one pass when the best is unique (the running maximum of :func:`_row_max`, which keeps
+    the first of equal values; the same ties)."""
     n_a = q.shape[1]
-    m = _row_max(q, k)
-    count = 0
-    for a in range(n_a):
-        if q[k, a] == m:
+    m = q[k, 0]
+    count, first = 1, 0
+    for a in range(1, n_a):
+        x = q[k, a]
+        if x > m:
+            m, count, first = x, 1, a
+        elif x == m:
             count += 1
+    if count == 1:
+        return first
     target = _minimum(np.floor(u_tie * float(count)), count - 1.0)
     seen = 0
     for a in range(n_a):

@@ -35,7 +35,7 @@ from fql.model.env import (
 from fql.model.kernels import (
     N_FIRE,
     _fire,
-    _minimum,
+    _pick,
     _schedule,
     _value,
     _velocity,
@@ -70,37 +70,12 @@ def _timed_step(x_rob, x_obs, s, t, v, size, band_step):
 
 
 @jit
-def _greedy(q, k, u_tie):
-    """:func:`fql.model.kernels._pick` in one pass when the best is unique: the best action of
-    row ``k``, the ``floor(u count)``-th of the tied best otherwise (as ``pick_tied``)."""
-    n_a = q.shape[1]
-    m = q[k, 0]
-    count, first = 1, 0
-    for a in range(1, n_a):
-        x = q[k, a]
-        if x > m:  # the running maximum of _row_max (it keeps m on a tie)
-            m, count, first = x, 1, a
-        elif x == m:
-            count += 1
-    if count == 1:
-        return first
-    target = _minimum(np.floor(u_tie * float(count)), count - 1.0)
-    seen = 0
-    for a in range(n_a):
-        if q[k, a] == m:
-            if float(seen) == target:
-                return a
-            seen += 1
-    return n_a - 1
-
-
-@jit
 def _choose(q, rules, ut, first, p_greedy, local):
     """Epsilon-greedy local choices on table ``q`` from the draws ``ut[first:first + 3 R]``."""
     n_a = q.shape[1]
     for c in range(N_FIRE):
         if ut[first + c] < p_greedy:
-            local[c] = _greedy(q, rules[c], ut[first + 2 * N_FIRE + c])
+            local[c] = _pick(q, rules[c], ut[first + 2 * N_FIRE + c])
         else:
             local[c] = min(np.int64(ut[first + N_FIRE + c] * n_a), n_a - 1)
 
