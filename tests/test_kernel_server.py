@@ -56,14 +56,20 @@ FACTS = ("import json, os, sys; print(json.dumps({'pid': os.getpid(), 'ppid': os
          "'numpy': 'numpy' in sys.modules, 'cwd': os.getcwd(), "
          "'parent': os.environ.get('JPY_PARENT_PID'), "
          "'numba_cache': os.environ.get('NUMBA_CACHE_DIR'), 'sid': os.getsid(0), "
-         "'path': sys.path}))")
+         "'path': sys.path, 'pandas': pandas_defaults()}))")
+PANDAS = ("def pandas_defaults():\n"  # pandas decides some display defaults when imported
+          "    import pandas as pd\n"
+          "    wide = pd.DataFrame([[1.0] * 30] * 3)\n"
+          "    now = {k: pd.get_option(k) for k in ('display.max_columns', 'display.width')}\n"
+          "    pd.reset_option('display.max_columns')\n"
+          "    return now, pd.get_option('display.max_columns'), repr(wide)\n")
 
 
 def _facts(manager_class, env) -> dict:
     async def go():
         km, kc = await _start(manager_class, env)
         try:
-            content, text = await _run(kc, FACTS)
+            content, text = await _run(kc, PANDAS + FACTS)
             assert content["status"] == "ok", content
             return json.loads(text)
         finally:
@@ -80,6 +86,7 @@ def test_a_kernel_is_forked_from_the_server_in_the_callers_folder_and_environmen
     assert facts["numpy"] and not usual["numpy"]  # preloaded: imported before the first cell
     assert facts["cwd"] == usual["cwd"] == str(ROOT)
     assert facts["path"] == usual["path"]  # the module search path of ``python -m``
+    assert facts["pandas"] == usual["pandas"]  # pandas' defaults as if imported in a kernel
     assert facts["parent"] == str(os.getpid())  # the kernel manager's variable, not the server's
     assert facts["numba_cache"]  # what the preloaded package set in its environment
     assert facts["sid"] == facts["pid"]  # a session of its own, as a usual kernel

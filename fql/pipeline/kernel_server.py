@@ -162,6 +162,25 @@ def _prepare_child(request: dict, fds: list[int], own: Sequence[socket.socket | 
 
     random.seed()
     np.random.seed()
+    _as_imported_in_a_kernel()
+
+
+# pandas chooses this default when imported, from whether it runs in a Jupyter kernel (20) or
+# not (0: fit the terminal's width); the server imported it outside a kernel
+PANDAS_KERNEL_DEFAULTS = {"display.max_columns": 20}
+
+
+def _as_imported_in_a_kernel() -> None:
+    """Give the preloaded pandas the defaults its import would have chosen in a kernel
+    (:data:`PANDAS_KERNEL_DEFAULTS`), as the current values and as what ``reset_option``
+    restores."""
+    if "pandas" not in sys.modules:
+        return
+    from pandas._config import config
+
+    for key, value in PANDAS_KERNEL_DEFAULTS.items():
+        config._registered_options[key] = config._registered_options[key]._replace(defval=value)
+        config.set_option(key, value)
 
 
 def run_kernel(argv: Sequence[str]) -> None:
