@@ -217,6 +217,20 @@ def test_the_longest_notebook_starts_first_with_two_lanes(tmp_path):
     assert reproduce.schedule(paths, notebooks, 1) == [0, 1, 2, 3]
 
 
+def test_without_stamps_the_notebooks_own_estimate_orders_them(tmp_path):
+    paths = Paths(tmp_path / "out")
+    notebooks = [tmp_path / f"0{i}_n.ipynb" for i in range(4)]
+    for i, meta in enumerate(({}, {"fql": {"expected_seconds": 30}}, {"fql": {"expected_seconds": -1}},
+                              {"fql": {"expected_seconds": 90.5}})):
+        notebooks[i].write_text(json.dumps({"cells": [], "metadata": meta}))
+    assert [reproduce.expected_seconds(nb) for nb in notebooks] == [0.0, 30.0, 0.0, 90.5]
+    assert reproduce.schedule(paths, notebooks, 2) == [3, 1, 0, 2]
+    (paths.root / ".stamps").mkdir(parents=True)  # a stamp, where there is one, wins
+    (paths.root / ".stamps" / "01_n.json").write_text(json.dumps({"seconds": 100.0}))
+    assert reproduce.schedule(paths, notebooks, 2) == [1, 3, 0, 2]
+    assert reproduce.expected_seconds(tmp_path / "missing.ipynb") == 0.0
+
+
 def test_the_kernel_set_up_names_the_progress_file_and_records_writes(tmp_path):
     assert PROGRESS_ENV == __import__("fql.model.progress", fromlist=["ENV"]).ENV
     root = tmp_path / "out"

@@ -496,14 +496,29 @@ def check_lanes(value: Any, name: str = "lanes") -> int:
     return lanes
 
 
+def expected_seconds(notebook: Path) -> float:
+    """The notebook's own estimate of its run, ``metadata.fql.expected_seconds`` (s, >= 0), for
+    the order of a run without stamps (a fresh clone); 0 when it gives none or is unreadable."""
+    try:
+        meta = json.loads(notebook.read_text(encoding="utf-8")).get("metadata", {})
+    except (OSError, ValueError):
+        return 0.0
+    seconds = (meta.get("fql") or {}).get("expected_seconds", 0) if isinstance(meta, dict) else 0
+    return float(seconds) if isinstance(seconds, int | float) and seconds >= 0 else 0.0
+
+
 def schedule(paths: Paths, notebooks: Sequence[Path], lanes: int) -> list[int]:
     """The order the notebooks start in: name order with one lane; else the longest first, by
-    the seconds its stamp holds from its last run (stable: name order for the others)."""
+    the seconds its stamp holds from its last run, or without a stamp by the notebook's
+    :func:`expected_seconds` (stable: name order for the others)."""
     if lanes == 1:
         return list(range(len(notebooks)))
 
     def last(i: int) -> float:
-        seconds = (read_stamp(stamp_path(paths, notebooks[i])) or {}).get("seconds", 0)
+        stamp = read_stamp(stamp_path(paths, notebooks[i]))
+        if stamp is None:
+            return expected_seconds(notebooks[i])
+        seconds = stamp.get("seconds", 0)
         return float(seconds) if isinstance(seconds, int | float) else 0.0
 
     return sorted(range(len(notebooks)), key=lambda i: -last(i))
