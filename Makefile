@@ -45,9 +45,12 @@ venv:
 reproduce: venv
 	$(PY) -m fql.pipeline.reproduce $(if $(QUICK_ON),--quick,) $(if $(ONLY),--only $(ONLY),) $(if $(strip $(LANES)),--lanes '$(strip $(LANES))',) $(ARGS)
 
-## make test: lint, the whole test suite, then the quick reproduction.
+## make test [TEST_WORKERS=N]: lint, the whole test suite (on one pytest-xdist worker per core;
+## the runs of the runner, which take the checkout's lock, on one of them), then the quick
+## reproduction.
+TEST_WORKERS ?= logical
 test: venv lint
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 	$(MAKE) reproduce QUICK=1
 
 lint: venv

@@ -9,12 +9,16 @@ import json
 import re
 
 import nbformat
+import pytest
 from nbformat.v4 import new_code_cell, new_notebook, new_output
 
 from fql.pipeline import executed, reproduce
 from fql.pipeline.report import notebook_link, with_notebook_link
 from fql.storage.paths import NOTEBOOKS, ROOT, Paths
 from tests.test_reproduce import write_notebook
+
+# runs of the runner take the checkout's lock: under pytest-xdist they share one worker
+pytestmark = pytest.mark.xdist_group("checkout_lock")
 
 FIGURE_BODY = '''import matplotlib.pyplot as plt
 from IPython.display import Image, display

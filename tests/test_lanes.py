@@ -22,6 +22,9 @@ from fql.pipeline.kernel_setup import PROGRESS_ENV, written_path
 from fql.pipeline.live import PLAIN_INTERVAL, Live
 from fql.storage.paths import ROOT, Paths
 
+# runs of the runner take the checkout's lock: under pytest-xdist they share one worker
+pytestmark = pytest.mark.xdist_group("checkout_lock")
+
 # trains (or loads) the one model every notebook asks for, writes a table, a file opened
 # directly and a report section; its kernel's time window goes to a file outside the output
 SHARED_BODY = '''import hashlib, json, os, pathlib, time

@@ -24,6 +24,9 @@ from fql.pipeline import reproduce
 from fql.pipeline.report import section, write_section
 from fql.storage.paths import NOTEBOOKS, ROOT, Paths
 
+# runs of the runner take the checkout's lock: under pytest-xdist they share one worker
+pytestmark = pytest.mark.xdist_group("checkout_lock")
+
 ENV = {**os.environ, "MPLBACKEND": "Agg", "RERUN_ANALYTICS": "false", "CI": "1"}
 
 TINY_BODY = '''import pandas as pd
