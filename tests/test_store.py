@@ -137,3 +137,54 @@ def test_prune_models_deletes_what_no_key_can_reach(tmp_path, monkeypatch):
     assert len(unreachable) == 2 and sorted(store.prune_models(paths)) == unreachable
     assert list(paths.models.glob("*.npz")) == [current]
     assert store.prune_models(paths) == []
+
+
+TIMED_CFG = CFG.replace(episodes=30)
+
+
+def test_two_output_agents_are_trained_once_then_loaded_bit_for_bit(tmp_path, monkeypatch):
+    from fql.model.timed_agent import DurationSpec
+
+    paths = Paths(tmp_path).make()
+    joint, indep = DurationSpec((0.8, 1.0, 1.2), "joint"), DurationSpec((0.8, 1.0, 1.2), "independent")
+    first = store.load_or_train_timed(TIMED_CFG, joint, paths, snapshot_every=10, progress=False)
+    other = store.load_or_train_timed(TIMED_CFG, indep, paths, progress=False)
+    assert len(first.q) == 1 and len(other.q) == 2 and len(first.snapshots) == 3
+    names = sorted(p.name for p in paths.models.glob("*.npz"))
+    assert len(names) == 2 and all(n.startswith(store.TIMED_PREFIX) for n in names)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("trained again")
+
+    monkeypatch.setattr(store, "train_timed_agents", refuse)
+    again = store.load_or_train_timed(TIMED_CFG, joint, paths, snapshot_every=10, progress=False)
+    assert again.q[0].tobytes() == first.q[0].tobytes()
+    assert again.steps.tobytes() == first.steps.tobytes() and again.snapshot_every == 10
+    assert all(a[0].tobytes() == b[0].tobytes() for a, b in zip(again.snapshots, first.snapshots,
+                                                                 strict=True))
+    both = store.load_or_train_timed(TIMED_CFG, indep, paths, progress=False)
+    assert [t.tobytes() for t in both.q] == [t.tobytes() for t in other.q]
+    assert both.snapshots is None and both.spec == indep and both.config == TIMED_CFG
+    for changed in ({"snapshot_every": 5}, {"spec": DurationSpec((0.8, 1.0, 1.2), "joint", "step")},
+                    {"config": TIMED_CFG.replace(gamma=0.5)}):
+        args = {"config": TIMED_CFG, "spec": joint, "snapshot_every": 10, **changed}
+        with pytest.raises(AssertionError, match="trained again"):  # another key: not loaded
+            store.load_or_train_timed(args["config"], args["spec"], paths, args["snapshot_every"],
+                                      progress=False)
+
+
+def test_two_output_files_are_pruned_when_their_code_changes(tmp_path, monkeypatch):
+    from fql.model.timed_agent import FIXED
+
+    paths = Paths(tmp_path).make()
+    store.load_or_train_timed(TIMED_CFG, FIXED, paths, progress=False)
+    (current,) = paths.models.glob("*.npz")
+    monkeypatch.setattr(store, "timed_code_digest", lambda: "an older two-output trainer")
+    store.load_or_train_timed(TIMED_CFG, FIXED, paths, progress=False)
+    monkeypatch.undo()
+    assert len(list(paths.models.glob("*.npz"))) == 2
+    (stale,) = [p for p in paths.models.glob("*.npz") if p != current]
+    assert store.prune_models(paths) == [stale] and list(paths.models.glob("*.npz")) == [current]
+    current.write_bytes(b"not a model")
+    with pytest.raises(ValueError, match="cannot be read as a two-output model file"):
+        store.load_or_train_timed(TIMED_CFG, FIXED, paths, progress=False)

@@ -40,6 +40,8 @@ from fql.planners.timed_tabular import (
     timed_tabular_random,
     train_timed_tabular,
 )
+from fql.storage.paths import Paths
+from fql.storage.store import load_or_train_timed
 from fql.studies.variants import FINAL_CONSTANT, improved_config
 
 CONSTANT, RANDOM = "constant", "random"  # protocol keys of the long tables
@@ -223,10 +225,14 @@ def fql_runs(cfg: FQLConfig, episodes_paper: int, episodes_improved: int, episod
 
 
 def train_runs(runs: Sequence[FQLRun], snapshot_every: dict[int, int] | None = None,
-               progress: bool | None = None) -> list[TimedAgents]:
-    """Train every run (``snapshot_every[i]``: snapshots of run ``i``)."""
+               progress: bool | None = None, paths: Paths | None = None) -> list[TimedAgents]:
+    """Train every run (``snapshot_every[i]``: snapshots of run ``i``); with ``paths``, through
+    the model store (:func:`fql.storage.store.load_or_train_timed`: trained once, then loaded)."""
     snapshot_every = snapshot_every or {}
-    return [train_timed_agents(r.config, r.spec, snapshot_every.get(i), progress)
+    if paths is None:
+        return [train_timed_agents(r.config, r.spec, snapshot_every.get(i), progress)
+                for i, r in enumerate(runs)]
+    return [load_or_train_timed(r.config, r.spec, paths, snapshot_every.get(i), progress)
             for i, r in enumerate(runs)]
 
 
