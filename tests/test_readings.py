@@ -270,6 +270,20 @@ def test_a_small_screen_and_confirmation_end_to_end(tmp_path, monkeypatch):
     assert len(seeds) == 4 * 2
     again = rd._screen_chunk([v.apply(base) for v in vs], [v.name for v in vs], 20)
     pd.testing.assert_frame_equal(seeds, pd.concat(again, ignore_index=True))  # executor-free
+    # through the model store: trained and stored once, then loaded, the same table
+    store_paths = Paths(tmp_path / "store").make()
+    monkeypatch.setattr(rd, "default_executor", lambda: None)
+    stored = rd.screen(vs, base, 20, progress=False, paths=store_paths)
+    assert len(list(store_paths.models.glob("fql-*.npz"))) == len(vs)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("trained again")
+
+    monkeypatch.setattr("fql.storage.store.train_agents", refuse)
+    loaded = rd.screen(vs, base, 20, progress=False, paths=store_paths)
+    pd.testing.assert_frame_equal(stored, seeds)
+    pd.testing.assert_frame_equal(loaded, seeds)
+    monkeypatch.undo()
     summary = rd.summarize_readings(seeds)
     table = rd.screening_table(summary, vs, x)
     assert list(table["rank"]) == [1, 2, 3, 4]

@@ -18,6 +18,7 @@ import json
 import os
 import zipfile
 from collections.abc import Iterator
+from concurrent.futures import Executor
 from pathlib import Path
 
 import numpy as np
@@ -74,10 +75,12 @@ def _name(prefix: str, fields: str) -> str:
 
 def load_or_train(config: FQLConfig, paths: Paths, sizes: tuple[float, ...] | None = None,
                   seeds: tuple[int, ...] | None = None, snapshot_every: int | None = None,
-                  progress: bool | None = None) -> TrainedAgents:
+                  progress: bool | None = None, executor: Executor | None | str = "default"
+                  ) -> TrainedAgents:
     """The agents for ``sizes x seeds`` (defaults from ``config``): loaded if a file with the
     same key exists under ``paths.models`` and holds that key's every field, trained and saved
-    (atomically) otherwise (a file with other fields is overwritten)."""
+    (atomically) otherwise (a file with other fields is overwritten). ``executor``: where they
+    train, as in :func:`fql.model.train.train_batch` (None: in this process)."""
     sizes = tuple(float(s) for s in (config.obstacle_sizes if sizes is None else sizes))
     seeds = tuple(int(s) for s in (range(config.n_seeds) if seeds is None else seeds))
     fields = key_fields(config, sizes, seeds, snapshot_every)
@@ -88,7 +91,7 @@ def load_or_train(config: FQLConfig, paths: Paths, sizes: tuple[float, ...] | No
             if m.key == fields:  # every field of the key, as stored in the file
                 return TrainedAgents(m.q, m.sizes, m.seeds, config, m.snapshots, m.td_abs,
                                      m.snapshot_every or None)
-        t = train_agents(config, sizes, seeds, snapshot_every, progress)
+        t = train_agents(config, sizes, seeds, snapshot_every, progress, executor=executor)
         save_models(path, SavedModels(t.q, t.sizes, t.seeds, config, t.snapshots, t.td_abs,
                                       snapshot_every or 0, key=fields))
     return t

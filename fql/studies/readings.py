@@ -14,8 +14,8 @@ the paper. The search:
 - **design** (:func:`design`): a ``2**(12-4)`` fractional factorial of resolution VI, 256
   readings, from the fixed :data:`GENERATORS`; main effects and two-factor interactions are
   estimated free of each other (:func:`effects`);
-- **screening** (:func:`screen`): every reading trained and tested with a few seeds, no model
-  store (thousands of small agents; training them is faster than storing them);
+- **screening** (:func:`screen`): every reading trained and tested with a few seeds (through
+  the model store when given one: a rerun loads the agents);
 - **confirmation** (:func:`confirm`): the best readings by screening ``rms`` plus today's
   preset, retrained on fresh seeds under another root seed, through the model store;
 - **verdict** (:func:`verdict`): text computed from the tables.
@@ -46,6 +46,7 @@ from fql.model.progress import ENV as PROGRESS_ENV
 from fql.model.progress import watched
 from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities, train_agents
 from fql.storage.paths import Paths
+from fql.storage.store import load_or_train
 from fql.studies import experiments as ex
 from fql.studies.variants import ABOVE, RANDOM, Variant, agent_rates, train_or_load
 
@@ -283,14 +284,19 @@ def summarize_readings(seeds: pd.DataFrame, targets: dict[str, float] = TARGETS,
 
 
 # ---- screening ---------------------------------------------------------------------------
-def _screen_chunk(configs: list[FQLConfig], names: list[str], n_trials: int) -> list[pd.DataFrame]:
-    """Train (in this process, not stored) and test each configuration: per-seed numbers. The
-    training runs do not report to the runner's progress file (the screening's bar does)."""
+def _screen_chunk(configs: list[FQLConfig], names: list[str], n_trials: int,
+                  paths: Paths | None = None) -> list[pd.DataFrame]:
+    """Train (in this process; with ``paths``, through the model store) and test each
+    configuration: per-seed numbers. The training runs do not report to the runner's progress
+    file (the screening's bar does)."""
     out = []
     saved = os.environ.pop(PROGRESS_ENV, None)
     try:
         for name, cfg in zip(names, configs, strict=True):
-            agents = train_agents(cfg, progress=False, executor=None)
+            if paths is None:
+                agents = train_agents(cfg, progress=False, executor=None)
+            else:
+                agents = load_or_train(cfg, paths, progress=False, executor=None)
             nums = per_seed_numbers(agents, n_trials)
             out.append(pd.DataFrame({"reading": name, "seed": agents.seeds.astype(int), **nums}))
     finally:
@@ -300,11 +306,12 @@ def _screen_chunk(configs: list[FQLConfig], names: list[str], n_trials: int) -> 
 
 
 def screen(variants: Sequence[Variant], base: FQLConfig, n_trials: int,
-           progress: bool | None = None) -> pd.DataFrame:
+           progress: bool | None = None, paths: Paths | None = None) -> pd.DataFrame:
     """Every reading ``variant.apply(base)`` trained (``base.obstacle_sizes x base.n_seeds``
-    agents, never stored) and tested: the long per-seed table (``reading``, ``seed``, the six
-    numbers of :data:`TARGETS`, %). Readings run in parallel on
-    :func:`fql.model.parallel.default_executor`; the result does not depend on it."""
+    agents; with ``paths``, kept in the model store and loaded when the notebook reruns) and
+    tested: the long per-seed table (``reading``, ``seed``, the six numbers of :data:`TARGETS`,
+    %). Readings run in parallel on :func:`fql.model.parallel.default_executor`; the result
+    does not depend on it."""
     checks.positive_int(n_trials, "n_trials")
     configs = [v.apply(base) for v in variants]  # validates every reading before any work
     names = [v.name for v in variants]
@@ -314,7 +321,7 @@ def screen(variants: Sequence[Variant], base: FQLConfig, n_trials: int,
     bar = _bar(len(configs) * per_reading, progress)
 
     def args_of(c: range) -> tuple:
-        return configs[c.start:c.stop], names[c.start:c.stop], n_trials
+        return configs[c.start:c.stop], names[c.start:c.stop], n_trials, paths
 
     def done(c: range) -> None:
         if bar is not None:
@@ -660,8 +667,8 @@ def plan_blocks(base: FQLConfig, screen_seeds: int, confirm_seeds: int, confirm_
         f"**Budget.** {n_agents:,} screening agents x {base.episodes:,} episodes (about half a "
         "microsecond per episode on one core with the compiled trainer) plus their tests, and "
         f"{(confirm_best + 1) * len(base.obstacle_sizes) * confirm_seeds} confirmation agents: "
-        "the notebook is planned to run within about 5 minutes on 2 cores, screening agents are "
-        "not stored.",
+        "the notebook is planned to run within about 5 minutes on 2 cores; every agent is kept in "
+        "the model store, so a rerun loads them.",
     ]
 
 
