@@ -200,3 +200,36 @@ def test_the_cached_compiled_code_is_loaded_before_any_call(tmp_path):
     out = subprocess.run([sys.executable, "-c", check], env=env, cwd=ROOT, check=True,
                          capture_output=True, text=True).stdout.split()
     assert out[0] == "0" and int(out[1]) >= 1 and out[2] == "1"
+
+
+PARENT_BODY = '''import os, pathlib
+pathlib.Path(output_dir, "parent.txt").write_text(str(os.getppid()))
+'''
+
+
+@pytest.mark.xdist_group("checkout_lock")  # runs the runner, which takes the checkout's lock
+def test_the_runner_forks_kernels_when_two_notebooks_or_more_are_to_run(tmp_path):
+    from test_reproduce import write_notebook
+
+    from fql.pipeline import reproduce
+    from fql.storage.paths import Paths
+
+    nbs = [write_notebook(tmp_path / "nb" / f"0{i}_parent.ipynb", 'output_dir = "results"\nquick = False',
+                          PARENT_BODY.replace("parent.txt", f"parent{i}.txt")) for i in range(2)]
+    paths = Paths(tmp_path / "out")
+
+    def parents() -> set[int]:
+        return {int(p.read_text()) for p in paths.root.glob("parent*.txt")}
+
+    reproduce.run(nbs, paths, False, report=False, log=lambda *a, **k: None, lanes=1)
+    (server,) = parents()
+    assert server != os.getpid()  # both from the server, a child of this process
+    for p in paths.root.glob("parent*.txt"):
+        p.unlink()
+    reproduce.run(nbs, paths, False, force=True, report=False, log=lambda *a, **k: None,
+                  lanes=2)
+    assert len(parents()) == 1 and parents() != {server}  # one server per run
+    for p in paths.root.glob("parent*.txt"):
+        p.unlink()
+    reproduce.run(nbs[:1], paths, False, force=True, report=False, log=lambda *a, **k: None)
+    assert parents() == {os.getpid()}  # one notebook to run: started the usual way

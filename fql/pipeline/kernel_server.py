@@ -56,6 +56,9 @@ PRELOAD = ("fql.model.kernels",  # first: it sets NUMBA_CACHE_DIR before numba i
            "fql.model.policy", "fql.storage.store", "fql.studies.experiments", "fql.views.plots",
            "fql.pipeline.report", "fql.model.timed_kernels", "fql.planners.tabular_kernel",
            "fql.planners.timed_dp_kernel", "fql.planners.timed_search_kernel")
+WORTH_IT = 2  # kernels a run starts from which the server pays for itself (its start: 1.9 s
+# of CPU once; a kernel started the usual way: about 2 s each, under 1 s for a notebook that
+# imports little)
 FORWARDED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
 LAUNCHER = ("-m", "ipykernel_launcher")  # the kernel command after the interpreter
 _HEADER = struct.Struct("!I")  # length of the JSON message that follows
@@ -345,12 +348,14 @@ def enabled() -> bool:
 
 class Server:
     """The server of one run, started on the first :meth:`address` (a run with every notebook
-    up to date starts none), its socket in ``folder``; :meth:`close` ends it."""
+    up to date starts none), its socket in ``folder``; :meth:`close` ends it. ``wanted`` False
+    (the runner: fewer than :data:`WORTH_IT` notebooks to run) makes :meth:`address` None."""
 
     def __init__(self, folder: Path, wait: float = 10.0) -> None:
         self.path, self.wait = str(Path(folder) / "kernels.sock"), wait
         self.process: subprocess.Popen | None = None
         self.environment: dict[str, str] = {}  # the server's, which a kernel's must equal
+        self.wanted = True
         self.lock = threading.Lock()
 
     def address(self) -> str | None:
@@ -358,7 +363,7 @@ class Server:
         bind within ``wait`` s (kernels then start the usual way)."""
         with self.lock:
             if self.process is None:
-                if not enabled():
+                if not self.wanted or not enabled():
                     return None
                 root = Path(__file__).resolve().parents[2]
                 self.environment = dict(os.environ)

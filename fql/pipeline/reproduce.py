@@ -562,13 +562,17 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
         if all_notebooks is not None:
             _remove_gone(paths, [p.stem for p in all_notebooks], log)
         order = deque(schedule(paths, [nb for nb, _ in plans], lanes))
+        keys = [stamp_key(nb, params, package, environment) for nb, params in plans]
+        to_run = sum(force or not up_to_date(paths, nb, k) for (nb, _), k in zip(plans, keys,
+                                                                                    strict=True))
+        kernels.wanted = to_run >= kernel_server.WORTH_IT  # one kernel: its usual start is cheaper
         done: dict[int, Outcome] = {}
         failures: list[BaseException] = []
         stopping, taking = threading.Event(), threading.Lock()
 
         def one(i: int) -> None:
             nb, params = plans[i]
-            key = stamp_key(nb, params, package, environment)
+            key = keys[i]
             progress_file = folder / f"{nb.stem}.json"
             journal = folder / f"{nb.stem}.written" if lanes > 1 else None
             live.start(f"[{i + 1}/{len(plans)}] {nb.stem}", nb.stem, _cell_count(nb), progress_file)
