@@ -233,3 +233,15 @@ def test_the_runner_forks_kernels_when_two_notebooks_or_more_are_to_run(tmp_path
         p.unlink()
     reproduce.run(nbs[:1], paths, False, force=True, report=False, log=lambda *a, **k: None)
     assert parents() == {os.getpid()}  # one notebook to run: started the usual way
+
+
+def test_a_client_that_sends_nonsense_or_goes_at_once_leaves_the_server_serving(server):
+    import socket
+
+    for payload in (b"", b"\x00\x00\x00\x05nonse", b"\x00\x00\x00\x02[]"):
+        s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        s.connect(server.address())
+        s.sendall(payload)
+        s.close()
+    facts = _facts(ks.kernel_manager_class(server.address()), server.environment)
+    assert facts["ppid"] == server.process.pid and server.process.poll() is None

@@ -264,13 +264,18 @@ def serve(address: str, preload: Sequence[str] = PRELOAD,
                         return  # the runner is gone: the kernels go with it (finally)
                 elif key.data == "listen":
                     conn, _ = listener.accept()
-                    request, fds = _receive(conn, max_fds=3)
-                    differ = [] if request is None else environment_differences(request["env"],
-                                                                                start_env)
-                    if request is None or len(fds) != 3 or differ:
+                    try:  # a client that goes, or sends what is not a request, is refused
+                        request, fds = _receive(conn, max_fds=3)
+                        differ = ([] if not isinstance(request, dict)
+                                  else environment_differences(dict(request["env"]), start_env))
+                        bad = not isinstance(request, dict) or len(fds) != 3 or bool(differ)
+                    except (OSError, ValueError, KeyError, TypeError):
+                        request, fds, differ, bad = None, [], [], True
+                    if bad:
                         for fd in fds:
                             os.close(fd)
-                        _send(conn, {"pid": None, "differ": differ})
+                        with contextlib.suppress(OSError):
+                            _send(conn, {"pid": None, "differ": differ})
                         conn.close()
                         continue
                     own = [listener, wake_r, wake_w, conn, *by_connection]
@@ -284,7 +289,8 @@ def serve(address: str, preload: Sequence[str] = PRELOAD,
                         os.close(fd)
                     kernels[pid], by_connection[conn] = conn, pid
                     selector.register(conn, selectors.EVENT_READ, "client")
-                    _send(conn, {"pid": pid})
+                    with contextlib.suppress(OSError):  # a client gone already: seen as closed
+                        _send(conn, {"pid": pid})
                 elif key.data == "child":
                     while len(os.read(wake_r, 4096)) == 4096:
                         pass
