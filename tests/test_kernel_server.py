@@ -245,3 +245,14 @@ def test_a_client_that_sends_nonsense_or_goes_at_once_leaves_the_server_serving(
         s.close()
     facts = _facts(ks.kernel_manager_class(server.address()), server.environment)
     assert facts["ppid"] == server.process.pid and server.process.poll() is None
+
+
+@pytest.mark.xdist_group("checkout_lock")  # runs the runner, which takes the checkout's lock
+def test_a_bad_switch_stops_the_runner_before_any_work(tmp_path, capsys, monkeypatch):
+    from fql.pipeline import reproduce
+
+    monkeypatch.setenv(ks.DISABLE_ENV, "yes")
+    code = reproduce.main(["--output", str(tmp_path / "out")])
+    assert code == 2
+    assert capsys.readouterr().err.startswith("error: FQL_FORK_KERNELS='yes' is invalid: allowed 1")
+    assert not (tmp_path / "out").exists()

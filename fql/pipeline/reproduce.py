@@ -382,11 +382,11 @@ def execute(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | N
     (:mod:`fql.pipeline.kernel_server`), or None to start it the usual way."""
     import papermill
 
-    hooks: dict[str, Any] = ({"on_cell_start": live.cell_hook(notebook.stem)}
-                             if live is not None else {})
+    client: dict[str, Any] = ({"on_cell_start": live.cell_hook(notebook.stem)}
+                              if live is not None else {})  # options of nbclient's client
     address = kernels.address() if kernels is not None else None
     if address is not None:
-        hooks["kernel_manager_class"] = kernel_server.kernel_manager_class(address)
+        client["kernel_manager_class"] = kernel_server.kernel_manager_class(address)
 
     paths.notebooks.mkdir(parents=True, exist_ok=True)
     tmp = paths.notebooks / f".{notebook.stem}{RUNNING_SUFFIX}"
@@ -395,7 +395,7 @@ def execute(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | N
         papermill.execute_notebook(
             str(notebook), str(tmp), parameters=params, kernel_name="python3",
             progress_bar=False, log_output=False, cwd=str(ROOT), start_timeout=120,
-            extra_arguments=kernel_arguments(progress, journal, paths.root), **hooks)
+            extra_arguments=kernel_arguments(progress, journal, paths.root), **client)
         write_scrubbed(tmp)
     except papermill.PapermillExecutionError as exc:
         if exc.ename == "KeyboardInterrupt" or (stopping is not None and stopping.is_set()):
@@ -541,6 +541,10 @@ def run(notebooks: list[Path], paths: Paths, quick: bool, extra: dict[str, Any] 
     """
     extra = dict(extra or {})
     lanes = max(1, min(check_lanes(lanes), len(notebooks) or 1))
+    try:
+        kernel_server.enabled()  # FQL_FORK_KERNELS checked before any work
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
     if progress is None:
         progress = sys.stdout.isatty() and not os.environ.get("CI")
     plans = []
