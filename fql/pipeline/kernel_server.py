@@ -291,10 +291,9 @@ def serve(address: str, preload: Sequence[str] = PRELOAD,
                     selector.register(conn, selectors.EVENT_READ, "client")
                     with contextlib.suppress(OSError):  # a client gone already: seen as closed
                         _send(conn, {"pid": pid})
-                elif key.data == "child":
+                elif key.data == "child":  # reaped below, with every wake-up
                     while len(os.read(wake_r, 4096)) == 4096:
                         pass
-                    _reap(kernels, by_connection, selector)
                 else:  # a client closed its end: it was killed; its kernel goes too
                     conn = key.fileobj
                     pid = by_connection.get(conn)

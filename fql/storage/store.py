@@ -156,7 +156,7 @@ def _load_timed(path: Path, fields: str, config: FQLConfig, spec: DurationSpec
             n = int(z["tables"])
             q = tuple(z[f"q{j}"] for j in range(n))
             snapshots = None
-            if f"snapshots{0}" in z.files:
+            if "snapshots0" in z.files:
                 stacked = [z[f"snapshots{j}"] for j in range(n)]
                 snapshots = [tuple(s[k] for s in stacked) for k in range(stacked[0].shape[0])]
             every = int(z["snapshot_every"]) or None
