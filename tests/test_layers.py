@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
 
 import pytest
 
 import fql
+from fql.storage import digest
 
 PACKAGE = Path(fql.__file__).parent
 # lowest first: a module may import its own layer and the layers before it, never after it
@@ -19,34 +19,12 @@ def module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def imported_modules(path: Path, known: set[str], here: str | None = None) -> set[str]:
-    """Every ``fql`` module that ``path`` (module ``here``) imports, at any depth (functions
-    included), absolute or relative."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    here = module_name(path) if here is None else here
-    package = here if path.name == "__init__.py" else here.rpartition(".")[0]
-    out: set[str] = set()
-    for node in ast.walk(tree):
-        names: list[str] = []
-        if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join([*anchor, base] if base else anchor)
-            names = [base] + [f"{base}.{a.name}" for a in node.names]
-        for name in names:
-            if name in known:
-                out.add(name)
-    out.discard(here)
-    return out
-
-
 def import_graph() -> dict[str, set[str]]:
+    """Every module and the package's modules it imports, at any depth (functions included),
+    absolute or relative (:func:`fql.storage.digest.imported_modules`, tested on its own in
+    tests/test_code_digest.py)."""
     files = sorted(p for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts)
-    known = {module_name(p) for p in files}
-    return {module_name(p): imported_modules(p, known) for p in files}
+    return {module_name(p): digest.imported_modules(module_name(p)) for p in files}
 
 
 def layer(module: str) -> int | None:
@@ -102,17 +80,6 @@ def test_no_import_cycles():
 ])
 def test_the_cycle_finder_finds_cycles(graph, cyclic):
     assert (find_cycle(graph) is not None) == cyclic
-
-
-def test_the_walk_sees_imports_inside_functions_and_relative_ones(tmp_path):
-    known = {"fql.pipeline.report", "fql.model.config", "fql.views.plots"}
-    probe = tmp_path / "probe.py"
-    probe.write_text("from .config import X\n"
-                     "def f():\n    from fql.pipeline import report\n"
-                     "    import fql.views.plots\n")
-    found = imported_modules(probe, known, "fql.model.probe")
-    assert found == {"fql.pipeline.report", "fql.model.config", "fql.views.plots"}
-    assert [layer(m) for m in sorted(found)] == [0, 5, 4]
 
 
 def test_the_public_face_re_exports_the_api():
