@@ -130,7 +130,7 @@ def test_simulate_timed_sequence_gives_landing_times_and_v_obs():
 
 
 def test_bad_durations_are_refused_with_their_name():
-    with pytest.raises(ValueError, match=r"duration=\[0.5\] is invalid: allowed \[0.6, 1.4\] s"):
+    with pytest.raises(ValueError, match=r"duration=\[0.5\] is invalid: allowed finite values in \[0.6"):
         check_durations([0.5, 1.0])
     with pytest.raises(ValueError, match="durations=.* is invalid"):
         check_duration_set((1.0, 0.8))

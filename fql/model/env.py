@@ -37,6 +37,11 @@ V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md 
 D_OBS_SIDES = ("near", "far")  # where d_obs is measured to (docs/model.md §2.1, §7.17)
 BAND_ATS = ("after", "before")  # the gap eq. (8) is evaluated on (docs/model.md §1.4, §7.18)
 TRAIN_VELOCITIES = ("episode", "step")  # when the training velocity is drawn (§7.12)
+# The step-duration axis (docs/model.md §9): every step may last T instead of DT.
+T_MIN, T_MAX = 0.6, 1.4  # s, shortest and longest step duration
+DURATIONS = (0.6, 0.8, 1.0, 1.2, 1.4)  # s, the candidate durations of the duration-choosing planners
+BAND_UNITS = ("nominal", "step")  # eq. (8)'s band in units of v * DT, or of v * T (§9.3)
+DURATION_SLACK = 1e-12  # s, rounding of eq. (3) for the duration tolerated at both ends
 
 # outcome codes of a step
 RUNNING, SUCCESS, CRASH_STANCE, CRASH_LANDING = 0, 1, 2, 3
@@ -48,31 +53,36 @@ R_FAR, R_READY, R_CLOSE = 0.0, 1.0, -1.0
 READY_HIGH, READY_LOW = 1.2, 1.1  # gap thresholds, in units of v*dt (eq. 8)
 
 
-def shaping_reward(gap: np.ndarray, v: np.ndarray) -> np.ndarray:
+def shaping_reward(gap: np.ndarray, v: np.ndarray, dt: Any = DT) -> np.ndarray:
     """Eq. (8): reward of a step that leaves the robot before the obstacle.
 
-    ``gap = x_obs' - x_rob'`` (m) after the step, ``v`` (m/s) the velocity during it:
-    0 if ``gap >= 1.2 v dt``, +1 if ``1.1 v dt <= gap < 1.2 v dt``, -1 if ``gap < 1.1 v dt``.
+    ``gap = x_obs' - x_rob'`` (m) after the step, ``v`` (m/s) the velocity during it, ``dt``
+    (s) the band's unit of time (the paper's ``DT``, or the step's duration, docs/model.md
+    §9.3): 0 if ``gap >= 1.2 v dt``, +1 if ``1.1 v dt <= gap < 1.2 v dt``, -1 if
+    ``gap < 1.1 v dt``.
     """
     gap = np.asarray(gap, dtype=float)
-    vdt = np.asarray(v, dtype=float) * DT
+    vdt = np.asarray(v, dtype=float) * dt
     return np.where(gap >= READY_HIGH * vdt, R_FAR, np.where(gap >= READY_LOW * vdt, R_READY, R_CLOSE))
 
 
 def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, v: np.ndarray,
-                 obstacle_size: np.ndarray, band_at: str = "after"
+                 obstacle_size: np.ndarray, band_at: str = "after", duration: Any = DT,
+                 band_unit: str = "nominal"
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Advance one step of ``DT`` seconds for arrays of episodes.
+    """Advance one step of ``duration`` seconds (``DT``, or per episode) for arrays of episodes.
 
-    Returns ``(x_rob', x_obs', reward, outcome)``. The rules, checked with the positions before
-    and after the step (exact, since motion is linear and the obstacle flat):
-    stance crash if ``x_obs' <= x_rob``; landing crash if ``x_obs' <= x_rob' <= x_obs' + L``;
-    success if ``x_rob' > x_obs' + L``; otherwise eq. (8) on the gap ``x_obs' - x_rob'`` after
-    the step, or (``band_at="before"``, docs/model.md §7.18) on the gap ``x_obs - x_rob``
-    before it.
+    Returns ``(x_rob', x_obs', reward, outcome)`` with ``x_obs' = x_obs - v T``. The rules,
+    checked with the positions before and after the step (exact, since both motions are linear
+    within a step and the obstacle is flat): stance crash if ``x_obs' <= x_rob``; landing crash
+    if ``x_obs' <= x_rob' <= x_obs' + L``; success if ``x_rob' > x_obs' + L``; otherwise eq. (8)
+    on the gap ``x_obs' - x_rob'`` after the step, or (``band_at="before"``, docs/model.md
+    §7.18) on the gap ``x_obs - x_rob`` before it, the band in units of ``v * DT``
+    (``band_unit="nominal"``) or of ``v T`` (``band_unit="step"``, docs/model.md §9.3). With
+    ``duration = DT`` the two units are the same number (``v * 1.0 == v``).
     """
     x_rob_new = x_rob + step_length
-    x_obs_new = x_obs - v * DT
+    x_obs_new = x_obs - v * duration
     far_side = x_obs_new + obstacle_size
     stance = x_obs_new <= x_rob
     success = ~stance & (x_rob_new > far_side)
@@ -80,8 +90,9 @@ def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, 
     outcome = np.where(stance, CRASH_STANCE,
                        np.where(success, SUCCESS, np.where(landing, CRASH_LANDING, RUNNING)))
     band_gap = x_obs - x_rob if band_at == "before" else x_obs_new - x_rob_new
+    band_dt = DT if checks.one_of(band_unit, "band_unit", BAND_UNITS) == "nominal" else duration
     reward = np.where(success, R_SUCCESS, np.where(stance | landing, R_CRASH,
-                                                   shaping_reward(band_gap, v)))
+                                                   shaping_reward(band_gap, v, band_dt)))
     return x_rob_new, x_obs_new, reward, outcome
 
 
@@ -98,6 +109,25 @@ def check_step_lengths(step_length: Any, name: str = "step_length") -> np.ndarra
     a real number (no string, no complex number), finite and in [STEP_MIN, STEP_MAX] m
     (``STEP_SLACK`` m of slack for eq. 3's rounding)."""
     return checks.array(step_length, name, low=STEP_MIN, high=STEP_MAX, unit="m", slack=STEP_SLACK)
+
+
+def check_durations(duration: Any, name: str = "duration") -> np.ndarray:
+    """``duration`` as a float array, or ``ValueError`` naming ``name`` unless every value is a
+    real number, finite and in [T_MIN, T_MAX] s (``DURATION_SLACK`` s of slack for eq. 3's
+    rounding)."""
+    return checks.array(duration, name, low=T_MIN, high=T_MAX, unit="s", slack=DURATION_SLACK)
+
+
+def check_duration_set(durations: Any, name: str = "durations") -> tuple[float, ...]:
+    """A non-empty, strictly increasing tuple of candidate durations in [T_MIN, T_MAX] s."""
+    allowed = f"one or more increasing durations in [{T_MIN:g}, {T_MAX:g}] s"
+    try:
+        t = checks.numbers(durations, name, T_MIN, T_MAX, unit="s")
+    except ValueError:
+        checks.fail(name, durations, allowed)
+    if any(b <= a for a, b in zip(t[:-1], t[1:], strict=True)):
+        checks.fail(name, durations, allowed)
+    return t
 
 
 def check_obstacle_size(size: Any, name: str = "obstacle_size") -> float:

@@ -25,88 +25,39 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from fql.model import checks
 from fql.model.config import FQLConfig, check_obstacle_size, refuse_readings
 from fql.model.env import (
-    CRASH_LANDING,
-    CRASH_STANCE,
-    DT,
+    BAND_UNITS,
+    DURATIONS,
     INITIAL_DISTANCE,
     MAX_STEPS,
     OUTCOMES,
-    R_CLOSE,
-    R_CRASH,
-    R_FAR,
-    R_READY,
-    R_SUCCESS,
-    READY_HIGH,
-    READY_LOW,
     RUNNING,
-    SUCCESS,
+    T_MAX,
+    T_MIN,
     BatchStepOverEnv,
+    check_duration_set,
+    check_durations,
     check_step_lengths,
+    step_physics,
 )
 from fql.model.velocity import VelocityProcess
 
-T_MIN, T_MAX = 0.6, 1.4  # s, shortest and longest step duration
-DURATIONS = (0.6, 0.8, 1.0, 1.2, 1.4)  # s, the learners' and planners' candidate durations
-BANDS = ("nominal", "step")  # eq. (8)'s band in units of v * 1 s, or of v * T
-
-
-def check_durations(duration: Any, name: str = "duration") -> np.ndarray:
-    """``duration`` as a float array, or ``ValueError`` naming ``name`` unless every value is
-    finite and in [T_MIN, T_MAX] s (1e-12 s of slack for eq. 3's rounding)."""
-    t = np.asarray(duration, dtype=float)
-    ok = np.isfinite(t) & (t >= T_MIN - 1e-12) & (t <= T_MAX + 1e-12)
-    if not np.all(ok):
-        raise ValueError(f"{name}={t[~ok].tolist()[:5]} is invalid: allowed [{T_MIN}, {T_MAX}] s")
-    return t
+BANDS = BAND_UNITS  # eq. (8)'s band in units of v * 1 s, or of v * T
 
 
 def check_band(band: str) -> str:
-    if band not in BANDS:
-        raise ValueError(f"band={band!r} is invalid: allowed one of {BANDS}")
-    return band
-
-
-def check_duration_set(durations: Any, name: str = "durations") -> tuple[float, ...]:
-    """A non-empty, strictly increasing tuple of durations in [T_MIN, T_MAX] s."""
-    try:
-        t = tuple(float(x) for x in durations)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={durations!r} is invalid: allowed a sequence of durations "
-                         f"in [{T_MIN}, {T_MAX}] s") from None
-    increasing = all(b > a for a, b in zip(t[:-1], t[1:], strict=True))
-    if not t or any(not (T_MIN <= x <= T_MAX) for x in t) or not increasing:
-        raise ValueError(f"{name}={durations!r} is invalid: allowed one or more increasing "
-                         f"durations in [{T_MIN}, {T_MAX}] s")
-    return t
+    return checks.one_of(band, "band", BANDS)
 
 
 def timed_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray,
                   duration: np.ndarray, v: np.ndarray, obstacle_size: np.ndarray,
                   band: str = "nominal") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Advance one step of length ``step_length`` (m) lasting ``duration`` (s) for arrays of
-    episodes; ``v`` (m/s) is the obstacle's velocity during the step.
-
-    Returns ``(x_rob', x_obs', reward, outcome)``: ``x_obs' = x_obs - v T``; stance crash if
-    ``x_obs' <= x_rob``; landing crash if ``x_obs' <= x_rob' <= x_obs' + L``; success if
-    ``x_rob' > x_obs' + L``; otherwise eq. (8) on the gap ``x_obs' - x_rob'`` with the band in
-    units of ``v * 1 s`` (``band="nominal"``) or ``v T`` (``band="step"``).
-    """
-    x_rob_new = x_rob + step_length
-    x_obs_new = x_obs - v * duration
-    far_side = x_obs_new + obstacle_size
-    stance = x_obs_new <= x_rob
-    success = ~stance & (x_rob_new > far_side)
-    landing = ~stance & ~success & (x_rob_new >= x_obs_new)
-    outcome = np.where(stance, CRASH_STANCE,
-                       np.where(success, SUCCESS, np.where(landing, CRASH_LANDING, RUNNING)))
-    unit = np.asarray(v, dtype=float) * (DT if check_band(band) == "nominal" else duration)
-    gap = x_obs_new - x_rob_new
-    shaping = np.where(gap >= READY_HIGH * unit, R_FAR, np.where(gap >= READY_LOW * unit, R_READY,
-                                                                 R_CLOSE))  # eq. (8)
-    reward = np.where(success, R_SUCCESS, np.where(stance | landing, R_CRASH, shaping))  # eq. (9)
-    return x_rob_new, x_obs_new, reward, outcome
+    """:func:`fql.model.env.step_physics` of steps lasting ``duration`` (s), the band of eq. (8)
+    in units of ``v * 1 s`` (``band="nominal"``) or ``v T`` (``band="step"``)."""
+    return step_physics(x_rob, x_obs, step_length, v, obstacle_size, duration=duration,
+                        band_unit=check_band(band))
 
 
 class BatchTimedEnv(BatchStepOverEnv):
