@@ -1,18 +1,21 @@
 """Trained agents on disk, keyed by what they are: reuse when the key matches, else train.
 
 The key hashes the learner configuration, the sizes, the seeds, the snapshot interval and the
-source of the modules that training runs through (``TRAINING_SOURCES``), so a change of any of
-them trains anew, and a test-protocol change (test velocities) does not. Processes that ask for
+code that training runs: :func:`fql.storage.digest.code_digest` of the module holding the
+trainer (``train_agents``), which covers every module of the package it imports, found from the
+import statements. So an edit of any of them that changes code trains anew, an edit of a comment
+or a docstring does not, and neither does a test-protocol change (test velocities). Processes that ask for
 the same key at once (notebooks run side by side) train it once: the first holds the key's lock
 file while it trains, the others wait for it and then load its file. The two-output learners
 with step durations (:func:`load_or_train_timed`) are stored the same way, their key holding
-the duration spec too and the source of ``TIMED_TRAINING_SOURCES``.
+the duration spec too and the code digest of the module holding ``train_timed_agents``.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import hashlib
 import json
 import os
@@ -26,33 +29,26 @@ import numpy as np
 from fql.model.config import FQLConfig
 from fql.model.protocols import TrainedAgents, train_agents
 from fql.model.timed_agent import DurationSpec, TimedAgents, train_timed_agents
-from fql.storage.digest import PACKAGE
+from fql.storage.digest import code_digest
 from fql.storage.model_files import SavedModels, atomic_write, load_models, save_models
 from fql.storage.paths import Paths
 
-TRAINING_SOURCES = tuple(f"model/{name}.py" for name in (
-    "config", "env", "velocity", "fis", "agent", "train", "kernels", "seeding"))
-TIMED_TRAINING_SOURCES = TRAINING_SOURCES + tuple(f"model/{name}.py" for name in (
-    "timed", "timed_agent", "timed_kernels"))
 TIMED_FORMAT = "fql-timed-qtables-v1"
 PREFIX, TIMED_PREFIX = "fql-", "fqlt-"  # model file names: prefix + the key's hash
 
 
-def _sources_digest(sources: tuple[str, ...]) -> str:
-    h = hashlib.sha256()
-    for name in sources:
-        h.update(name.encode() + b"\0" + (PACKAGE / name).read_bytes() + b"\0")
-    return h.hexdigest()
-
-
+@functools.cache
 def training_code_digest() -> str:
-    """sha256 of the modules a training run executes: an edit there makes stored models stale."""
-    return _sources_digest(TRAINING_SOURCES)
+    """:func:`fql.storage.digest.code_digest` of the module holding ``train_agents``: the code a
+    training run of the one-output learner executes (an edit there makes stored models stale).
+    Computed once per process, from the sources as they are when it is first asked for."""
+    return code_digest([train_agents.__module__])
 
 
+@functools.cache
 def timed_code_digest() -> str:
-    """The same for the two-output learner (``TIMED_TRAINING_SOURCES``)."""
-    return _sources_digest(TIMED_TRAINING_SOURCES)
+    """The same for the two-output learner (the module holding ``train_timed_agents``)."""
+    return code_digest([train_timed_agents.__module__])
 
 
 def key_fields(config: FQLConfig, sizes: tuple[float, ...], seeds: tuple[int, ...],
