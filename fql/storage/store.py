@@ -35,6 +35,7 @@ from fql.storage.paths import Paths
 
 TIMED_FORMAT = "fql-timed-qtables-v1"
 PREFIX, TIMED_PREFIX = "fql-", "fqlt-"  # model file names: prefix + the key's hash
+TRAINER, TIMED_TRAINER = train_agents.__module__, train_timed_agents.__module__  # their modules
 
 
 @functools.cache
@@ -42,13 +43,13 @@ def training_code_digest() -> str:
     """:func:`fql.storage.digest.code_digest` of the module holding ``train_agents``: the code a
     training run of the one-output learner executes (an edit there makes stored models stale).
     Computed once per process, from the sources as they are when it is first asked for."""
-    return code_digest([train_agents.__module__])
+    return code_digest([TRAINER])
 
 
 @functools.cache
 def timed_code_digest() -> str:
     """The same for the two-output learner (the module holding ``train_timed_agents``)."""
-    return code_digest([train_timed_agents.__module__])
+    return code_digest([TIMED_TRAINER])
 
 
 def key_fields(config: FQLConfig, sizes: tuple[float, ...], seeds: tuple[int, ...],
