@@ -61,7 +61,7 @@ def test_default_executor_follows_the_environment(monkeypatch):
     assert parallel.default_executor() is None
     monkeypatch.setenv(parallel.WORKERS_ENV, "2")
     pool = parallel.default_executor()
-    assert isinstance(pool, cf.ProcessPoolExecutor) and parallel.executor_workers(pool) == 2
+    assert isinstance(pool, parallel.LocalPool) and parallel.executor_workers(pool) == 2
     assert parallel.default_executor() is pool  # created once, reused
     monkeypatch.setenv(parallel.WORKERS_ENV, "zero")
     with pytest.raises(ValueError, match="FQL_WORKERS='zero' is invalid: allowed an integer >= 1"):
