@@ -13,19 +13,19 @@ array along axis 0 row by row, ``((a0 + a1) + a2) + a3``), ``maximum``/``minimum
 choice between equal values, and no fast-math flag is set (numba then leaves every multiply
 and add separate: no fused multiply-add).
 
-Compiled code is cached on disk in ``NUMBA_CACHE_DIR``, by default ``.cache/numba`` at the top
-of the repository (git-ignored), so that only the first run pays the compilation.
+Compiled code is cached on disk (:mod:`fql.model.compile_cache`: ``NUMBA_CACHE_DIR``, by default
+``.cache/numba`` at the top of the repository), so that only the first run pays the compilation;
+a damaged cache entry is dropped and compiled anew.
 """
 
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
-os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(__file__).resolve().parents[2] / ".cache" / "numba"))
+from fql.model import compile_cache  # noqa: F401  (first: sets NUMBA_CACHE_DIR, guards the cache)
 
-import numba  # noqa: E402  (after NUMBA_CACHE_DIR is set)
+# isort: split
+import numba  # (after NUMBA_CACHE_DIR is set)
 import numpy as np  # noqa: E402
 
 from fql.model.config import FQLConfig  # noqa: E402

@@ -1,0 +1,74 @@
+"""numba's compile cache: where it is, and what a damaged entry does.
+
+Compiled code is cached on disk in ``NUMBA_CACHE_DIR``, by default ``.cache/numba`` at the top of
+the repository (git-ignored), so that only the first run pays the compilation. Import this
+module before numba (:mod:`fql.model.kernels` does), so that the default is in force.
+
+A cache entry numba cannot read (a truncated or emptied index ``.nbi`` or data file ``.nbc``:
+``UnpicklingError: pickle data was truncated``, ``EOFError: Ran out of input``) would make every
+call of that function fail, in every run. Instead the entry is dropped (its index and data files)
+and the function compiled anew, which writes a sound entry; a line on standard error names the
+folder, the function and the files. An entry that cannot be dropped (a read-only folder) stops
+the run with a message naming the folder and the fix.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(__file__).resolve().parents[2] / ".cache" / "numba"))
+
+from numba.core import caching  # noqa: E402  (after NUMBA_CACHE_DIR is set)
+
+_LOAD = getattr(caching.Cache.load_overload, "__wrapped_load__", caching.Cache.load_overload)
+
+
+def cache_folder() -> Path:
+    """The folder numba caches compiled code in (``NUMBA_CACHE_DIR``)."""
+    return Path(os.environ["NUMBA_CACHE_DIR"])
+
+
+def _drop_files(paths: list[Path]) -> None:
+    """Delete ``paths`` (one already gone, deleted by another process, is fine)."""
+    for p in paths:
+        try:
+            p.unlink()
+        except FileNotFoundError:
+            pass
+
+
+def entry_files(cache: caching.Cache) -> list[Path]:
+    """The index file of ``cache`` (one function's entry) and every data file beside it."""
+    index = Path(cache._cache_file._index_path)
+    base = index.name[: -len(".nbi")]
+    return [index, *sorted(index.parent.glob(f"{base}.*.nbc"))]
+
+
+def _load_or_drop(self: caching.Cache, sig, target_context):
+    """``Cache.load_overload``, with a damaged entry dropped (None: numba then compiles it)."""
+    try:
+        return _LOAD(self, sig, target_context)
+    except Exception as exc:  # noqa: BLE001 (any entry numba cannot read or rebuild)
+        folder = cache_folder()
+        files = entry_files(self)
+        func = f"{self._py_func.__module__}.{self._py_func.__qualname__}"
+        what = (f"numba's compile cache {folder} holds a damaged entry for {func} "
+                f"({type(exc).__name__}: {exc})")
+        try:
+            _drop_files(files)
+        except OSError as err:
+            raise RuntimeError(
+                f"{what}, which cannot be removed ({err}): delete the folder {folder} "
+                f"(rm -rf {folder}; it is rebuilt), or set NUMBA_CACHE_DIR to a writable folder, "
+                f"then rerun") from exc
+        print(f"{what}: removed {', '.join(f.name for f in files)}; compiling it anew",
+              file=sys.stderr, flush=True)
+        return None
+
+
+_load_or_drop.__wrapped_load__ = _LOAD
+caching.Cache.load_overload = _load_or_drop
+
+__all__ = ["cache_folder", "entry_files"]

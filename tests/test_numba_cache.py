@@ -1,0 +1,84 @@
+"""A damaged numba compile cache (truncated or emptied files in NUMBA_CACHE_DIR, .cache/numba by
+default): the damaged entries are dropped and compiled anew, saying so on stderr with the
+folder; entries that cannot be dropped stop the run with a message naming the folder and the fix.
+Shown on a small cached function of a scratch module, in fresh processes (the guard that
+fql.model.kernels installs is numba's, for every cached function)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fql.storage.paths import ROOT
+
+MODULE = """
+import numba
+
+@numba.njit(cache=True)
+def twice(x):
+    return 2 * x
+"""
+
+RUN = """
+import sys
+import fql.model.kernels  # installs the guard on numba's cache
+if "--cannot-drop" in sys.argv:
+    def refuse(paths):
+        raise PermissionError(13, "Permission denied", str(paths[0]))
+    fql.model.compile_cache._drop_files = refuse
+import scratch_jit
+print(scratch_jit.twice(21))
+"""
+
+
+def run(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+           "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
+    return subprocess.run([sys.executable, "-c", RUN, *args], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture
+def cached(tmp_path: Path) -> Path:
+    (tmp_path / "scratch_jit.py").write_text(MODULE)
+    r = run(tmp_path)
+    assert r.returncode == 0 and r.stdout.strip() == "42", r.stderr
+    assert r.stderr == ""
+    files = sorted((tmp_path / "cache").rglob("scratch_jit.twice-*"))
+    assert {f.suffix for f in files} == {".nbi", ".nbc"}, files
+    return tmp_path
+
+
+def damage(folder: Path, suffix: str, how: str) -> list[Path]:
+    files = sorted(f for f in (folder / "cache").rglob(f"scratch_jit.twice-*{suffix}"))
+    for f in files:
+        size = f.stat().st_size
+        with open(f, "r+b") as fh:
+            fh.truncate(size // 2 if how == "truncated" else 0)
+    return files
+
+
+@pytest.mark.parametrize("suffix", [".nbi", ".nbc"], ids=["index", "data"])
+@pytest.mark.parametrize("how", ["truncated", "empty"])
+def test_a_damaged_cache_entry_is_dropped_and_compiled_anew_saying_so(cached, suffix, how):
+    damage(cached, suffix, how)
+    r = run(cached)
+    assert r.returncode == 0 and r.stdout.strip() == "42", r.stderr
+    cache = cached / "cache"
+    assert f"numba's compile cache {cache} holds a damaged entry" in r.stderr
+    assert "compiling it anew" in r.stderr and "twice" in r.stderr
+    again = run(cached)  # the entry written anew loads without a word
+    assert again.returncode == 0 and again.stdout.strip() == "42" and again.stderr == ""
+
+
+def test_a_damaged_entry_that_cannot_be_dropped_stops_naming_the_folder_and_the_fix(cached):
+    damage(cached, ".nbi", "truncated")
+    r = run(cached, "--cannot-drop")
+    assert r.returncode != 0 and r.stdout == ""
+    cache = cached / "cache"
+    assert f"numba's compile cache {cache} holds a damaged entry" in r.stderr
+    assert f"delete the folder {cache}" in r.stderr and "NUMBA_CACHE_DIR" in r.stderr
