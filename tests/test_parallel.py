@@ -2,6 +2,12 @@
 agents; a real dask.distributed cluster (two worker processes on 127.0.0.1) gives the same bits."""
 
 import concurrent.futures as cf
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +17,7 @@ from fql.model.config import PAPER
 from fql.model.train import train_batch, train_batch_numpy
 from fql.planners.tabular import TabularGrid, tabular_generator, train_tabular
 from fql.planners.tabular_kernel import train_tabular_kernel
+from fql.storage.paths import ROOT
 
 CFG = PAPER.replace(episodes=150, trace_lambda=0.3, p_greedy_final=0.9)
 SIZES = np.repeat([0.1, 0.2, 0.3, 0.4], 3)
@@ -64,7 +71,7 @@ def test_default_executor_follows_the_environment(monkeypatch):
     assert isinstance(pool, parallel.LocalPool) and parallel.executor_workers(pool) == 2
     assert parallel.default_executor() is pool  # created once, reused
     monkeypatch.setenv(parallel.WORKERS_ENV, "zero")
-    with pytest.raises(ValueError, match="FQL_WORKERS='zero' is invalid: allowed an integer >= 1"):
+    with pytest.raises(ValueError, match="FQL_WORKERS='zero' is invalid: allowed an integer in \\[1, "):
         parallel.default_executor()
 
 
@@ -109,3 +116,57 @@ def test_dask_local_cluster_is_bit_identical(inline):
             mp.setenv(parallel.SCHEDULER_ENV, cluster.scheduler_address)
             assert same(train("default"), inline)
             parallel._CLIENTS.pop(cluster.scheduler_address).close()
+
+
+def tls_files(folder):
+    """A CA and one certificate for 127.0.0.1 signed by it (PEM), made with openssl."""
+    def run(*args):
+        subprocess.run(["openssl", *args], cwd=folder, check=True, capture_output=True, timeout=60)
+
+    run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "2", "-keyout", "ca.key",
+        "-out", "ca.pem", "-subj", "/CN=fql test CA")
+    run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "node.key", "-out", "node.csr",
+        "-subj", "/CN=127.0.0.1")
+    (folder / "ext").write_text("subjectAltName=IP:127.0.0.1\n")
+    run("x509", "-req", "-in", "node.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial",
+        "-days", "2", "-out", "node.pem", "-extfile", "ext")
+    return folder / "ca.pem", folder / "node.pem", folder / "node.key"
+
+
+TRAIN_ON_SCHEDULER = """
+import hashlib
+from fql.model import train
+from test_parallel import CFG, SEEDS, SIZES
+train.INLINE_WORK = 0
+r = train.train_batch(CFG, SIZES, SEEDS, snapshot_every=50)
+print(hashlib.sha256(r.q.tobytes() + r.snapshots.tobytes()).hexdigest())
+"""
+
+
+def test_a_tls_scheduler_is_used_through_dask_s_tls_settings_as_the_readme_says(inline, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    if shutil.which("openssl") is None:
+        pytest.skip("openssl is needed to make the certificates")
+    from distributed.security import Security
+
+    ca, cert, key = tls_files(tmp_path)
+    security = Security(tls_ca_file=str(ca), tls_scheduler_cert=str(cert), tls_scheduler_key=str(key),
+                        tls_worker_cert=str(cert), tls_worker_key=str(key), tls_client_cert=str(cert),
+                        tls_client_key=str(key), require_encryption=True)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, protocol="tls",
+                                  host="127.0.0.1", security=security, dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tls://")
+        env = {**os.environ, parallel.SCHEDULER_ENV: address,
+               "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), str(ROOT)])}
+        run = [sys.executable, "-c", TRAIN_ON_SCHEDULER]
+        bare = subprocess.run(run, env=env, capture_output=True, text=True, timeout=300)
+        assert bare.returncode != 0 and "needs dask's TLS settings" in bare.stderr
+        env.update({"DASK_DISTRIBUTED__COMM__TLS__CA_FILE": str(ca),
+                    "DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT": str(cert),
+                    "DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY": str(key),
+                    "DASK_DISTRIBUTED__COMM__REQUIRE_ENCRYPTION": "True"})
+        r = subprocess.run(run, env=env, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+    digest = hashlib.sha256(inline.q.tobytes() + inline.snapshots.tobytes()).hexdigest()
+    assert r.stdout.split()[-1] == digest

@@ -31,10 +31,11 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-SCHEDULER_ENV = "FQL_SCHEDULER"
-WORKERS_ENV = "FQL_WORKERS"
+from fql.model.settings import SCHEDULER_ENV, WORKERS_ENV, check_settings, scheduler, workers
+
 CHUNKS_PER_WORKER = 16  # work items are cut into this many chunks per worker (load balance)
 IDLE_SECONDS = 30.0  # s without work after which a pool of this process is shut down
+CLIENT_TIMEOUT = 10.0  # s for dask's client to connect to a scheduler that accepted a connection
 WATCH_INTERVAL = 0.5  # s between two looks of a worker without prctl at its parent
 PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h): the signal a process gets when its parent dies
 
@@ -43,17 +44,8 @@ _CLIENTS: dict[str, Any] = {}
 
 
 def local_workers() -> int:
-    """Workers of the local pool: ``FQL_WORKERS``, default one per core."""
-    raw = os.environ.get(WORKERS_ENV)
-    if raw is None:
-        return os.cpu_count() or 1
-    try:
-        n = int(raw)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise ValueError(f"{WORKERS_ENV}={raw!r} is invalid: allowed an integer >= 1")
-    return n
+    """Workers of the local pool: ``FQL_WORKERS`` (checked), default one per core."""
+    return workers()
 
 
 # -- the workers end with their parent ---------------------------------------------------------
@@ -232,17 +224,39 @@ def dask_executor(address: str) -> cf.Executor:
     if address not in _CLIENTS:
         from dask.distributed import Client
 
-        _CLIENTS[address] = Client(address)
+        try:
+            _CLIENTS[address] = Client(address, timeout=CLIENT_TIMEOUT)
+        except Exception as exc:  # noqa: BLE001 (dask's errors do not name the variable)
+            hint = ("; a tls:// scheduler needs dask's TLS settings (DASK_DISTRIBUTED__COMM__TLS__"
+                    "CA_FILE, ..._CLIENT__CERT, ..._CLIENT__KEY: README, Every core, or a cluster)"
+                    if address.startswith("tls://") else "; is the address that of a dask scheduler?")
+            raise RuntimeError(f"{SCHEDULER_ENV}={address!r}: no dask client could connect within "
+                               f"{CLIENT_TIMEOUT:g} s ({type(exc).__name__}: {exc}){hint}") from exc
     return _CLIENTS[address].get_executor()
 
 
 def default_executor() -> cf.Executor | None:
-    """The executor of :mod:`fql.model.parallel`'s rules, or ``None`` (in this process)."""
-    address = os.environ.get(SCHEDULER_ENV)
+    """The executor of :mod:`fql.model.parallel`'s rules, or ``None`` (in this process); every
+    setting is checked first (:func:`fql.model.settings.check_settings`)."""
+    check_settings()
+    address = scheduler()
     if address:
         return dask_executor(address)
-    workers = local_workers()
-    return process_pool(workers) if workers > 1 else None
+    n = workers()
+    return process_pool(n) if n > 1 else None
+
+
+def chosen_executor(executor: cf.Executor | None | str, small: bool) -> cf.Executor | None:
+    """What a computation's ``executor`` argument means: an ``Executor`` or ``None`` (this
+    process) as given; ``"default"``: every setting checked (small work too), then this process
+    for ``small`` work, else :func:`default_executor`."""
+    if isinstance(executor, str):
+        if executor != "default":
+            raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
+                             "'default'")
+        check_settings()
+        return None if small else default_executor()
+    return executor
 
 
 def executor_workers(executor: cf.Executor | None) -> int:
@@ -325,6 +339,7 @@ def _broken_message(processes: list, executor: cf.Executor) -> str:
             f"memory, then rerun")
 
 
-__all__ = ["IDLE_SECONDS", "SCHEDULER_ENV", "WORKERS_ENV", "LocalPool", "dask_executor",
-           "default_executor", "executor_workers", "local_workers", "process_pool", "release_pools",
-           "run_chunks", "split"]
+__all__ = ["CLIENT_TIMEOUT", "IDLE_SECONDS", "SCHEDULER_ENV", "WORKERS_ENV", "LocalPool",
+           "check_settings", "chosen_executor", "dask_executor", "default_executor",
+           "executor_workers", "local_workers", "process_pool", "release_pools", "run_chunks",
+           "split"]

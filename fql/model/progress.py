@@ -16,7 +16,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-ENV = "FQL_PROGRESS_FILE"
+from fql.model.settings import PROGRESS_ENV
+
+ENV = PROGRESS_ENV  # FQL_PROGRESS_FILE
 INTERVAL = 0.5  # s between two writes of the file
 
 

@@ -36,7 +36,7 @@ from fql.model.agent import BatchFQL
 from fql.model.config import FQLConfig, check_config
 from fql.model.env import RUNNING, BatchStepOverEnv, check_obstacle_size
 from fql.model.kernels import train_agents_kernel
-from fql.model.parallel import default_executor, executor_workers, run_chunks, split
+from fql.model.parallel import chosen_executor, executor_workers, run_chunks, split
 from fql.model.progress import watched
 from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.velocity import training_velocity
@@ -118,11 +118,7 @@ def run_agents(fn: Callable[..., Any], n: int, episodes: int, args_of: Callable[
     (an ``Executor``, ``None`` for this process, or ``"default"``:
     :func:`fql.model.parallel.default_executor`, this process for small jobs), with a progress
     bar of ``n * episodes`` agent-episodes advancing as chunks finish; the results in order."""
-    if isinstance(executor, str):
-        if executor != "default":
-            raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
-                             "'default'")
-        executor = default_executor() if n > 1 and n * episodes >= INLINE_WORK else None
+    executor = chosen_executor(executor, small=n < 2 or n * episodes < INLINE_WORK)
     chunks = split(n, executor_workers(executor))
     bar = progress_bar(n * episodes, progress, desc)
 

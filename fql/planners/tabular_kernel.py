@@ -16,7 +16,7 @@ import numpy as np
 from fql.model.config import FQLConfig
 from fql.model.env import RUNNING
 from fql.model.kernels import _pick, _row_max, _step, jit
-from fql.model.parallel import default_executor, executor_workers, run_chunks, split
+from fql.model.parallel import chosen_executor, executor_workers, run_chunks, split
 from fql.model.timed_kernels import _timed_step
 from fql.model.velocity import UniformConstantVelocity
 
@@ -175,8 +175,7 @@ def train_tabular_kernel(cfg: FQLConfig, sizes: np.ndarray,
     :func:`fql.model.train.train_batch`); the result does not depend on it. ``pairs``: as
     :func:`train_chunk`."""
     n = len(sizes)
-    if isinstance(executor, str):
-        executor = default_executor() if n > 1 and n * cfg.episodes >= INLINE_WORK else None
+    executor = chosen_executor(executor, small=n < 2 or n * cfg.episodes < INLINE_WORK)
     chunks = split(n, executor_workers(executor))
     parts = run_chunks(train_chunk, chunks,
                        lambda c: (cfg, sizes[c.start:c.stop], generators[c.start:c.stop], shape, pairs),

@@ -10,13 +10,15 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from fql.model.settings import ROOT_ENV
+
 
 def _checkout() -> Path:
     """The checkout the notebooks and results live in: ``$FQL_ROOT`` if set, else the folder
     holding the package when it has ``notebooks/`` (a checkout or an editable install), else the
     current directory (an installed package: importable anywhere, runs need a checkout)."""
-    if os.environ.get("FQL_ROOT"):
-        return Path(os.environ["FQL_ROOT"]).resolve()
+    if os.environ.get(ROOT_ENV):
+        return Path(os.environ[ROOT_ENV]).resolve()
     here = Path(__file__).resolve().parents[2]
     return here if (here / "notebooks").is_dir() else Path.cwd().resolve()
 

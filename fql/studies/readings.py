@@ -41,7 +41,13 @@ import pandas as pd
 from fql.model import checks
 from fql.model import paper as pp
 from fql.model.config import FQLConfig
-from fql.model.parallel import default_executor, executor_workers, run_chunks, split
+from fql.model.parallel import (
+    check_settings,
+    default_executor,
+    executor_workers,
+    run_chunks,
+    split,
+)
 from fql.model.progress import ENV as PROGRESS_ENV
 from fql.model.progress import watched
 from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities, train_agents
@@ -315,6 +321,7 @@ def screen(variants: Sequence[Variant], base: FQLConfig, n_trials: int,
     checks.positive_int(n_trials, "n_trials")
     configs = [v.apply(base) for v in variants]  # validates every reading before any work
     names = [v.name for v in variants]
+    check_settings()  # before any work, one reading too
     executor = default_executor() if len(configs) > 1 else None
     chunks = split(len(configs), executor_workers(executor))
     per_reading = len(base.obstacle_sizes) * base.n_seeds * base.episodes

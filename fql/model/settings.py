@@ -1,0 +1,122 @@
+"""The environment settings the package reads, each with its check; :func:`check_settings` checks
+them all before any work.
+
+- ``FQL_WORKERS``: workers of the local process pool (:mod:`fql.model.parallel`), an integer in
+  [1, :data:`WORKERS_PER_CORE` per core]; default one per core; 1: no pool.
+- ``FQL_SCHEDULER``: a dask.distributed scheduler to send the work to instead,
+  ``protocol://host:port`` (tcp, tls, ws, wss, ucx), which must accept a connection within
+  :data:`CONNECT_TIMEOUT` seconds.
+- ``FQL_PROGRESS_FILE``: the file training reports its progress to (:mod:`fql.model.progress`),
+  in an existing folder.
+- ``FQL_ROOT``: the checkout the notebooks and results live in (:mod:`fql.storage.paths`), an
+  existing folder.
+
+An empty value is the same as none. A bad value raises ``ValueError`` in the package's one
+form, ``FQL_WORKERS='0' is invalid: allowed ...``, naming the variable. This module imports only
+the standard library, so that anything (a workflow's first step) can call it cheaply.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import socket
+from typing import NoReturn
+
+WORKERS_ENV = "FQL_WORKERS"
+SCHEDULER_ENV = "FQL_SCHEDULER"
+PROGRESS_ENV = "FQL_PROGRESS_FILE"
+ROOT_ENV = "FQL_ROOT"
+SETTINGS = (WORKERS_ENV, SCHEDULER_ENV, PROGRESS_ENV, ROOT_ENV)
+WORKERS_PER_CORE = 4  # at most this many local workers per core (each holds a copy of the process)
+CONNECT_TIMEOUT = 3.0  # s a scheduler has to accept a connection
+SCHEDULER_PROTOCOLS = ("tcp", "tls", "ws", "wss", "ucx")  # dask.distributed's comm protocols
+_ADDRESS = re.compile(r"(?P<protocol>[a-z]+)://(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+)"
+                      r":(?P<port>[0-9]{1,5})")
+_REACHED: set[str] = set()  # scheduler addresses that accepted a connection in this process
+
+
+def _fail(name: str, value: str, allowed: str) -> NoReturn:
+    from fql.model.checks import fail  # the package's one form of input error
+
+    fail(name, value, allowed)
+
+
+def setting(name: str) -> str | None:
+    """The value of environment variable ``name``; None when unset or empty."""
+    return os.environ.get(name) or None
+
+
+def workers() -> int:
+    """``FQL_WORKERS`` checked: an integer in [1, WORKERS_PER_CORE x cores]; default one per
+    core."""
+    raw, cores = setting(WORKERS_ENV), os.cpu_count() or 1
+    if raw is None:
+        return cores
+    top = WORKERS_PER_CORE * cores
+    if not re.fullmatch(r"[0-9]+", raw) or not 1 <= int(raw) <= top:
+        _fail(WORKERS_ENV, raw, f"an integer in [1, {top}] ({WORKERS_PER_CORE} per core at most; "
+                                "1: no pool, all work in the calling process)")
+    return int(raw)
+
+
+def scheduler() -> str | None:
+    """``FQL_SCHEDULER`` checked (None when unset): a well-formed address, dask.distributed
+    installed, and a scheduler that accepts a connection within :data:`CONNECT_TIMEOUT` s
+    (looked at once per address and process)."""
+    raw = setting(SCHEDULER_ENV)
+    if raw is None:
+        return None
+    form = (f"a dask scheduler address protocol://host:port (protocol one of "
+            f"{', '.join(SCHEDULER_PROTOCOLS)}; port in [1, 65535]), e.g. tcp://127.0.0.1:8786, or "
+            "nothing for the local process pool")
+    m = _ADDRESS.fullmatch(raw)
+    if m is None or m["protocol"] not in SCHEDULER_PROTOCOLS or not 1 <= int(m["port"]) <= 65535:
+        _fail(SCHEDULER_ENV, raw, form)
+    if importlib.util.find_spec("distributed") is None:
+        _fail(SCHEDULER_ENV, raw, "an address only with dask.distributed installed (pip install "
+                                  "'fql[cluster]', or environment.txt), or nothing")
+    if raw not in _REACHED and m["protocol"] != "ucx":  # ucx does not speak plain TCP
+        host, port = m["host"].strip("[]"), int(m["port"])
+        try:
+            socket.create_connection((host, port), timeout=CONNECT_TIMEOUT).close()
+        except OSError as exc:  # refused, unknown host, or no answer (TimeoutError)
+            why = f"within {CONNECT_TIMEOUT:g} s" if isinstance(exc, TimeoutError) else f"({exc})"
+            _fail(SCHEDULER_ENV, raw, f"the address of a reachable dask scheduler (no answer "
+                                      f"from {host}:{port} {why}; is it running, and is the "
+                                      "address right?)")
+        _REACHED.add(raw)
+    return raw
+
+
+def progress_file() -> str | None:
+    """``FQL_PROGRESS_FILE`` checked (None when unset): a file in an existing folder."""
+    raw = setting(PROGRESS_ENV)
+    if raw is not None and not os.path.isdir(os.path.dirname(os.path.abspath(raw))):
+        _fail(PROGRESS_ENV, raw, "a file in an existing folder (where training reports its "
+                                 "progress), or nothing")
+    return raw
+
+
+def root() -> str | None:
+    """``FQL_ROOT`` checked (None when unset): an existing folder."""
+    raw = setting(ROOT_ENV)
+    if raw is not None and not os.path.isdir(raw):
+        _fail(ROOT_ENV, raw, "an existing folder (the checkout holding notebooks/ and results/), "
+                             "or nothing")
+    return raw
+
+
+def check_settings() -> dict[str, str]:
+    """Check every setting of :data:`SETTINGS` (``ValueError`` at the first bad one); returns
+    those set. Called before any work: by the default executor and the trainers (small jobs too),
+    and callable by a workflow before it runs a notebook."""
+    values = {WORKERS_ENV: workers() and setting(WORKERS_ENV), SCHEDULER_ENV: scheduler(),
+              PROGRESS_ENV: progress_file(), ROOT_ENV: root()}
+    return {k: v for k, v in values.items() if v is not None}
+
+
+__all__ = ["CONNECT_TIMEOUT", "PROGRESS_ENV", "ROOT_ENV", "SCHEDULER_ENV", "SETTINGS",
+           "WORKERS_ENV", "check_settings", "progress_file", "root", "scheduler", "setting",
+           "workers"]
