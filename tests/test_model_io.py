@@ -153,6 +153,9 @@ def damage(tmp_path, how):
     elif how == "zip_without_npy":
         with zipfile.ZipFile(path, "w") as zf:
             zf.writestr("readme.txt", "hello")
+    elif how == "one_array_npy":  # np.save's format, not a zip archive of arrays
+        with open(path, "wb") as fh:
+            np.save(fh, a["q"])
     else:
         raise AssertionError(how)
     return path
@@ -163,7 +166,8 @@ DAMAGES = ["truncated", "few_bytes", "empty", "random_bytes", "text", "missing_f
            "missing_snapshots", "missing_td_abs", "nan", "nan_snapshot", "nan_td", "inf",
            "wrong_shape", "wrong_sizes",
            "wrong_snapshots", "wrong_format", "bad_config_json", "invalid_config",
-           "unknown_config_field", "config_not_a_dict", "pickled_object", "zip_without_npy"]
+           "unknown_config_field", "config_not_a_dict", "pickled_object", "zip_without_npy",
+           "one_array_npy"]
 
 
 @pytest.mark.parametrize("how", DAMAGES)
@@ -173,6 +177,26 @@ def test_damaged_file_raises_a_clear_value_error(tmp_path, how):
         load_models(path)
     with pytest.raises(ValueError):
         load_models(path, expected=CFG)
+
+
+@pytest.mark.parametrize("how", DAMAGES)
+def test_every_damage_message_names_the_file_and_says_to_delete_it(tmp_path, how):
+    path = damage(tmp_path, how)
+    with pytest.raises(ValueError) as err:
+        load_models(path)
+    assert str(path) in str(err.value) and "delete it to train anew" in str(err.value)
+
+
+def test_a_two_output_model_file_that_is_not_one_says_to_delete_it(tmp_path):
+    from fql.model.timed_agent import FIXED
+    from fql.storage import store
+
+    path = tmp_path / "fqlt-0.npz"
+    for content in (b"not a zip archive", b""):
+        path.write_bytes(content)
+        with pytest.raises(ValueError, match="delete it to train anew") as err:
+            store._load_timed(path, "{}", CFG, FIXED)
+        assert str(path) in str(err.value)
 
 
 def test_missing_file_is_file_not_found(tmp_path):

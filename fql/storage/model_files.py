@@ -7,6 +7,7 @@ raises ``ValueError`` rather than return a wrong model. No pickles (``allow_pick
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import os
@@ -49,11 +50,32 @@ def _new_temporary(path: Path) -> Path:
     raise FileExistsError(errno.EEXIST, "no free temporary name", str(path))
 
 
+FULL = (errno.ENOSPC, errno.EDQUOT)  # no room left: a full disk, or a quota used up
+READ_ONLY = (errno.EROFS, errno.EACCES, errno.EPERM)  # a folder that cannot be written
+
+
+def write_error(path: Path, exc: OSError) -> OSError:
+    """``exc``, raised while writing ``path``, as an ``OSError`` of the same errno that names
+    ``path`` (not a temporary file) and, for a full disk or a folder that cannot be written,
+    what to do."""
+    path = Path(path)
+    folder = path.parent
+    if exc.errno in FULL:
+        text = (f"no space left on the disk holding {folder} ({exc.strerror or exc}): free space "
+                f"there (df -h {folder}), or write the results to another disk, then rerun")
+    elif exc.errno in READ_ONLY:
+        text = (f"the folder {folder} cannot be written ({exc.strerror or exc}): make it writable, "
+                f"or write the results to another folder, then rerun")
+    else:
+        text = exc.strerror or str(exc)
+    return OSError(exc.errno, text, str(path))
+
+
 def atomic_write(path: Path, write) -> None:
     """Call ``write(tmp_path)`` then rename onto ``path`` (same folder, so the rename is atomic).
 
-    An ``OSError`` without a file name (a full disk while writing) is raised again naming
-    ``path``."""
+    Any ``OSError`` on the way (a full disk, a read-only folder) is raised as
+    :func:`write_error`: naming ``path``, with what to do; the temporary file is removed."""
     path = Path(path)
     tmp = None
     try:
@@ -61,13 +83,12 @@ def atomic_write(path: Path, write) -> None:
         tmp = _new_temporary(path)
         write(tmp)
         os.replace(tmp, path)
-    except OSError as exc:
-        if exc.filename is None or (tmp is not None and Path(exc.filename) == tmp):
-            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
-        raise
+    except OSError as exc:  # making the folder, the temporary file, writing it, renaming it
+        raise write_error(path, exc) from exc
     finally:
         if tmp is not None and os.path.exists(tmp):
-            os.remove(tmp)
+            with contextlib.suppress(OSError):
+                os.remove(tmp)
 
 
 def save_models(path: Path, models: SavedModels) -> None:
@@ -101,8 +122,18 @@ def save_models(path: Path, models: SavedModels) -> None:
     atomic_write(Path(path), write)
 
 
+DELETE_HINT = "delete it to train anew"  # what every damage message ends with
+
+
+def damaged(path: Path, what: str) -> ValueError:
+    """The error for a model file that cannot be used: ``path``, what is wrong, and the fix."""
+    return ValueError(f"model file {path} {what}: {DELETE_HINT}")
+
+
 def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
-    """Load a file written by :func:`save_models`; ``expected`` must match its configuration."""
+    """Load a file written by :func:`save_models`; ``expected`` must match its configuration.
+    A file that is not one (not a zip archive of arrays, missing or damaged arrays) raises
+    ``ValueError`` naming it, with :data:`DELETE_HINT`."""
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as z:
@@ -115,21 +146,22 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
             td = z["td_abs"] if every else None
     except FileNotFoundError:
         raise
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"model file {path} is damaged or not an fql model: {exc}") from exc
+    except (OSError, ValueError, KeyError, EOFError, TypeError, zipfile.BadZipFile) as exc:
+        # TypeError: np.load gave one array (np.save's format), not an archive
+        raise damaged(path, f"is damaged or not an fql model ({type(exc).__name__}: {exc})") from exc
     if fmt != FORMAT:
-        raise ValueError(f"model file {path} has format {fmt!r}: allowed {FORMAT!r}")
+        raise damaged(path, f"has format {fmt!r}: allowed {FORMAT!r}")
     try:
         cfg = FQLConfig.from_dict(json.loads(cfg_json))
     except (ValueError, TypeError) as exc:
-        raise ValueError(f"model file {path} holds an invalid configuration: {exc}") from exc
+        raise damaged(path, f"holds an invalid configuration ({exc})") from exc
     expect = (sizes.size, seeds.size, cfg.n_rules, len(cfg.actions))
     if q.shape != expect:
-        raise ValueError(f"model file {path} is damaged: q has shape {q.shape}, expected {expect} "
-                         f"for its sizes, seeds and configuration: delete it to train anew")
+        raise damaged(path, f"is damaged: q has shape {q.shape}, expected {expect} for its sizes, "
+                            "seeds and configuration")
     if not np.all(np.isfinite(q)):
-        raise ValueError(f"model file {path} is damaged: q has non-finite values "
-                         f"({int(np.sum(~np.isfinite(q)))} of {q.size}): delete it to train anew")
+        raise damaged(path, f"is damaged: q has non-finite values "
+                            f"({int(np.sum(~np.isfinite(q)))} of {q.size})")
     if expected is not None and expected.learner_dict() != cfg.learner_dict():
         have, want = cfg.learner_dict(), expected.learner_dict()
         diff = sorted(k for k in set(have) | set(want) if have.get(k) != want.get(k))
@@ -137,7 +169,7 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
                          f"(fields differ: {', '.join(diff)})")
     if every and (snaps.shape[1:] != q.shape or td.shape != snaps.shape[:3]
                   or not np.all(np.isfinite(snaps)) or not np.all(np.isfinite(td))):
-        raise ValueError(f"model file {path} is damaged: snapshots {snaps.shape} and td_abs "
-                         f"{td.shape} must match q {q.shape} and be finite")
+        raise damaged(path, f"is damaged: snapshots {snaps.shape} and td_abs {td.shape} must "
+                            f"match q {q.shape} and be finite")
     return SavedModels(q=q, sizes=sizes, seeds=seeds, config=cfg, snapshots=snaps, td_abs=td,
                        snapshot_every=every, key=key)

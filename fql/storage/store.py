@@ -30,7 +30,15 @@ from fql.model.config import FQLConfig
 from fql.model.protocols import TrainedAgents, train_agents
 from fql.model.timed_agent import DurationSpec, TimedAgents, train_timed_agents
 from fql.storage.digest import code_digest
-from fql.storage.model_files import SavedModels, atomic_write, load_models, save_models
+from fql.storage.model_files import (
+    READ_ONLY,
+    SavedModels,
+    atomic_write,
+    damaged,
+    load_models,
+    save_models,
+    write_error,
+)
 from fql.storage.paths import Paths
 
 TIMED_FORMAT = "fql-timed-qtables-v1"
@@ -143,11 +151,11 @@ def _save_timed(path: Path, agents: TimedAgents, fields: str) -> None:
 def _load_timed(path: Path, fields: str, config: FQLConfig, spec: DurationSpec
                 ) -> TimedAgents | None:
     """The agents of ``path`` if it holds ``fields`` (None if it holds another key); a file
-    that is not a two-output model raises ``ValueError`` naming it."""
+    that is not a two-output model raises ``ValueError`` naming it, as :func:`damaged`."""
     try:
         with np.load(path, allow_pickle=False) as z:
             if "format" not in z.files or str(z["format"]) != TIMED_FORMAT:
-                raise ValueError(f"{path} is not a two-output model file ({TIMED_FORMAT})")
+                raise ValueError(f"not of format {TIMED_FORMAT}")
             if str(z["key"]) != fields:
                 return None
             n = int(z["tables"])
@@ -159,8 +167,9 @@ def _load_timed(path: Path, fields: str, config: FQLConfig, spec: DurationSpec
             every = int(z["snapshot_every"]) or None
             return TimedAgents(q, z["sizes"], z["seeds"], config, spec, z["steps"], snapshots,
                                every)
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"{path} cannot be read as a two-output model file: {exc}") from exc
+    except (OSError, ValueError, KeyError, EOFError, TypeError, zipfile.BadZipFile) as exc:
+        raise damaged(path, f"cannot be read as a two-output model file ({type(exc).__name__}: "
+                            f"{exc})") from exc
 
 
 def lock_path(path: Path) -> Path:
@@ -173,11 +182,19 @@ def lock_path(path: Path) -> Path:
 def key_lock(path: Path) -> Iterator[None]:
     """Hold the exclusive lock of model file ``path`` (``fcntl.flock`` on :func:`lock_path`) for
     the block; another process holding it makes this wait. The lock file is deleted on the way
-    out; a waiter that finds the file it locked deleted or replaced locks the new one."""
+    out; a waiter that finds the file it locked deleted or replaced locks the new one. In a
+    folder that cannot be written, a model file that is there is read without the lock (nobody
+    can replace it), and one that is not stops with :func:`write_error` naming it."""
     lock = lock_path(path)
-    lock.parent.mkdir(parents=True, exist_ok=True)
     while True:
-        fh = open(lock, "a")  # noqa: SIM115 (held for the block)
+        try:
+            lock.parent.mkdir(parents=True, exist_ok=True)
+            fh = open(lock, "a")  # noqa: SIM115 (held for the block)
+        except OSError as exc:
+            if exc.errno in READ_ONLY and path.exists():  # a read-only store: nobody writes it
+                yield
+                return
+            raise write_error(path, exc) from exc
         try:
             fcntl.flock(fh, fcntl.LOCK_EX)
             try:
