@@ -26,6 +26,12 @@ QUICK_ON := $(strip $(if $(word 2,$(QUICK)),$(QUICK_BAD),\
 venv:
 	@if [ "$$(readlink $(VENV))" = "$(BUILT)" ] && [ -f $(BUILT)/.fql-installed ]; then exit 0; fi; \
 	set -e; echo "building the environment in $(BUILT) (environment.txt, pyproject.toml changed)"; \
+	need=$$(sed -n 's/^requires-python = ">=\([0-9.]*\)".*/\1/p' pyproject.toml); \
+	found=$$($(PYTHON) -c 'import sys; print("%d.%d.%d" % sys.version_info[:3])' 2>/dev/null) \
+	  || { echo "error: $(PYTHON) cannot be run; fql needs Python >= $$need: make venv PYTHON=/path/to/python3" >&2; exit 1; }; \
+	echo "$(PYTHON) is Python $$found; fql needs Python >= $$need (pyproject.toml)"; \
+	if [ "$$(printf '%s\n' "$$need" "$$found" | sort -V | head -n 1)" != "$$need" ]; then \
+	  echo "error: $(PYTHON) is Python $$found; fql needs Python >= $$need (pyproject.toml): install one and give it, make venv PYTHON=/path/to/python3" >&2; exit 1; fi; \
 	rm -rf $(BUILT); \
 	trap 'rm -rf $(BUILT); echo "error: building the environment failed; $(VENV) is left as it was" >&2' ERR; \
 	$(PYTHON) -m venv $(BUILT); \

@@ -52,8 +52,10 @@ def test_quick_refuses_anything_else_before_running(tmp_path, value):
 
 # ---- the environment -----------------------------------------------------------------------
 FAKE_PYTHON = """#!/bin/sh
-# stands in for python: "-m venv DIR" makes DIR/bin/python (this script); "-m pip install"
+# stands in for python: "-c CODE" prints $FAKE_PYTHON_VERSION (the version check);
+# "-m venv DIR" makes DIR/bin/python (this script); "-m pip install"
 # fails when environment.txt asks for a package called broken
+if [ "$1" = "-c" ]; then echo "${FAKE_PYTHON_VERSION:-3.11.7}"; exit 0; fi
 if [ "$1" = "-m" ] && [ "$2" = "venv" ]; then mkdir -p "$3/bin"; cp "$0" "$3/bin/python"; exit 0; fi
 if [ "$1" = "-m" ] && [ "$2" = "pip" ]; then
     if grep -q broken environment.txt; then echo "ERROR: no matching distribution" >&2; exit 1; fi
@@ -100,6 +102,55 @@ def test_the_environment_is_rebuilt_by_content_beside_the_old_one_and_swapped_on
     r = build()
     assert r.returncode == 0, r.stderr
     assert venv.resolve() != first and not (venv / "sentinel").exists() and not first.exists()
+
+
+def requires_python() -> str:
+    import re
+
+    text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    return re.search(r'^requires-python = ">=([0-9.]+)"', text, re.M).group(1)
+
+
+@pytest.mark.parametrize(("version", "ok"), [("3.11.4", False), ("3.10.12", False),
+                                             ("3.11.5", True), ("3.13.1", True)])
+def test_make_venv_says_which_python_it_found_and_which_is_needed_before_pip_runs(
+        tmp_path, version, ok):
+    repo = scratch(tmp_path / "repo")
+    fake = tmp_path / "python"
+    fake.write_text(FAKE_PYTHON)
+    fake.chmod(0o755)
+    env = {**ENV, "FAKE_PYTHON_VERSION": version}
+    r = subprocess.run(["make", "--no-print-directory", "-C", str(repo), "venv", f"PYTHON={fake}"],
+                       env=env, capture_output=True, text=True, timeout=120)
+    need = requires_python()
+    assert f"{fake} is Python {version}; fql needs Python >= {need}" in r.stdout + r.stderr
+    assert (r.returncode == 0) is ok, r.stderr
+    if not ok:
+        assert "PYTHON=" in r.stderr and not (repo / ".venvs").exists()  # before any venv or pip
+
+
+def test_make_venv_names_a_python_that_is_not_there(tmp_path):
+    r = make(scratch(tmp_path), "venv", f"PYTHON={tmp_path / 'no-python'}")
+    assert r.returncode != 0 and f"{tmp_path / 'no-python'} cannot be run" in r.stderr
+
+
+def test_requires_python_is_what_the_pinned_packages_need():
+    from importlib import metadata
+
+    from packaging.specifiers import SpecifierSet
+    from packaging.version import Version
+
+    floors = {}
+    for line in (ROOT / "environment.txt").read_text().splitlines():
+        if "==" not in line or line.startswith("#"):
+            continue
+        name = line.split("==")[0].strip()
+        spec = metadata.metadata(name).get("Requires-Python") or ""
+        for s in SpecifierSet(spec):
+            if s.operator == ">=":
+                floors[name] = max(floors.get(name, Version("0")), Version(s.version))
+    need = max(floors.values())
+    assert Version(requires_python()) == need, sorted((v, k) for k, v in floors.items())[-3:]
 
 
 # ---- JupyterLab ------------------------------------------------------------------------------
