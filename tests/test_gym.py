@@ -128,6 +128,44 @@ def test_step_takes_a_float_or_a_one_element_array():
         a.step(np.array([0.7]))
 
 
+@pytest.mark.parametrize("action", [np.array([[0.3]]), np.array([[[0.3]]]), [[0.3]]])
+def test_step_refuses_an_action_of_any_other_shape_than_a_number_or_one_element(action):
+    env = StepOverEnv(0.2, ConstantVelocity(0.1))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"step_length=array of shape \(1(, 1)+\) is invalid: "
+                                         r"allowed a number or an array of shape \(1,\)"):
+        env.step(action)
+    assert env.step(np.float32(0.3))[0].shape == (2,)  # a numpy scalar is a number
+
+
+def obstacle_size_errors() -> list[str]:
+    from fql.model.config import PAPER
+    from fql.model.env import BatchStepOverEnv
+
+    def reset_with(size):
+        StepOverEnv(0.2).reset(options={"obstacle_size": size})
+
+    def vec_reset_with(size):
+        StepOverVectorEnv(2).reset(options={"obstacle_size": size})
+
+    makers = [StepOverEnv, lambda s: BatchStepOverEnv(2, s), lambda s: BatchStepOverEnv(2, [0.1, s]),
+              lambda s: gymnasium.make(ENV_ID, obstacle_size=s),
+              lambda s: StepOverVectorEnv(2, obstacle_size=s), reset_with, vec_reset_with,
+              lambda s: PAPER.replace(obstacle_sizes=(s,)), lambda s: train_agents(PAPER, sizes=(s,))]
+    out = []
+    for make in makers:
+        for size in (0.0, -0.1, 0.5):
+            with pytest.raises(ValueError) as err:
+                make(size)
+            out.append(str(err.value))
+    return out
+
+
+def test_the_range_of_obstacle_size_reads_the_same_in_every_message():
+    for text in obstacle_size_errors():
+        assert "in (0, 0.4] m" in text and "[0, 0.4]" not in text, text
+
+
 def test_render_ansi_is_one_line_of_text():
     env = gymnasium.make(ENV_ID, velocity=ConstantVelocity(0.1), render_mode="ansi")
     env.reset(seed=0)

@@ -135,29 +135,29 @@ def numbers(value: Any, name: str, low: float | None = None, high: float | None 
 
 
 def array(value: Any, name: str, shape: tuple[int | None, ...] | None = None,
-          low: float | None = None, high: float | None = None, *, unit: str = "",
-          slack: float = 0.0, what: str = "") -> np.ndarray:
+          low: float | None = None, high: float | None = None, *, low_open: bool = False,
+          unit: str = "", slack: float = 0.0, what: str = "") -> np.ndarray:
     """``value`` as a float array if it is real-valued (no strings, booleans or complex
-    numbers), every value finite and within ``[low - slack, high + slack]``, and of ``shape``
-    (``None`` entries match any length). ``what`` describes the expected shape in the message."""
+    numbers), every value finite and within ``[low - slack, high + slack]`` (``low_open``: above
+    ``low``), and of ``shape`` (``None`` entries match any length). ``what`` describes the
+    expected shape in the message."""
     arr = np.asarray(value)
     shape_text = ("shape " + "(" + ", ".join("n" if s is None else str(s) for s in shape)
                   + ("," if len(shape) == 1 else "") + ")") if shape is not None else ""
     desc = what or shape_text
+    bounds = _bounds_text(low, high, low_open, unit=unit)
     if arr.dtype.kind not in "iuf":
-        fail(name, short(value), f"real numbers {_bounds_text(low, high, unit=unit)}".rstrip()
-             + (f", {desc}" if desc else ""))
+        fail(name, short(value), f"real numbers {bounds}".rstrip() + (f", {desc}" if desc else ""))
     arr = arr.astype(float)
     if shape is not None and (arr.ndim != len(shape) or any(
             s is not None and n != s for n, s in zip(arr.shape, shape, strict=True))):
         fail(name, shaped(arr), desc)
     lo = -np.inf if low is None else low - slack
     hi = np.inf if high is None else high + slack
-    good = np.isfinite(arr) & (arr >= lo) & (arr <= hi)
+    good = np.isfinite(arr) & ((arr > lo) if low_open else (arr >= lo)) & (arr <= hi)
     if not good.all():
         fail(name, arr[~good].tolist()[:5] if arr.ndim else float(arr),
-             f"finite values {_bounds_text(low, high, unit=unit)}".rstrip()
-             + (f", {desc}" if desc else ""))
+             f"finite values {bounds}".rstrip() + (f", {desc}" if desc else ""))
     return arr
 
 

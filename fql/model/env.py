@@ -173,7 +173,8 @@ class BatchStepOverEnv:
         self.d_obs_side = checks.one_of(d_obs_side, "d_obs_side", D_OBS_SIDES)
         self.band_at = checks.one_of(band_at, "band_at", BAND_ATS)
         n = checks.positive_int(n, "n")
-        sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE, unit="m")
+        sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE,
+                             low_open=True, unit="m")  # (0, 0.4], as check_obstacle_size says
         if sizes.ndim > 1 or sizes.ndim == 1 and sizes.size != n:
             checks.fail("obstacle_size", obstacle_size, f"one size, or one per episode ({n})")
         sizes = np.broadcast_to(sizes, (n,)).copy()
@@ -389,7 +390,7 @@ class StepOverEnv(gymnasium.Env):
         if self._done:
             raise RuntimeError("step() called on a finished episode: call reset() first")
         a = np.asarray(check_step_lengths(step_length))
-        if a.size != 1:
+        if a.shape not in ((), (1,)):  # (1, 1) too: the action space's shape is (1,)
             checks.fail("step_length", checks.shaped(a), "a number or an array of shape (1,)")
         s = float(a.reshape(-1)[0])
         obs, reward, term, trunc, info = self._batch.step(np.array([s]))
