@@ -30,6 +30,13 @@ if "--cannot-drop" in sys.argv:
     def refuse(paths):
         raise PermissionError(13, "Permission denied", str(paths[0]))
     fql.model.compile_cache._drop_files = refuse
+if "--full" in sys.argv:  # every write to the cache fails as on a full disk
+    import errno
+    from numba.core import caching
+
+    def full(self, path):
+        raise OSError(errno.ENOSPC, "No space left on device", path)
+    caching.IndexDataCacheFile._open_for_write = full
 import scratch_jit
 print(scratch_jit.twice(21))
 """
@@ -82,3 +89,13 @@ def test_a_damaged_entry_that_cannot_be_dropped_stops_naming_the_folder_and_the_
     cache = cached / "cache"
     assert f"numba's compile cache {cache} holds a damaged entry" in r.stderr
     assert f"delete the folder {cache}" in r.stderr and "NUMBA_CACHE_DIR" in r.stderr
+
+
+def test_a_cache_that_cannot_be_written_is_said_once_and_the_code_runs_uncached(tmp_path):
+    (tmp_path / "scratch_jit.py").write_text(MODULE)
+    r = run(tmp_path, "--full")
+    assert r.returncode == 0 and r.stdout.strip() == "42", r.stderr
+    cache = tmp_path / "cache"
+    assert r.stderr.count(f"numba's compile cache {cache} cannot be written") == 1
+    assert "No space left on device" in r.stderr
+    assert not list(cache.rglob("scratch_jit.twice-*"))

@@ -9,7 +9,8 @@ A cache entry numba cannot read (a truncated or emptied index ``.nbi`` or data f
 call of that function fail, in every run. Instead the entry is dropped (its index and data files)
 and the function compiled anew, which writes a sound entry; a line on standard error names the
 folder, the function and the files. An entry that cannot be dropped (a read-only folder) stops
-the run with a message naming the folder and the fix.
+the run with a message naming the folder and the fix. A cache that cannot be written (a full
+disk) is said once, and the compiled code used without being cached.
 """
 
 from __future__ import annotations
@@ -68,7 +69,25 @@ def _load_or_drop(self: caching.Cache, sig, target_context):
         return None
 
 
+def _save_or_say(self: caching.Cache, sig, data) -> None:
+    """``Cache.save_overload``; a cache that cannot be written (a full disk, a read-only folder)
+    is said once per process on stderr, and the compiled code is used without being cached."""
+    try:
+        _SAVE(self, sig, data)
+    except OSError as exc:
+        folder = cache_folder()
+        if folder not in _UNWRITABLE:
+            _UNWRITABLE.add(folder)
+            print(f"numba's compile cache {folder} cannot be written ({exc}): the compiled code "
+                  f"is used without being cached (the next run compiles again); free space there "
+                  f"or set NUMBA_CACHE_DIR to a writable folder", file=sys.stderr, flush=True)
+
+
+_UNWRITABLE: set[Path] = set()
+_SAVE = getattr(caching.Cache.save_overload, "__wrapped_save__", caching.Cache.save_overload)
 _load_or_drop.__wrapped_load__ = _LOAD
+_save_or_say.__wrapped_save__ = _SAVE
 caching.Cache.load_overload = _load_or_drop
+caching.Cache.save_overload = _save_or_say
 
 __all__ = ["cache_folder", "entry_files"]
