@@ -104,7 +104,12 @@ class _Workers:
             self._done.wait()
 
         threading.Thread(target=parent, name="fql-pool-parent", daemon=True).start()
-        started.wait()
+        try:
+            started.wait()
+        except BaseException:  # interrupted (Ctrl-C in a notebook) while forking: no pool
+            started.wait()
+            self.shutdown()
+            raise
         if failed:
             self.shutdown()
             raise failed[0]
