@@ -32,8 +32,8 @@ import time
 
 import numpy as np
 
+from fql.model.compiled import train_agents_kernel
 from fql.model.config import PAPER
-from fql.model.kernels import train_agents_kernel
 from fql.model.parallel import executor_workers, process_pool, run_chunks, split
 from fql.model.policy import GreedyPlanner, evaluate_constant, greedy_table, run_greedy_numpy
 from fql.model.protocols import test_velocities

@@ -192,10 +192,10 @@ def test_the_switch_is_checked_and_off_starts_no_server(tmp_path, monkeypatch):
 
 def test_the_cached_compiled_code_is_loaded_before_any_call(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    fill = "from fql.model import kernels; kernels._maximum(1.0, 2.0)"
+    fill = "from fql.model import compiled; compiled._maximum(1.0, 2.0)"
     subprocess.run([sys.executable, "-c", fill], env=env, cwd=ROOT, check=True)
     check = ("from fql.model import kernels; from fql.pipeline.kernel_server import load_compiled; "
-             "before = len(kernels._maximum.signatures); n = load_compiled(['fql.model.kernels']); "
+             "before = len(compiled._maximum.signatures); n = load_compiled(['fql.model.compiled']); "
              "print(before, n, len(kernels._maximum.signatures))")
     out = subprocess.run([sys.executable, "-c", check], env=env, cwd=ROOT, check=True,
                          capture_output=True, text=True).stdout.split()

@@ -227,8 +227,8 @@ def test_gap_velocity_is_the_change_of_d_obs_per_second():
 
 
 def test_band_before_and_after_on_known_steps():
+    from fql.model.compiled import _band, _step
     from fql.model.env import step_physics
-    from fql.model.kernels import _band, _step
     from fql.model.reference import outcome
     # gap 0.315 m before a 0.1 m step at 0.1 m/s: 0.115 m after, inside [1.1, 1.2) v dt
     cases = [((0.0, 0.315, 0.1, 0.1), 1.0, 0.0),
@@ -283,8 +283,8 @@ def test_dense_centres():
 
 def test_triangle_end_sets():
     from fql.model.agent import rule_base_for
+    from fql.model.compiled import _end_scale
     from fql.model.fis import StrongPartition
-    from fql.model.kernels import _end_scale
     from fql.model.policy import GreedyPlanner
     from fql.model.reference import firing
     part = StrongPartition.uniform(0.0, 2.5, 11, "triangles")  # spacing 0.25 m

@@ -45,7 +45,7 @@ def local_workers() -> int:
 def process_pool(workers: int) -> cf.ProcessPoolExecutor:
     """The process pool of ``workers`` workers of this process (created on first use).
 
-    On Linux the workers are forked, so they start with the compiled kernels already loaded.
+    On Linux the workers are forked, so they start with the compiled loops already loaded.
     """
     if workers not in _POOLS:
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None

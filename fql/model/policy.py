@@ -21,6 +21,7 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import rule_base_for, test_steps
+from fql.model.compiled import fis_arrays, greedy_run, greedy_sweep, world_flags
 from fql.model.config import FQLConfig, check_config, refuse_readings
 from fql.model.env import (
     RUNNING,
@@ -30,7 +31,6 @@ from fql.model.env import (
     check_obstacle_size,
     check_step_lengths,
 )
-from fql.model.kernels import fis_arrays, greedy_run, greedy_sweep, world_flags
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
 
 
@@ -198,7 +198,7 @@ def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
                config: FQLConfig, uniforms: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
     """Greedy FQL tables ``(n, rules)`` of step lengths (m), one episode per row, compiled
-    (:func:`fql.model.kernels.greedy_run`) for constant and redrawn velocities; the same
+    (:func:`fql.model.compiled.greedy_run`) for constant and redrawn velocities; the same
     outcomes and step counts as :func:`run_greedy_numpy`, which serves the other processes."""
     tables = np.asarray(tables, dtype=float)
     n = tables.shape[0]

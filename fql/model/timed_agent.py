@@ -34,9 +34,9 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import pick_tied, rule_base_for
+from fql.model.compiled import fis_arrays
 from fql.model.config import FQLConfig, refuse_readings
 from fql.model.env import DT, RUNNING
-from fql.model.kernels import fis_arrays
 from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.timed import (
     DURATIONS,

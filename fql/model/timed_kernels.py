@@ -2,7 +2,7 @@
 (docs/model.md §9), one agent or one episode at a time.
 
 The same equations as :mod:`fql.model.timed_agent`, written as scalar loops over one agent's
-steps, with the jitted helpers of :mod:`fql.model.kernels` (firing, ties, velocity draws,
+steps, with the jitted helpers of :mod:`fql.model.compiled` (firing, ties, velocity draws,
 schedules). Each agent draws from its own stream in the numpy trainer's order (two uniforms for
 the first episode, then ``3 R + 3`` per step, ``6 R + 3`` with the independent reading and more
 than one duration: see :mod:`fql.model.timed_agent`), drawn here in blocks; since a generator's
@@ -16,6 +16,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from fql.model.compiled import (
+    N_FIRE,
+    _fire,
+    _pick,
+    _schedule,
+    _value,
+    _velocity,
+    fis_arrays,
+    jit,
+)
 from fql.model.env import (
     CRASH_LANDING,
     CRASH_STANCE,
@@ -31,16 +41,6 @@ from fql.model.env import (
     STEP_MAX,
     STEP_MIN,
     SUCCESS,
-)
-from fql.model.kernels import (
-    N_FIRE,
-    _fire,
-    _pick,
-    _schedule,
-    _value,
-    _velocity,
-    fis_arrays,
-    jit,
 )
 from fql.model.seeding import agent_generator
 from fql.model.timed import T_MAX, T_MIN

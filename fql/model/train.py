@@ -1,6 +1,6 @@
 """Training N independent FQL agents, each on its own episodes and stream.
 
-:func:`train_batch` runs the compiled kernel (:mod:`fql.model.kernels`), agents spread over an
+:func:`train_batch` runs the compiled kernel (:mod:`fql.model.compiled`), agents spread over an
 executor (:mod:`fql.model.parallel`); :func:`train_batch_numpy` is the same trainer on numpy
 arrays, all agents in lock-step, kept as a second implementation to test the kernel against:
 both give bit-identical q-tables, snapshots and mean |TD errors|.
@@ -33,9 +33,9 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import BatchFQL
+from fql.model.compiled import train_agents_kernel
 from fql.model.config import FQLConfig, check_config
 from fql.model.env import RUNNING, BatchStepOverEnv, check_obstacle_size
-from fql.model.kernels import train_agents_kernel
 from fql.model.parallel import default_executor, executor_workers, run_chunks, split
 from fql.model.progress import watched
 from fql.model.seeding import DrawBuffer, agent_generator

@@ -19,7 +19,7 @@ from fql.model.policy import check_observation, check_observations, run_episodes
 from fql.model.seeding import DrawBuffer, generator, size_key
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
-from fql.planners.tabular_kernel import train_tabular_kernel
+from fql.planners.tabular_compiled import train_tabular_kernel
 
 MAX_CELLS_PER_AXIS = 10_000  # cell centres per axis of a grid (q-tables grow as n_d x n_v)
 TABULAR_KEY = 1  # stream key of tabular Q-learning under the "baseline" purpose
@@ -105,7 +105,7 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     :func:`tabular_generator` (the grid does not change the draws). The observation follows
     ``cfg.v_obs_mode``, the initial value ``cfg.q_init``; the FQL-only extras (schedules,
     traces, training noise) are not used. ``compiled`` (default) runs
-    :func:`fql.planners.tabular_kernel.train_tabular_kernel` (bit-identical, agents over the
+    :func:`fql.planners.tabular_compiled.train_tabular_kernel` (bit-identical, agents over the
     default executor); ``False`` the numpy loop below.
     """
     check_config(cfg, "cfg")

@@ -21,7 +21,7 @@ from fql.model.timed import DURATIONS, BatchTimedEnv, check_duration_set, run_ti
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
 from fql.planners.tabular import DRAWS, TabularGrid, tabular_generator
-from fql.planners.tabular_kernel import train_tabular_kernel
+from fql.planners.tabular_compiled import train_tabular_kernel
 
 
 @dataclass
@@ -41,7 +41,7 @@ def train_timed_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndar
                         grid: TabularGrid | None = None, durations: tuple[float, ...] = DURATIONS,
                         block: int = 512, compiled: bool = True) -> TimedTabular:
     """Watkins Q-learning over (length, duration) pairs, one agent per row. ``compiled``
-    (default) runs :func:`fql.planners.tabular_kernel.train_tabular_kernel` over the pairs
+    (default) runs :func:`fql.planners.tabular_compiled.train_tabular_kernel` over the pairs
     (bit-identical q-tables, agents over the default executor); ``False`` the numpy lock-step
     loop below (the second engine)."""
     refuse_readings(cfg, "durations")

@@ -4,7 +4,7 @@ The same updates, draws and order as the lock-step numpy loop of
 :func:`fql.planners.tabular.train_tabular` (six uniforms per agent and step: explore-or-not,
 random action, tie-break, the step's velocity, two for a reset), so the q-tables are
 bit-identical to it; the draws come from each agent's own stream in blocks. Helpers with numpy's
-exact semantics (ties, ``maximum``) are those of :mod:`fql.model.kernels`.
+exact semantics (ties, ``maximum``) are those of :mod:`fql.model.compiled`.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import concurrent.futures as cf
 
 import numpy as np
 
+from fql.model.compiled import _pick, _row_max, _step, jit
 from fql.model.config import FQLConfig
 from fql.model.env import RUNNING
-from fql.model.kernels import _pick, _row_max, _step, jit
 from fql.model.parallel import default_executor, executor_workers, run_chunks, split
 from fql.model.timed_kernels import _timed_step
 from fql.model.velocity import UniformConstantVelocity
@@ -37,7 +37,7 @@ def _index(x, lo, scale, n):
 def tabular_run(u, state, count, q, actions, grid, n_d, n_v, learner, bootstrap, current,
                 episodes, max_steps, size):
     """Train one agent over the block of draws ``u (T, 6)``; resumable like
-    :func:`fql.model.kernels.fql_run`. ``grid`` = ``[d_low, d_scale, v_low, v_scale]``,
+    :func:`fql.model.compiled.fql_run`. ``grid`` = ``[d_low, d_scale, v_low, v_scale]``,
     ``learner`` = ``[p_greedy, beta, gamma, train_v_low, train_v_high, initial_distance]``."""
     n_a = actions.size
     p_greedy, beta, gamma, lo, hi, d0 = (learner[0], learner[1], learner[2], learner[3],
