@@ -2,7 +2,7 @@
 
 Compiled code is cached on disk in ``NUMBA_CACHE_DIR``, by default ``.cache/numba`` at the top of
 the repository (git-ignored), so that only the first run pays the compilation. Import this
-module before numba (:mod:`fql.model.kernels` does), so that the default is in force.
+module before numba (:mod:`fql.model.compiled` does), so that the default is in force.
 
 A cache entry numba cannot read (a truncated or emptied index ``.nbi`` or data file ``.nbc``:
 ``UnpicklingError: pickle data was truncated``, ``EOFError: Ran out of input``) would make every

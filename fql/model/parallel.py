@@ -217,7 +217,7 @@ def process_pool(workers: int) -> LocalPool:
     """The :class:`LocalPool` of ``workers`` workers of this process (one per number).
 
     On Linux the workers are forked, so they start with what this process has loaded (the
-    compiled kernels among it).
+    compiled loops among it).
     """
     if workers not in _POOLS:
         _POOLS[workers] = LocalPool(workers)
