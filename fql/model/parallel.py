@@ -34,7 +34,7 @@ from typing import Any
 from fql.model.settings import SCHEDULER_ENV, WORKERS_ENV, check_settings, scheduler, workers
 
 CHUNKS_PER_WORKER = 16  # work items are cut into this many chunks per worker (load balance)
-IDLE_SECONDS = 30.0  # s without work after which a pool of this process is shut down
+IDLE_SECONDS = 30.0  # s without work after which the workers of a pool of this process end
 CLIENT_TIMEOUT = 10.0  # s for dask's client to connect to a scheduler that accepted a connection
 WATCH_INTERVAL = 0.5  # s between two looks of a worker without prctl at its parent
 PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h): the signal a process gets when its parent dies
@@ -74,7 +74,7 @@ def _end_with_parent(parent: int) -> None:
     """Initializer of every pool worker: end with process ``parent``, the one that started it.
 
     prctl's signal comes when the *thread* that forked the worker ends, so the workers are forked
-    by a thread that lives as long as the pool (:class:`_Pool`). A parent that died between the
+    by a thread that lives as long as they do (:class:`_Workers`). A parent that died between the
     fork and this call is caught by looking again once the signal is set."""
     if not _set_parent_death_signal():
         _watch_parent(parent)

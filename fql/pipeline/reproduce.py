@@ -702,7 +702,7 @@ def _os_error(exc: OSError) -> str:
     import errno
 
     target = _relative(Path(exc.filename)) if exc.filename else "a file"
-    reason = exc.strerror or str(exc)
+    reason = os.strerror(exc.errno) if exc.errno else exc.strerror or str(exc)  # the advice: below
     verb = "cannot write"
     if exc.errno in (errno.ENOSPC, errno.EDQUOT):
         todo = "free disk space, then rerun (results written so far are kept)"
