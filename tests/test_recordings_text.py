@@ -34,8 +34,7 @@ def episode(name: str, size: float, outcomes: list[str]) -> dict:
 def test_recordings_table_has_one_row_per_episode_and_the_training():
     t = recordings_table([episode("a", 0.2, ["", "", "success"]), episode("b", 0.1, ["crash_stance"])],
                          500, 30)
-    assert list(t["recording"]) == ["[a.rrd](rerun/a.rrd)", "[b.rrd](rerun/b.rrd)",
-                                    "[training.rrd](rerun/training.rrd)"]
+    assert list(t["recording"]) == ["`a.rrd`", "`b.rrd`", "`training.rrd`"]
     assert list(t["steps"]) == [3, 1, ""] and list(t["outcome"])[:2] == ["success", "crash_stance"]
     assert t["what"].iloc[2] == "success rate and mean abs TD error per 500 episodes"
     assert t["outcome"].iloc[2] == "mean of 30 seeds"
@@ -77,7 +76,7 @@ def test_the_committed_section_is_rebuilt_from_the_committed_tables():
     cfg = experiment_config(False)
     rows = pd.read_csv(paths.table("07_recordings"), dtype=str, keep_default_na=False)
     shown, training = rows.iloc[:-1], rows.iloc[-1]
-    episodes = [{"name": re.fullmatch(r"\[(.+)\.rrd\]\(.*\)", r["recording"]).group(1), "what": r["what"],
+    episodes = [{"name": re.fullmatch(r"`(.+)\.rrd`", r["recording"]).group(1), "what": r["what"],
                  "size": float(r["L_obs (m)"]), "velocity": r["v (m/s)"],
                  "trace": pd.DataFrame({"outcome": [""] * (int(r["steps"]) - 1) + [r["outcome"]]})}
                 for _, r in shown.iterrows()]

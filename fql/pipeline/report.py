@@ -2,7 +2,9 @@
 the generated blocks of the repository's ``README.md``.
 
 Notebooks write one Markdown fragment each, ``sections/<notebook stem>.md`` (helpers here:
-:func:`section`, :func:`formatted`, :func:`figure`, :func:`write_section`);
+:func:`section`, :func:`formatted`, :func:`figure`, :func:`write_section`), and show it with
+:func:`shown_section` (its links made relative to the notebook's folder) and their tables with
+:func:`shown_table` (rounded as in the report, row labels whole);
 :func:`write_report` concatenates them in name order between a header and a provenance
 footer. The report holds nothing that changes from run to run (no dates, no timings), so the
 same sources give the same bytes. A committed report cannot name the commit it is part of,
@@ -16,6 +18,7 @@ they disagree with ``results/tables``.
 
 from __future__ import annotations
 
+import os
 import platform
 import re
 import subprocess
@@ -40,14 +43,15 @@ DASH = "–"
 
 
 # ---- fragments -------------------------------------------------------------------------------
-def formatted(df: pd.DataFrame, decimals: int | dict[str, int] = 1) -> pd.DataFrame:
+def formatted(df: pd.DataFrame, decimals: int | dict[str, int] | None = 1) -> pd.DataFrame:
     """``df`` with floats as fixed-decimal strings (NaN as a dash), for Markdown tables.
 
-    ``decimals``: one number for every float column, or per column (others as ``%g``)."""
+    ``decimals``: one number for every float column, or per column (others as ``%g``), or
+    ``None``: every float as ``%g``."""
     out = df.copy()
     for col in out.columns:
         if pd.api.types.is_float_dtype(out[col]):
-            d = decimals if isinstance(decimals, int) else decimals.get(col)
+            d = decimals if decimals is None or isinstance(decimals, int) else decimals.get(col)
             fmt = "{:g}" if d is None else f"{{:.{d}f}}"
             out[col] = [DASH if not np.isfinite(x) else fmt.format(x) for x in out[col]]
     return out
@@ -60,7 +64,7 @@ def ci(low: float, high: float, decimals: int = 1) -> str:
     return f"[{low:.{decimals}f}, {high:.{decimals}f}]"
 
 
-def table(df: pd.DataFrame, decimals: int | dict[str, int] = 1) -> str:
+def table(df: pd.DataFrame, decimals: int | dict[str, int] | None = 1) -> str:
     """A Markdown table of ``df`` with :func:`formatted` numbers."""
     return markdown_table(formatted(df, decimals))
 
@@ -93,6 +97,57 @@ def section(title: str, *blocks: str) -> str:
     """A fragment: ``## title`` and the blocks, separated by blank lines."""
     parts = [f"## {title}", *(b.strip("\n") for b in blocks if b and b.strip())]
     return "\n\n".join(parts) + "\n"
+
+
+# ---- what a notebook shows --------------------------------------------------------------------
+class Shown:
+    """A notebook output: Markdown for Jupyter (``_repr_markdown_``) and ``plain`` text for
+    viewers without Markdown (the Markdown itself when not given)."""
+
+    def __init__(self, markdown: str, plain: str | None = None) -> None:
+        self.markdown, self.plain = markdown, markdown if plain is None else plain
+
+    def _repr_markdown_(self) -> str:
+        return self.markdown
+
+    def __repr__(self) -> str:
+        return self.plain
+
+
+def shown_table(df: pd.DataFrame, decimals: int | dict[str, int] | None = 1) -> Shown:
+    """``df`` as a notebook shows it: the report's table (:func:`table`: floats to ``decimals``,
+    NaN as a dash) with every label whole (no column width limit); a named or non-integer index
+    becomes the first columns."""
+    index = df.index
+    if isinstance(index, pd.MultiIndex) or index.name is not None or not pd.api.types.is_integer_dtype(index):
+        df = df.reset_index()
+    out = formatted(df, decimals)
+    return Shown(markdown_table(out), out.to_string(index=False))
+
+
+LINK = re.compile(r"(!?\[[^\]]*\]\()([^)\s]+)(\))")  # a Markdown link or image: [text](target)
+
+
+def relinked(text: str, base: Path | str, folder: Path | str) -> str:
+    """Markdown ``text`` whose relative link and image targets are relative to ``base``, with
+    them relative to ``folder`` instead (URLs, ``#anchors`` and absolute paths unchanged)."""
+    base, folder = Path(base).resolve(), Path(folder).resolve()
+
+    def one(m: re.Match) -> str:
+        target = m.group(2)
+        if re.match(r"[A-Za-z][A-Za-z0-9+.-]*:|[#/]", target):
+            return m.group(0)
+        return m.group(1) + Path(os.path.relpath(base / target, folder)).as_posix() + m.group(3)
+
+    return LINK.sub(one, text)
+
+
+def shown_section(text: str, paths: Paths, folder: Path | str | None = None) -> Shown:
+    """A fragment (links relative to the results folder ``paths.root``, as in the report) as a
+    notebook shows it: links relative to ``folder``, by default the working folder, which is
+    the notebook's own (Jupyter starts a notebook's kernel in the notebook's folder, and the
+    runner starts it in the folder of the executed copy, ``<output>/notebooks``)."""
+    return Shown(relinked(text, paths.root, Path.cwd() if folder is None else folder))
 
 
 def write_section(paths: Paths, stem: str, text: str) -> Path:

@@ -5,7 +5,9 @@
 
 - Notebooks ``notebooks/*.ipynb`` run with kernel ``python3`` (papermill's Python API), each
   given ``output_dir`` ("results", or "results/quick" with ``--quick``) and ``quick``; the
-  executed copies go to ``<output>/notebooks/``.
+  executed copies go to ``<output>/notebooks/``, and the kernel runs in that folder, as Jupyter
+  runs a notebook's kernel in the notebook's folder (the links a notebook shows are relative to
+  it: :func:`fql.pipeline.report.shown_section`).
 - ``--lanes N`` (default ``$FQL_LANES``, else one per core): N notebooks run at once, each lane
   taking the next notebook when its last one ends; with 1 they run one after another in name
   order, with more the longest first (by the time each took last, from its stamp; name order for
@@ -91,7 +93,7 @@ from fql.pipeline.executed import write_scrubbed  # noqa: E402
 from fql.pipeline.live import Live  # noqa: E402
 from fql.storage.digest import package_digest, sha256_file  # noqa: E402
 from fql.storage.files import write_text  # noqa: E402
-from fql.storage.paths import LOCK, NOTEBOOKS, ROOT, Paths  # noqa: E402
+from fql.storage.paths import LOCK, NOTEBOOKS, ROOT, SCRATCH, Paths  # noqa: E402
 
 ENVIRONMENT = ROOT / "environment.txt"
 RESERVED = ("output_dir", "quick")  # given by the pipeline to every notebook
@@ -207,9 +209,11 @@ def _is_temp(path: Path) -> bool:
 
 def own_files(output: Path) -> Iterator[Path]:
     """Every file under ``output``, except those of another output folder nested in it (a
-    folder with its own ``.stamps``, such as ``results/quick`` in ``results``)."""
+    folder with its own ``.stamps``, such as ``results/quick`` in ``results``, or the scratch
+    folder of notebooks run by hand, :data:`fql.storage.paths.SCRATCH`)."""
     for folder, dirs, files in os.walk(output):
-        dirs[:] = sorted(d for d in dirs if not (Path(folder, d) / ".stamps").is_dir())
+        dirs[:] = sorted(d for d in dirs if not (Path(folder, d) / ".stamps").is_dir()
+                         and Path(folder, d) != SCRATCH)
         for name in sorted(files):
             yield Path(folder, name)
 
@@ -394,7 +398,7 @@ def execute(notebook: Path, paths: Paths, params: dict[str, Any], live: Live | N
     try:
         papermill.execute_notebook(
             str(notebook), str(tmp), parameters=params, kernel_name="python3",
-            progress_bar=False, log_output=False, cwd=str(ROOT), start_timeout=120,
+            progress_bar=False, log_output=False, cwd=str(paths.notebooks), start_timeout=120,
             extra_arguments=kernel_arguments(progress, journal, paths.root), **client)
         write_scrubbed(tmp)
     except papermill.PapermillExecutionError as exc:

@@ -1,7 +1,9 @@
 """Every path the project writes, in one place (the showyourwork way).
 
-``Paths()`` is the full run under ``results/``; ``Paths("results/quick")`` the quick one.
-Notebooks take the output folder as a parameter and ask this module for everything inside it.
+``Paths()`` is the full run under ``results/``; ``Paths("results/quick")`` the quick one;
+``Paths("results/scratch")`` (:data:`SCRATCH`, ignored by git) a notebook run by hand.
+Notebooks take the output folder as a parameter (default: the scratch folder; ``make
+reproduce`` passes ``results`` or ``results/quick``) and ask this module for everything inside it.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ def _checkout() -> Path:
 ROOT = _checkout()
 NOTEBOOKS = ROOT / "notebooks"
 RESULTS = ROOT / "results"
+SCRATCH = RESULTS / "scratch"  # a notebook run by hand writes here unless told otherwise (git-ignored)
 LOCK = ROOT / ".reproduce.lock"  # one reproduce run at a time per checkout
 
 
@@ -48,7 +51,10 @@ class Paths:
 
     @property
     def models(self) -> Path:
-        return self.root / "models"
+        """The model cache, ``<root>/models``; the scratch folder's is the full run's, so that a
+        notebook run by hand loads the agents ``make reproduce`` trained (a model file is keyed by
+        everything it was trained with: sharing the cache changes no result)."""
+        return (RESULTS if self.root == SCRATCH else self.root) / "models"
 
     @property
     def notebooks(self) -> Path:

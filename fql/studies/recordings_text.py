@@ -22,15 +22,16 @@ FINAL_COLUMNS = {"obstacle_size": "L_obs (m)", "episodes": "after episodes",
 
 def recordings_table(episodes: Sequence[Mapping[str, Any]], snapshot_every: int, n_seeds: int
                      ) -> pd.DataFrame:
-    """One row per recorded episode and one for the training recording.
+    """One row per recorded episode and one for the training recording, each named by its file
+    (as code, not a link: the recordings are written by ``make reproduce``, not committed).
 
     ``episodes``: dicts with ``name`` (file stem), ``what``, ``size`` (L_obs, m), ``velocity``
     (text, m/s) and ``trace`` (the episode's steps, column ``outcome``); ``snapshot_every``:
     training episodes per block of the training recording; ``n_seeds``: seeds it averages."""
-    rows = [{"recording": f"[{e['name']}.rrd](rerun/{e['name']}.rrd)", "what": e["what"],
+    rows = [{"recording": f"`{e['name']}.rrd`", "what": e["what"],
              "L_obs (m)": e["size"], "v (m/s)": e["velocity"], "steps": len(e["trace"]),
              "outcome": e["trace"]["outcome"].iloc[-1]} for e in episodes]
-    rows.append({"recording": "[training.rrd](rerun/training.rrd)",
+    rows.append({"recording": "`training.rrd`",
                  "what": f"success rate and mean abs TD error per {snapshot_every} episodes",
                  "L_obs (m)": "all", "v (m/s)": "U[0, 0.4] (training)", "steps": "",
                  "outcome": f"mean of {n_seeds} seeds"})
@@ -63,7 +64,8 @@ def recordings_text(table_md: str, curves: pd.DataFrame, missing: pd.DataFrame, 
 Every episode the paper shows, and for each obstacle size the first success and the first failure
 of the seed-{example_seed} agent in the constant-velocity test sweep (the
 {n_test_velocities} test velocities in increasing order), is a [rerun](https://rerun.io)
-recording in `{folder}/`, with one recording of the training. Each file is at most 5 MB.
+recording in `{folder}/` (written by `make reproduce`; not committed), with one recording of the
+training. Each file is at most 5 MB.
 
 {table_md}
 
