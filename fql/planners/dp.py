@@ -216,27 +216,4 @@ def dp_check(policy: DPPolicy, cfg: FQLConfig, uniforms: np.ndarray) -> dict:
             "difference (standard errors)": (rate - policy.success_probability) / se}
 
 
-def plot_value(policies: list[DPPolicy]):
-    """Success probability ``V(d)`` and the chosen step against the gap, one line per policy."""
-    import matplotlib.pyplot as plt
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
-    for p in policies:
-        label = f"$L_{{obs}}$ = {p.size:g} m (V(2.5) = {p.success_probability:.4f})"
-        ax1.plot(p.d_grid, p.value, lw=1.5, label=label)
-        ax2.plot(p.d_grid, p.step_for(p.d_grid), lw=1.0)
-    ax1.set_ylabel("success probability V(d)")
-    ax1.set_ylim(-0.02, 1.02)
-    ax1.grid(alpha=0.3)
-    ax1.legend(fontsize=8, loc="lower right")
-    p0 = policies[0]
-    ax1.set_title(f"Dynamic programming, v = {p0.base:g} + U[-{p0.amplitude:g}, {p0.amplitude:g}] m/s "
-                  f"({p0.d_grid.size} gaps x {p0.actions.size} steps)", fontsize=10)
-    ax2.set_xlabel("gap to the obstacle $d_{obs}$ (m)")
-    ax2.set_ylabel("optimal step (m)")
-    ax2.grid(alpha=0.3)
-    fig.tight_layout()
-    return fig
-
-
-__all__ = ["DPPolicy", "dp_check", "dp_convergence", "plot_value", "simulate_dp", "solve_dp"]
+__all__ = ["DPPolicy", "dp_check", "dp_convergence", "simulate_dp", "solve_dp"]

@@ -380,11 +380,11 @@ def step_labels(trace: pd.DataFrame, with_v: bool = False) -> list[str]:
     step's length (and the velocity during it), and the outcome at the last step."""
     labels = [""]
     for k in range(len(trace)):
-        text = f" s={trace['step_length'].iloc[k]:.2f}"
+        text = f" s = {trace['step_length'].iloc[k]:.2f} m"
         if with_v:
-            text += f" v={trace['v'].iloc[k]:.2f}"
+            text += f", v = {trace['v'].iloc[k]:.2f} m/s"
         if k == len(trace) - 1:
-            text += f" {trace['outcome'].iloc[k]}"
+            text += f"\n {trace['outcome'].iloc[k]}"
         labels.append(text)
     return labels
 

@@ -673,9 +673,9 @@ def plan_blocks(base: FQLConfig, screen_seeds: int, confirm_seeds: int, confirm_
 
 
 REPORT_TITLE = "Which reading reproduces the paper"
-FIGURE_CAPTION = ("Effects of each open choice (second reading minus today's): main effects on "
-                  "rms (left), the largest two-factor interactions on rms (middle) and the main "
-                  "effects on each of the six numbers (right), over the screened readings.")
+FIGURE_CAPTION = ("Effects of each open choice (second reading minus the preset's), over the screened "
+                  "readings: (a) main effects on rms, (b) the largest two-factor interactions on rms, "
+                  "(c) the main effects on each of the six numbers.")
 
 
 def report_blocks(plan: Sequence[str], factors_md: str, changes: Sequence[str], top_md: str,

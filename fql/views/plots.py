@@ -2,6 +2,7 @@
 
 Every function takes arrays or DataFrames from :mod:`fql.studies.experiments` and returns a
 ``matplotlib`` figure; save it with :func:`fql.storage.files.save_figure`. Units: metres, m/s, percent.
+Colours, the paper's marker and the legends' places: :mod:`fql.views.style`.
 """
 
 from __future__ import annotations
@@ -12,15 +13,20 @@ import pandas as pd
 from matplotlib.patches import Rectangle
 
 from fql.model.checks import same_size, size_position, value_at_size
+from fql.model.paper import FIGURE3_SIZE, TRAINING_EPISODES
+from fql.views.style import (
+    LEFT_COLOUR,
+    PAPER_COLOUR,
+    PAPER_STAR,
+    RIGHT_COLOUR,
+    WIDTH,
+    legend_below,
+    planner_colour,
+    size_colour,
+)
 
-PAPER_COLOUR = "#d62728"
 OURS_COLOUR = "#1f77b4"
-SIZE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2")
-LEFT, RIGHT = dict(marker="o", color="#1f77b4"), dict(marker="^", color="#ff7f0e")
-
-
-def _size_colour(i: int) -> str:
-    return SIZE_COLOURS[i % len(SIZE_COLOURS)]
+LEFT, RIGHT = dict(marker="o", color=LEFT_COLOUR), dict(marker="^", color=RIGHT_COLOUR)
 
 
 def membership_functions(curves: dict[str, dict[str, np.ndarray]]) -> plt.Figure:
@@ -33,15 +39,17 @@ def membership_functions(curves: dict[str, dict[str, np.ndarray]]) -> plt.Figure
         for k in range(c["mu"].shape[1]):
             mu = c["mu"][:, k]
             keep = np.convolve(mu > 0, np.ones(3), mode="same") > 0  # the triangle and its feet
-            ax.plot(c["x"][keep], mu[keep], lw=1.5)
+            ax.plot(c["x"][keep], mu[keep], lw=1.6, color=("#333333", "#8c8c8c")[k % 2])  # neighbours apart
             ax.text(c["centres"][k], 1.04, f"{k + 1}", ha="center", va="bottom", fontsize=8)
         pad = 0.02 * (c["x"][-1] - c["x"][0])
         ax.set_xlim(c["x"][0] - pad, c["x"][-1] + pad)
         ax.set_ylim(0, 1.15)
         ax.set_xlabel(f"{label} ({unit})")
         ax.set_ylabel("membership $\\mu$")
-        ax.set_title(f"({tag}) {c['mu'].shape[1]} triangular sets, strong partition", fontsize=10)
+        ax.set_title(f"({tag}) {c['mu'].shape[1]} triangular sets of {label.split(' $')[0]}, "
+                     "strong partition (numbered at their centres)", fontsize=10)
         ax.grid(alpha=0.3)
+    fig.suptitle("Figure 2: membership functions of the two inputs", fontsize=11)
     fig.tight_layout()
     return fig
 
@@ -49,32 +57,35 @@ def membership_functions(curves: dict[str, dict[str, np.ndarray]]) -> plt.Figure
 def learning_curves(summary: pd.DataFrame, paper: dict[float, float] | None = None) -> plt.Figure:
     """Greedy success rate (%) against training episodes per obstacle size: mean over seeds,
     a band of mean +/- 1 sd (clipped to [0, 100]); the paper's Table 1 value at the end."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    fig, ax = plt.subplots(figsize=(WIDTH * 0.9, 4.8))
+    x_end = float(summary["episode"].max())
     for i, (size, g) in enumerate(summary.groupby("size", sort=True)):
-        col = _size_colour(i)
+        col = size_colour(i)
         x, m, sd = g["episode"].to_numpy(), g["mean"].to_numpy(), g["sd"].fillna(0).to_numpy()
-        ax.plot(x, m, color=col, lw=1.8, label=f"$L_{{obs}}$ = {size:g} m (ours, mean)")
+        ax.plot(x, m, color=col, lw=1.8, label=f"$L_{{obs}}$ = {size:g} m: ours, mean ± 1 sd")
         ax.fill_between(x, np.clip(m - sd, 0, 100), np.clip(m + sd, 0, 100), color=col, alpha=0.15)
         if paper is not None:
             v = value_at_size(paper, size)
-            if np.isfinite(v):
-                ax.plot([x[-1]], [v], marker="*", ms=12, color=col, mec="k", ls="none")
+            if np.isfinite(v):  # beside the curves' ends, in the size's colour
+                ax.plot([x_end * 1.04], [v], marker="*", ms=13, color=col, mec="k", ls="none")
     if paper is not None:
-        ax.plot([], [], marker="*", ms=12, color="w", mec="k", ls="none", label="paper (Table 1)")
+        ax.plot([], [], marker="*", ms=13, color="w", mec="k", ls="none",
+                label=f"paper's Table 1 after {TRAINING_EPISODES:,} episodes (beside the curves' end)")
+    ax.set_xlim(-0.02 * x_end, x_end * 1.08)
     ax.set_xlabel("training episodes")
     ax.set_ylabel("greedy success rate (%)")
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", ncol=2)
-    ax.set_title(f"Learning curves: mean over {int(summary['seeds'].max())} seeds, band = mean ± 1 sd",
-                 fontsize=10)
-    fig.tight_layout()
+    ax.set_title(f"Learning curves of the paper preset: greedy success over the test velocities, "
+                 f"{int(summary['seeds'].max())} seeds", fontsize=10)
+    handles, labels = ax.get_legend_handles_labels()
+    legend_below(fig, handles, labels, ncol=2, height=0.17)
     return fig
 
 
 def table1_distribution(per_seed: pd.DataFrame, table: pd.DataFrame) -> plt.Figure:
     """Table 1: every seed's success rate per size (dots), our mean and 95% CI, the paper's."""
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(WIDTH * 0.85, 4.8))
     sizes = sorted(per_seed["size"].unique())
     for i, size in enumerate(sizes):
         y = per_seed.loc[per_seed["size"] == size, "success"].to_numpy()
@@ -85,18 +96,20 @@ def table1_distribution(per_seed: pd.DataFrame, table: pd.DataFrame) -> plt.Figu
                                                     [row["ci_high"] - row["mean"]]],
                     fmt="s", color="k", capsize=4, ms=5)
         if np.isfinite(row["paper"]):
-            ax.plot([i], [row["paper"]], marker="*", ms=15, color=PAPER_COLOUR, mec="k", ls="none")
+            ax.plot([i], [row["paper"]], **PAPER_STAR)
     ax.plot([], [], "o", color=OURS_COLOUR, label="ours, one seed")
     ax.errorbar([], [], yerr=[], fmt="s", color="k", label="ours, mean and 95% CI")
-    ax.plot([], [], marker="*", ms=12, color=PAPER_COLOUR, mec="k", ls="none", label="paper")
+    ax.plot([], [], label="paper (one run)", **PAPER_STAR)
     ax.set_xticks(range(len(sizes)), [f"{s:g}" for s in sizes])
     ax.set_xlabel("obstacle size $L_{obs}$ (m)")
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=8)
-    ax.set_title("Table 1: success rate over 1000 test velocities, per seed", fontsize=10)
-    fig.tight_layout()
+    n = int(per_seed.groupby("size").size().max())
+    ax.set_title(f"Table 1: greedy success rate over the constant test velocities, {n} seeds per size",
+                 fontsize=10)
+    handles, labels = ax.get_legend_handles_labels()
+    legend_below(fig, handles, labels, ncol=3, height=0.1)
     return fig
 
 
@@ -106,41 +119,44 @@ def success_vs_velocity(velocities: np.ndarray, shown: np.ndarray, shown_label: 
     """Figure 3: (a) success (1) / failure (0) of one agent against the velocity, as the
     paper draws it; (b) the share of seeds that succeed, for ``size``; (c) for every size.
     ``threshold`` (m/s) marks the paper's 'no success above' velocity."""
-    fig, axes = plt.subplots(3, 1, figsize=(7.5, 8), sharex=True)
+    sizes = sorted(probability["size"].unique())
+    at = next((i for i, s in enumerate(sizes) if same_size(s, size)), 0)
+    fig, axes = plt.subplots(3, 1, figsize=(WIDTH * 0.9, 8.6), sharex=True)
     ax = axes[0]
-    ax.step(velocities, shown, where="mid", color=OURS_COLOUR, lw=1.2)
+    ax.step(velocities, shown, where="mid", color=size_colour(at), lw=1.2)
     ax.set_ylim(-0.1, 1.1)
-    ax.set_yticks([0, 1])
-    ax.set_ylabel("success")
-    ax.set_title(f"(a) Figure 3, $L_{{obs}}$ = {size:g} m, {shown_label}", fontsize=10)
+    ax.set_yticks([0, 1], ["0 (fails)", "1 (steps over)"])
+    ax.set_ylabel("outcome")
+    ax.set_title(f"(a) the paper's Figure 3 for one agent: $L_{{obs}}$ = {size:g} m, {shown_label}",
+                 fontsize=10)
     g = probability.loc[probability["size"].map(lambda s: same_size(s, size))]
-    axes[1].plot(g["v"], g["probability"], color=OURS_COLOUR, lw=1.2)
-    axes[1].set_ylabel("share of seeds")
+    axes[1].plot(g["v"], g["probability"], color=size_colour(at), lw=1.2)
+    axes[1].set_ylabel("share of seeds\nthat step over")
     axes[1].set_ylim(-0.02, 1.02)
     axes[1].set_title(f"(b) success probability over {int(g['seeds'].iloc[0])} seeds, "
                       f"$L_{{obs}}$ = {size:g} m", fontsize=10)
     for i, (s, gs) in enumerate(probability.groupby("size", sort=True)):
-        axes[2].plot(gs["v"], gs["probability"], color=_size_colour(i), lw=1.2,
+        axes[2].plot(gs["v"], gs["probability"], color=size_colour(i), lw=1.2,
                      label=f"$L_{{obs}}$ = {s:g} m")
-    axes[2].set_ylabel("share of seeds")
+    axes[2].set_ylabel("share of seeds\nthat step over")
     axes[2].set_ylim(-0.02, 1.02)
     axes[2].set_title("(c) success probability, every size", fontsize=10)
-    axes[2].legend(fontsize=8)
-    axes[2].set_xlabel("obstacle velocity $v_{obs}$ (m/s)")
+    axes[2].set_xlabel("test velocity $v$ of the obstacle, constant during the episode (m/s)")
     for a in axes:
         a.grid(alpha=0.3)
         if threshold is not None:
-            a.axvline(threshold, color=PAPER_COLOUR, ls="--", lw=1)
+            a.axvline(threshold, color=PAPER_COLOUR, ls="--", lw=1.2)
+    handles, labels = axes[2].get_legend_handles_labels()
     if threshold is not None:
-        axes[0].text(threshold, 0.5, f" paper: no success above {threshold:g} m/s ",
-                     color=PAPER_COLOUR, fontsize=8, va="center",
-                     bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.85})
-    fig.tight_layout()
+        handles.append(plt.Line2D([], [], color=PAPER_COLOUR, ls="--", lw=1.2))
+        labels.append(f"paper: no success above {threshold:g} m/s ($L_{{obs}}$ = {FIGURE3_SIZE:g} m)")
+    fig.suptitle("Figure 3: success against the obstacle's velocity", fontsize=11)
+    legend_below(fig, handles, labels, ncol=3, height=0.075)
     return fig
 
 
 def _draw_footsteps(ax: plt.Axes, feet: pd.DataFrame, size: float, title: str,
-                    labels: list[str] | None = None) -> None:
+                    labels: list[str] | None = None, label_x: float = 0.0) -> None:
     n = len(feet)
     for k, row in feet.iterrows():
         y = -k
@@ -152,12 +168,11 @@ def _draw_footsteps(ax: plt.Axes, feet: pd.DataFrame, size: float, title: str,
         ax.plot([row["right"]], [y + 0.12 if row["left"] == row["right"] else y], ls="none",
                 ms=7, mec="k", **RIGHT)
         if labels is not None and k < len(labels) and labels[k]:
-            ax.text(1.0, y, labels[k], transform=ax.get_yaxis_transform(), fontsize=7,
-                    va="center", ha="left")
-    ax.set_yticks([-k for k in range(n)], [("start" if k == 0 else f"step {k}") for k in range(n)])
+            ax.text(label_x, y, labels[k], fontsize=8, va="center", ha="left", linespacing=1.0)
+    ax.set_yticks([-k for k in range(n)], [("start" if k == 0 else f"after step {k}") for k in range(n)])
     ax.set_ylim(-n + 0.4, 0.7)
-    ax.set_xlabel("x (m), walking direction →")
-    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("position x (m), walking direction →")
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3, axis="x")
 
 
@@ -167,26 +182,33 @@ def footstep_sequences(panels: list[tuple[pd.DataFrame, str, list[str] | None]],
     to far side) and both feet (circle: left, triangle: right), one row per step, one panel
     per sequence. ``panels`` are ``(footsteps table, title, per-row labels or None)``."""
     rows = max(len(p[0]) for p in panels)
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 0.55 * rows + 1.6),
-                             squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(max(WIDTH, 4.4 * len(panels)), 0.55 * rows + 2.0),
+                             squeeze=False, sharey=True)
     xmax = max(float(np.nanmax(np.r_[p[0]["left"], p[0]["right"], p[0]["x_obs"] + size]))
                for p in panels)
+    longest = max((len(line) for p in panels for lab in (p[2] or []) for line in lab.split("\n")), default=0)
+    room = 0.08 * longest  # m of x axis for the rows' labels
     for ax, (feet, title, labels) in zip(axes[0], panels, strict=True):
-        _draw_footsteps(ax, feet, size, title, labels)
-        ax.set_xlim(-0.1, xmax + 0.15)
-    axes[0][0].plot([], [], ls="none", mec="k", label="left foot", **LEFT)
-    axes[0][0].plot([], [], ls="none", mec="k", label="right foot", **RIGHT)
-    axes[0][0].add_patch(Rectangle((0, 0), 0, 0, facecolor="0.6", edgecolor="k", label="obstacle"))
-    axes[0][0].legend(fontsize=7, loc="lower left")
-    fig.suptitle(suptitle, fontsize=10)
-    fig.tight_layout()
+        _draw_footsteps(ax, feet, size, title, labels, label_x=xmax + 0.12)
+        ax.set_xlim(-0.1, xmax + 0.15 + room)
+        ax.set_xticks(np.arange(0.0, xmax + 0.1, 0.5), [f"{x:g}" if x % 1 == 0 else "" for x in
+                                                        np.arange(0.0, xmax + 0.1, 0.5)])
+    handles = [plt.Line2D([], [], ls="none", mec="k", ms=7, **LEFT),
+               plt.Line2D([], [], ls="none", mec="k", ms=7, **RIGHT),
+               Rectangle((0, 0), 1, 1, facecolor="0.6", edgecolor="k")]
+    labels = ["left foot", "right foot", "obstacle (near to far side)"]
+    if any(p[2] for p in panels):
+        handles.append(plt.Line2D([], [], ls="none"))
+        labels.append("text: the step's length s (and the velocity v), the outcome")
+    fig.suptitle(suptitle, fontsize=11)
+    legend_below(fig, handles, labels, ncol=4, height=0.1, fontsize=8.5)
     return fig
 
 
 def seed_spread(values: np.ndarray, paper: float, xlabel: str, title: str) -> plt.Figure:
     """A histogram of one number over seeds with the paper's value and our mean marked."""
     x = np.asarray(values, dtype=float)
-    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    fig, ax = plt.subplots(figsize=(WIDTH * 0.85, 4.0))
     lo, hi = min(x.min(), paper), max(x.max(), paper)
     bins = np.linspace(np.floor(lo) - 1, np.ceil(hi) + 1, 25)
     ax.hist(x, bins=bins, color=OURS_COLOUR, alpha=0.7, edgecolor="k", lw=0.5,
@@ -196,7 +218,7 @@ def seed_spread(values: np.ndarray, paper: float, xlabel: str, title: str) -> pl
     ax.set_xlabel(xlabel)
     ax.set_ylabel("seeds")
     ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=9, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig
@@ -208,30 +230,37 @@ def joint_trajectories(panels: list[tuple[pd.DataFrame, str]], suptitle: str) ->
     (the end of every step) as faint vertical lines. ``panels`` are ``(walk, title)``."""
     from fql.views.biped import HIP_LIMITS, KNEE_LIMITS
 
-    fig, axes = plt.subplots(2, len(panels), figsize=(5.2 * len(panels), 5.4), sharex=True,
+    fig, axes = plt.subplots(2, len(panels), figsize=(max(WIDTH, 4.4 * len(panels)), 6.0), sharex=True,
                              squeeze=False)
     t_max = max(float(w["t"].max()) for w, _ in panels)
     for col, (w, title) in enumerate(panels):
-        for row, (joint, limits, name) in enumerate((("hip", HIP_LIMITS, "hip angle"),
+        for row, (joint, limits, name) in enumerate((("hip", HIP_LIMITS, "hip angle from the vertical"),
                                                      ("knee", KNEE_LIMITS, "knee flexion"))):
             ax = axes[row][col]
             for foot, style in (("left", LEFT), ("right", RIGHT)):
                 ax.plot(w["t"], np.rad2deg(w[f"{joint}_{foot}"]), color=style["color"], lw=1.6,
                         label=f"{foot} leg")
             for lim in limits:
-                ax.axhline(np.rad2deg(lim), color="0.4", ls="--", lw=0.8)
+                ax.axhline(np.rad2deg(lim), color="0.3", ls="--", lw=0.9)
+                ax.text(0.99, np.rad2deg(lim), f"limit {np.rad2deg(lim):g}°", fontsize=8, color="0.3",
+                        transform=ax.get_yaxis_transform(), ha="right",
+                        va="bottom" if lim == max(limits) else "top")
             for k in range(1, int(w["step"].max()) + 1):
-                ax.axvline(k, color="0.85", lw=0.6, zorder=0)
+                ax.axvline(k, color="0.8", lw=0.7, zorder=0)
+            lo, hi = np.rad2deg(limits)
+            ax.set_ylim(lo - 0.12 * (hi - lo), hi + 0.12 * (hi - lo))
             ax.set_xlim(0, t_max)
             ax.set_ylabel(f"{name} (deg)")
-            ax.grid(alpha=0.3)
+            ax.grid(alpha=0.3, axis="y")
             if row == 0:
-                ax.set_title(title, fontsize=9)
+                ax.set_title(title, fontsize=10)
             else:
-                ax.set_xlabel("time (s); one step per second")
-    axes[0][0].legend(fontsize=7, loc="upper left")
-    fig.suptitle(suptitle, fontsize=10)
-    fig.tight_layout()
+                ax.set_xlabel("time (s); grey lines: a foot lands (one step per second)")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    handles.append(plt.Line2D([], [], color="0.3", ls="--", lw=0.9))
+    labels.append("joint limit of the drawn biped")
+    fig.suptitle(suptitle, fontsize=11)
+    legend_below(fig, handles, labels, ncol=3, height=0.07)
     return fig
 
 
@@ -239,8 +268,9 @@ def plot_comparison(long: pd.DataFrame, paper: dict[str, dict[float, float]] | N
     """Grouped bars of success (%) per size, one panel per protocol; whiskers = 95% CI over
     seeds; the paper's values as stars."""
     protocols = list(dict.fromkeys(long["protocol"]))
-    fig, axes = plt.subplots(len(protocols), 1, figsize=(8.5, 3.4 * len(protocols)), squeeze=False)
-    for ax, prot in zip(axes[:, 0], protocols, strict=True):
+    every = list(dict.fromkeys(long["planner"]))
+    fig, axes = plt.subplots(len(protocols), 1, figsize=(WIDTH, 4.3 * len(protocols)), squeeze=False)
+    for k, (ax, prot) in enumerate(zip(axes[:, 0], protocols, strict=True)):
         g = long[long["protocol"] == prot]
         names = list(dict.fromkeys(g["planner"]))
         sizes = sorted(set(g["L_obs (m)"]))
@@ -249,18 +279,47 @@ def plot_comparison(long: pd.DataFrame, paper: dict[str, dict[float, float]] | N
             r = g[g["planner"] == name].set_index("L_obs (m)").reindex(sizes)
             x = np.arange(len(sizes)) + (j - (len(names) - 1) / 2) * width
             err = np.vstack([r["mean (%)"] - r["ci_low (%)"], r["ci_high (%)"] - r["mean (%)"]])
-            ax.bar(x, r["mean (%)"], width, yerr=np.nan_to_num(err), capsize=2, label=name)
+            ax.bar(x, r["mean (%)"], width, yerr=np.nan_to_num(err), capsize=2, label=name,
+                   color=planner_colour(name, every), edgecolor="white", lw=0.4)
         if paper and prot in paper:
             xs = [i for i, s in enumerate(sizes) if size_position(s, paper[prot]) is not None]
             ys = [value_at_size(paper[prot], sizes[i]) for i in xs]
-            ax.plot(xs, ys, "*", ms=13, color="#d62728", mec="k", label="paper", zorder=5)
+            ax.plot(xs, ys, label="paper", zorder=5, **PAPER_STAR)
         ax.set_xticks(np.arange(len(sizes)), [f"{s:g}" for s in sizes])
         ax.set_xlabel("obstacle size $L_{obs}$ (m)")
         ax.set_ylabel("success rate (%)")
-        ax.set_ylim(0, 132)
-        ax.set_yticks(np.arange(0, 101, 20))
-        ax.set_title(prot, fontsize=10)
+        ax.set_ylim(0, 102)
+        ax.set_title(f"({'abcdefgh'[k]}) {prot}", fontsize=10)
         ax.grid(alpha=0.3, axis="y")
-        ax.legend(fontsize=7, ncol=4, loc="upper center")
+        ax.legend(fontsize=8.5, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.17), frameon=False)
+    fig.suptitle("The paper's FQL beside the bound, the DP optimum and the baselines "
+                 "(whiskers: 95% CI over seeds)", fontsize=11)
     fig.tight_layout()
+    return fig
+
+
+def dp_value(policies: list) -> plt.Figure:
+    """The DP optimum under random velocity (:func:`fql.planners.dp.solve_dp`), one line per
+    obstacle size: (a) the success probability ``V(d)`` against the gap, (b) the step it takes."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(WIDTH, 7.0), sharex=True)
+    for i, p in enumerate(sorted(policies, key=lambda p: p.size)):
+        col = size_colour(i)
+        label = f"$L_{{obs}}$ = {p.size:g} m (from the start: V({p.initial_distance:g} m) = " \
+                f"{p.success_probability:.4f})"
+        ax1.plot(p.d_grid, p.value, lw=1.6, color=col, label=label)
+        ax2.plot(p.d_grid, p.step_for(p.d_grid), lw=1.1, color=col)
+    p0 = policies[0]
+    ax1.set_ylabel("success probability V(d)")
+    ax1.set_ylim(-0.02, 1.02)
+    ax1.grid(alpha=0.3)
+    ax1.set_title("(a) the best policy's success probability from a gap $d_{obs}$", fontsize=10)
+    ax2.set_xlabel("gap to the obstacle $d_{obs}$ (m)")
+    ax2.set_ylabel("optimal step length (m)")
+    ax2.set_title("(b) the step length it takes there (the shortest of equally good ones)", fontsize=10)
+    ax2.grid(alpha=0.3)
+    fig.suptitle(f"Dynamic programming: the best policy under random velocity v = {p0.base:g} + "
+                 f"U[-{p0.amplitude:g}, {p0.amplitude:g}] m/s\n(value iteration on {p0.d_grid.size} gaps x "
+                 f"{p0.actions.size} step lengths)", fontsize=11)
+    handles, labels = ax1.get_legend_handles_labels()
+    legend_below(fig, handles, labels, ncol=2, height=0.1, fontsize=8.5)
     return fig
