@@ -150,5 +150,5 @@ def test_training_recording_is_named_and_opens_on_the_whole_of_training(tmp_path
     bp = rec.read_blueprint(path)
     ranges = [c["TimeAxis:view_range"] for p, c in bp.items() if "TimeAxis:view_range" in c]
     assert len(ranges) == 2, bp.keys()
-    for r in ranges:
-        assert r == [{"start": 0, "end": 200}], r  # episodes 0..200 on the x axis
+    for r in ranges:  # episodes 0..200 on the x axis, and a little room after the last point
+        assert r[0]["start"] == 0 and 200 < r[0]["end"] <= 210, r

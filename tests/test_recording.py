@@ -80,7 +80,8 @@ def test_every_entity_is_there_with_both_timelines(episodes):
         assert set(data) == set(rec.EPISODE_ENTITIES), path.name
         for ent, df in data.items():
             temporal = df[~df["static"]]
-            if ent in (rec.PROPERTIES, "/description", "/world", "/world/ground"):
+            if ent in (rec.PROPERTIES, "/description", "/world", "/world/ground", "/world/scale",
+                       "/planner/colour_scale"):
                 assert temporal.empty
             else:
                 assert not temporal.empty, ent
@@ -306,7 +307,7 @@ def test_default_blueprint_shows_world_series_and_rule_strengths_side_by_side(ep
             (c["ViewBlueprint:space_origin"][0], bp[f"{p}/ViewContents"]["ViewContents:query"]))
     # at the root, showing /world (whose transform turns heights upwards on screen)
     assert [(o, q) for o, q in kinds["2D"]] == [("/", ["/world/**"])]
-    assert sorted(o for o, _ in kinds["Tensor"]) == ["planner/local_actions",
+    assert sorted(o for o, _ in kinds["Tensor"]) == ["planner/colour_scale", "planner/local_actions",
                                                     "planner/rule_strengths"]
     plotted = {q for _, qs in kinds["TimeSeries"] for q in qs}
     assert plotted == {f"/{e}" for e in rec.SCALARS | rec.JOINTS}  # the joints beside
@@ -335,3 +336,39 @@ def test_default_blueprint_shows_world_series_and_rule_strengths_side_by_side(ep
     assert classes(column_views[1]) == {"TimeSeries"}
     assert "Tensor" in classes(column_views[2])
     assert bp["/time_panel"]["TimePanelBlueprint:timeline"] == ["time"]
+
+
+def test_the_series_views_keep_the_legend_above_the_data_and_the_last_point_in_view(episodes):
+    """Every time series view: a y range with headroom over everything it plots in every
+    recording (the legend sits there, top right) and an x axis that ends past the time cursor
+    (the last point logged is not on the edge)."""
+    _, _, files = episodes
+    bp = rec.read_blueprint(files["constant"])
+    views = [p for p, c in bp.items() if p.startswith("/view/")
+             and c.get("ViewBlueprint:class_identifier") == ["TimeSeries"]]
+    assert len(views) == 4
+    for view in views:
+        (lo, hi), = bp[f"{view}/ScalarAxis"]["ScalarAxis:range"]
+        assert bp[f"{view}/PlotLegend"]["PlotLegend:corner"] == [2]  # RightTop
+        (span,) = bp[f"{view}/TimeAxis"]["TimeAxis:view_range"]
+        assert span["start"] == 0 and span["end"] > 0  # s past the cursor, in ns
+        for path in files.values():
+            data = rec.read_recording(path)
+            for ent in bp[f"{view}/ViewContents"]["ViewContents:query"]:
+                df = data[ent][~data[ent]["static"]]
+                values = np.array([v[0] for v in df["Scalars:scalars"]])
+                assert lo <= values.min() and values.max() <= hi - 0.25 * (hi - lo), (view, ent)
+
+
+def test_the_world_has_a_scale_in_metres_and_the_hip_label_off_the_joint(episodes):
+    _, _, files = episodes
+    data = rec.read_recording(files["constant"])
+    scale = data["/world/scale"]
+    labels = scale["Points2D:labels"].dropna().iloc[-1]
+    assert list(labels[:3]) == ["0 m", "0.5 m", "1 m"] and all(t.endswith(" m") for t in labels)
+    ticks = scale["LineStrips2D:strips"].dropna().iloc[-1]
+    assert len(ticks) == len(labels)
+    hip = data["/world/hip"]
+    for points, names in zip(hip["Points2D:positions"], hip["Points2D:labels"], strict=True):
+        assert list(names) == ["", "hip"]  # the joint unlabelled, the label 0.13 m above it
+        assert np.isclose(points[1][1] - points[0][1], 0.13) and points[1][0] == points[0][0]

@@ -11,17 +11,20 @@ Entities (:data:`EPISODE_ENTITIES`):
 
 - ``world`` (a ``Transform3D`` flipping y, so that up is up in rerun's 2-D view, whose y axis
   points down), and under it, heights positive up, the ground ``y = 0``: ``world/ground``,
+  ``world/scale`` (a tick and its distance in metres every :data:`SCALE_STEP` m under the ground),
   ``world/obstacle`` (``Boxes2D``, drawn :data:`OBSTACLE_HEIGHT` m high for the picture; flat
   in the model), ``world/feet/left`` and ``world/feet/right`` (``Points2D``, two colours),
   ``world/legs/left`` and ``world/legs/right`` (``LineStrips2D`` hip-knee-foot) and
-  ``world/hip`` (:mod:`fql.views.biped`: a hip and two legs of 0.4 m + 0.4 m by inverse
+  ``world/hip`` (the hip, and its label above it; :mod:`fql.views.biped`: two legs of 0.4 m + 0.4 m by inverse
   kinematics, the swing foot on an arc that clears the obstacle), ``world/swing_path`` (the
   swing foot's path so far in the current step), ``world/footprints`` (every landing so far).
   A step the legs cannot reach is drawn as feet only, with a warning in ``events/steps``.
 - ``joints/hip_left``, ``joints/hip_right``, ``joints/knee_left``, ``joints/knee_right``
   (``Scalars``, degrees, every sample): hip angle from the downward vertical, knee flexion.
 - ``planner/rule_strengths`` (``Tensor`` ``v_sets x d_sets``, eq. 2), ``planner/local_actions``
-  (``Tensor``: the local step length of each firing rule, 0 elsewhere), ``planner/firing_rules``
+  (``Tensor``: the local step length of each firing rule, 0 elsewhere), ``planner/colour_scale``
+  (static ``Tensor``, one row from 0 to 1: the colours of both grids, whose value ranges are
+  [0, 1] and [0, largest step] m), ``planner/firing_rules``
   (``TextDocument``), and ``Scalars`` ``planner/step_length`` (eq. 3), ``planner/reward``
   (eqs. 8-9), ``planner/q`` (eq. 4), ``planner/d_obs``, ``planner/v_obs``.
 - ``events/steps`` and ``events/outcome`` (``TextLog``; the outcome event's text starts with the
@@ -65,6 +68,7 @@ from fql.views.biped import (  # noqa: E402
     swing_foot,
     walk,
 )
+from fql.views.style import SIZE_COLOURS, rgb  # noqa: E402
 
 APP_EPISODES = "fql-episodes"  # one application id per blueprint: the viewer keeps one
 APP_TRAINING = "fql-training"  # default blueprint per application id
@@ -82,19 +86,25 @@ SCALARS = {  # entity -> (legend name, colour)
     "planner/reward": ("reward", (214, 39, 40)),
     "planner/q": ("Q of the greedy choice (eq. 4)", (255, 127, 14)),
 }
-JOINTS = {  # entity -> (legend name, colour): joint angles in degrees (fql.views.biped)
+JOINTS = {  # entity -> (legend name, colour): joint angles in degrees (fql.views.biped); the
+    # left leg blue, the right orange, as the legs in the world view; the knees lighter
     "joints/hip_left": ("left hip (deg)", (31, 119, 180)),
     "joints/hip_right": ("right hip (deg)", (255, 127, 14)),
-    "joints/knee_left": ("left knee (deg)", (23, 190, 207)),
-    "joints/knee_right": ("right knee (deg)", (214, 39, 40)),
+    "joints/knee_left": ("left knee (deg)", (130, 180, 225)),
+    "joints/knee_right": ("right knee (deg)", (255, 190, 125)),
 }
+SIZE_PALETTE = [rgb(c) for c in SIZE_COLOURS]  # one per obstacle size, as in the figures
 WORLD = "world"  # y up: the transform on it flips rerun's downward 2-D y axis
+SCALE_STEP = 0.5  # m between the ground's distance ticks
+SCALE_LEVELS = 11  # cells of the colour scale of the rule grids (0, 0.1, ..., 1 of the range)
 PROPERTIES = "/__properties"  # the recording's name (RecordingInfo), shown by the viewer
 EPISODE_ENTITIES = (
-    PROPERTIES, "/description", "/world", "/world/ground", "/world/obstacle", "/world/feet/left",
+    PROPERTIES, "/description", "/world", "/world/ground", "/world/scale", "/world/obstacle",
+    "/world/feet/left",
     "/world/feet/right", "/world/legs/left", "/world/legs/right", "/world/hip",
     "/world/swing_path", "/world/footprints", "/planner/rule_strengths", "/planner/local_actions",
-    "/planner/firing_rules", *(f"/{e}" for e in SCALARS), *(f"/{e}" for e in JOINTS),
+    "/planner/colour_scale", "/planner/firing_rules", *(f"/{e}" for e in SCALARS),
+    *(f"/{e}" for e in JOINTS),
     "/events/steps", "/events/outcome",
 )
 OUTCOME_TEXT = {
@@ -148,6 +158,21 @@ def rule_grid(rules: list[int], values: list[float], config: FQLConfig) -> np.nd
     return grid.reshape(config.v_sets, config.d_sets)
 
 
+def log_ground(rec: rr.RecordingStream, x_end: float, up: float = 1.0) -> None:
+    """The ground ``y = 0`` from -0.5 m to ``x_end`` m (``world/ground``) and its scale
+    (``world/scale``): a tick every :data:`SCALE_STEP` m from 0, labelled with its distance in
+    metres under the ground; static. ``up``: 1 under the world's flip (heights positive up), -1
+    for a view drawn in root coordinates (heights drawn at -h)."""
+    rec.log("world/ground", rr.LineStrips2D([[[-0.5, 0.0], [x_end, 0.0]]], colors=COLORS["ground"],
+                                            radii=0.004), static=True)
+    xs = np.arange(0.0, x_end + 1e-9, SCALE_STEP)
+    rec.log("world/scale", rr.LineStrips2D([[[x, 0.0], [x, -0.04 * up]] for x in xs],
+                                           colors=COLORS["ground"], radii=0.003), static=True)
+    # labels well under the ground, clear of the obstacle's label just under it
+    rec.log("world/scale", rr.Points2D([[x, -0.27 * up] for x in xs], radii=0.0, colors=COLORS["ground"],
+                                       labels=[f"{x:g} m" for x in xs], show_labels=True), static=True)
+
+
 # -- writing -----------------------------------------------------------------------------------
 
 def _batch_all() -> rr.ChunkBatcherConfig:
@@ -196,6 +221,20 @@ def write_rrd(path: Path, name: str, application_id: str, blueprint: rrb.Bluepri
     return path
 
 
+def series_view(name: str, contents: list[str], y_range: tuple[float, float],
+                margin: float = 0.6) -> rrb.TimeSeriesView:
+    """A time series view of ``contents`` on the ``time`` timeline: the y axis over ``y_range``
+    (headroom above the data, where the legend sits, at the top right), the x axis from 0 to
+    ``margin`` s past the time cursor (the last point logged is in view, not on the edge; a
+    start before 0 would hide the axis' tick labels in the pinned viewer)."""
+    return rrb.TimeSeriesView(
+        name=name, contents=contents, axis_y=rrb.ScalarAxis(range=y_range),
+        plot_legend=rrb.PlotLegend(rrb.Corner2D.RightTop),
+        axis_x=rrb.TimeAxis(view_range=rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+            end=rrb.TimeRangeBoundary.cursor_relative(seconds=margin))))
+
+
 def episode_blueprint(config: FQLConfig) -> rrb.Blueprint:
     """The 2-D world, the time series and the rule strengths side by side; time panel on
     ``time``. The same for every episode (the viewer keeps one per application id)."""
@@ -205,18 +244,21 @@ def episode_blueprint(config: FQLConfig) -> rrb.Blueprint:
     world = rrb.Spatial2DView(
         origin="/", contents=["/world/**"],
         name="world, side view (m, up is up; blue: left leg, orange: right leg)",
-        visual_bounds=rrb.VisualBounds2D(x_range=(-0.25, x_max), y_range=(-0.95, 0.2)))
+        visual_bounds=rrb.VisualBounds2D(x_range=(-0.25, x_max), y_range=(-0.95, 0.35)))
     series = rrb.Vertical(
-        rrb.TimeSeriesView(name="step length, d_obs (m)",
-                           contents=["/planner/step_length", "/planner/d_obs"]),
-        rrb.TimeSeriesView(name="v_obs (m/s)", contents=["/planner/v_obs"]),
-        rrb.TimeSeriesView(name="reward, Q", contents=["/planner/reward", "/planner/q"]),
-        rrb.TimeSeriesView(name="joint angles (deg): hip from vertical, knee flexion",
-                           contents=[f"/{e}" for e in JOINTS]))
+        series_view("step length and d_obs (m)", ["/planner/step_length", "/planner/d_obs"],
+                    (0.0, float(config.initial_distance) * 1.5)),
+        series_view("v_obs (m/s)", ["/planner/v_obs"], (-0.05, float(config.v_range[1]) * 1.7)),
+        series_view("reward and Q", ["/planner/reward", "/planner/q"], (-2.4, 4.2)),
+        series_view("joint angles (deg): hip from the vertical, knee flexion",
+                    [f"/{e}" for e in JOINTS], (-50.0, 215.0)))
     rules = rrb.Vertical(
         rrb.TensorView(origin="planner/rule_strengths", name="rule strengths (v_obs x d_obs sets)"),
         rrb.TensorView(origin="planner/local_actions", name="local action of each firing rule (m)"),
-        rrb.TextDocumentView(origin="planner/firing_rules", name="firing rules"))
+        rrb.TensorView(origin="planner/colour_scale",
+                       name=f"colours: 0 (left) to 1 (right) strength; 0 to {max(config.actions):g} m"),
+        rrb.TextDocumentView(origin="planner/firing_rules", name="firing rules"),
+        row_shares=[3, 3, 1.3, 3])
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(world, rrb.Tabs(rrb.TextLogView(origin="events", name="events"),
@@ -298,8 +340,10 @@ def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig,
                                            media_type=rr.MediaType.MARKDOWN), static=True)
     rec.log(WORLD, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)  # y up on screen
     x_end = max(float(config.initial_distance) + size, float(trace["x_rob"].max())) + 0.5
-    rec.log("world/ground", rr.LineStrips2D([[[-0.5, 0.0], [x_end, 0.0]]], colors=COLORS["ground"],
-                                            radii=0.004), static=True)
+    log_ground(rec, x_end)
+    rec.log("planner/colour_scale", rr.Tensor(np.linspace(0.0, 1.0, SCALE_LEVELS)[None, :],
+                                              dim_names=["", "scale"],
+                                              value_range=(0.0, 1.0)), static=True)
     for ent, (label, color) in (SCALARS | JOINTS).items():
         rec.log(ent, rr.SeriesLines(names=label, colors=color, widths=2.0), static=True)
     for ent, (label, color) in SCALARS.items():
@@ -325,9 +369,10 @@ def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig,
                 for joint in ("hip", "knee"):
                     rec.log(f"joints/{joint}_{foot}",
                             rr.Scalars(float(np.rad2deg(getattr(s, f"{joint}_{foot}")))))
-        if legs:
-            rec.log("world/hip", rr.Points2D([[s.hip_x, s.hip_y]], colors=(60, 60, 60),
-                                             radii=0.03, labels="hip", show_labels=True))
+        if legs:  # the hip, and its label 0.13 m above it (off the joint)
+            rec.log("world/hip", rr.Points2D([[s.hip_x, s.hip_y], [s.hip_x, s.hip_y + 0.13]],
+                                             colors=(60, 60, 60), radii=[0.03, 0.0],
+                                             labels=["", "hip"], show_labels=True))
         if s.step > 0:
             if s.j == 1:
                 swing_path = [[s.swing_from, 0.0]]
@@ -422,8 +467,7 @@ def log_training(rec: rr.RecordingStream, curves: pd.DataFrame, config: FQLConfi
                  n_seeds: int) -> None:
     """Log :func:`training_curves` on the ``episode`` timeline (sequence: episodes trained)."""
     sizes = sorted(curves["obstacle_size"].unique())
-    palette = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-               (140, 86, 75)]
+    palette = SIZE_PALETTE
     text = ["# Training curves", "",
             f"Mean over {n_seeds} seeds per obstacle size, {config.episodes} episodes per agent. "
             "Success rate: greedy policy of the snapshot taken after each block, constant "
@@ -451,18 +495,26 @@ def log_training(rec: rr.RecordingStream, curves: pd.DataFrame, config: FQLConfi
                                            media_type=rr.MediaType.MARKDOWN), static=True)
 
 
-def training_blueprint(episodes: int) -> rrb.Blueprint:
-    """Both curves over the whole of training: the x axis spans episodes 0..``episodes``."""
-    whole = rrb.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(seq=0),
-                                                  end=rrb.TimeRangeBoundary.absolute(seq=episodes)))
+def training_blueprint(episodes: int, td_top: float | None = None) -> rrb.Blueprint:
+    """Both curves over the whole of training: the x axis spans episodes 0..``episodes``; the
+    TD error's y axis up to ``td_top`` (room for the legend above the curves; None: fitted)."""
+    whole = rrb.TimeAxis(view_range=rrb.TimeRange(
+        start=rrb.TimeRangeBoundary.absolute(seq=0),
+        end=rrb.TimeRangeBoundary.absolute(seq=int(round(episodes * 1.03)))))
+    legend = rrb.PlotLegend(rrb.Corner2D.RightTop)
+    # the plots stacked at full width: their episode ticks (every 1000) stay apart and readable;
+    # headroom above the data for the legend
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.TimeSeriesView(origin="training/success_rate", name="greedy success rate (%)",
-                               axis_x=whole),
-            rrb.TimeSeriesView(origin="training/td_error", name="mean |TD error| per block",
-                               axis_x=whole),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="training/success_rate", name="greedy success rate (%)",
+                                   axis_x=whole, axis_y=rrb.ScalarAxis(range=(0.0, 150.0)),
+                                   plot_legend=legend),
+                rrb.TimeSeriesView(origin="training/td_error", name="mean |TD error| per block",
+                                   axis_x=whole, plot_legend=legend,
+                                   axis_y=None if td_top is None else rrb.ScalarAxis(range=(0.0, td_top)))),
             rrb.TextDocumentView(origin="description", name="description"),
-            column_shares=[3, 3, 2]),
+            column_shares=[3, 1]),
         rrb.TimePanel(timeline="episode", expanded=True),
         rrb.SelectionPanel(state="collapsed"))
 
@@ -479,8 +531,8 @@ def record_training(path: Path, curves: pd.DataFrame, config: FQLConfig, n_seeds
         rec.send_recording_name(f"training curves ({n_seeds} seeds per size)")
         log_training(rec, curves, config, n_seeds)
 
-    return write_rrd(path, name, APP_TRAINING, training_blueprint(int(curves["episodes"].max())),
-                     fill)
+    blueprint = training_blueprint(int(curves["episodes"].max()), 1.7 * float(curves["td_error"].max()))
+    return write_rrd(path, name, APP_TRAINING, blueprint, fill)
 
 
 # -- which test episodes are recorded (a rule, not a hand pick) ----------------------------------
