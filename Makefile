@@ -63,10 +63,11 @@ bench: venv
 	$(PY) bench/bench_timed_planners.py
 	@if [ -f bench/bench_baselines.py ]; then $(PY) bench/bench_baselines.py; fi
 
-## make lab [LAB_ARGS=...]: serve the notebooks with JupyterLab and print its URL (open it in a
-## browser); as root too, as in most containers.
+## make lab [LAB_ARGS=...]: serve the checkout with JupyterLab (the notebooks in notebooks/, the
+## executed ones in results/notebooks/; a notebook run by hand writes into results/scratch/) and
+## print its URL (open it in a browser); as root too, as in most containers.
 lab: venv
-	$(VENV)/bin/jupyter lab --no-browser $(if $(filter 0,$(shell id -u)),--allow-root,) $(LAB_ARGS) notebooks
+	$(VENV)/bin/jupyter lab --no-browser $(if $(filter 0,$(shell id -u)),--allow-root,) $(LAB_ARGS) .
 
 ## make view [QUICK=1]: open the rerun recordings in the native viewer; make view-web: in the browser.
 view: venv

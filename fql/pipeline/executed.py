@@ -9,8 +9,10 @@ checkout in text outputs (written relative to it) and the kernel's process id in
 it gives cells (``/tmp/ipykernel_<pid>/<hash>.py`` in warnings). It gives papermill's injected parameters
 cell a fixed id. What stays: sources, outputs (text, tables, figures as the PNG bytes the
 notebook saved), execution counts, the parameters papermill injected, the kernel spec and the
-language info (pinned by ``environment.txt``). :func:`write_scrubbed` rewrites a file in place,
-in nbformat's canonical JSON (sorted keys, one-space indent).
+language info (pinned by ``environment.txt``). The kernel spec is written as JupyterLab writes it
+on opening the notebook (:func:`kernel_spec`: the installed spec's display name), so that opening
+an executed notebook changes nothing. :func:`write_scrubbed` rewrites a file in place, in
+nbformat's canonical JSON (sorted keys, one-space indent), as the Jupyter server saves it.
 """
 
 from __future__ import annotations
@@ -73,13 +75,30 @@ def _joined(value) -> str:
     return "".join(value) if isinstance(value, list) else str(value)
 
 
-def scrub(nb: nbformat.NotebookNode, root: Path | str = ROOT) -> nbformat.NotebookNode:
+def kernel_spec(name: str = "python3") -> dict[str, str]:
+    """The ``kernelspec`` metadata JupyterLab writes into a notebook it opens with the installed
+    kernel ``name`` (its display name, language and name): a notebook that carries it is not
+    modified by being opened."""
+    from jupyter_client.kernelspec import KernelSpecManager
+
+    spec = KernelSpecManager().get_kernel_spec(name)
+    return {"display_name": spec.display_name, "language": spec.language, "name": name}
+
+
+def scrub(nb: nbformat.NotebookNode, root: Path | str = ROOT,
+          kernelspec: dict[str, str] | None = None) -> nbformat.NotebookNode:
     """A copy of the executed notebook ``nb`` without what changes from run to run (module
-    docstring); ``root`` is the checkout whose absolute path is made relative in outputs."""
+    docstring); ``root`` is the checkout whose absolute path is made relative in outputs;
+    ``kernelspec``: the metadata written for the notebook's kernel (default :func:`kernel_spec`
+    of the kernel it names)."""
     nb = copy.deepcopy(nb)
     root = str(Path(root).resolve())
     meta = nb.get("metadata", {})
     meta.pop(WIDGET_STATE, None)
+    if kernelspec is None and "kernelspec" in meta:
+        kernelspec = kernel_spec(meta["kernelspec"].get("name", "python3"))
+    if kernelspec is not None:
+        meta["kernelspec"] = nbformat.from_dict(kernelspec)
     if "papermill" in meta:
         kept = {k: meta["papermill"][k] for k in KEPT_PAPERMILL if k in meta["papermill"]}
         if kept:
