@@ -103,46 +103,139 @@ def test_the_environment_is_rebuilt_by_content_beside_the_old_one_and_swapped_on
 
 
 # ---- JupyterLab ------------------------------------------------------------------------------
-def test_make_lab_serves_the_notebooks_as_root_too(tmp_path):
+def test_make_lab_serves_the_checkout_so_that_notebooks_and_results_are_reachable(tmp_path):
     r = make(scratch(tmp_path), "-n", "lab")
     (line,) = [x for x in r.stdout.splitlines() if "jupyter lab" in x]
-    assert "--no-browser" in line.split() and line.split()[-1] == "notebooks"
+    assert "--no-browser" in line.split() and line.split()[-1] == "."  # make runs in the checkout
     assert ("--allow-root" in line.split()) == (os.geteuid() == 0)
 
 
 # ---- the package -----------------------------------------------------------------------------
-def test_a_built_wheel_installs_and_imports_outside_the_checkout(tmp_path):
-    src = tmp_path / "src"  # build from a copy: a build writes build/ and *.egg-info
+PIP = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--no-input"]
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    """The package built as a wheel, from a copy (a build writes build/ and *.egg-info)."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    src = tmp / "src"
     shutil.copytree(ROOT / "fql", src / "fql", ignore=shutil.ignore_patterns("__pycache__"))
     for name in ("pyproject.toml", "README.md"):
         shutil.copy(ROOT / name, src / name)
-    wheels = tmp_path / "wheels"
-    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--no-input"]
-    r = subprocess.run([*pip, "wheel", "--no-deps", "--no-build-isolation", "--quiet", "-w",
-                        str(wheels), str(src)], capture_output=True, text=True, timeout=300)
+    r = subprocess.run([*PIP, "wheel", "--no-deps", "--no-build-isolation", "--quiet", "-w",
+                        str(tmp / "wheels"), str(src)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    (wheel,) = wheels.glob("fql-*.whl")
+    (built,) = (tmp / "wheels").glob("fql-*.whl")
+    return built
+
+
+def fresh_venv(folder: Path, wheel: Path) -> Path:
+    """A venv without pip holding only the wheel (no dependency); its python."""
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(folder)], check=True, timeout=120)
+    python = folder / "bin" / "python"
+    r = subprocess.run([*PIP, "--python", str(python), "install", "--no-deps", "--no-index",
+                        "--quiet", str(wheel)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return python
+
+
+def site_packages(python: Path) -> Path:
+    return Path(subprocess.run([str(python), "-c", "import site; print(site.getsitepackages()[0])"],
+                               capture_output=True, text=True, check=True).stdout.strip())
+
+
+def outside_env() -> dict[str, str]:
+    return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "FQL_ROOT")}
+
+
+def test_a_built_wheel_installs_and_imports_outside_the_checkout(tmp_path, wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     for sub in ("model", "planners", "storage", "studies", "views", "pipeline"):
         assert f"fql/{sub}/__init__.py" in names, sub
     assert {str(p.relative_to(ROOT)) for p in (ROOT / "fql").rglob("*.py")} <= names
-    fresh = tmp_path / "fresh"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(fresh)], check=True,
-                   timeout=120)
-    python = fresh / "bin" / "python"
-    r = subprocess.run([*pip, "--python", str(python), "install", "--no-deps", "--no-index",
-                        "--quiet", str(wheel)], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    python = fresh_venv(tmp_path / "fresh", wheel)
     # the dependencies: this environment's, seen from the fresh one (no download)
-    site = subprocess.run([str(python), "-c", "import site; print(site.getsitepackages()[0])"],
-                          capture_output=True, text=True, check=True).stdout.strip()
     import numpy
 
-    Path(site, "deps.pth").write_text(str(Path(numpy.__file__).parents[1]) + "\n")
+    (site_packages(python) / "deps.pth").write_text(str(Path(numpy.__file__).parents[1]) + "\n")
     outside = tmp_path / "elsewhere"
     outside.mkdir()
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "FQL_ROOT")}
     r = subprocess.run([str(python), "-c", "import fql; fql.FQLConfig(); print(fql.__file__)"],
-                       cwd=outside, env=env, capture_output=True, text=True, timeout=120)
+                       cwd=outside, env=outside_env(), capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    assert Path(r.stdout.strip()).is_relative_to(fresh)  # the installed copy, not the checkout
+    assert Path(r.stdout.strip()).is_relative_to(tmp_path / "fresh")  # the installed copy, not the checkout
+
+
+def required(requirements: list[str] | None, extra: str = "") -> list[str]:
+    """The distributions ``requirements`` (``Requires-Dist`` lines) name for this platform and
+    ``extra`` ("": none)."""
+    from packaging.requirements import Requirement
+
+    out = []
+    for line in requirements or []:
+        req = Requirement(line)
+        if req.marker is None or req.marker.evaluate({"extra": extra}):
+            out.append(req.name)
+    return out
+
+
+def closure(names: list[str]) -> dict[str, object]:
+    """Every installed distribution ``names`` need, with theirs (no extras), by name."""
+    from importlib import metadata
+
+    seen: dict[str, object] = {}
+    todo = list(names)
+    while todo:
+        dist = metadata.distribution(todo.pop())
+        key = dist.metadata["Name"].lower().replace("_", "-")
+        if key not in seen:
+            seen[key] = dist
+            todo += required(dist.requires)
+    return seen
+
+
+def test_the_package_without_extras_runs_the_model_the_planners_and_the_environment(tmp_path, wheel):
+    """`pip install fql` (no extra): the wheel's own dependencies, and theirs, and nothing else,
+    are enough for the model, the planners and the Gymnasium environment; the notebook, pipeline
+    and rerun stack are only in the `reproduce` extra. The distributions are this environment's,
+    linked into a folder the fresh venv sees (no download)."""
+    meta = zipfile.ZipFile(wheel).read(next(n for n in zipfile.ZipFile(wheel).namelist()
+                                            if n.endswith(".dist-info/METADATA"))).decode()
+    requires = [line.split(":", 1)[1].strip() for line in meta.splitlines()
+                if line.startswith("Requires-Dist:")]
+    core = required(requires)
+    assert set(core) == {"numpy", "pandas", "numba", "gymnasium", "tqdm"}
+    assert {"matplotlib", "rerun-sdk", "papermill", "ipykernel"} <= set(required(requires, "reproduce"))
+    deps = tmp_path / "deps"
+    deps.mkdir()
+    for dist in closure(core).values():
+        tops = {Path(str(f)).parts[0] for f in dist.files or []}
+        for top in tops - {"..", "bin", "__pycache__"}:
+            target = Path(dist.locate_file(top))
+            if target.exists() and not (deps / top).exists():
+                (deps / top).symlink_to(target)
+    python = fresh_venv(tmp_path / "fresh", wheel)
+    (site_packages(python) / "deps.pth").write_text(str(deps) + "\n")
+    script = """
+import importlib.util, numpy as np, gymnasium, fql
+from fql.model.env import StepOverEnv
+from fql.model.protocols import evaluate_agents
+from fql.planners.bound import bound_success_rate
+from fql.planners.dp import solve_dp
+from fql.planners.search import SearchPlanner
+from fql.planners.tabular import TabularGrid
+env = gymnasium.make("fql/StepOver-v0", obstacle_size=0.2)
+obs, _ = env.reset(seed=0)
+obs, reward, done, truncated, info = env.step(np.array([0.5]))
+cfg = fql.FQLConfig()
+print(fql.simulate_sequence([0.5, 0.22, 0.5, 0.45, 0.13, 0.5], 0.1, obstacle_size=0.2)["outcome"].iloc[-1])
+print(solve_dp(0.2, 0.1, 0.1, cfg, 126, 21).success_probability > 0, bound_success_rate(0.2, cfg) > 0)
+print(sorted(m for m in ("matplotlib", "rerun", "papermill", "IPython", "nbformat")
+             if importlib.util.find_spec(m) is not None))
+"""
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    r = subprocess.run([str(python), "-c", script], cwd=outside, env=outside_env(),
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["success", "True", "True", "[]"], r.stdout
