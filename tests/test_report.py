@@ -134,6 +134,19 @@ def test_fragment_helpers_format_numbers_and_refuse_bad_stems(tmp_path):
                                   30, "0"]
 
 
+def test_a_notebook_shows_a_table_rounded_as_in_the_report_with_its_labels_whole():
+    long = "FQL improved, trained on the random process, joint, band v T"
+    df = pd.DataFrame({"planner": [long, long.replace("joint, band v T", "independent")],
+                       "mean (%)": [97.123456, 93.654321]})
+    shown = report.shown_table(df, 1)
+    assert shown._repr_markdown_() == report.table(df, 1)  # the report's own table
+    for text in (shown._repr_markdown_(), repr(shown)):
+        assert long in text and "independent" in text and "97.1" in text and "97.12" not in text
+        assert "..." not in text
+    indexed = report.shown_table(df.set_index("planner"), 1)  # a named index is kept, as a column
+    assert indexed._repr_markdown_().startswith("| planner | mean (%) |")
+
+
 def test_at_a_glance_reads_the_paper_tables_when_present(tmp_path):
     paths = Paths(tmp_path / "results")
     assert report.glance(paths) == ""

@@ -252,7 +252,8 @@ def record_timed_episode(path: Path, trace: pd.DataFrame, config: FQLConfig, siz
             f"{len(trace)} steps and {trace['t_end'].iloc[-1]:.2f} s. {notes}\n",
             media_type=rr.MediaType.MARKDOWN), static=True)
         rec.send_recording_name(name)
-        log_ground(rec, float(config.initial_distance) + 1.0, up=-1.0)  # drawn in root coordinates
+        # drawn in root coordinates (heights at -h), up to the view's right edge
+        log_ground(rec, float(config.initial_distance) + MAX_OBSTACLE_SIZE + STEP_MAX, up=-1.0)
         for ent, (label, colour) in TIMED_SERIES.items():
             rec.log(ent, rr.SeriesLines(names=label, colors=colour, widths=2.0), static=True)
             rec.log(ent, rr.SeriesPoints(names=label, colors=colour, marker_sizes=4.0), static=True)
