@@ -6,7 +6,9 @@ them; and the fragments a notebook shows have their links made relative to its f
 
 from __future__ import annotations
 
+import functools
 import re
+import subprocess
 import urllib.parse
 from html.parser import HTMLParser
 from pathlib import Path
@@ -17,7 +19,7 @@ import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook, new_output
 
 from fql.pipeline.report import figure, relinked, section, shown_section
-from fql.storage.paths import Paths
+from fql.storage.paths import ROOT, Paths
 
 EXTERNAL = re.compile(r"[A-Za-z][A-Za-z0-9+.-]*:")  # http:, https:, mailto:, data:, attachment:
 EXECUTED = sorted(Paths().notebooks.glob("[0-9]*.ipynb"))
@@ -66,9 +68,20 @@ def anchors(nb: nbformat.NotebookNode) -> set[str]:
     return ids
 
 
+@functools.cache
+def committed() -> frozenset[Path] | None:
+    """The files git tracks in the checkout (what a repository browser shows), or None outside
+    a git checkout."""
+    r = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, timeout=60)
+    if r.returncode != 0:
+        return None
+    return frozenset((ROOT / f).resolve() for f in r.stdout.decode().split("\0") if f)
+
+
 def broken(target: str, folder: Path, attachments: dict, ids: set[str]) -> str | None:
-    """Why ``target`` does not resolve from ``folder``, or None when it does (URLs are not
-    fetched)."""
+    """Why ``target`` does not resolve from ``folder``, or None when it does: a file that
+    exists and, inside the checkout, is committed (a file ``make reproduce`` writes but git
+    ignores resolves on this machine only). URLs are not fetched."""
     if target.startswith("attachment:"):
         return None if target.removeprefix("attachment:") in attachments else "no such attachment"
     if EXTERNAL.match(target):
@@ -77,8 +90,15 @@ def broken(target: str, folder: Path, attachments: dict, ids: set[str]) -> str |
         return None if urllib.parse.unquote(target[1:]) in ids else "no such heading"
     if target.startswith("/"):
         return "an absolute path (resolves on no other machine)"
-    path = urllib.parse.unquote(target.split("#")[0].split("?")[0])
-    return None if (folder / path).exists() else f"{(folder / path).resolve()} does not exist"
+    path = (folder / urllib.parse.unquote(target.split("#")[0].split("?")[0])).resolve()
+    if not path.exists():
+        return f"{path} does not exist"
+    tracked = committed()
+    if tracked is not None and path.is_relative_to(ROOT.resolve()):
+        if path.is_file() and path not in tracked or path.is_dir() and not any(
+                t.is_relative_to(path) for t in tracked):
+            return f"{path} is not committed (a repository browser cannot show it)"
+    return None
 
 
 def broken_links(nb: nbformat.NotebookNode, folder: Path) -> list[str]:
