@@ -238,6 +238,24 @@ def quiet(*args, **kwargs):
     pass
 
 
+def test_a_notebook_run_by_hand_writes_into_the_scratch_folder_outside_the_full_runs_outputs(
+        tmp_path, monkeypatch):
+    """The notebooks' default output folder is the scratch folder: its models are the full
+    run's (no retraining by hand), and the full run's scan of its outputs leaves it out."""
+    from fql.storage.paths import RESULTS, SCRATCH
+
+    assert SCRATCH.parent == RESULTS and Paths(SCRATCH).models == Paths().models
+    assert Paths("results/quick").models == RESULTS / "quick" / "models"
+    out = tmp_path / "results"
+    monkeypatch.setattr(reproduce, "SCRATCH", out / "scratch")
+    for rel in ("figures/a.png", "scratch/figures/a.png", "scratch/tables/t.csv"):
+        (out / rel).parent.mkdir(parents=True, exist_ok=True)
+        (out / rel).write_text("x")
+    assert [p.relative_to(out).as_posix() for p in reproduce.own_files(out)] == ["figures/a.png"]
+    ignored = subprocess.run(["git", "check-ignore", "-q", str(SCRATCH / "figures" / "a.png")], cwd=ROOT)
+    assert ignored.returncode == 0, "results/scratch/ must be ignored by git"
+
+
 def test_nested_output_folders_keep_their_files_and_share_one_lock(tmp_path, capsys):
     """A full run (``results``) neither scans nor cleans a quick one nested in it
     (``results/quick``), and a second run in the same checkout is refused before any work."""
