@@ -5,7 +5,6 @@ import pandas as pd
 import pytest
 
 import fql
-from fql.model import paper
 from fql.model.env import (
     CRASH_LANDING,
     CRASH_STANCE,
@@ -19,6 +18,7 @@ from fql.model.env import (
     step_physics,
 )
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
+from fql.studies import paper
 
 
 def one_step(x_rob, x_obs, s, v, size):

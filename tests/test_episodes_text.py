@@ -8,10 +8,10 @@ import pandas as pd
 import pytest
 
 import fql.studies.experiments as ex
-from fql.model import paper
 from fql.pipeline.report import figure, section, summary_table, table, with_notebook_link
 from fql.storage.paths import Paths
 from fql.storage.store import experiment_config
+from fql.studies import paper
 from fql.views import biped
 
 

@@ -13,7 +13,6 @@ import pytest  # noqa: E402
 
 import fql.studies.experiments as ex  # noqa: E402
 import fql.views.plots as fp  # noqa: E402
-from fql.model import paper  # noqa: E402
 from fql.model.config import FQLConfig  # noqa: E402
 from fql.model.env import CRASH_LANDING, CRASH_STANCE, SUCCESS  # noqa: E402
 from fql.model.protocols import (  # noqa: E402
@@ -23,6 +22,7 @@ from fql.model.protocols import (  # noqa: E402
     success_rate,
     train_agents,
 )
+from fql.studies import paper  # noqa: E402
 
 T1 = paper.TABLE1_SUCCESS
 

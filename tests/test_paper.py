@@ -1,10 +1,10 @@
-"""The paper's published numbers (fql.model.paper, docs/model.md §6) and the preset built on them."""
+"""The paper's published numbers (fql.studies.paper, docs/model.md §6) and the preset built on them."""
 
 import inspect
 
-from fql.model import paper
 from fql.model.config import PAPER
 from fql.model.protocols import random_velocity_trials
+from fql.studies import paper
 from fql.studies.variants import RANDOM_SIZE
 
 

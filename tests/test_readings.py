@@ -13,9 +13,9 @@ import pandas as pd
 import pytest
 
 import fql.studies.readings as rd
-from fql.model import paper as pp
 from fql.model.config import FQLConfig
 from fql.storage.paths import NOTEBOOKS, Paths
+from fql.studies import paper as pp
 
 
 # ---- design ------------------------------------------------------------------------------

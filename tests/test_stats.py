@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from fql.model.stats import percentile_of, summarize, summarize_rates, t975
+from fql.studies.stats import percentile_of, summarize, summarize_rates, t975
 
 # Student-t 0.975 quantiles (standard tables, e.g. scipy.stats.t.ppf(0.975, df))
 T975 = {1: 12.706204736, 2: 4.302652730, 3: 3.182446305, 4: 2.776445105, 5: 2.570581836,

@@ -20,11 +20,11 @@ from fql.model import checks
 from fql.model.config import FQLConfig
 from fql.model.env import SUCCESS
 from fql.model.protocols import TrainedAgents, evaluate_agents, random_velocity_trials, success_rate
-from fql.model.stats import summarize_rates
 from fql.planners.bound import feasible_continuous, feasible_discrete
 from fql.planners.dp import DPPolicy
 from fql.planners.search import search_constant, search_random
 from fql.planners.tabular import TabularGrid, tabular_constant, tabular_random, train_tabular
+from fql.studies.stats import summarize_rates
 
 
 def protocol_labels(n_velocities: int, base: float, amplitude: float, n_trials: int) -> tuple[str, str]:

@@ -5,7 +5,7 @@ random velocity ``v_k = base + U[-a, a]`` m/s on the trials shared by every plan
 every step lasting 1 s (today's model, bit for bit) and once choosing the duration among the
 candidates. The functions return long tables, one row per protocol, obstacle size (m),
 planner and duration setting, with success rates (%) summarised over seeds
-(:func:`fql.model.stats.summarize`); the notebook only concatenates, writes and plots them.
+(:func:`fql.studies.stats.summarize`); the notebook only concatenates, writes and plots them.
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ import pandas as pd
 from fql.model.config import FQLConfig
 from fql.model.env import SUCCESS
 from fql.model.protocols import success_rate
-from fql.model.stats import summarize
 from fql.model.timed import DURATIONS
 from fql.model.timed_agent import (
     FIXED,
@@ -42,6 +41,7 @@ from fql.planners.timed_tabular import (
 )
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train_timed
+from fql.studies.stats import summarize
 from fql.studies.variants import FINAL_CONSTANT, improved_config
 
 CONSTANT, RANDOM = "constant", "random"  # protocol keys of the long tables

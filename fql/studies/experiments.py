@@ -3,7 +3,7 @@
 Each function takes trained agents (:class:`fql.model.protocols.TrainedAgents`) or outcome codes and
 returns a ``pandas.DataFrame`` (or arrays), so the notebooks only wire calls and plotting
 (:mod:`fql.views.plots`) never simulates. Success rates are in percent, velocities in m/s,
-positions and lengths in metres. The paper's own numbers come from :mod:`fql.model.paper`.
+positions and lengths in metres. The paper's own numbers come from :mod:`fql.studies.paper`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ import numpy as np
 import pandas as pd
 
 from fql.model import checks
-from fql.model import paper as pp
 from fql.model.agent import rule_base_for
 from fql.model.config import FQLConfig
 from fql.model.env import OUTCOMES, SUCCESS, check_obstacle_size, simulate_sequence
@@ -28,9 +27,10 @@ from fql.model.protocols import (
     success_rate,
     trace_episode,
 )
-from fql.model.stats import PERCENT, percentile_of, summarize
 from fql.model.velocity import NoisyVelocity
 from fql.storage.store import experiment_config
+from fql.studies import paper as pp
+from fql.studies.stats import PERCENT, percentile_of, summarize
 
 SUMMARY_COLUMNS = ["seeds", "mean", "sd", "ci_low", "ci_high", "min", "max"]
 

@@ -39,7 +39,6 @@ import numpy as np
 import pandas as pd
 
 from fql.model import checks
-from fql.model import paper as pp
 from fql.model.config import FQLConfig
 from fql.model.parallel import default_executor, executor_workers, run_chunks, split
 from fql.model.progress import ENV as PROGRESS_ENV
@@ -48,6 +47,7 @@ from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities,
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train
 from fql.studies import experiments as ex
+from fql.studies import paper as pp
 from fql.studies.variants import ABOVE, RANDOM, Variant, agent_rates, train_or_load
 
 # ---- the space: twelve open choices, two readings each ---------------------------------------

@@ -25,7 +25,6 @@ import numpy as np
 import pandas as pd
 
 from fql.model import checks
-from fql.model import paper as pp
 from fql.model.config import FQLConfig
 from fql.model.env import SUCCESS
 from fql.model.protocols import (
@@ -36,11 +35,12 @@ from fql.model.protocols import (
     success_rate,
     test_velocities,
 )
-from fql.model.stats import summarize_rates
 from fql.planners.dp import simulate_dp, solve_dp
 from fql.planners.search import search_random
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train, snapshot_interval
+from fql.studies import paper as pp
+from fql.studies.stats import summarize_rates
 
 RANDOM_SIZE = pp.TABLE3_SIZE  # m, obstacle of the random-velocity protocol (Table 3)
 RANDOM = "random"  # the protocol label of random-velocity rows
@@ -320,7 +320,7 @@ def noise_robustness(fql_planners: dict[str, tuple[np.ndarray, FQLConfig]], cfg:
     with; summary over the seeds), the A* search planner (constant-velocity prediction,
     :func:`fql.planners.search.search_random`) and the DP policy solved for that amplitude on the
     grid ``dp_grid`` (gap nodes, step lengths; :func:`fql.planners.dp.solve_dp`). Long format:
-    ``planner, amplitude`` and :func:`fql.model.stats.summarize_rates`'s columns.
+    ``planner, amplitude`` and :func:`fql.studies.stats.summarize_rates`'s columns.
     """
     uniforms = random_velocity_uniforms(cfg, n_trials)
     rows = []
