@@ -34,13 +34,13 @@ import numpy as np
 
 from fql.model.compiled import train_agents_kernel
 from fql.model.config import PAPER
-from fql.model.parallel import executor_workers, process_pool, run_chunks, split
 from fql.model.policy import GreedyPlanner, evaluate_constant, greedy_table, run_greedy_numpy
 from fql.model.protocols import test_velocities
 from fql.model.reference import train_reference
-from fql.model.seeding import agent_generator
 from fql.model.train import train_batch, train_batch_numpy
 from fql.model.velocity import ConstantVelocity
+from fql.runtime.parallel import executor_workers, process_pool, run_chunks, split
+from fql.runtime.seeding import agent_generator
 
 TARGET_TRAIN_S = 1.0  # s for 120 agents x 10,000 episodes on one core
 TARGET_SPEEDUP_2 = 1.8  # 2 workers vs one core

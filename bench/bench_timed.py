@@ -20,7 +20,6 @@ import numpy as np
 
 from bench import machine, timed  # bench/bench.py (this folder is on the path)
 from fql.model.config import PAPER
-from fql.model.parallel import process_pool
 from fql.model.protocols import random_velocity_uniforms, test_velocities
 from fql.model.timed_agent import (
     DurationSpec,
@@ -32,6 +31,7 @@ from fql.model.timed_agent import (
     train_timed,
     train_timed_numpy,
 )
+from fql.runtime.parallel import process_pool
 
 
 def same(a, b) -> bool:

@@ -7,9 +7,9 @@ import pytest
 from fql.model.config import PAPER
 from fql.model.policy import run_greedy, run_greedy_numpy
 from fql.model.reference import train_reference
-from fql.model.seeding import agent_generator
 from fql.model.train import train_batch, train_batch_numpy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
+from fql.runtime.seeding import agent_generator
 from fql.studies.variants import ablation_configs, registry
 
 BASE = PAPER.replace(episodes=120)

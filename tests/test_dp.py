@@ -5,9 +5,9 @@ from fql.model.config import PAPER
 from fql.model.env import SUCCESS
 from fql.model.policy import run_policy
 from fql.model.protocols import success_rate
-from fql.model.seeding import generator
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
 from fql.planners.dp import solve_dp
+from fql.runtime.seeding import generator
 
 
 @pytest.fixture(scope="module")

@@ -235,7 +235,7 @@ def test_without_stamps_the_notebooks_own_estimate_orders_them(tmp_path):
 
 
 def test_the_kernel_set_up_names_the_progress_file_and_records_writes(tmp_path):
-    assert PROGRESS_ENV == __import__("fql.model.progress", fromlist=["ENV"]).ENV
+    assert PROGRESS_ENV == __import__("fql.runtime.progress", fromlist=["ENV"]).ENV
     root = tmp_path / "out"
     assert written_path("open", (str(root / "a.csv"), "w", 0)) == str(root / "a.csv")
     assert written_path("open", (str(root / "a.csv"), "rb", 0)) is None

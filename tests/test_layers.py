@@ -11,7 +11,7 @@ from fql.storage import digest
 
 PACKAGE = Path(fql.__file__).parent
 # lowest first: a module may import its own layer and the layers before it, never after it
-LAYERS = ("model", "planners", "storage", "studies", "views", "pipeline")
+LAYERS = ("runtime", "model", "planners", "storage", "studies", "views", "pipeline")
 
 
 def module_name(path: Path) -> str:

@@ -1,5 +1,5 @@
 """The runner's live status (fql.pipeline.live) and the trainer's progress file
-(fql.model.progress): line rate off a terminal, redraw in place on one, the training text."""
+(fql.runtime.progress): line rate off a terminal, redraw in place on one, the training text."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ import json
 
 import numpy as np
 
-from fql.model import progress
 from fql.model.config import FQLConfig
 from fql.model.train import train_batch
 from fql.pipeline.live import PLAIN_INTERVAL, Live, training_text
+from fql.runtime import progress
 
 
 class Clock:

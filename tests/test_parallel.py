@@ -6,11 +6,11 @@ import concurrent.futures as cf
 import numpy as np
 import pytest
 
-from fql.model import parallel
 from fql.model.config import PAPER
 from fql.model.train import train_batch, train_batch_numpy
 from fql.planners.tabular import TabularGrid, tabular_generator, train_tabular
 from fql.planners.tabular_compiled import train_tabular_kernel
+from fql.runtime import parallel
 
 CFG = PAPER.replace(episodes=150, trace_lambda=0.3, p_greedy_final=0.9)
 SIZES = np.repeat([0.1, 0.2, 0.3, 0.4], 3)

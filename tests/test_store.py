@@ -1,10 +1,10 @@
-"""Trained agents on disk (fql.storage.store) and the random streams they come from (fql.model.seeding)."""
+"""Trained agents on disk (fql.storage.store) and the random streams they come from (fql.runtime.seeding)."""
 
 import numpy as np
 import pytest
 
 from fql.model.config import PAPER
-from fql.model.seeding import PURPOSES, agent_generator, generator, size_key
+from fql.runtime.seeding import PURPOSES, agent_generator, generator, size_key
 from fql.storage import store
 from fql.storage.paths import Paths
 from fql.storage.store import experiment_config, load_or_train, model_key, snapshot_interval
@@ -74,7 +74,7 @@ def test_model_key_follows_the_training_code(monkeypatch):
 
 
 def test_draw_buffer_gives_each_generator_its_own_stream_whatever_the_block():
-    from fql.model.seeding import DrawBuffer
+    from fql.runtime.seeding import DrawBuffer
 
     small = DrawBuffer([generator(0, "train", 1), generator(0, "train", 2)], k=3, block=2)
     big = DrawBuffer([generator(0, "train", 1), generator(0, "train", 2)], k=3, block=7)

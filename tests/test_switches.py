@@ -10,9 +10,9 @@ from fql.model.config import PAPER, READING_DEFAULTS, FQLConfig
 from fql.model.policy import evaluate_constant, run_greedy, run_greedy_numpy
 from fql.model.protocols import trace_episode
 from fql.model.reference import train_reference
-from fql.model.seeding import agent_generator
 from fql.model.train import train_batch, train_batch_numpy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
+from fql.runtime.seeding import agent_generator
 from fql.storage.store import model_key
 
 BASE = PAPER.replace(episodes=150)
@@ -327,7 +327,7 @@ def test_random_test_ties():
     from fql.model.policy import greedy_table
     from fql.model.protocols import evaluate_agents
     from fql.model.reference import test_steps_reference
-    from fql.model.seeding import table_generator
+    from fql.runtime.seeding import table_generator
     cfg = PAPER.replace(test_ties="random")
     q = np.zeros((3, PAPER.n_rules, 5))  # untrained: all five actions tie
     q[1, :, 2:] = 1.0  # actions 0.3, 0.4, 0.5 tie

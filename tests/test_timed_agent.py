@@ -8,7 +8,6 @@ import pytest
 from fql.model.config import FQLConfig
 from fql.model.policy import evaluate_constant, greedy_table
 from fql.model.protocols import random_velocity_trials, random_velocity_uniforms, test_velocities
-from fql.model.seeding import agent_generator
 from fql.model.timed_agent import (
     DurationSpec,
     TimedAgents,
@@ -20,6 +19,7 @@ from fql.model.timed_agent import (
 )
 from fql.model.timed_reference import train_timed_reference
 from fql.model.train import train_batch
+from fql.runtime.seeding import agent_generator
 
 SIZES = np.array([0.1, 0.4, 0.2])
 SEEDS = np.array([0, 1, 2])

@@ -8,12 +8,10 @@ import json
 import numpy as np
 import pytest
 
-from fql.model import progress as progress_module
 from fql.model import timed_agent
 from fql.model import train as train_module
 from fql.model.config import PAPER
 from fql.model.protocols import random_velocity_uniforms, test_velocities
-from fql.model.seeding import agent_generator
 from fql.model.timed_agent import (
     FIXED,
     DurationSpec,
@@ -29,6 +27,8 @@ from fql.model.timed_agent import (
 from fql.model.timed_kernels import BLOCK_STEPS
 from fql.model.timed_reference import train_timed_reference
 from fql.model.train import train_batch_numpy
+from fql.runtime import progress as progress_module
+from fql.runtime.seeding import agent_generator
 
 BASE = PAPER.replace(episodes=100)
 RANDOM = BASE.replace(train_noise=0.1, train_v_low=0.1, train_v_high=0.1)  # the random process

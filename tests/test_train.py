@@ -9,8 +9,8 @@ import pytest
 
 from fql.model.config import PAPER
 from fql.model.reference import train_reference
-from fql.model.seeding import agent_generator
 from fql.model.train import BLOCK, train_batch
+from fql.runtime.seeding import agent_generator
 
 SHORT = PAPER.replace(episodes=300)
 

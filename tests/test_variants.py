@@ -11,9 +11,9 @@ from fql.model.config import PAPER, FQLConfig
 from fql.model.env import SUCCESS, BatchStepOverEnv
 from fql.model.policy import run_episodes
 from fql.model.reference import train_reference
-from fql.model.seeding import agent_generator
 from fql.model.train import train_batch
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
+from fql.runtime.seeding import agent_generator
 from fql.studies.variants import (
     FINAL_CONSTANT,
     FINAL_RANDOM,

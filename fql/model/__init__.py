@@ -1,3 +1,3 @@
-"""The model, the lowest layer: the world, the fuzzy inference system, fuzzy Q-learning, its
-trainer, greedy policies, the paper's protocols and the statistics over seeds they report.
-It imports nothing else of the package."""
+"""The model, above the runtime (:mod:`fql.runtime`): the world, the fuzzy inference system,
+fuzzy Q-learning, its trainer, greedy policies and the paper's protocols. It imports only the
+runtime of the rest of the package."""

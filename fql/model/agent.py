@@ -20,7 +20,7 @@ from fql.model import checks
 from fql.model.config import FQLConfig
 from fql.model.env import STEP_MIN
 from fql.model.fis import RuleBase, paper_rule_base
-from fql.model.seeding import table_generator
+from fql.runtime.seeding import table_generator
 
 
 def rule_base_for(config: FQLConfig) -> RuleBase:
@@ -60,7 +60,7 @@ def test_steps(q: np.ndarray, config: FQLConfig) -> np.ndarray:
     """The greedy step length (m) of every rule at test time, ``q (..., rules, A) -> (...,
     rules)``: each rule's best action, on ties the first (``test_ties = "first"``) or one drawn
     uniformly (``"random"``, docs/model.md §7.8) with the ``k``-th uniform of the table's own
-    stream :func:`fql.model.seeding.table_generator` for rule ``k``."""
+    stream :func:`fql.runtime.seeding.table_generator` for rule ``k``."""
     if config.test_ties == "first":
         return best_steps(q, config.actions)
     q = np.asarray(q, dtype=float)

@@ -46,8 +46,8 @@ from fql.model.env import (  # noqa: E402
     SUCCESS,
 )
 from fql.model.fis import RuleBase  # noqa: E402
-from fql.model.seeding import agent_generator  # noqa: E402
 from fql.model.velocity import training_velocity  # noqa: E402
+from fql.runtime.seeding import agent_generator  # noqa: E402
 
 N_FIRE = 4  # firing rules of the two-input rule base (v_obs, d_obs)
 K_DRAWS = 3 * N_FIRE + 3  # uniforms per step

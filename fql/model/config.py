@@ -135,7 +135,7 @@ class FQLConfig:
     test_ties: str = "first"
     """Ties between a rule's best actions at test time (§4.1, §7.8): "first" (the first best,
     the shortest step) or "random" (uniform among the tied, from the table's own seeded
-    stream, :func:`fql.model.seeding.table_generator`: the same table, the same choice)."""
+    stream, :func:`fql.runtime.seeding.table_generator`: the same table, the same choice)."""
     train_velocity: str = "episode"
     """When the training velocity is drawn (§5.1, §7.12): "episode" (once per episode from
     ``U[train_v_low, train_v_high]`` m/s, constant during it) or "step" (redrawn from that
@@ -164,7 +164,7 @@ class FQLConfig:
     test_v_high: float = 0.4
     """m/s: highest test velocity; >= ``test_v_low``."""
     seed: int = 0
-    """Root seed every random stream is derived from (:mod:`fql.model.seeding`); an integer in
+    """Root seed every random stream is derived from (:mod:`fql.runtime.seeding`); an integer in
     [0, 2**63 - 1]."""
 
     def __new__(cls, *args: Any, **kwargs: Any) -> FQLConfig:

@@ -5,7 +5,7 @@
 - :func:`random_velocity_trials`: greedy policies against ``v_k = base + U[-a, a]`` (Table 3);
 - :func:`trace_episode`: one episode step by step (Tables 2 and 3, Figures 4 and 5).
 
-All randomness comes from :mod:`fql.model.seeding` streams derived from ``config.seed``.
+All randomness comes from :mod:`fql.runtime.seeding` streams derived from ``config.seed``.
 """
 
 from __future__ import annotations
@@ -36,9 +36,9 @@ from fql.model.policy import (
     greedy_table,
     run_greedy,
 )
-from fql.model.seeding import generator
 from fql.model.train import train_batch
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
+from fql.runtime.seeding import generator
 
 
 @dataclass

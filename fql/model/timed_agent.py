@@ -18,7 +18,7 @@ so that with the single candidate duration 1 s both readings are :class:`fql.mod
 and :func:`fql.model.train.train_batch`, draw for draw and bit for bit.
 
 Draws per agent and step (one stream per agent, by default the agent's
-:func:`fql.model.seeding.agent_generator` stream, so runs with and without durations share
+:func:`fql.runtime.seeding.agent_generator` stream, so runs with and without durations share
 their random numbers): ``R`` explore-or-not, ``R`` random-choice, ``R`` tie-break (``R`` firing
 rules) for the pair or the length; with the independent reading and more than one duration,
 ``3 R`` more for the duration; then one for the velocity during the step and two for the next
@@ -37,7 +37,6 @@ from fql.model.agent import pick_tied, rule_base_for
 from fql.model.compiled import fis_arrays
 from fql.model.config import FQLConfig, refuse_readings
 from fql.model.env import DT, RUNNING
-from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.timed import (
     DURATIONS,
     BatchTimedEnv,
@@ -54,6 +53,7 @@ from fql.model.velocity import (
     UniformConstantVelocity,
     VelocityProcess,
 )
+from fql.runtime.seeding import DrawBuffer, agent_generator
 
 READINGS = ("joint", "independent")
 BLOCK = 512  # steps of uniforms drawn per refill (changes no result)

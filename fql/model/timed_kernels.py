@@ -42,8 +42,8 @@ from fql.model.env import (
     STEP_MIN,
     SUCCESS,
 )
-from fql.model.seeding import agent_generator
 from fql.model.timed import T_MAX, T_MIN
+from fql.runtime.seeding import agent_generator
 
 BLOCK_STEPS = 4096  # steps of uniforms drawn per block and agent (does not change any result)
 

@@ -1,7 +1,7 @@
 """Training N independent FQL agents, each on its own episodes and stream.
 
 :func:`train_batch` runs the compiled kernel (:mod:`fql.model.compiled`), agents spread over an
-executor (:mod:`fql.model.parallel`); :func:`train_batch_numpy` is the same trainer on numpy
+executor (:mod:`fql.runtime.parallel`); :func:`train_batch_numpy` is the same trainer on numpy
 arrays, all agents in lock-step, kept as a second implementation to test the kernel against:
 both give bit-identical q-tables, snapshots and mean |TD errors|.
 
@@ -17,7 +17,7 @@ of docs/model.md §7 keep this order and count: ``train_velocity="step"`` draws 
 velocity from the step's velocity uniform and the second before an episode from its second
 uniform, ``v_obs_start="zero"`` still draws (and ignores) that second uniform, and random
 test-time ties (``test_ties``) come from a stream of their own
-(:func:`fql.model.seeding.table_generator`), never from the training streams.
+(:func:`fql.runtime.seeding.table_generator`), never from the training streams.
 """
 
 from __future__ import annotations
@@ -36,10 +36,10 @@ from fql.model.agent import BatchFQL
 from fql.model.compiled import train_agents_kernel
 from fql.model.config import FQLConfig, check_config
 from fql.model.env import RUNNING, BatchStepOverEnv, check_obstacle_size
-from fql.model.parallel import default_executor, executor_workers, run_chunks, split
-from fql.model.progress import watched
-from fql.model.seeding import DrawBuffer, agent_generator
 from fql.model.velocity import training_velocity
+from fql.runtime.parallel import default_executor, executor_workers, run_chunks, split
+from fql.runtime.progress import watched
+from fql.runtime.seeding import DrawBuffer, agent_generator
 
 BLOCK = 512  # steps of uniforms drawn per refill (does not change any result)
 
@@ -64,7 +64,7 @@ class TrainResult:
 def progress_bar(total: int, enabled: bool | None, desc: str = "training"):
     """A progress bar of ``total`` agent-episodes (``update``/``close``), or ``None``: a tqdm
     bar when ``enabled`` (``None``: on a terminal outside CI), plus the watcher's file
-    (:func:`fql.model.progress.watched`)."""
+    (:func:`fql.runtime.progress.watched`)."""
     if enabled is None:
         enabled = sys.stderr.isatty() and not os.environ.get("CI")
     bar = None
@@ -116,7 +116,7 @@ def run_agents(fn: Callable[..., Any], n: int, episodes: int, args_of: Callable[
                desc: str = "training") -> list[Any]:
     """``fn(*args_of(chunk))`` for contiguous chunks of the agents ``range(n)``, on ``executor``
     (an ``Executor``, ``None`` for this process, or ``"default"``:
-    :func:`fql.model.parallel.default_executor`, this process for small jobs), with a progress
+    :func:`fql.runtime.parallel.default_executor`, this process for small jobs), with a progress
     bar of ``n * episodes`` agent-episodes advancing as chunks finish; the results in order."""
     if isinstance(executor, str):
         if executor != "default":
@@ -144,10 +144,10 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     """Train one agent per ``(sizes[i], seed_indices[i])`` for ``config.episodes`` episodes.
 
     ``generators`` replaces the agents' streams (tests); by default agent ``i`` draws from
-    :func:`fql.model.seeding.agent_generator` ``(config.seed, sizes[i], seed_indices[i])``.
+    :func:`fql.runtime.seeding.agent_generator` ``(config.seed, sizes[i], seed_indices[i])``.
     ``executor``: where the chunks of agents run, any ``concurrent.futures.Executor`` (a
     process pool, dask's ``Client.get_executor()``), ``None`` for this process, or
-    ``"default"``: :func:`fql.model.parallel.default_executor` (this process for small jobs).
+    ``"default"``: :func:`fql.runtime.parallel.default_executor` (this process for small jobs).
     The result does not depend on it. The progress bar advances as chunks of agents finish.
     """
     sizes, seed_indices = check_inputs(config, sizes, seed_indices, snapshot_every, generators)

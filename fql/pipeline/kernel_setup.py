@@ -1,6 +1,6 @@
 """What the runner sets up in a notebook's kernel before its first cell.
 
-- ``$FQL_PROGRESS_FILE`` (:mod:`fql.model.progress`): the file this notebook's training reports
+- ``$FQL_PROGRESS_FILE`` (:mod:`fql.runtime.progress`): the file this notebook's training reports
   its progress to, one per notebook, so that notebooks running side by side are shown apart.
 - With a ``journal``: every file this process opens for writing or renames into place under
   ``root`` (``sys.addaudithook``: the ``open`` and ``os.rename`` events, which ``os.replace``
@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import sys
 
-PROGRESS_ENV = "FQL_PROGRESS_FILE"  # the name fql.model.progress reads
+PROGRESS_ENV = "FQL_PROGRESS_FILE"  # the name fql.runtime.progress reads
 _WRITE_FLAGS = os.O_WRONLY | os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_TRUNC
 
 

@@ -3,7 +3,7 @@
 :class:`Live` shows the cell being run (its number and first line), the time since the notebook
 started and, while agents train, the trainer's progress (agent-episodes done of the total, rate,
 ETA), which the trainer writes to the file named by ``$FQL_PROGRESS_FILE``
-(:mod:`fql.model.progress`; the runner sets it for the kernel). Two forms:
+(:mod:`fql.runtime.progress`; the runner sets it for the kernel). Two forms:
 
 - on a terminal (``tty=True``): one line redrawn in place with a carriage return every
   :data:`TTY_INTERVAL` seconds, replaced at the end by the notebook's status;
@@ -29,7 +29,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from fql.model.progress import read
+from fql.runtime.progress import read
 
 TTY_INTERVAL = 1.0  # s between two redraws on a terminal
 PLAIN_INTERVAL = 10.0  # s between two plain lines

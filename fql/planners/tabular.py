@@ -1,7 +1,7 @@
 """Tabular Watkins Q-learning on a grid of cells over ``(d_obs, v_obs)`` (docs/model.md §8.5).
 
 The paper's reward, episodes and training velocities, many agents in lock-step on
-:class:`fql.model.env.BatchStepOverEnv`, one :mod:`fql.model.seeding` stream per agent
+:class:`fql.model.env.BatchStepOverEnv`, one :mod:`fql.runtime.seeding` stream per agent
 (:func:`train_tabular`); :class:`TabularPlanner` and :func:`run_tabular` use the greedy tables.
 """
 
@@ -16,10 +16,10 @@ from fql.model.agent import best_steps, pick_tied
 from fql.model.config import PAPER, FQLConfig, check_config, refuse_readings
 from fql.model.env import RUNNING, BatchStepOverEnv
 from fql.model.policy import check_observation, check_observations, run_episodes
-from fql.model.seeding import DrawBuffer, generator, size_key
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
 from fql.planners.tabular_compiled import train_tabular_kernel
+from fql.runtime.seeding import DrawBuffer, generator, size_key
 
 MAX_CELLS_PER_AXIS = 10_000  # cell centres per axis of a grid (q-tables grow as n_d x n_v)
 TABULAR_KEY = 1  # stream key of tabular Q-learning under the "baseline" purpose

@@ -16,9 +16,9 @@ import numpy as np
 from fql.model.compiled import _pick, _row_max, _step, jit
 from fql.model.config import FQLConfig
 from fql.model.env import RUNNING
-from fql.model.parallel import default_executor, executor_workers, run_chunks, split
 from fql.model.timed_kernels import _timed_step
 from fql.model.velocity import UniformConstantVelocity
+from fql.runtime.parallel import default_executor, executor_workers, run_chunks, split
 
 DRAWS = 6  # uniforms per agent and step
 BLOCK_STEPS = 4096  # steps of uniforms drawn per block and agent (does not change any result)

@@ -16,12 +16,12 @@ import numpy as np
 from fql.model.agent import pick_tied
 from fql.model.config import FQLConfig, refuse_readings
 from fql.model.env import RUNNING
-from fql.model.seeding import DrawBuffer
 from fql.model.timed import DURATIONS, BatchTimedEnv, check_duration_set, run_timed_policy
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
 from fql.planners.tabular import DRAWS, TabularGrid, tabular_generator
 from fql.planners.tabular_compiled import train_tabular_kernel
+from fql.runtime.seeding import DrawBuffer
 
 
 @dataclass

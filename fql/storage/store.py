@@ -31,7 +31,7 @@ from fql.storage.model_files import SavedModels, atomic_write, load_models, save
 from fql.storage.paths import Paths
 
 TRAINING_SOURCES = tuple(f"model/{name}.py" for name in (
-    "config", "env", "velocity", "fis", "agent", "train", "compiled", "seeding"))
+    "config", "env", "velocity", "fis", "agent", "train", "compiled")) + ("runtime/seeding.py",)
 TIMED_TRAINING_SOURCES = TRAINING_SOURCES + tuple(f"model/{name}.py" for name in (
     "timed", "timed_agent", "timed_kernels"))
 TIMED_FORMAT = "fql-timed-qtables-v1"

@@ -40,10 +40,10 @@ import pandas as pd
 
 from fql.model import checks
 from fql.model.config import FQLConfig
-from fql.model.parallel import default_executor, executor_workers, run_chunks, split
-from fql.model.progress import ENV as PROGRESS_ENV
-from fql.model.progress import watched
 from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities, train_agents
+from fql.runtime.parallel import default_executor, executor_workers, run_chunks, split
+from fql.runtime.progress import ENV as PROGRESS_ENV
+from fql.runtime.progress import watched
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train
 from fql.studies import experiments as ex
@@ -310,7 +310,7 @@ def screen(variants: Sequence[Variant], base: FQLConfig, n_trials: int,
     """Every reading ``variant.apply(base)`` trained (``base.obstacle_sizes x base.n_seeds``
     agents; with ``paths``, kept in the model store and loaded when the notebook reruns) and
     tested: the long per-seed table (``reading``, ``seed``, the six numbers of :data:`TARGETS`,
-    %). Readings run in parallel on :func:`fql.model.parallel.default_executor`; the result
+    %). Readings run in parallel on :func:`fql.runtime.parallel.default_executor`; the result
     does not depend on it."""
     checks.positive_int(n_trials, "n_trials")
     configs = [v.apply(base) for v in variants]  # validates every reading before any work

@@ -63,7 +63,7 @@ def dask_executor(address: str) -> cf.Executor:
 
 
 def default_executor() -> cf.Executor | None:
-    """The executor of :mod:`fql.model.parallel`'s rules, or ``None`` (in this process)."""
+    """The executor of :mod:`fql.runtime.parallel`'s rules, or ``None`` (in this process)."""
     address = os.environ.get(SCHEDULER_ENV)
     if address:
         return dask_executor(address)
