@@ -16,12 +16,12 @@ from typing import Any
 
 _SOURCES = {
     "fql.model.config": ("PAPER", "FQLConfig"),
-    "fql.model.env": ("OUTCOMES", "BatchStepOverEnv", "StepOverEnv", "simulate_sequence"),
+    "fql.model.env": ("OUTCOMES", "BatchStepOverEnv", "simulate_sequence"),
     "fql.model.fis": ("RuleBase", "StrongPartition"),
     "fql.model.policy": ("GreedyPlanner",),
     "fql.model.protocols": ("TrainedAgents", "evaluate_agents", "random_velocity_trials",
                             "success_rate", "test_velocities", "trace_episode", "train_agents"),
-    "fql.model.vector_env": ("ENV_ID", "StepOverVectorEnv", "register_envs"),
+    "fql.model.gym_env": ("ENV_ID", "StepOverEnv", "StepOverVectorEnv", "register_envs"),
     "fql.model.velocity": ("ConstantVelocity", "NoisyVelocity", "UniformConstantVelocity"),
     "fql.storage.model_files": ("SavedModels", "load_models", "save_models"),
 }
@@ -53,13 +53,13 @@ def __dir__() -> list[str]:
 
 def _register_envs() -> None:
     """``gymnasium.make("fql/StepOver-v0", ...)`` after ``import fql``: the registration of
-    :func:`fql.model.vector_env.register_envs`, by entry-point names (the simulator loads when
+    :func:`fql.model.gym_env.register_envs`, by entry-point names (the simulator loads when
     gymnasium builds an environment)."""
     import gymnasium
 
     if "fql/StepOver-v0" not in gymnasium.registry:
-        gymnasium.register("fql/StepOver-v0", entry_point="fql.model.env:StepOverEnv",
-                           vector_entry_point="fql.model.vector_env:StepOverVectorEnv")
+        gymnasium.register("fql/StepOver-v0", entry_point="fql.model.gym_env:StepOverEnv",
+                           vector_entry_point="fql.model.gym_env:StepOverVectorEnv")
 
 
 _register_envs()

@@ -12,11 +12,11 @@ from fql.model.env import (
     RUNNING,
     SUCCESS,
     BatchStepOverEnv,
-    StepOverEnv,
     shaping_reward,
     simulate_sequence,
     step_physics,
 )
+from fql.model.gym_env import StepOverEnv
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
 from fql.studies import paper
 

@@ -11,12 +11,18 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import fql
 from fql.model.config import FQLConfig
-from fql.model.drive import PlannerPolicy, drive_episode, drive_episodes
-from fql.model.env import OUTCOMES, SUCCESS, StepOverEnv
+from fql.model.env import OUTCOMES, SUCCESS
+from fql.model.gym_env import (
+    ENV_ID,
+    PlannerPolicy,
+    StepOverEnv,
+    StepOverVectorEnv,
+    drive_episode,
+    drive_episodes,
+)
 from fql.model.policy import GreedyPlanner, greedy_table, run_greedy, run_policy
 from fql.model.protocols import evaluate_agents, train_agents
 from fql.model.protocols import test_velocities as sweep_velocities
-from fql.model.vector_env import ENV_ID, StepOverVectorEnv
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
 from fql.planners.dp import solve_dp
 from fql.planners.search import SearchPlanner

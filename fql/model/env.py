@@ -1,25 +1,20 @@
 """The sagittal-plane step-over world of docs/model.md §1-2 (metres, seconds).
 
 ``step_physics`` is the one place where the collision rules and the reward (eqs. 8-9) live;
-:class:`StepOverEnv` (one episode, a ``gymnasium.Env``) and :class:`BatchStepOverEnv` (many
-independent episodes on numpy arrays) both call it.
+:class:`BatchStepOverEnv` (many independent episodes on numpy arrays) calls it, and the
+Gymnasium environments of :mod:`fql.model.gym_env` run on it.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import gymnasium
 import numpy as np
 import pandas as pd
 
 from fql.model import checks
 from fql.model.velocity import (
-    ConstantVelocity,
-    NoisyUniformVelocity,
-    NoisyVelocity,
     UniformConstantVelocity,
-    UniformStepVelocity,
     VelocityProcess,
 )
 
@@ -143,7 +138,8 @@ def check_initial_distance(distance: Any, name: str = "initial_distance") -> flo
 class BatchStepOverEnv:
     """``n`` independent step-over episodes advanced together on numpy arrays.
 
-    Same model as :class:`StepOverEnv`; ``obstacle_size`` may be one size or one per episode.
+    Same model as :class:`fql.model.gym_env.StepOverEnv`; ``obstacle_size`` may be one size or
+    one per episode.
     ``reset``/``step`` draw from the environment's own generator. The trainer uses
     ``reset_rows``/``advance`` instead, with uniforms from each agent's own stream.
 
@@ -265,147 +261,6 @@ class BatchStepOverEnv:
         reward, outcome, truncated, v = self.advance(s, self.np_random.random(self.n))
         info = {"outcome": outcome, "v": v}
         return self.observation(), reward, outcome != RUNNING, truncated, info
-
-
-def velocity_bound(velocity: VelocityProcess) -> float:
-    """The highest velocity (m/s) ``velocity`` can produce: the top of its range."""
-    if isinstance(velocity, ConstantVelocity):
-        return float(np.max(velocity.velocity))
-    if isinstance(velocity, NoisyVelocity):
-        return float(velocity.base + velocity.amplitude)
-    if isinstance(velocity, NoisyUniformVelocity):
-        return float(velocity.high + velocity.amplitude)
-    if isinstance(velocity, UniformStepVelocity):
-        return float(velocity.high)
-    return float(velocity.high)
-
-
-class StepOverEnv(gymnasium.Env):
-    """One biped stepping over one flat obstacle that comes towards it (docs/model.md §1-2).
-
-    A ``gymnasium.Env``, registered as ``"fql/StepOver-v0"`` when :mod:`fql` is imported:
-    ``gymnasium.make("fql/StepOver-v0", obstacle_size=0.2)``.
-
-    ## Observation
-    ``np.array([d_obs, v_obs])`` (float64): ``d_obs`` (m) the gap between the front foot and the
-    obstacle's near side, ``v_obs`` (m/s) the distance the obstacle covered in the previous
-    second. ``observation_space`` is ``Box([-(v_max dt + 0.5), 0], [initial_distance,
-    v_max])``: the gap only shrinks, and is negative only after the step that ends the episode
-    (by at most one second of obstacle motion and one longest step).
-
-    ## Action
-    ``step_length`` (m), a real number in [0.1, 0.5]: the swing foot lands at
-    ``x_rob + step_length`` after one second of single support. ``action_space`` is
-    ``Box(0.1, 0.5, (1,), float64)``; a plain float is accepted too.
-
-    ## Reward
-    +2 on success, -2 on either crash (eq. 9); otherwise eq. (8) on the gap after the step:
-    0 (far), +1 (ready to step over), -1 (too close).
-
-    ## Start
-    Both feet at ``x = 0``, the near side at ``initial_distance`` (2.5 m). The velocity process
-    draws the episode's base velocity and the velocity of the second before the first step,
-    which is the first ``v_obs``. ``reset(seed=s)`` seeds the environment's generator (the
-    only source of randomness); ``options={"velocity": v}`` fixes a constant velocity (m/s,
-    in [0, v_max]) and ``options={"obstacle_size": L}`` an obstacle size (m, in (0, 0.4]),
-    for that episode only.
-
-    ## Episode end
-    Terminated with ``info["outcome"]`` ``"success"`` (the swing foot lands beyond the far
-    side), ``"crash_stance"`` (the obstacle reaches the stance foot) or ``"crash_landing"``
-    (the swing foot lands on the obstacle). Truncated after ``max_steps`` steps.
-
-    ## Arguments
-    ``obstacle_size`` (m, (0, 0.4]), ``velocity`` (a process of :mod:`fql.model.velocity`;
-    default U[0, 0.4] m/s per episode), ``initial_distance`` (m, > 0), ``max_steps`` (>= 1),
-    ``v_obs_mode`` ("previous" or "current", as :class:`BatchStepOverEnv`), ``v_max`` (m/s, the
-    observation space's top velocity; default the process's top and at least 0.4),
-    ``render_mode`` (None or "ansi": ``render()`` returns one line of text).
-    """
-
-    metadata = {"render_modes": ["ansi"], "render_fps": 1}  # one step per second (DT)
-
-    def __init__(self, obstacle_size: float = 0.2, velocity: VelocityProcess | None = None,
-                 initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
-                 v_obs_mode: str = "previous", v_max: float | None = None,
-                 render_mode: str | None = None) -> None:
-        self._batch = BatchStepOverEnv(1, obstacle_size, velocity, initial_distance, max_steps,
-                                       v_obs_mode)
-        self.velocity = self._batch.velocity  # the process used when reset() gets no velocity
-        self.obstacle_size = float(self._batch.obstacle_size[0])
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode={render_mode!r} is invalid: allowed None or "
-                             f"one of {self.metadata['render_modes']}")
-        self.render_mode = render_mode
-        top = max(velocity_bound(self.velocity), MAX_VELOCITY)
-        if v_max is None:
-            v_max = top
-        elif not (np.isfinite(v_max) and v_max >= velocity_bound(self.velocity) and v_max > 0):
-            raise ValueError(f"v_max={v_max!r} is invalid: allowed a finite velocity > 0 m/s and "
-                             f">= the velocity process's top {velocity_bound(self.velocity)} m/s")
-        self.v_max = float(v_max)
-        d_low = -(self.v_max * DT + STEP_MAX) - 1e-9  # 1e-9 m of slack for rounding
-        self.observation_space = gymnasium.spaces.Box(
-            low=np.array([d_low, 0.0]), high=np.array([self._batch.initial_distance, self.v_max]),
-            dtype=np.float64)
-        self.action_space = gymnasium.spaces.Box(STEP_MIN, STEP_MAX, (1,), np.float64)
-        self._done = True
-
-    @property
-    def x_rob(self) -> float:
-        return float(self._batch.x_rob[0])
-
-    @property
-    def x_obs(self) -> float:
-        return float(self._batch.x_obs[0])
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None
-              ) -> tuple[np.ndarray, dict]:
-        """Start an episode; ``options`` (``"velocity"`` m/s, ``"obstacle_size"`` m) apply to this
-        episode only (later resets without them use the constructor's values again)."""
-        options = dict(options or {})
-        unknown = sorted(set(options) - {"velocity", "obstacle_size"})
-        if unknown:
-            raise ValueError(f"options={unknown} is invalid: allowed keys 'velocity', "
-                             "'obstacle_size'")
-        velocity = self.velocity
-        if "velocity" in options:
-            v = float(options["velocity"])
-            if not 0.0 <= v <= self.v_max:
-                raise ValueError(f"options['velocity']={v!r} is invalid: allowed [0, "
-                                 f"{self.v_max}] m/s (v_max)")
-            velocity = ConstantVelocity(v)
-        size = check_obstacle_size(float(options.get("obstacle_size", self.obstacle_size)),
-                                   "options['obstacle_size']")
-        super().reset(seed=int(seed) if isinstance(seed, np.integer) else seed)
-        self._batch.velocity = velocity
-        self._batch.obstacle_size[:] = size
-        self._batch.np_random = self.np_random  # one generator: the one gymnasium seeds
-        obs, _ = self._batch.reset()
-        self._done = False
-        return obs[0].copy(), {"v_obs": float(obs[0, 1])}
-
-    def step(self, step_length: float | np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        if self._done:
-            raise RuntimeError("step() called on a finished episode: call reset() first")
-        a = np.asarray(check_step_lengths(step_length))
-        if a.size != 1:
-            checks.fail("step_length", checks.shaped(a), "a number or an array of shape (1,)")
-        s = float(a.reshape(-1)[0])
-        obs, reward, term, trunc, info = self._batch.step(np.array([s]))
-        self._done = bool(term[0] or trunc[0])
-        out = {"outcome": OUTCOMES[int(info["outcome"][0])], "v": float(info["v"][0]),
-               "x_rob": self.x_rob, "x_obs": self.x_obs}
-        return obs[0].copy(), float(reward[0]), bool(term[0]), bool(trunc[0]), out
-
-    def render(self) -> str | None:
-        """``"ansi"``: the feet, the obstacle and the gap as one line of text (m)."""
-        if self.render_mode is None:
-            return None
-        b = self._batch
-        return (f"step {int(b.steps[0])}: front foot {self.x_rob:.3f} m, obstacle "
-                f"[{self.x_obs:.3f}, {self.x_obs + float(b.obstacle_size[0]):.3f}] m, gap "
-                f"{self.x_obs - self.x_rob:.3f} m, v_obs {float(b.v_obs[0]):.3f} m/s")
 
 
 def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,

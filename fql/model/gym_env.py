@@ -1,0 +1,408 @@
+"""The step-over world for Gymnasium (docs/model.md §1-2): one episode, a vector of them, and
+any planner as a policy.
+
+- :class:`StepOverEnv`: one biped stepping over one obstacle, a ``gymnasium.Env`` registered as
+  ``"fql/StepOver-v0"`` when :mod:`fql` is imported (:func:`register_envs`);
+- :class:`StepOverVectorEnv`: ``num_envs`` episodes together on the arrays of one
+  :class:`fql.model.env.BatchStepOverEnv`, with Gymnasium's next-step autoreset
+  (``gymnasium.make_vec("fql/StepOver-v0", num_envs=8)``);
+- :class:`PlannerPolicy`: any planner (``decide(d_obs, v_obs) -> step length``, the interface
+  :class:`fql.model.policy.Planner`) as a Gymnasium policy, observations to actions, and
+  :func:`drive_episodes`, one episode per velocity with it.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import gymnasium
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from fql.model import checks
+from fql.model.env import (
+    DT,
+    INITIAL_DISTANCE,
+    MAX_STEPS,
+    MAX_VELOCITY,
+    OUTCOMES,
+    RUNNING,
+    STEP_MAX,
+    STEP_MIN,
+    BatchStepOverEnv,
+    check_obstacle_size,
+    check_step_lengths,
+)
+from fql.model.velocity import (
+    ConstantVelocity,
+    NoisyUniformVelocity,
+    NoisyVelocity,
+    UniformStepVelocity,
+    VelocityProcess,
+)
+
+if TYPE_CHECKING:  # the planner interface, for the annotations only (no numba at import)
+    from fql.model.policy import Planner
+
+
+def velocity_bound(velocity: VelocityProcess) -> float:
+    """The highest velocity (m/s) ``velocity`` can produce: the top of its range."""
+    if isinstance(velocity, ConstantVelocity):
+        return float(np.max(velocity.velocity))
+    if isinstance(velocity, NoisyVelocity):
+        return float(velocity.base + velocity.amplitude)
+    if isinstance(velocity, NoisyUniformVelocity):
+        return float(velocity.high + velocity.amplitude)
+    if isinstance(velocity, UniformStepVelocity):
+        return float(velocity.high)
+    return float(velocity.high)
+
+
+class StepOverEnv(gymnasium.Env):
+    """One biped stepping over one flat obstacle that comes towards it (docs/model.md §1-2).
+
+    A ``gymnasium.Env``, registered as ``"fql/StepOver-v0"`` when :mod:`fql` is imported:
+    ``gymnasium.make("fql/StepOver-v0", obstacle_size=0.2)``.
+
+    ## Observation
+    ``np.array([d_obs, v_obs])`` (float64): ``d_obs`` (m) the gap between the front foot and the
+    obstacle's near side, ``v_obs`` (m/s) the distance the obstacle covered in the previous
+    second. ``observation_space`` is ``Box([-(v_max dt + 0.5), 0], [initial_distance,
+    v_max])``: the gap only shrinks, and is negative only after the step that ends the episode
+    (by at most one second of obstacle motion and one longest step).
+
+    ## Action
+    ``step_length`` (m), a real number in [0.1, 0.5]: the swing foot lands at
+    ``x_rob + step_length`` after one second of single support. ``action_space`` is
+    ``Box(0.1, 0.5, (1,), float64)``; a plain float is accepted too.
+
+    ## Reward
+    +2 on success, -2 on either crash (eq. 9); otherwise eq. (8) on the gap after the step:
+    0 (far), +1 (ready to step over), -1 (too close).
+
+    ## Start
+    Both feet at ``x = 0``, the near side at ``initial_distance`` (2.5 m). The velocity process
+    draws the episode's base velocity and the velocity of the second before the first step,
+    which is the first ``v_obs``. ``reset(seed=s)`` seeds the environment's generator (the
+    only source of randomness); ``options={"velocity": v}`` fixes a constant velocity (m/s,
+    in [0, v_max]) and ``options={"obstacle_size": L}`` an obstacle size (m, in (0, 0.4]),
+    for that episode only.
+
+    ## Episode end
+    Terminated with ``info["outcome"]`` ``"success"`` (the swing foot lands beyond the far
+    side), ``"crash_stance"`` (the obstacle reaches the stance foot) or ``"crash_landing"``
+    (the swing foot lands on the obstacle). Truncated after ``max_steps`` steps.
+
+    ## Arguments
+    ``obstacle_size`` (m, (0, 0.4]), ``velocity`` (a process of :mod:`fql.model.velocity`;
+    default U[0, 0.4] m/s per episode), ``initial_distance`` (m, > 0), ``max_steps`` (>= 1),
+    ``v_obs_mode`` ("previous" or "current", as :class:`BatchStepOverEnv`), ``v_max`` (m/s, the
+    observation space's top velocity; default the process's top and at least 0.4),
+    ``render_mode`` (None or "ansi": ``render()`` returns one line of text).
+    """
+
+    metadata = {"render_modes": ["ansi"], "render_fps": 1}  # one step per second (DT)
+
+    def __init__(self, obstacle_size: float = 0.2, velocity: VelocityProcess | None = None,
+                 initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
+                 v_obs_mode: str = "previous", v_max: float | None = None,
+                 render_mode: str | None = None) -> None:
+        self._batch = BatchStepOverEnv(1, obstacle_size, velocity, initial_distance, max_steps,
+                                       v_obs_mode)
+        self.velocity = self._batch.velocity  # the process used when reset() gets no velocity
+        self.obstacle_size = float(self._batch.obstacle_size[0])
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode={render_mode!r} is invalid: allowed None or "
+                             f"one of {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        top = max(velocity_bound(self.velocity), MAX_VELOCITY)
+        if v_max is None:
+            v_max = top
+        elif not (np.isfinite(v_max) and v_max >= velocity_bound(self.velocity) and v_max > 0):
+            raise ValueError(f"v_max={v_max!r} is invalid: allowed a finite velocity > 0 m/s and "
+                             f">= the velocity process's top {velocity_bound(self.velocity)} m/s")
+        self.v_max = float(v_max)
+        d_low = -(self.v_max * DT + STEP_MAX) - 1e-9  # 1e-9 m of slack for rounding
+        self.observation_space = gymnasium.spaces.Box(
+            low=np.array([d_low, 0.0]), high=np.array([self._batch.initial_distance, self.v_max]),
+            dtype=np.float64)
+        self.action_space = gymnasium.spaces.Box(STEP_MIN, STEP_MAX, (1,), np.float64)
+        self._done = True
+
+    @property
+    def x_rob(self) -> float:
+        return float(self._batch.x_rob[0])
+
+    @property
+    def x_obs(self) -> float:
+        return float(self._batch.x_obs[0])
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict]:
+        """Start an episode; ``options`` (``"velocity"`` m/s, ``"obstacle_size"`` m) apply to this
+        episode only (later resets without them use the constructor's values again)."""
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"velocity", "obstacle_size"})
+        if unknown:
+            raise ValueError(f"options={unknown} is invalid: allowed keys 'velocity', "
+                             "'obstacle_size'")
+        velocity = self.velocity
+        if "velocity" in options:
+            v = float(options["velocity"])
+            if not 0.0 <= v <= self.v_max:
+                raise ValueError(f"options['velocity']={v!r} is invalid: allowed [0, "
+                                 f"{self.v_max}] m/s (v_max)")
+            velocity = ConstantVelocity(v)
+        size = check_obstacle_size(float(options.get("obstacle_size", self.obstacle_size)),
+                                   "options['obstacle_size']")
+        super().reset(seed=int(seed) if isinstance(seed, np.integer) else seed)
+        self._batch.velocity = velocity
+        self._batch.obstacle_size[:] = size
+        self._batch.np_random = self.np_random  # one generator: the one gymnasium seeds
+        obs, _ = self._batch.reset()
+        self._done = False
+        return obs[0].copy(), {"v_obs": float(obs[0, 1])}
+
+    def step(self, step_length: float | np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self._done:
+            raise RuntimeError("step() called on a finished episode: call reset() first")
+        a = np.asarray(check_step_lengths(step_length))
+        if a.size != 1:
+            checks.fail("step_length", checks.shaped(a), "a number or an array of shape (1,)")
+        s = float(a.reshape(-1)[0])
+        obs, reward, term, trunc, info = self._batch.step(np.array([s]))
+        self._done = bool(term[0] or trunc[0])
+        out = {"outcome": OUTCOMES[int(info["outcome"][0])], "v": float(info["v"][0]),
+               "x_rob": self.x_rob, "x_obs": self.x_obs}
+        return obs[0].copy(), float(reward[0]), bool(term[0]), bool(trunc[0]), out
+
+    def render(self) -> str | None:
+        """``"ansi"``: the feet, the obstacle and the gap as one line of text (m)."""
+        if self.render_mode is None:
+            return None
+        b = self._batch
+        return (f"step {int(b.steps[0])}: front foot {self.x_rob:.3f} m, obstacle "
+                f"[{self.x_obs:.3f}, {self.x_obs + float(b.obstacle_size[0]):.3f}] m, gap "
+                f"{self.x_obs - self.x_rob:.3f} m, v_obs {float(b.v_obs[0]):.3f} m/s")
+
+
+
+ENV_ID = "fql/StepOver-v0"
+
+
+class StepOverVectorEnv(VectorEnv):
+    """``num_envs`` independent step-over episodes as one ``gymnasium.vector.VectorEnv``.
+
+    The same world, spaces, rewards and outcomes as :class:`StepOverEnv`, and
+    the same numbers as ``gymnasium.vector.SyncVectorEnv`` over ``num_envs`` of them:
+    sub-environment ``i`` draws from its own generator, seeded ``seed + i`` by
+    ``reset(seed=seed)``, in the same order as a single environment (two uniforms at reset,
+    one per step).
+
+    ## Observation
+    ``(num_envs, 2)`` float64, one ``(d_obs (m), v_obs (m/s))`` per sub-environment.
+
+    ## Action
+    ``(num_envs,)`` or ``(num_envs, 1)`` step lengths (m) in [0.1, 0.5].
+
+    ## Autoreset
+    ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP``: the step after a
+    sub-environment terminates or truncates resets it (its action is ignored, its reward is 0,
+    its info holds ``v_obs`` like a reset's) with the constructor's velocity and size.
+
+    ## Info
+    As ``SyncVectorEnv`` gathers the single environments' infos: arrays ``outcome`` (str),
+    ``v``, ``x_rob``, ``x_obs`` (stepped sub-environments) and ``v_obs`` (reset ones), each
+    with its boolean mask ``_outcome``, ``_v`` ...
+
+    ## Arguments
+    ``num_envs`` (>= 1), ``obstacle_size`` (m, one or one per sub-environment), ``velocity``
+    (a process; ``ConstantVelocity`` may hold one velocity per sub-environment), and
+    ``initial_distance``, ``max_steps``, ``v_obs_mode``, ``v_max`` as for ``StepOverEnv``.
+    ``reset(options={"velocity": v, "obstacle_size": L})``: one value or one per
+    sub-environment, for the episodes that reset starts.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int, obstacle_size: float | np.ndarray = 0.2,
+                 velocity: VelocityProcess | None = None,
+                 initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
+                 v_obs_mode: str = "previous", v_max: float | None = None) -> None:
+        self._batch = BatchStepOverEnv(num_envs, obstacle_size, velocity, initial_distance,
+                                       max_steps, v_obs_mode)
+        self.num_envs = self._batch.n
+        self.velocity = self._batch.velocity
+        self.obstacle_size = self._batch.obstacle_size.copy()  # m, per sub-environment
+        single = StepOverEnv(float(self.obstacle_size[0]), self.velocity, initial_distance,
+                             max_steps, v_obs_mode, v_max)  # the spaces, and their checks
+        self.v_max = single.v_max
+        self.single_observation_space = single.observation_space
+        self.single_action_space = single.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._gens: list[np.random.Generator | None] = [None] * self.num_envs
+        self._fixed = np.full(self.num_envs, np.nan)  # m/s: the episode's constant velocity
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._started = False
+
+    def _draw(self, rows: np.ndarray) -> np.ndarray:
+        """One uniform from the generator of each sub-environment in ``rows``."""
+        for i in rows:
+            if self._gens[i] is None:
+                self._gens[i] = seeding.np_random()[0]
+        return np.array([self._gens[i].random() for i in rows])
+
+    def _per_env(self, value: Any, name: str) -> np.ndarray:
+        a = np.asarray(value, dtype=float)
+        if a.ndim > 1 or (a.ndim == 1 and a.size != self.num_envs):
+            raise ValueError(f"options[{name!r}] has shape {a.shape}: allowed one value or "
+                             f"{self.num_envs}")
+        return np.broadcast_to(a, (self.num_envs,)).copy()
+
+    def _start(self, rows: np.ndarray) -> None:
+        """Start new episodes in ``rows``: two uniforms each (base, then the second before)."""
+        u_base, u_pre = self._draw(rows), self._draw(rows)
+        fixed = ~np.isnan(self._fixed[rows])
+        b = self._batch
+        for mask, process in ((~fixed, self.velocity),
+                              (fixed, ConstantVelocity(np.nan_to_num(self._fixed)))):
+            if mask.any():
+                b.velocity = process
+                b.reset_rows(rows[mask], u_base[mask], u_pre[mask])
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict]:
+        """Start every sub-environment's episode; ``seed`` an int (``seed + i`` for
+        sub-environment ``i``) or one seed per sub-environment."""
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"velocity", "obstacle_size"})
+        if unknown:
+            raise ValueError(f"options={unknown} is invalid: allowed keys 'velocity', "
+                             "'obstacle_size'")
+        fixed = np.full(self.num_envs, np.nan)
+        if "velocity" in options:
+            fixed = self._per_env(options["velocity"], "velocity")
+            if not np.all((fixed >= 0) & (fixed <= self.v_max)):
+                raise ValueError(f"options['velocity']={fixed.tolist()[:5]} is invalid: allowed "
+                                 f"[0, {self.v_max}] m/s (v_max)")
+        sizes = self.obstacle_size.copy()
+        if "obstacle_size" in options:
+            sizes = self._per_env(options["obstacle_size"], "obstacle_size")
+            BatchStepOverEnv(self.num_envs, sizes)  # validates every size
+        if seed is not None:
+            seeds = ([int(seed) + i for i in range(self.num_envs)]
+                     if isinstance(seed, (int, np.integer)) else [int(s) for s in seed])
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed has {len(seeds)} values: allowed an int or "
+                                 f"{self.num_envs} seeds")
+            super().reset(seed=seeds[0])
+            self._gens = [seeding.np_random(s)[0] for s in seeds]
+        self._fixed = fixed
+        self._batch.obstacle_size[:] = sizes
+        self._start(np.arange(self.num_envs))
+        self._autoreset[:] = False
+        self._started = True
+        obs = self._batch.observation()
+        return obs, {"v_obs": obs[:, 1].copy(), "_v_obs": np.ones(self.num_envs, dtype=bool)}
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                 np.ndarray, dict]:
+        if not self._started:
+            raise RuntimeError("step() called before reset()")
+        a = np.asarray(actions, dtype=float)
+        if a.size != self.num_envs:
+            raise ValueError(f"actions has shape {a.shape}: allowed ({self.num_envs},) or "
+                             f"({self.num_envs}, 1)")
+        a = a.reshape(self.num_envs)
+        restart = np.flatnonzero(self._autoreset)
+        live = np.flatnonzero(~self._autoreset)
+        b = self._batch
+        n = self.num_envs
+        reward, term, trunc = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        outcome, v = np.full(n, None, dtype=object), np.zeros(n)
+        if live.size:
+            s = check_step_lengths(a[live], "actions")
+            u = self._draw(live)
+            fixed = ~np.isnan(self._fixed[live])
+            for part, process in ((~fixed, self.velocity),
+                                  (fixed, ConstantVelocity(np.nan_to_num(self._fixed)))):
+                rows = live[part]
+                if rows.size:
+                    b.velocity = process
+                    r, o, tr, vv = b.advance(s[part], u[part], rows=rows)
+                    reward[rows], v[rows], trunc[rows] = r, vv, tr
+                    term[rows] = o != RUNNING
+                    outcome[rows] = [OUTCOMES[int(k)] for k in o]
+        if restart.size:  # next-step autoreset with the constructor's velocity and size
+            self._fixed[restart] = np.nan
+            b.obstacle_size[restart] = self.obstacle_size[restart]
+            self._start(restart)
+        self._autoreset = term | trunc
+        obs = b.observation()
+        stepped = np.zeros(n, dtype=bool)
+        stepped[live] = True
+        info: dict[str, Any] = {}
+        if live.size:
+            x_rob, x_obs = np.where(stepped, b.x_rob, 0.0), np.where(stepped, b.x_obs, 0.0)
+            for key, val in (("outcome", outcome), ("v", v), ("x_rob", x_rob),
+                             ("x_obs", x_obs)):
+                info[key], info[f"_{key}"] = val, stepped.copy()
+        if restart.size:
+            info["v_obs"] = np.where(stepped, 0.0, obs[:, 1])
+            info["_v_obs"] = ~stepped
+        return obs, reward, term, trunc, info
+
+
+def register_envs() -> None:
+    """Register ``"fql/StepOver-v0"`` (single and vector entry points) once."""
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(ENV_ID, entry_point="fql.model.gym_env:StepOverEnv",
+                           vector_entry_point="fql.model.gym_env:StepOverVectorEnv")
+
+
+class PlannerPolicy:
+    """``policy(obs) -> action``: observation ``(2,)`` to action ``(1,)``, or a batch
+    ``(n, 2)`` to ``(n, 1)``, each through ``planner.decide(d_obs, v_obs)``."""
+
+    def __init__(self, planner: Planner) -> None:
+        if not callable(getattr(planner, "decide", None)):
+            raise ValueError(f"planner={planner!r} is invalid: allowed an object with "
+                             "decide(d_obs: float, v_obs: float) -> float")
+        self.planner = planner
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        o = np.asarray(obs, dtype=float)
+        if o.shape == (2,):
+            return np.array([float(self.planner.decide(float(o[0]), float(o[1])))])
+        if o.ndim == 2 and o.shape[1] == 2:
+            return np.array([[float(self.planner.decide(float(d), float(v)))] for d, v in o])
+        raise ValueError(f"obs has shape {o.shape}: allowed (2,) or (n, 2) rows of "
+                         "(d_obs, v_obs)")
+
+
+def drive_episode(env: gymnasium.Env, planner: Planner, seed: int | None = None,
+                options: dict[str, Any] | None = None) -> tuple[int, int, float]:
+    """One episode of ``env`` driven by ``planner``: ``(outcome code, steps, return)``; the code
+    indexes :data:`fql.model.env.OUTCOMES` ("running" when truncated)."""
+    policy = PlannerPolicy(planner)
+    obs, _ = env.reset(seed=seed, options=options)
+    steps, total = 0, 0.0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        steps += 1
+        total += float(reward)
+        if terminated or truncated:
+            return OUTCOMES.index(info["outcome"]), steps, total
+
+
+def drive_episodes(env: gymnasium.Env, planner: Planner, velocities: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """One episode per constant velocity (m/s, ``reset(options={"velocity": v})``): the outcome
+    codes and the steps of each, as :func:`fql.model.policy.run_policy` returns them."""
+    vel = np.asarray(velocities, dtype=float).reshape(-1)
+    res = [drive_episode(env, planner, options={"velocity": float(v)}) for v in vel]
+    return (np.array([r[0] for r in res], dtype=np.int64),
+            np.array([r[1] for r in res], dtype=np.int64))
