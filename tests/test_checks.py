@@ -134,7 +134,7 @@ def test_absurd_sizes_refused_stating_the_bound_and_why(field, value, bound):
 
 
 def test_q_table_size_bounded_across_fields():
-    with pytest.raises(ValueError, match=r"v_sets x d_sets x len\(actions\)=1250000 is invalid: "
+    with pytest.raises(ValueError, match=r"v_sets x d_sets x q_width=1250000 is invalid: "
                                          r"allowed <= 1000000"):
         FQLConfig(v_sets=1000, d_sets=250)
 

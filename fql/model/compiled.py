@@ -44,13 +44,14 @@ from fql.model.env import (  # noqa: E402
     STEP_MAX,
     STEP_MIN,
     SUCCESS,
+    T_MAX,
+    T_MIN,
 )
 from fql.model.fis import RuleBase  # noqa: E402
 from fql.model.velocity import training_velocity  # noqa: E402
 from fql.runtime.seeding import agent_generator  # noqa: E402
 
 N_FIRE = 4  # firing rules of the two-input rule base (v_obs, d_obs)
-K_DRAWS = 3 * N_FIRE + 3  # uniforms per step
 BLOCK_STEPS = 4096  # steps of uniforms drawn per block and agent (does not change any result)
 
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -126,31 +127,36 @@ def _fire_ends(d_obs, v_obs, fis, cv, cd, rules, alpha):
 
 
 @jit
-def _row_max(q, k):
-    m = q[k, 0]
-    for a in range(1, q.shape[1]):
+def _row_max(q, k, lo=0, n=-1):
+    """The largest of ``q[k, lo:lo + n]`` (every column for ``n = -1``), a running maximum that
+    keeps the first of equal values (as numpy's ``max``)."""
+    n = q.shape[1] - lo if n < 0 else n
+    m = q[k, lo]
+    for a in range(lo + 1, lo + n):
         m = _maximum(m, q[k, a])
     return m
 
 
 @jit
-def _value(q, rules, alpha):
-    """Eq. (6): ``sum_k alpha_k max_l q_k^l``, summed in rule order."""
-    v = alpha[0] * _row_max(q, rules[0])
+def _value(q, rules, alpha, lo=0, n=-1):
+    """Eq. (6): ``sum_k alpha_k max_l q_k^l`` over the columns ``lo:lo + n``, summed in rule
+    order."""
+    v = alpha[0] * _row_max(q, rules[0], lo, n)
     for c in range(1, N_FIRE):
-        v += alpha[c] * _row_max(q, rules[c])
+        v += alpha[c] * _row_max(q, rules[c], lo, n)
     return v
 
 
 @jit
-def _pick(q, k, u_tie):
-    """Best action of row ``k``: the ``floor(u count)``-th of the tied best (as ``pick_tied``),
-    in one pass when the best is unique (the running maximum of :func:`_row_max`, which keeps
-    the first of equal values; the same ties)."""
-    n_a = q.shape[1]
-    m = q[k, 0]
-    count, first = 1, 0
-    for a in range(1, n_a):
+def _pick(q, k, u_tie, lo=0, n=-1):
+    """Best column of row ``k`` among ``lo:lo + n`` (every column for ``n = -1``): the
+    ``floor(u count)``-th of the tied best (as ``pick_tied``), in one pass when the best is
+    unique (the running maximum of :func:`_row_max`, which keeps the first of equal values;
+    the same ties)."""
+    n = q.shape[1] - lo if n < 0 else n
+    m = q[k, lo]
+    count, first = 1, lo
+    for a in range(lo + 1, lo + n):
         x = q[k, a]
         if x > m:
             m, count, first = x, 1, a
@@ -160,19 +166,21 @@ def _pick(q, k, u_tie):
         return first
     target = _minimum(np.floor(u_tie * float(count)), count - 1.0)
     seen = 0
-    for a in range(n_a):
+    for a in range(lo, lo + n):
         if q[k, a] == m:
             if float(seen) == target:
                 return a
             seen += 1
-    return n_a - 1
+    return lo + n - 1
 
 
 @jit
-def _step(x_rob, x_obs, s, v, size):
-    """:func:`fql.model.env.step_physics` of one episode: ``(x_rob', x_obs', reward, outcome)``."""
+def _step(x_rob, x_obs, s, v, size, duration=DT, band_step=False):
+    """:func:`fql.model.env.step_physics` of one episode and one step of ``duration`` s, eq.
+    (8)'s band in units of ``v * DT`` or, with ``band_step``, of ``v T``: ``(x_rob', x_obs',
+    reward, outcome)``."""
     x_rob_new = x_rob + s
-    x_obs_new = x_obs - v * DT
+    x_obs_new = x_obs - v * duration
     far_side = x_obs_new + size
     if x_obs_new <= x_rob:
         return x_rob_new, x_obs_new, R_CRASH, CRASH_STANCE
@@ -180,13 +188,7 @@ def _step(x_rob, x_obs, s, v, size):
         return x_rob_new, x_obs_new, R_SUCCESS, SUCCESS
     if x_rob_new >= x_obs_new:
         return x_rob_new, x_obs_new, R_CRASH, CRASH_LANDING
-    gap = x_obs_new - x_rob_new
-    vdt = v * DT
-    if gap >= READY_HIGH * vdt:
-        return x_rob_new, x_obs_new, R_FAR, RUNNING
-    if gap >= READY_LOW * vdt:
-        return x_rob_new, x_obs_new, R_READY, RUNNING
-    return x_rob_new, x_obs_new, R_CLOSE, RUNNING
+    return x_rob_new, x_obs_new, _band(x_obs_new - x_rob_new, _unit(v, duration, band_step)), RUNNING
 
 
 @jit
@@ -199,12 +201,17 @@ def _any_set(world):
 
 
 @jit
-def _band(gap, v):
-    """Eq. (8) on ``gap`` (m) with the velocity ``v`` (m/s) of the step: 0, +1 or -1."""
-    vdt = v * DT
-    if gap >= READY_HIGH * vdt:
+def _unit(v, duration, band_step):
+    """The unit of eq. (8)'s band (m): ``v * DT``, or ``v T`` with ``band_step``."""
+    return v * duration if band_step else v * DT
+
+
+@jit
+def _band(gap, unit):
+    """Eq. (8) on ``gap`` (m) in units of ``unit`` (m, :func:`_unit`): 0, +1 or -1."""
+    if gap >= READY_HIGH * unit:
         return R_FAR
-    if gap >= READY_LOW * vdt:
+    if gap >= READY_LOW * unit:
         return R_READY
     return R_CLOSE
 
@@ -237,13 +244,15 @@ def _schedule(start, final, has_final, episode, episodes):
 # -- FQL training ----------------------------------------------------------------------------
 @jit
 def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions, fis, cv,
-             cd, learner, flags, episodes, max_steps, every, size, world):
+             cd, learner, flags, episodes, max_steps, every, size, world, timing):
     """The loop of :func:`fql_run`. ``world``: the rule switches of :func:`world_flags`
     (docs/model.md §7: the first v_obs, the per-step training velocity, d_obs to the far side,
     v_obs as the change of d_obs, eq. (8) before the step, triangular end sets; the same
-    draws), or ``None`` for the default world: numba then compiles a version of its own in
-    which every switch is the constant ``False`` and its branches are folded away, as fast as
-    a loop written without them."""
+    draws), or ``None`` for the default world; ``timing``: the duration output of
+    :func:`duration_arrays`, or ``None`` for 1-s steps. For a ``None`` numba compiles a version
+    of its own in which every switch is the constant ``False`` (and every step lasts the
+    constant ``DT``) and its branches are folded away, as fast as a loop written without
+    them."""
     n_a = actions.size
     p0, p1, b0, b1 = learner[0], learner[1], learner[2], learner[3]
     gamma, decay, lo, hi, noise, d0 = (learner[4], learner[5], learner[6], learner[7],
@@ -259,10 +268,20 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
         gap = world[W_GAP] != 0
         band_before = world[W_BAND_BEFORE] != 0
         triangles = world[W_TRIANGLES] != 0
+    if timing is None:  # 1-s steps, one table of the step lengths: known when compiling
+        two = band_step = False
+        n_t = 0
+    else:
+        out_t = timing[0]  # s: the duration of each column of the duration table
+        two = timing[1][0] != 0  # two tables: the lengths (columns 0..n_a-1), the durations
+        band_step = timing[1][1] != 0
+        n_t = out_t.size if two else 0
+    k_vel = 6 * N_FIRE if two else 3 * N_FIRE  # the step's velocity uniform
     n_blocks = snaps.shape[0]
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
     local = np.empty(N_FIRE, dtype=np.int64)
+    local_t = np.empty(N_FIRE, dtype=np.int64)  # the duration table's choices (two tables)
     rules2 = np.empty(N_FIRE, dtype=np.int64)
     alpha2 = np.empty(N_FIRE)
     x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
@@ -280,12 +299,18 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
                 _fire_ends(d_obs, v_obs, fis, cv, cd, rules, alpha)
             else:
                 _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
-        # epsilon-greedy local actions, then eqs. (3) and (4), summed in rule order
+        # epsilon-greedy local actions (per table), then eqs. (3) and (4), summed in rule order
         for c in range(N_FIRE):
             if ut[c] < p_greedy:
-                local[c] = _pick(q, rules[c], ut[2 * N_FIRE + c])
+                local[c] = _pick(q, rules[c], ut[2 * N_FIRE + c], 0, n_a)
             else:
                 local[c] = min(np.int64(ut[N_FIRE + c] * n_a), n_a - 1)
+        if two:
+            for c in range(N_FIRE):
+                if ut[3 * N_FIRE + c] < p_greedy:
+                    local_t[c] = _pick(q, rules[c], ut[5 * N_FIRE + c], n_a, n_t)
+                else:
+                    local_t[c] = n_a + min(np.int64(ut[4 * N_FIRE + c] * n_t), n_t - 1)
         y = alpha[0] * actions[local[0]]
         big_q = alpha[0] * q[rules[0], local[0]]
         for c in range(1, N_FIRE):
@@ -293,18 +318,31 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
             big_q += alpha[c] * q[rules[c], local[c]]  # eq. (4)
         if triangles:  # the strengths may sum to < 1: at least the shortest step
             y = _maximum(y, STEP_MIN)
-        if per_step:  # redrawn from U[lo, hi] every second
-            drawn = lo + (hi - lo) * ut[3 * N_FIRE]
+        duration = DT
+        if timing is not None:  # eq. (3) for the duration: 1 + sum_k alpha_k (T_k - 1)
+            chosen = local_t if two else local
+            first = n_a if two else 0
+            dt = alpha[0] * (out_t[chosen[0] - first] - DT)
+            for c in range(1, N_FIRE):
+                dt += alpha[c] * (out_t[chosen[c] - first] - DT)
+            duration = DT + dt
+            if two:  # the mean of the two tables' eq. (4)
+                q_t = alpha[0] * q[rules[0], local_t[0]]
+                for c in range(1, N_FIRE):
+                    q_t += alpha[c] * q[rules[c], local_t[c]]
+                big_q = 0.5 * (big_q + q_t)
+        if per_step:  # redrawn from U[lo, hi] every step
+            drawn = lo + (hi - lo) * ut[k_vel]
         else:
-            drawn = _velocity(base, ut[3 * N_FIRE], noise)
+            drawn = _velocity(base, ut[k_vel], noise)
         v = v_obs if current else drawn  # velocity during the step
         d_before = _d_obs(x_rob, x_obs, size, far)
         g_before = x_obs - x_rob  # the gap before the step (eq. 8 with band_before)
-        x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, y, v, size)
+        x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, y, v, size, duration, band_step)
         if band_before and outcome == RUNNING:
-            reward = _band(g_before, v)
-        # v_obs after the step: the draw, or the change of d_obs over the step per DT
-        v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / DT if gap else drawn
+            reward = _band(g_before, _unit(v, duration, band_step))
+        # v_obs after the step: the draw, or the change of d_obs over the step per its duration
+        v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / duration if gap else drawn
         n_steps += 1
         terminal = outcome != RUNNING
         truncated = not terminal and n_steps >= max_steps
@@ -317,44 +355,57 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
                 _fire_ends(d_obs, v_obs, fis, cv, cd, rules2, alpha2)
             else:
                 _fire(d_obs, v_obs, fis, cv, cd, rules2, alpha2)
-            v_next = _value(q, rules2, alpha2)
-        if terminal or truncated:
-            base = lo + (hi - lo) * ut[3 * N_FIRE + 1]
-            if per_step:
-                v_obs = lo + (hi - lo) * ut[3 * N_FIRE + 2]
+            if two:
+                v_next = 0.5 * (_value(q, rules2, alpha2, 0, n_a)
+                                + _value(q, rules2, alpha2, n_a, n_t))
             else:
-                v_obs = _velocity(base, ut[3 * N_FIRE + 2], noise)
+                v_next = _value(q, rules2, alpha2)
+        if terminal or truncated:
+            base = lo + (hi - lo) * ut[k_vel + 1]
+            if per_step:
+                v_obs = lo + (hi - lo) * ut[k_vel + 2]
+            else:
+                v_obs = _velocity(base, ut[k_vel + 2], noise)
             if start_zero:
                 v_obs = 0.0
             x_rob, x_obs, n_steps = 0.0, d0, 0
         td = reward + gamma * v_next - big_q
-        dq = beta * td  # eq. (5)
+        dq = beta * td  # eq. (5), one for every table
         if not traces:
             for c in range(N_FIRE):
                 q[rules[c], local[c]] += dq * alpha[c]  # eq. (7)
+            if two:
+                for c in range(N_FIRE):
+                    q[rules[c], local_t[c]] += dq * alpha[c]
         elif not sparse:  # eq. (7) with traces: e <- gamma lambda e; e[chosen] += alpha; q += dQ e
             for k in range(q.shape[0]):
-                for a in range(n_a):
+                for a in range(q.shape[1]):
                     trace[k, a] *= decay
             for c in range(N_FIRE):
                 trace[rules[c], local[c]] += alpha[c]
+            if two:
+                for c in range(N_FIRE):
+                    trace[rules[c], local_t[c]] += alpha[c]
             for k in range(q.shape[0]):
-                for a in range(n_a):
+                for a in range(q.shape[1]):
                     q[k, a] += dq * trace[k, a]
         else:  # the same on the cells chosen in this episode: the others have e = 0 exactly,
             # and q + dQ 0 = q for every q but -0.0 (never met unless q_init is -0.0)
+            width = q.shape[1]
             for j in range(n_touched):
-                k, a = touched[j] // n_a, touched[j] % n_a
+                k, a = touched[j] // width, touched[j] % width
                 trace[k, a] *= decay
-            for c in range(N_FIRE):
-                cell = rules[c] * n_a + local[c]
-                if not marked[cell]:
-                    marked[cell] = True
-                    touched[n_touched] = cell
-                    n_touched += 1
-                trace[rules[c], local[c]] += alpha[c]
+            for part in range(2 if two else 1):
+                for c in range(N_FIRE):
+                    col = local_t[c] if part == 1 else local[c]
+                    cell = rules[c] * width + col
+                    if not marked[cell]:
+                        marked[cell] = True
+                        touched[n_touched] = cell
+                        n_touched += 1
+                    trace[rules[c], col] += alpha[c]
             for j in range(n_touched):
-                k, a = touched[j] // n_a, touched[j] % n_a
+                k, a = touched[j] // width, touched[j] % width
                 q[k, a] += dq * trace[k, a]
         if every > 0:
             block = min(episode // every, n_blocks - 1)
@@ -370,7 +421,7 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
                 trace[:, :] = 0.0
             elif traces:
                 for j in range(n_touched):
-                    trace[touched[j] // n_a, touched[j] % n_a] = 0.0
+                    trace[touched[j] // q.shape[1], touched[j] % q.shape[1]] = 0.0
                     marked[touched[j]] = False
                 n_touched = 0
             episode += 1
@@ -383,34 +434,37 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
 
 @jit
 def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions, fis, cv,
-            cd, learner, flags, episodes, max_steps, every, size, world):
-    """Train one agent over the block of draws ``u (T, 3 R + 3)``; resumable.
+            cd, learner, flags, episodes, max_steps, every, size, world, timing):
+    """Train one agent over the block of draws ``u (T, K)``; resumable.
 
     ``state`` = ``[x_rob, x_obs, base, v_obs]`` (m, m, m/s, m/s), ``count`` = ``[steps in the
-    episode, episodes done, steps done, cells in touched]``; ``trace`` (rules, A), ``touched``
-    (the flat cells chosen in this episode, in order) and ``marked`` (rules x A: chosen in this
-    episode) carry the eligibility traces over; ``learner`` = ``[p_greedy, p_greedy_final, beta,
-    beta_final, gamma, gamma lambda, train_v_low, train_v_high, train_noise,
-    initial_distance]``; ``flags`` = ``[has p_greedy_final, has beta_final, traces,
-    terminal_bootstrap, v_obs current]``; ``world`` = the rule switches of :func:`world_flags`
-    (all off: the loop :func:`_fql_run` compiled for ``world=None``, so that the default
-    world's speed does not pay for the switches). Returns the number
-    of rows of ``u`` used (stops when the agent has trained ``episodes`` episodes or at the end
-    of the block).
+    episode, episodes done, steps done, cells in touched]``; ``q`` (rules, q_width): one table
+    whose column ``a`` is the step length ``actions[a]`` (m), or two side by side (the lengths
+    ``actions``, then the durations); ``trace`` (as ``q``), ``touched`` (the flat cells chosen
+    in this episode, in order) and ``marked`` (rules x q_width: chosen in this episode) carry
+    the eligibility traces over; ``learner`` = ``[p_greedy, p_greedy_final, beta, beta_final,
+    gamma, gamma lambda, train_v_low, train_v_high, train_noise, initial_distance]``; ``flags``
+    = ``[has p_greedy_final, has beta_final, traces, terminal_bootstrap, v_obs current]``;
+    ``world`` = the rule switches of :func:`world_flags`, ``timing`` = the duration output of
+    :func:`duration_arrays` or ``None`` (the loop :func:`_fql_run` compiled for
+    ``world=None`` and for ``timing=None``, so that the default world's speed does not pay for
+    the switches nor the 1-s loop for the durations). ``K`` = ``3 R + 3`` uniforms per step,
+    ``6 R + 3`` with two tables. Returns the number of rows of ``u`` used (stops when the agent
+    has trained ``episodes`` episodes or at the end of the block).
     """
     if _any_set(world):
         return _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps,
                         actions, fis, cv, cd, learner, flags, episodes, max_steps, every, size,
-                        world)
+                        world, timing)
     return _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions,
-                    fis, cv, cd, learner, flags, episodes, max_steps, every, size, None)
+                    fis, cv, cd, learner, flags, episodes, max_steps, every, size, None, timing)
 
 
 # the rule switches of the world, one integer each in ``world`` (docs/model.md §7)
 W_START_ZERO = 0  # v_obs_start == "zero": v_obs = 0 before the first step
-W_STEP_VELOCITY = 1  # train_velocity == "step": U[low, high] redrawn every second in training
+W_STEP_VELOCITY = 1  # train_velocity == "step": U[low, high] redrawn every step in training
 W_FAR_SIDE = 2  # d_obs_side == "far": d_obs is measured to the obstacle's far side
-W_GAP = 3  # v_obs_mode == "gap": v_obs = the change of d_obs over the step just past / 1 s
+W_GAP = 3  # v_obs_mode == "gap": v_obs = the change of d_obs over the step just past / its T
 W_BAND_BEFORE = 4  # band_at == "before": eq. (8) on the gap before the step
 W_TRIANGLES = 5  # set_ends == "triangles": end sets fall to 0 one spacing beyond the ends
 N_WORLD = 6
@@ -436,24 +490,35 @@ def fis_arrays(rule_base: RuleBase) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return fis, pv.centres, pd_.centres
 
 
-def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
-                        snapshot_every: int | None = None,
-                        generators: list[np.random.Generator] | None = None
-                        ) -> dict[str, np.ndarray]:
+def duration_arrays(config: FQLConfig) -> tuple[np.ndarray, np.ndarray] | None:
+    """The duration output of ``config`` for the compiled loops: ``None`` with 1-s steps, else
+    ``(durations, [two tables, band in units of v T])``, ``durations`` (s) those of the columns
+    of the duration table (the pairs' durations, or the candidates with two tables)."""
+    if not config.with_durations:
+        return None
+    from fql.model.agent import column_outputs
+
+    durations = column_outputs(config)[1]
+    return durations, np.array([config.two_tables, config.band_unit == "step"], dtype=np.int64)
+
+
+def train_compiled(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
+                   snapshot_every: int | None = None,
+                   generators: list[np.random.Generator] | None = None) -> dict[str, np.ndarray]:
     """Train agents ``(sizes[i], seed_indices[i])`` one after the other on this core.
 
     Inputs are checked by the caller (:func:`fql.model.train.train_batch`). Returns ``q (n,
-    rules, A)``, ``snapshots (n_snap, n, rules, A)`` (``n_snap = 0`` without
-    ``snapshot_every``), ``td_sum`` and ``td_cnt (n_blocks, n)`` and ``steps (n,)``.
+    rules, W)`` (``W = config.q_width``), ``snapshots (n_snap, n, rules, W)`` (``n_snap = 0``
+    without ``snapshot_every``), ``td_sum`` and ``td_cnt (n_blocks, n)`` and ``steps (n,)``.
     """
-    from fql.model.agent import rule_base_for
+    from fql.model.agent import column_outputs, rule_base_for
 
     rb = rule_base_for(config)
     if rb.n_firing != N_FIRE:
-        raise ValueError(f"rule base fires {rb.n_firing} rules: the kernel handles {N_FIRE}")
+        raise ValueError(f"rule base fires {rb.n_firing} rules: the compiled loop handles {N_FIRE}")
     fis, cv, cd = fis_arrays(rb)
-    actions = np.asarray(config.actions, dtype=float)
-    n, n_rules, n_a = len(sizes), rb.n_rules, actions.size
+    actions = column_outputs(config)[0]  # m: the length of each column of the first table
+    n, n_rules, width = len(sizes), rb.n_rules, config.q_width
     every = int(snapshot_every or 0)
     n_blocks = config.episodes // every if every else 0
     learner = np.array([config.p_greedy, config.p_greedy_final or 0.0, config.beta,
@@ -464,16 +529,17 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
                       config.trace_lambda > 0, config.terminal_bootstrap,
                       config.v_obs_mode == "current",
                       not (config.q_init == 0.0 and math.copysign(1.0, config.q_init) < 0)])
-    q_all = np.full((n, n_rules, n_a), config.q_init)
-    snaps = np.zeros((n_blocks, n, n_rules, n_a))
+    q_all = np.full((n, n_rules, width), config.q_init)
+    snaps = np.zeros((n_blocks, n, n_rules, width))
     td_sum = np.zeros((max(n_blocks, 1), n))
     td_cnt = np.zeros((max(n_blocks, 1), n))
     steps = np.zeros(n, dtype=np.int64)
-    trace = np.zeros((n_rules, n_a))
-    touched = np.zeros(n_rules * n_a, dtype=np.int64)
-    marked = np.zeros(n_rules * n_a, dtype=np.bool_)
-    block = np.empty((BLOCK_STEPS, K_DRAWS))
+    trace = np.zeros((n_rules, width))
+    touched = np.zeros(n_rules * width, dtype=np.int64)
+    marked = np.zeros(n_rules * width, dtype=np.bool_)
+    block = np.empty((BLOCK_STEPS, draws_per_step(config)))
     world = world_flags(config)
+    timing = duration_arrays(config)
     velocity = training_velocity(config.train_v_low, config.train_v_high, config.train_noise,
                                  config.train_velocity == "step")
     for i in range(n):
@@ -488,137 +554,135 @@ def train_agents_kernel(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
         count = np.zeros(4, dtype=np.int64)
         trace[:] = 0.0
         marked[:] = False
-        snap_i = np.zeros((n_blocks, n_rules, n_a))
+        snap_i = np.zeros((n_blocks, n_rules, width))
         tds, tdc = np.zeros(max(n_blocks, 1)), np.zeros(max(n_blocks, 1))
         while count[1] < config.episodes:
             g.random(out=block)
             fql_run(block, state, count, q_all[i], trace, touched, marked, tds, tdc, snap_i,
                     actions, fis, cv, cd, learner, flags, config.episodes, config.max_steps,
-                    every, float(sizes[i]), world)
+                    every, float(sizes[i]), world, timing)
         snaps[:, i] = snap_i
         td_sum[:, i], td_cnt[:, i] = tds, tdc
         steps[i] = count[2]
     return {"q": q_all, "snapshots": snaps, "td_sum": td_sum, "td_cnt": td_cnt, "steps": steps}
 
 
+def draws_per_step(config: FQLConfig) -> int:
+    """Uniforms per agent and step (docs/model.md §4.1): three per firing rule and table, then
+    the step's velocity and two for the next episode's start."""
+    return (6 if config.two_tables else 3) * N_FIRE + 3
+
+
 # -- greedy evaluation -----------------------------------------------------------------------
 @jit
-def _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
-                initial_distance, max_steps, current, outcome, n_steps, world):
-    """The loop of :func:`greedy_run`; ``world``: the switches, or ``None`` (as :func:`_fql_run`)."""
-    rules = np.empty(N_FIRE, dtype=np.int64)
-    alpha = np.empty(N_FIRE)
+def _greedy_episode(tables, tables_t, r, size, base, v_obs, amplitude, u, redrawn, fis, cv, cd,
+                    initial_distance, max_steps, current, world, rules, alpha):
+    """One greedy episode of row ``r`` of ``tables (n, rules)`` (step lengths, m) and, unless
+    ``None``, ``tables_t`` (durations, s): ``(outcome, steps)``, or ``(-1, step)`` at the first
+    step whose length leaves [STEP_MIN, STEP_MAX] or whose duration leaves [T_MIN, T_MAX].
+    The velocity is ``base`` throughout, or with ``redrawn`` ``base + amplitude (2 u[k] - 1)``
+    for step ``k``; ``v_obs`` the first observation; ``world`` the switches or ``None`` (as in
+    :func:`_fql_run`)."""
     if world is None:  # the default world (as in :func:`_fql_run`)
-        start_zero = far = gap = triangles = False
+        far = gap = triangles = False
     else:
-        start_zero = world[W_START_ZERO] != 0
         far = world[W_FAR_SIDE] != 0
         gap = world[W_GAP] != 0
         triangles = world[W_TRIANGLES] != 0
+    x_rob, x_obs = 0.0, initial_distance
+    k = 0
+    while True:
+        k += 1
+        d_obs = _d_obs(x_rob, x_obs, size, far)
+        if triangles:
+            _fire_ends(d_obs, v_obs, fis, cv, cd, rules, alpha)
+        else:
+            _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
+        y = alpha[0] * tables[r, rules[0]]
+        for c in range(1, N_FIRE):
+            y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
+        if triangles:
+            y = _maximum(y, STEP_MIN)
+        if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
+            return -1, k
+        duration = DT
+        if tables_t is not None:  # eq. (3) for the duration: 1 + sum_k alpha_k (T_k - 1)
+            dt = alpha[0] * (tables_t[r, rules[0]] - DT)
+            for c in range(1, N_FIRE):
+                dt += alpha[c] * (tables_t[r, rules[c]] - DT)
+            duration = DT + dt
+            if not (duration >= T_MIN - 1e-12 and duration <= T_MAX + 1e-12):
+                return -1, k
+        drawn = base + amplitude * (2.0 * u[k] - 1.0) if redrawn else base
+        v = v_obs if current else drawn
+        d_before = _d_obs(x_rob, x_obs, size, far)
+        x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, size, duration)
+        v_obs = drawn
+        if gap:
+            v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / duration
+        if out != RUNNING or k >= max_steps:
+            return out, k
+
+
+@jit
+def _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
+                initial_distance, max_steps, current, outcome, n_steps, world, tables_t):
+    """The loop of :func:`greedy_run`; ``world``: the switches, or ``None`` (as :func:`_fql_run`)."""
+    rules = np.empty(N_FIRE, dtype=np.int64)
+    alpha = np.empty(N_FIRE)
+    start_zero = False if world is None else world[W_START_ZERO] != 0
     bad = -1
     for r in range(tables.shape[0]):
-        if constant:
-            base = v_const[r]
-            v_obs = base
-        else:
-            base = v_base
-            v_obs = base + amplitude * (2.0 * base_u[r] - 1.0)
-        if start_zero:
-            v_obs = 0.0
-        x_rob, x_obs = 0.0, initial_distance
-        out = RUNNING
-        k = 0
-        while True:
-            k += 1
-            d_obs = _d_obs(x_rob, x_obs, sizes[r], far)
-            if triangles:
-                _fire_ends(d_obs, v_obs, fis, cv, cd, rules, alpha)
-            else:
-                _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
-            y = alpha[0] * tables[r, rules[0]]
-            for c in range(1, N_FIRE):
-                y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
-            if triangles:
-                y = _maximum(y, STEP_MIN)
-            if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
-                if bad < 0:
-                    bad = r
-                break
-            drawn = base if constant else base + amplitude * (2.0 * u[r, k] - 1.0)
-            v = v_obs if current else drawn
-            d_before = _d_obs(x_rob, x_obs, sizes[r], far)
-            x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
-            v_obs = drawn
-            if gap:
-                v_obs = (d_before - _d_obs(x_rob, x_obs, sizes[r], far)) / DT
-            if out != RUNNING or k >= max_steps:
-                break
-        outcome[r] = out
+        base = v_const[r] if constant else v_base
+        v_obs = base if constant else base + amplitude * (2.0 * base_u[r] - 1.0)
+        out, k = _greedy_episode(tables, tables_t, r, sizes[r], base, 0.0 if start_zero else v_obs,
+                                 amplitude, u[r], not constant, fis, cv, cd, initial_distance,
+                                 max_steps, current, world, rules, alpha)
+        if out < 0 and bad < 0:
+            bad = r
+        outcome[r] = max(out, RUNNING)
         n_steps[r] = k
     return bad
 
 
 @jit
 def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
-               initial_distance, max_steps, current, outcome, n_steps, world):
-    """Greedy episodes, one per row of ``tables (n, rules)`` (step lengths, m).
+               initial_distance, max_steps, current, outcome, n_steps, world, tables_t):
+    """Greedy episodes, one per row of ``tables (n, rules)`` (step lengths, m) and of
+    ``tables_t`` (durations, s), or ``None`` for 1-s steps.
 
     Velocity: ``constant`` -> ``v_const[row]`` m/s throughout; otherwise
-    ``v_base + amplitude (2 u - 1)`` redrawn every second from ``u[row, k]`` (column 0: the
+    ``v_base + amplitude (2 u - 1)`` redrawn every step from ``u[row, k]`` (column 0: the
     second before the first step). ``world``: the rule switches of :func:`world_flags` (the
-    loop :func:`_greedy_run`, compiled apart for the default world). Writes the outcome codes
-    and step counts; returns the first row whose step left [STEP_MIN, STEP_MAX] (then not
-    simulated further), or -1.
+    loop :func:`_greedy_run`, compiled apart for the default world and for 1-s steps). Writes
+    the outcome codes and step counts; returns the first row whose step left [STEP_MIN,
+    STEP_MAX] m or [T_MIN, T_MAX] s (then not simulated further), or -1.
     """
     if _any_set(world):
         return _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv,
-                           cd, initial_distance, max_steps, current, outcome, n_steps, world)
+                           cd, initial_distance, max_steps, current, outcome, n_steps, world,
+                           tables_t)
     return _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
-                       initial_distance, max_steps, current, outcome, n_steps, None)
+                       initial_distance, max_steps, current, outcome, n_steps, None, tables_t)
 
 
 @jit
 def _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps, outcome,
-                  n_steps, world):
+                  n_steps, world, tables_t):
     """The loop of :func:`greedy_sweep`; ``world``: the switches, or ``None`` (as :func:`_fql_run`)."""
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
-    if world is None:  # the default world (as in :func:`_fql_run`)
-        start_zero = far = gap = triangles = False
-    else:
-        start_zero = world[W_START_ZERO] != 0
-        far = world[W_FAR_SIDE] != 0
-        gap = world[W_GAP] != 0
-        triangles = world[W_TRIANGLES] != 0
+    start_zero = False if world is None else world[W_START_ZERO] != 0
+    no_draws = np.zeros(1)
     m = velocities.size
     for r in range(tables.shape[0]):
         for j in range(m):
-            v = velocities[j]  # the velocity of every second
-            v_obs = 0.0 if start_zero else v  # observed before the step
-            x_rob, x_obs = 0.0, initial_distance
-            out = RUNNING
-            k = 0
-            while True:
-                k += 1
-                d_obs = _d_obs(x_rob, x_obs, sizes[r], far)
-                if triangles:
-                    _fire_ends(d_obs, v_obs, fis, cv, cd, rules, alpha)
-                else:
-                    _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
-                y = alpha[0] * tables[r, rules[0]]
-                for c in range(1, N_FIRE):
-                    y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
-                if triangles:
-                    y = _maximum(y, STEP_MIN)
-                if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
-                    return r * m + j
-                d_before = _d_obs(x_rob, x_obs, sizes[r], far)
-                x_rob, x_obs, _, out = _step(x_rob, x_obs, y, v, sizes[r])
-                v_obs = v
-                if gap:
-                    v_obs = (d_before - _d_obs(x_rob, x_obs, sizes[r], far)) / DT
-                if out != RUNNING or k >= max_steps:
-                    break
+            v = velocities[j]  # the velocity of every step, observed before the first
+            out, k = _greedy_episode(tables, tables_t, r, sizes[r], v, 0.0 if start_zero else v,
+                                     0.0, no_draws, False, fis, cv, cd, initial_distance,
+                                     max_steps, False, world, rules, alpha)
+            if out < 0:
+                return r * m + j
             outcome[r, j] = out
             n_steps[r, j] = k
     return -1
@@ -626,18 +690,18 @@ def _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_
 
 @jit
 def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps, outcome,
-                 n_steps, world):
-    """:func:`greedy_run` of every table ``tables[i]`` (obstacle ``sizes[i]``) at every constant
-    velocity ``velocities[j]`` (m/s), into ``outcome`` and ``n_steps`` ``(n, m)``, without
-    repeating the tables per velocity; ``world`` as there (the loop
-    :func:`_greedy_sweep`, compiled apart for the default world). Returns the first bad row
-    ``i * m + j``, or -1."""
+                 n_steps, world, tables_t):
+    """:func:`greedy_run` of every table ``tables[i]`` (and ``tables_t[i]``; obstacle
+    ``sizes[i]``) at every constant velocity ``velocities[j]`` (m/s), into ``outcome`` and
+    ``n_steps`` ``(n, m)``, without repeating the tables per velocity; ``world`` and
+    ``tables_t`` as there (the loop :func:`_greedy_sweep`, compiled apart for the default
+    world and for 1-s steps). Returns the first bad row ``i * m + j``, or -1."""
     if _any_set(world):
         return _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance,
-                             max_steps, outcome, n_steps, world)
+                             max_steps, outcome, n_steps, world, tables_t)
     return _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps,
-                         outcome, n_steps, None)
+                         outcome, n_steps, None, tables_t)
 
 
-__all__ = ["BLOCK_STEPS", "K_DRAWS", "N_FIRE", "fis_arrays", "fql_run", "greedy_run",
-           "greedy_sweep", "train_agents_kernel", "world_flags"]
+__all__ = ["BLOCK_STEPS", "N_FIRE", "draws_per_step", "duration_arrays", "fis_arrays", "fql_run",
+           "greedy_run", "greedy_sweep", "train_compiled", "world_flags"]

@@ -21,7 +21,9 @@ import numpy as np
 from fql.model import checks
 from fql.model.env import (
     BAND_ATS,
+    BAND_UNITS,
     D_OBS_SIDES,
+    DT,
     INITIAL_DISTANCE,
     MAX_OBSTACLE_SIZE,
     MAX_STEPS,
@@ -30,6 +32,7 @@ from fql.model.env import (
     TRAIN_VELOCITIES,
     V_OBS_MODES,
     V_OBS_STARTS,
+    check_duration_set,
     check_obstacle_size,
 )
 from fql.model.fis import D_CENTRES, SET_ENDS
@@ -37,6 +40,7 @@ from fql.model.fis import D_CENTRES, SET_ENDS
 PAPER_SIZES = (0.1, 0.2, 0.3, 0.4)  # m, Table 1
 MAX_TRAIN_NOISE = 0.4  # m/s, widest training-velocity noise (the width of the velocity range)
 EPS_READINGS = ("greedy", "explore")
+DURATION_CHOICES = ("joint", "independent")  # how a rule chooses a length and a duration (§4.2)
 TEST_TIES = ("first", "random")  # ties between best actions at test time (docs/model.md §7.8)
 # Bounds on sizes, so that an absurd value is refused at once instead of ending in a
 # MemoryError or a run without end (each bound is far above anything the notebooks use).
@@ -55,9 +59,11 @@ MAX_TEST_VELOCITIES = 10**6  # outcome arrays are sizes x seeds x test velocitie
 READING_DEFAULTS = {"v_obs_start": "moving", "d_obs_side": "near", "band_at": "after",
                     "d_centres": "even", "set_ends": "shoulders", "test_ties": "first",
                     "train_velocity": "episode"}
+# The step-duration axis (docs/model.md §1.2, §4.2), at its default: every step lasts 1 s.
+DURATION_DEFAULTS = {"durations": (DT,), "duration_choice": "joint", "band_unit": "nominal"}
 EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lambda": 0.0,
                           "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0,
-                          **READING_DEFAULTS}
+                          **READING_DEFAULTS, **DURATION_DEFAULTS}
 
 
 @dataclass(frozen=True)
@@ -65,8 +71,9 @@ class FQLConfig:
     """Learner, fuzzy partition and protocol parameters (units: metres, seconds).
 
     The fields are grouped as docs/model.md presents them: the fuzzy inference system (§3),
-    the learner (§4), the optional changes beyond the paper (§8.1) and the protocols (§5). The
-    defaults are the paper preset; the optional changes keep it bit-identical at their defaults.
+    the learner (§4), the optional changes beyond the paper (§8.1), the readings of its open
+    choices (§7), the step duration (§1.2) and the protocols (§5). The defaults are the paper
+    preset; every other field keeps it bit-identical at its default.
     """
 
     # --- fuzzy inference system (docs/model.md §3.1) ---------------------------------------
@@ -141,6 +148,20 @@ class FQLConfig:
     ``U[train_v_low, train_v_high]`` m/s, constant during it) or "step" (redrawn from that
     interval every second, the second before the first step included; ``train_noise`` must
     then be 0)."""
+    # --- the step duration (docs/model.md §1.2, §1.4, §4.2) --------------------------------
+    durations: tuple[float, ...] = (DT,)
+    """s: the candidate durations of every rule's step, increasing, in [0.6, 1.4] (§1.2).
+    ``(1.0,)`` is the paper's 1-s step: then there is no duration output, and the learner, the
+    world and every draw are the paper preset's; one other candidate makes every step last it;
+    several make the duration an output of eq. (3), chosen as ``duration_choice`` says."""
+    duration_choice: str = "joint"
+    """How a rule chooses its length and its duration among several candidate durations
+    (§4.2): "joint" (one q per (length, duration) pair, epsilon-greedy over the pairs) or
+    "independent" (one q-table per output, each with its own epsilon-greedy draws, and one
+    shared TD error, eqs. 4-6 the mean of the two tables'); no effect with one duration."""
+    band_unit: str = "nominal"
+    """The unit of eq. (8)'s band (§1.4): "nominal" (``v * 1 s``, the paper's nominal step)
+    or "step" (``v T``, the duration of the step just taken); the same number with 1-s steps."""
     # --- protocols (docs/model.md §5) ------------------------------------------------------
     episodes: int = 10_000
     """Training episodes per agent (§5.1); an integer in [1, 10**7]."""
@@ -185,9 +206,9 @@ class FQLConfig:
         if self.train_velocity == "step" and self.train_noise > 0:
             checks.fail("train_noise", self.train_noise, "0 with train_velocity='step' (the "
                         "velocity is then redrawn every second from the training range)")
-        cells = self.v_sets * self.d_sets * len(self.actions)
+        cells = self.v_sets * self.d_sets * self.q_width
         if cells > MAX_Q_CELLS:
-            checks.fail("v_sets x d_sets x len(actions)", cells,
+            checks.fail("v_sets x d_sets x q_width", cells,
                         f"<= {MAX_Q_CELLS} (one agent's q-table; {MAX_Q_CELLS} cells are 8 MB)")
 
     def p_greedy_at(self, episode: int | np.ndarray) -> float | np.ndarray:
@@ -204,6 +225,26 @@ class FQLConfig:
     def p_greedy(self) -> float:
         """Probability that a firing rule takes its best action during training."""
         return self.p_eps if self.eps_reading == "greedy" else 1.0 - self.p_eps
+
+    @property
+    def with_durations(self) -> bool:
+        """Whether the step duration is an axis of this configuration (``durations`` other
+        than the paper's ``(1.0,)``): the greedy action of a rule is then a (length, duration)
+        pair."""
+        return self.durations != (DT,)
+
+    @property
+    def two_tables(self) -> bool:
+        """Whether every rule has two q-tables, one per output (``duration_choice =
+        "independent"`` with several candidate durations)."""
+        return self.duration_choice == "independent" and len(self.durations) > 1
+
+    @property
+    def q_width(self) -> int:
+        """q-cells per rule: the lengths, the (length, duration) pairs (pair ``i_s * n_T +
+        i_T``), or with two tables the lengths then the durations."""
+        n_s, n_t = len(self.actions), len(self.durations)
+        return n_s + n_t if self.two_tables else n_s * n_t
 
     @property
     def n_rules(self) -> int:
@@ -235,7 +276,7 @@ class FQLConfig:
         full = self.to_dict()
         out = {k: full[k] for k in keys}
         out.update({k: full[k] for k, default in EXTRA_LEARNER_DEFAULTS.items()
-                    if full[k] != default})
+                    if getattr(self, k) != default})
         return out
 
     def learner_hash(self) -> str:
@@ -332,6 +373,9 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "set_ends": lambda v, n: checks.one_of(v, n, SET_ENDS),
     "test_ties": lambda v, n: checks.one_of(v, n, TEST_TIES),
     "train_velocity": lambda v, n: checks.one_of(v, n, TRAIN_VELOCITIES),
+    "durations": check_duration_set,
+    "duration_choice": lambda v, n: checks.one_of(v, n, DURATION_CHOICES),
+    "band_unit": lambda v, n: checks.one_of(v, n, BAND_UNITS),
     "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
     "train_v_low": _velocity,
     "train_v_high": lambda v, n: checks.number(v, n, unit="m/s"),  # >= train_v_low: below

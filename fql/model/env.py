@@ -139,35 +139,40 @@ class BatchStepOverEnv:
     """``n`` independent step-over episodes advanced together on numpy arrays.
 
     Same model as :class:`fql.model.gym_env.StepOverEnv`; ``obstacle_size`` may be one size or
-    one per episode.
-    ``reset``/``step`` draw from the environment's own generator. The trainer uses
-    ``reset_rows``/``advance`` instead, with uniforms from each agent's own stream.
+    one per episode. Every step lasts ``DT`` unless ``advance``/``step`` give it a duration
+    (docs/model.md §1.2); ``time`` (s) is the time elapsed in each episode. ``reset``/``step``
+    draw from the environment's own generator. The trainer uses ``reset_rows``/``advance``
+    instead, with uniforms from each agent's own stream.
 
-    ``v_obs_mode`` "previous" (docs/model.md §2.2): ``v_obs`` is the velocity of the second just past;
-    "current" (a named variant): ``v_obs`` is the velocity during the coming step, drawn one
-    step ahead (the reset's second uniform gives the first step's velocity, each step's uniform
-    the next step's), so the draws are the same in number and order in both modes.
+    ``v_obs_mode`` "previous" (docs/model.md §2.2): ``v_obs`` is the velocity of the step just
+    past (of the second before the first step); "current" (a named variant): ``v_obs`` is the
+    velocity during the coming step, drawn one step ahead (the reset's second uniform gives the
+    first step's velocity, each step's uniform the next step's), so the draws are the same in
+    number and order in both modes.
 
     "gap" (a named reading, docs/model.md §7.5): after every step ``v_obs`` is the change of the
-    observed ``d_obs`` over it divided by ``DT`` (the robot's step included), and before the
-    first step the velocity of the second before it (the robot standing).
+    observed ``d_obs`` over it divided by its duration (the robot's step included), and before
+    the first step the velocity of the second before it (the robot standing).
 
     ``v_obs_start`` "moving" (docs/model.md §2.3): the reset's second uniform gives the velocity
     of the second before the first step, the first ``v_obs``; "zero": ``v_obs = 0`` before the
     first step (the uniform is still consumed). ``d_obs_side`` "near" (docs/model.md §2.1):
     ``d_obs = x_obs - x_rob``; "far": ``d_obs = (x_obs + L_obs) - x_rob``, to the far side.
-    ``band_at`` "after" or "before": the gap eq. (8) is evaluated on (:func:`step_physics`).
+    ``band_at`` "after" or "before" and ``band_unit`` "nominal" or "step": the gap eq. (8) is
+    evaluated on and the unit of its band (:func:`step_physics`).
     """
 
     def __init__(self, n: int, obstacle_size: float | np.ndarray,
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  v_obs_mode: str = "previous", v_obs_start: str = "moving",
-                 d_obs_side: str = "near", band_at: str = "after") -> None:
+                 d_obs_side: str = "near", band_at: str = "after",
+                 band_unit: str = "nominal") -> None:
         self.v_obs_mode = checks.one_of(v_obs_mode, "v_obs_mode", V_OBS_MODES)
         self.v_obs_start = checks.one_of(v_obs_start, "v_obs_start", V_OBS_STARTS)
         self.d_obs_side = checks.one_of(d_obs_side, "d_obs_side", D_OBS_SIDES)
         self.band_at = checks.one_of(band_at, "band_at", BAND_ATS)
+        self.band_unit = checks.one_of(band_unit, "band_unit", BAND_UNITS)
         n = checks.positive_int(n, "n")
         sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE, unit="m")
         if sizes.ndim > 1 or sizes.ndim == 1 and sizes.size != n:
@@ -185,15 +190,17 @@ class BatchStepOverEnv:
         self.base = np.zeros(n)
         self.v_obs = np.zeros(n)
         self.steps = np.zeros(n, dtype=np.int64)
+        self.time = np.zeros(n)  # s, the time elapsed in each episode (the sum of its durations)
         self.np_random = np.random.default_rng()
 
     @classmethod
     def for_config(cls, config: Any, n: int, obstacle_size: float | np.ndarray,
                    velocity: VelocityProcess | None) -> BatchStepOverEnv:
-        """The world of a learner configuration (``FQLConfig``: its start, cap and rule
-        switches) with ``n`` episodes of ``obstacle_size`` (m) and ``velocity``."""
+        """The world of a learner configuration (``FQLConfig``: its start, cap, rule switches
+        and band unit) with ``n`` episodes of ``obstacle_size`` (m) and ``velocity``."""
         return cls(n, obstacle_size, velocity, config.initial_distance, config.max_steps,
-                   config.v_obs_mode, config.v_obs_start, config.d_obs_side, config.band_at)
+                   config.v_obs_mode, config.v_obs_start, config.d_obs_side, config.band_at,
+                   config.band_unit)
 
     def observation(self) -> np.ndarray:
         """``(n, 2)`` array of ``(d_obs, v_obs)``: gap to the near side (m), and the velocity
@@ -217,10 +224,12 @@ class BatchStepOverEnv:
         self.x_rob[rows] = 0.0
         self.x_obs[rows] = self.initial_distance
         self.steps[rows] = 0
+        self.time[rows] = 0.0
 
-    def advance(self, step_length: np.ndarray, u_step: np.ndarray, rows: np.ndarray | None = None
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """One step of every episode, or of ``rows`` only (indices; the others stay put).
+    def advance(self, step_length: np.ndarray, u_step: np.ndarray, rows: np.ndarray | None = None,
+                duration: Any = DT) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One step of every episode, or of ``rows`` only (indices; the others stay put),
+        lasting ``duration`` (s; one number, or one per row stepped; docs/model.md §1.2).
 
         Returns ``(reward, outcome, truncated, v)`` for the rows stepped. No reset.
         """
@@ -231,18 +240,21 @@ class BatchStepOverEnv:
             drawn = self.velocity.step_velocity(self.base, u_step)
             v = self.v_obs.copy() if current else drawn
             self.x_rob, self.x_obs, reward, outcome = step_physics(
-                self.x_rob, self.x_obs, step_length, v, self.obstacle_size, self.band_at)
-            self.v_obs = (d_before - self.d_obs()) / DT if gap else drawn
+                self.x_rob, self.x_obs, step_length, v, self.obstacle_size, self.band_at,
+                duration, self.band_unit)
+            self.v_obs = (d_before - self.d_obs()) / duration if gap else drawn
             self.steps += 1
+            self.time += duration
             steps = self.steps
         else:
             drawn = self.velocity.step_velocity(self.base[rows], u_step)
             v = self.v_obs[rows] if current else drawn
             self.x_rob[rows], self.x_obs[rows], reward, outcome = step_physics(
                 self.x_rob[rows], self.x_obs[rows], step_length, v, self.obstacle_size[rows],
-                self.band_at)
-            self.v_obs[rows] = (d_before - self.d_obs(rows)) / DT if gap else drawn
+                self.band_at, duration, self.band_unit)
+            self.v_obs[rows] = (d_before - self.d_obs(rows)) / duration if gap else drawn
             self.steps[rows] += 1
+            self.time[rows] += duration
             steps = self.steps[rows]
         truncated = (outcome == RUNNING) & (steps >= self.max_steps)
         return reward, outcome, truncated, v
@@ -255,23 +267,30 @@ class BatchStepOverEnv:
                         self.np_random.random(self.n))
         return self.observation(), {}
 
-    def step(self, step_length: np.ndarray
+    def step(self, step_length: np.ndarray, duration: Any = DT
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """One step of every episode: lengths (m) and durations (s; one, or one per episode);
+        ``info`` holds the outcome codes, the velocity during the step and the time elapsed."""
         s = np.broadcast_to(check_step_lengths(step_length), (self.n,))
-        reward, outcome, truncated, v = self.advance(s, self.np_random.random(self.n))
-        info = {"outcome": outcome, "v": v}
+        t = np.broadcast_to(check_durations(duration), (self.n,))
+        reward, outcome, truncated, v = self.advance(s, self.np_random.random(self.n), None, t)
+        info = {"outcome": outcome, "v": v, "time": self.time.copy()}
         return self.observation(), reward, outcome != RUNNING, truncated, info
 
 
 def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
-                      initial_distance: float = INITIAL_DISTANCE) -> pd.DataFrame:
+                      initial_distance: float = INITIAL_DISTANCE, durations: Any = None,
+                      band_unit: str = "nominal") -> pd.DataFrame:
     """Replay a given sequence of steps; one row per step actually taken.
 
     ``velocities`` (m/s) is one constant or one value per step (the velocity during that
     step). Columns: ``step`` (1-based), ``v`` (m/s), ``step_length`` (m), ``d_before`` (gap
     before the step, m), ``x_rob``, ``x_obs``, ``d_obs`` (positions and gap after it, m),
-    ``reward``, ``outcome``. Stops at the step that ends the episode. An empty sequence is
-    refused (an episode has at least one step).
+    ``reward``, ``outcome``. With ``durations`` (s: one for every step, or one per step;
+    docs/model.md §1.2) the steps last them, eq. (8)'s band is in ``band_unit``, and the columns
+    ``duration``, ``t_start`` and ``t_end`` (s: lift-off and landing of the swing foot) follow
+    ``step_length``. Stops at the step that ends the episode. An empty sequence is refused (an
+    episode has at least one step).
     """
     steps = np.atleast_1d(check_step_lengths(step_lengths, "step_lengths"))
     if steps.ndim != 1 or steps.size == 0:
@@ -283,15 +302,26 @@ def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
     if vel.shape != steps.shape:
         checks.fail("velocities", checks.shaped(vel), f"one velocity (m/s), or one per step "
                     f"(shape ({steps.size},))")
+    with_durations = durations is not None
+    times = check_durations(DT if durations is None else durations, "durations")
+    times = np.full(len(steps), float(times)) if times.ndim == 0 else times
+    if times.shape != steps.shape:
+        checks.fail("durations", checks.shaped(times), f"one duration (s), or one per step "
+                    f"(shape ({steps.size},))")
+    checks.one_of(band_unit, "band_unit", BAND_UNITS)
     rows = []
-    x_rob, x_obs = 0.0, float(initial_distance)
-    for k, (s, v) in enumerate(zip(steps, vel, strict=True), start=1):
+    x_rob, x_obs, t = 0.0, float(initial_distance), 0.0
+    for k, (s, v, dur) in enumerate(zip(steps, vel, times, strict=True), start=1):
         d_before = x_obs - x_rob
         x_rob, x_obs, r, o = (float(a) for a in step_physics(
-            np.float64(x_rob), np.float64(x_obs), s, v, size))
-        rows.append({"step": k, "v": float(v), "step_length": float(s), "d_before": d_before,
-                     "x_rob": x_rob, "x_obs": x_obs, "d_obs": x_obs - x_rob, "reward": r,
-                     "outcome": OUTCOMES[int(o)]})
+            np.float64(x_rob), np.float64(x_obs), s, v, size, duration=dur, band_unit=band_unit))
+        row = {"step": k, "v": float(v), "step_length": float(s)}
+        if with_durations:
+            row.update({"duration": float(dur), "t_start": t, "t_end": t + float(dur)})
+        row.update({"d_before": d_before, "x_rob": x_rob, "x_obs": x_obs, "d_obs": x_obs - x_rob,
+                    "reward": r, "outcome": OUTCOMES[int(o)]})
+        rows.append(row)
+        t += float(dur)
         if o != RUNNING:
             break
     return pd.DataFrame(rows)

@@ -24,6 +24,7 @@ from gymnasium.vector.utils import batch_space
 from fql.model import checks
 from fql.model.env import (
     DT,
+    DURATION_SLACK,
     INITIAL_DISTANCE,
     MAX_STEPS,
     MAX_VELOCITY,
@@ -32,6 +33,7 @@ from fql.model.env import (
     STEP_MAX,
     STEP_MIN,
     BatchStepOverEnv,
+    check_duration_set,
     check_obstacle_size,
     check_step_lengths,
 )
@@ -68,19 +70,25 @@ class StepOverEnv(gymnasium.Env):
 
     ## Observation
     ``np.array([d_obs, v_obs])`` (float64): ``d_obs`` (m) the gap between the front foot and the
-    obstacle's near side, ``v_obs`` (m/s) the distance the obstacle covered in the previous
-    second. ``observation_space`` is ``Box([-(v_max dt + 0.5), 0], [initial_distance,
-    v_max])``: the gap only shrinks, and is negative only after the step that ends the episode
-    (by at most one second of obstacle motion and one longest step).
+    obstacle's near side, ``v_obs`` (m/s) the distance the obstacle covered during the previous
+    step over its duration (the previous second's with 1-s steps). ``observation_space`` is
+    ``Box([-(v_max T_max + 0.5), 0], [initial_distance, v_max])``: the gap only shrinks, and is
+    negative only after the step that ends the episode (by at most one longest step's obstacle
+    motion and one longest step).
 
     ## Action
-    ``step_length`` (m), a real number in [0.1, 0.5]: the swing foot lands at
-    ``x_rob + step_length`` after one second of single support. ``action_space`` is
-    ``Box(0.1, 0.5, (1,), float64)``; a plain float is accepted too.
+    With one candidate duration (the default, the paper's 1 s): ``step_length`` (m), a real
+    number in [0.1, 0.5]: the swing foot lands at ``x_rob + step_length`` after one step of
+    single support. ``action_space`` is ``Box(0.1, 0.5, (1,), float64)``; a plain float is
+    accepted too. With several candidate ``durations`` (as LunarLander's ``continuous``
+    changes its action): ``[step_length, duration]`` (m, s), the duration a real number
+    between the shortest and the longest candidate; ``action_space`` is ``Box([0.1, T_min],
+    [0.5, T_max], (2,), float64)`` (docs/model.md §1.2).
 
     ## Reward
     +2 on success, -2 on either crash (eq. 9); otherwise eq. (8) on the gap after the step:
-    0 (far), +1 (ready to step over), -1 (too close).
+    0 (far), +1 (ready to step over), -1 (too close), the band in units of ``v * 1 s``
+    (``band_unit="nominal"``) or ``v T`` (``"step"``).
 
     ## Start
     Both feet at ``x = 0``, the near side at ``initial_distance`` (2.5 m). The velocity process
@@ -100,7 +108,10 @@ class StepOverEnv(gymnasium.Env):
     default U[0, 0.4] m/s per episode), ``initial_distance`` (m, > 0), ``max_steps`` (>= 1),
     ``v_obs_mode`` ("previous" or "current", as :class:`BatchStepOverEnv`), ``v_max`` (m/s, the
     observation space's top velocity; default the process's top and at least 0.4),
-    ``render_mode`` (None or "ansi": ``render()`` returns one line of text).
+    ``render_mode`` (None or "ansi": ``render()`` returns one line of text), ``durations`` (s,
+    the candidate durations, increasing, in [0.6, 1.4]; default ``(1.0,)``; one candidate: every
+    step lasts it), ``band_unit`` ("nominal" or "step"). With durations ``info`` also holds
+    ``time`` (s), the time elapsed in the episode.
     """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 1}  # one step per second (DT)
@@ -108,9 +119,11 @@ class StepOverEnv(gymnasium.Env):
     def __init__(self, obstacle_size: float = 0.2, velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  v_obs_mode: str = "previous", v_max: float | None = None,
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, durations: tuple[float, ...] = (DT,),
+                 band_unit: str = "nominal") -> None:
         self._batch = BatchStepOverEnv(1, obstacle_size, velocity, initial_distance, max_steps,
-                                       v_obs_mode)
+                                       v_obs_mode, band_unit=band_unit)
+        self.durations = check_duration_set(durations)
         self.velocity = self._batch.velocity  # the process used when reset() gets no velocity
         self.obstacle_size = float(self._batch.obstacle_size[0])
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -124,11 +137,11 @@ class StepOverEnv(gymnasium.Env):
             raise ValueError(f"v_max={v_max!r} is invalid: allowed a finite velocity > 0 m/s and "
                              f">= the velocity process's top {velocity_bound(self.velocity)} m/s")
         self.v_max = float(v_max)
-        d_low = -(self.v_max * DT + STEP_MAX) - 1e-9  # 1e-9 m of slack for rounding
+        d_low = -(self.v_max * self.durations[-1] + STEP_MAX) - 1e-9  # 1e-9 m of slack for rounding
         self.observation_space = gymnasium.spaces.Box(
             low=np.array([d_low, 0.0]), high=np.array([self._batch.initial_distance, self.v_max]),
             dtype=np.float64)
-        self.action_space = gymnasium.spaces.Box(STEP_MIN, STEP_MAX, (1,), np.float64)
+        self.action_space = action_space(self.durations)
         self._done = True
 
     @property
@@ -165,17 +178,18 @@ class StepOverEnv(gymnasium.Env):
         self._done = False
         return obs[0].copy(), {"v_obs": float(obs[0, 1])}
 
-    def step(self, step_length: float | np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+    def step(self, action: float | np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One step: ``action`` the step length (m), or ``[step_length, duration]`` (m, s)
+        with several candidate durations (see Action)."""
         if self._done:
             raise RuntimeError("step() called on a finished episode: call reset() first")
-        a = np.asarray(check_step_lengths(step_length))
-        if a.size != 1:
-            checks.fail("step_length", checks.shaped(a), "a number or an array of shape (1,)")
-        s = float(a.reshape(-1)[0])
-        obs, reward, term, trunc, info = self._batch.step(np.array([s]))
+        s, t = split_actions(action, 1, self.durations, "step_length")
+        obs, reward, term, trunc, info = self._batch.step(s, t)
         self._done = bool(term[0] or trunc[0])
         out = {"outcome": OUTCOMES[int(info["outcome"][0])], "v": float(info["v"][0]),
                "x_rob": self.x_rob, "x_obs": self.x_obs}
+        if self.durations != (DT,):
+            out["time"] = float(info["time"][0])
         return obs[0].copy(), float(reward[0]), bool(term[0]), bool(trunc[0]), out
 
     def render(self) -> str | None:
@@ -187,6 +201,38 @@ class StepOverEnv(gymnasium.Env):
                 f"[{self.x_obs:.3f}, {self.x_obs + float(b.obstacle_size[0]):.3f}] m, gap "
                 f"{self.x_obs - self.x_rob:.3f} m, v_obs {float(b.v_obs[0]):.3f} m/s")
 
+
+
+def action_space(durations: tuple[float, ...]) -> gymnasium.spaces.Box:
+    """The action space of one episode: ``Box(0.1, 0.5, (1,))`` (the step length, m) with one
+    candidate duration, ``Box([0.1, T_min], [0.5, T_max], (2,))`` (length m, duration s) with
+    several."""
+    if len(durations) == 1:
+        return gymnasium.spaces.Box(STEP_MIN, STEP_MAX, (1,), np.float64)
+    return gymnasium.spaces.Box(np.array([STEP_MIN, durations[0]]),
+                                np.array([STEP_MAX, durations[-1]]), (2,), np.float64)
+
+
+def split_actions(actions: Any, n: int, durations: tuple[float, ...], name: str = "actions"
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` actions as step lengths (m) and durations (s), each ``(n,)``, or ``ValueError``
+    naming ``name``: with one candidate duration ``n`` lengths in [0.1, 0.5] m (shape ``(n,)``
+    or ``(n, 1)``, or a number), every step lasting the candidate; with several, ``(n, 2)``
+    rows of (length, duration) (``(2,)`` for one), each duration within the candidates'."""
+    if len(durations) == 1:
+        a = np.asarray(check_step_lengths(actions, name))
+        if a.size != n:
+            checks.fail(name, checks.shaped(a), f"an array of shape ({n},) or ({n}, 1)" if n > 1
+                        else "a number or an array of shape (1,)")
+        return a.reshape(n), np.full(n, durations[0])
+    a = checks.array(actions, name, unit="m, s")
+    if a.size != 2 * n:
+        checks.fail(name, checks.shaped(a), f"rows (step_length m, duration s), shape ({n}, 2)"
+                    if n > 1 else "[step_length m, duration s], shape (2,)")
+    a = a.reshape(n, 2)
+    t = checks.array(a[:, 1], f"{name} duration", low=durations[0], high=durations[-1],
+                     unit="s", slack=DURATION_SLACK)
+    return check_step_lengths(a[:, 0], f"{name} step length"), t
 
 
 ENV_ID = "fql/StepOver-v0"
@@ -205,7 +251,8 @@ class StepOverVectorEnv(VectorEnv):
     ``(num_envs, 2)`` float64, one ``(d_obs (m), v_obs (m/s))`` per sub-environment.
 
     ## Action
-    ``(num_envs,)`` or ``(num_envs, 1)`` step lengths (m) in [0.1, 0.5].
+    ``(num_envs,)`` or ``(num_envs, 1)`` step lengths (m) in [0.1, 0.5]; with several candidate
+    ``durations``, ``(num_envs, 2)`` rows of (step length m, duration s).
 
     ## Autoreset
     ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP``: the step after a
@@ -214,13 +261,14 @@ class StepOverVectorEnv(VectorEnv):
 
     ## Info
     As ``SyncVectorEnv`` gathers the single environments' infos: arrays ``outcome`` (str),
-    ``v``, ``x_rob``, ``x_obs`` (stepped sub-environments) and ``v_obs`` (reset ones), each
-    with its boolean mask ``_outcome``, ``_v`` ...
+    ``v``, ``x_rob``, ``x_obs`` (and ``time`` with durations; stepped sub-environments) and
+    ``v_obs`` (reset ones), each with its boolean mask ``_outcome``, ``_v`` ...
 
     ## Arguments
     ``num_envs`` (>= 1), ``obstacle_size`` (m, one or one per sub-environment), ``velocity``
     (a process; ``ConstantVelocity`` may hold one velocity per sub-environment), and
-    ``initial_distance``, ``max_steps``, ``v_obs_mode``, ``v_max`` as for ``StepOverEnv``.
+    ``initial_distance``, ``max_steps``, ``v_obs_mode``, ``v_max``, ``durations``,
+    ``band_unit`` as for ``StepOverEnv``.
     ``reset(options={"velocity": v, "obstacle_size": L})``: one value or one per
     sub-environment, for the episodes that reset starts.
     """
@@ -230,14 +278,17 @@ class StepOverVectorEnv(VectorEnv):
     def __init__(self, num_envs: int, obstacle_size: float | np.ndarray = 0.2,
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
-                 v_obs_mode: str = "previous", v_max: float | None = None) -> None:
+                 v_obs_mode: str = "previous", v_max: float | None = None,
+                 durations: tuple[float, ...] = (DT,), band_unit: str = "nominal") -> None:
         self._batch = BatchStepOverEnv(num_envs, obstacle_size, velocity, initial_distance,
-                                       max_steps, v_obs_mode)
+                                       max_steps, v_obs_mode, band_unit=band_unit)
         self.num_envs = self._batch.n
         self.velocity = self._batch.velocity
         self.obstacle_size = self._batch.obstacle_size.copy()  # m, per sub-environment
         single = StepOverEnv(float(self.obstacle_size[0]), self.velocity, initial_distance,
-                             max_steps, v_obs_mode, v_max)  # the spaces, and their checks
+                             max_steps, v_obs_mode, v_max, durations=durations,
+                             band_unit=band_unit)  # the spaces, and their checks
+        self.durations = single.durations
         self.v_max = single.v_max
         self.single_observation_space = single.observation_space
         self.single_action_space = single.action_space
@@ -312,11 +363,13 @@ class StepOverVectorEnv(VectorEnv):
                                                  np.ndarray, dict]:
         if not self._started:
             raise RuntimeError("step() called before reset()")
+        width = 1 if len(self.durations) == 1 else 2  # a length, or (length, duration)
         a = np.asarray(actions, dtype=float)
-        if a.size != self.num_envs:
+        if a.size != self.num_envs * width:
             raise ValueError(f"actions has shape {a.shape}: allowed ({self.num_envs},) or "
-                             f"({self.num_envs}, 1)")
-        a = a.reshape(self.num_envs)
+                             f"({self.num_envs}, 1)" if width == 1 else
+                             f"actions has shape {a.shape}: allowed ({self.num_envs}, 2)")
+        a = a.reshape(self.num_envs, width)
         restart = np.flatnonzero(self._autoreset)
         live = np.flatnonzero(~self._autoreset)
         b = self._batch
@@ -324,7 +377,7 @@ class StepOverVectorEnv(VectorEnv):
         reward, term, trunc = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
         outcome, v = np.full(n, None, dtype=object), np.zeros(n)
         if live.size:
-            s = check_step_lengths(a[live], "actions")
+            s, t = split_actions(a[live], live.size, self.durations)
             u = self._draw(live)
             fixed = ~np.isnan(self._fixed[live])
             for part, process in ((~fixed, self.velocity),
@@ -332,7 +385,7 @@ class StepOverVectorEnv(VectorEnv):
                 rows = live[part]
                 if rows.size:
                     b.velocity = process
-                    r, o, tr, vv = b.advance(s[part], u[part], rows=rows)
+                    r, o, tr, vv = b.advance(s[part], u[part], rows=rows, duration=t[part])
                     reward[rows], v[rows], trunc[rows] = r, vv, tr
                     term[rows] = o != RUNNING
                     outcome[rows] = [OUTCOMES[int(k)] for k in o]
@@ -347,8 +400,10 @@ class StepOverVectorEnv(VectorEnv):
         info: dict[str, Any] = {}
         if live.size:
             x_rob, x_obs = np.where(stepped, b.x_rob, 0.0), np.where(stepped, b.x_obs, 0.0)
-            for key, val in (("outcome", outcome), ("v", v), ("x_rob", x_rob),
-                             ("x_obs", x_obs)):
+            items = [("outcome", outcome), ("v", v), ("x_rob", x_rob), ("x_obs", x_obs)]
+            if self.durations != (DT,):
+                items.append(("time", np.where(stepped, b.time, 0.0)))
+            for key, val in items:
                 info[key], info[f"_{key}"] = val, stepped.copy()
         if restart.size:
             info["v_obs"] = np.where(stepped, 0.0, obs[:, 1])
@@ -365,20 +420,25 @@ def register_envs() -> None:
 
 class PlannerPolicy:
     """``policy(obs) -> action``: observation ``(2,)`` to action ``(1,)``, or a batch
-    ``(n, 2)`` to ``(n, 1)``, each through ``planner.decide(d_obs, v_obs)``."""
+    ``(n, 2)`` to ``(n, 1)``, each through ``planner.decide(d_obs, v_obs)``; a planner whose
+    decision is a (length, duration) pair gives actions ``(2,)`` or ``(n, 2)``."""
 
     def __init__(self, planner: Planner) -> None:
         if not callable(getattr(planner, "decide", None)):
             raise ValueError(f"planner={planner!r} is invalid: allowed an object with "
-                             "decide(d_obs: float, v_obs: float) -> float")
+                             "decide(d_obs: float, v_obs: float) -> float or (float, float)")
         self.planner = planner
+
+    def _action(self, d_obs: float, v_obs: float) -> list[float]:
+        a = self.planner.decide(d_obs, v_obs)
+        return [float(a[0]), float(a[1])] if isinstance(a, tuple) else [float(a)]
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, dtype=float)
         if o.shape == (2,):
-            return np.array([float(self.planner.decide(float(o[0]), float(o[1])))])
+            return np.array(self._action(float(o[0]), float(o[1])))
         if o.ndim == 2 and o.shape[1] == 2:
-            return np.array([[float(self.planner.decide(float(d), float(v)))] for d, v in o])
+            return np.array([self._action(float(d), float(v)) for d, v in o])
         raise ValueError(f"obs has shape {o.shape}: allowed (2,) or (n, 2) rows of "
                          "(d_obs, v_obs)")
 

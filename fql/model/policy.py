@@ -4,18 +4,19 @@ episodes for any planner.
 Every planner (the greedy FQL planner here, :class:`fql.planners.tabular.TabularPlanner`,
 :class:`fql.planners.search.SearchPlanner`, :class:`fql.planners.dp.DPPolicy`) follows
 :class:`Planner`: ``decide(d_obs, v_obs) -> step length`` for one observation and
-``decide_batch(d_obs, v_obs) -> step lengths`` for arrays of them. :func:`run_policy` runs any
-planner on many episodes.
+``decide_batch(d_obs, v_obs) -> step lengths`` for arrays of them; a planner that chooses the
+step's duration too (docs/model.md §1.2) answers ``(length, duration)``, and arrays
+``(lengths, durations)``. :func:`run_policy` runs any planner on many episodes.
 
 At test time there is no exploration: every firing rule takes its best action, the first best
 (shortest step) on ties (docs/model.md §4.1; a random one with ``test_ties="random"``, §7.8),
-and the step is eq. (3) over those.
+and the step is eq. (3) over those (for each output).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -24,10 +25,14 @@ from fql.model.agent import rule_base_for, test_steps
 from fql.model.compiled import fis_arrays, greedy_run, greedy_sweep, world_flags
 from fql.model.config import FQLConfig, check_config, refuse_readings
 from fql.model.env import (
+    DT,
     RUNNING,
     STEP_MAX,
     STEP_MIN,
+    T_MAX,
+    T_MIN,
     BatchStepOverEnv,
+    check_durations,
     check_obstacle_size,
     check_step_lengths,
 )
@@ -40,15 +45,19 @@ class Planner(Protocol):
 
     ``d_obs`` (m) is the gap between the front foot and the obstacle's near side, ``v_obs``
     (m/s) the observed velocity (docs/model.md §2); the answer is the next step length (m),
-    in [0.1, 0.5]. Non-finite observations are refused with ``ValueError``.
+    in [0.1, 0.5], or the pair ``(length, duration)`` (m, s; the duration in [0.6, 1.4]) for
+    a planner that chooses the duration too. Non-finite observations are refused with
+    ``ValueError``.
     """
 
-    def decide(self, d_obs: float, v_obs: float) -> float:
-        """The step length (m) for one observation."""
+    def decide(self, d_obs: float, v_obs: float) -> float | tuple[float, float]:
+        """The step length (m), or ``(length, duration)``, for one observation."""
         ...
 
-    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
-        """Step lengths (m) for arrays of observations of the same shape (same shape out)."""
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray
+                     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """Step lengths (m), or ``(lengths, durations)``, for arrays of observations of the
+        same shape (same shape out)."""
         ...
 
 
@@ -70,10 +79,10 @@ def check_observations(d_obs: np.ndarray, v_obs: np.ndarray) -> tuple[np.ndarray
 def check_q(q: np.ndarray, config: FQLConfig, leading: int | None = None, name: str = "q"
             ) -> np.ndarray:
     """q-tables as a float array, or ``ValueError`` unless every value is finite and the
-    shape is ``(..., rules, actions)`` of ``config`` with ``leading`` axes before them
+    shape is ``(..., rules, q_width)`` of ``config`` with ``leading`` axes before them
     (``None``: any number)."""
     q = np.asarray(q)
-    tail = (config.n_rules, len(config.actions))
+    tail = (config.n_rules, config.q_width)
     lead = q.ndim - 2 if leading is None else leading
     shape = (None,) * max(lead, 0) + tail
     names = ("n", "n_seeds", "n_sizes")[:max(lead, 0)][::-1]
@@ -92,17 +101,41 @@ def at_least_shortest(y: np.ndarray, config: FQLConfig) -> np.ndarray:
 
 
 def greedy_table(q: np.ndarray, config: FQLConfig) -> np.ndarray:
-    """Step length (m) of each rule's best action: ``q (..., rules, A) -> (..., rules)``."""
+    """Each rule's greedy action: ``q (..., rules, q_width) -> (..., rules)`` step lengths (m),
+    or ``(..., rules, 2)`` (length m, duration s) with durations
+    (:func:`fql.model.agent.test_steps`)."""
     return test_steps(check_q(q, check_config(config)), config)
 
 
+def split_table(tables: np.ndarray, config: FQLConfig) -> tuple[np.ndarray, np.ndarray | None]:
+    """Greedy tables (:func:`greedy_table`) as the lengths ``(..., rules)`` (m) and the
+    durations (s, or ``None`` without durations), contiguous."""
+    tables = np.asarray(tables, dtype=float)
+    if not config.with_durations:
+        return np.ascontiguousarray(tables), None
+    return np.ascontiguousarray(tables[..., 0]), np.ascontiguousarray(tables[..., 1])
+
+
+def eq3(alpha: np.ndarray, lengths: np.ndarray, durations: np.ndarray | None, config: FQLConfig
+        ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """Eq. (3) of greedy local actions ``(R, n)`` with strengths ``alpha``: the step length (m)
+    as taken (:func:`at_least_shortest`), and with ``durations`` the pair (length, duration
+    ``1 + sum_k alpha_k (T_k - 1)`` s)."""
+    y = at_least_shortest(np.sum(alpha * lengths, axis=0), config)
+    if durations is None:
+        return y
+    return y, DT + np.sum(alpha * (durations - DT), axis=0)
+
+
 class GreedyPlanner:
-    """A trained FQL agent at test time (:class:`Planner`): ``q (rules, actions)`` of
-    ``config``, every value finite (checked here, before any decision)."""
+    """A trained FQL agent at test time (:class:`Planner`): ``q (rules, q_width)`` of
+    ``config``, every value finite (checked here, before any decision). With durations its
+    decisions are (length, duration) pairs."""
 
     def __init__(self, q: np.ndarray, config: FQLConfig) -> None:
         self.config = check_config(config)
-        self.table = greedy_table(check_q(q, config, leading=0), config)
+        self.table, self.durations = split_table(greedy_table(check_q(q, config, leading=0),
+                                                              config), config)
         self.rule_base = rule_base_for(config)
         self._rows = self.table.tolist()
         self._v = (config.v_range[0], (config.v_sets - 1) / (config.v_range[1] - config.v_range[0]),
@@ -110,7 +143,8 @@ class GreedyPlanner:
         self._d = (config.d_range[0], (config.d_sets - 1) / (config.d_range[1] - config.d_range[0]),
                    config.d_sets)
         # decide() by the even-spacing formula, else through decide_batch
-        self._plain = config.d_centres == "even" and config.set_ends == "shoulders"
+        self._plain = (config.d_centres == "even" and config.set_ends == "shoulders"
+                       and self.durations is None)
 
     @staticmethod
     def _bracket(x: float, low: float, scale: float, n: int) -> tuple[int, float]:
@@ -118,11 +152,12 @@ class GreedyPlanner:
         i = min(int(p), n - 2)
         return i, p - i
 
-    def decide(self, d_obs: float, v_obs: float) -> float:
+    def decide(self, d_obs: float, v_obs: float) -> float | tuple[float, float]:
         """One greedy decision in plain Python (eqs. 2-3 over the four firing rules)."""
         d_obs, v_obs = check_observation(d_obs, v_obs)
         if not self._plain:
-            return float(self.decide_batch(np.array([d_obs]), np.array([v_obs]))[0])
+            out = self.decide_batch(np.array([d_obs]), np.array([v_obs]))
+            return (float(out[0][0]), float(out[1][0])) if isinstance(out, tuple) else float(out[0])
         iv, wv = self._bracket(v_obs, *self._v)
         jd, wd = self._bracket(d_obs, *self._d)
         t, n_d = self._rows, self._d[2]
@@ -130,45 +165,53 @@ class GreedyPlanner:
         return ((1.0 - wv) * ((1.0 - wd) * t[k] + wd * t[k + 1])
                 + wv * ((1.0 - wd) * t[k + n_d] + wd * t[k + n_d + 1]))
 
-    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray
+                     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Greedy decisions for arrays of states (same shape), vectorised."""
         d, v = check_observations(d_obs, v_obs)
         rules, alpha = self.rule_base.fire_columns(v.ravel(), d.ravel())
-        y = np.sum(alpha * self.table[rules], axis=0)
-        return at_least_shortest(y, self.config).reshape(d.shape)
+        out = eq3(alpha, self.table[rules], None if self.durations is None
+                  else self.durations[rules], self.config)
+        if isinstance(out, tuple):
+            return out[0].reshape(d.shape), out[1].reshape(d.shape)
+        return out.reshape(d.shape)
 
 
-def run_policy(planner: Planner, n: int, sizes: np.ndarray | float, velocity: VelocityProcess,
-               config: FQLConfig, uniforms: np.ndarray | None = None
+# decide(rows, d_obs, v_obs) -> step lengths (m), or (lengths, durations) (m, s)
+Decide = Callable[[np.ndarray, np.ndarray, np.ndarray], Any]
+
+
+def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
+               velocity: VelocityProcess, config: FQLConfig, uniforms: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
-    """Run ``n`` episodes with one planner (:class:`Planner`), vectorised over episodes.
+    """Run one episode per row with one planner, vectorised over rows: the one runner of every
+    planner, with or without durations.
 
-    ``planner.decide_batch`` is called with the observations of the episodes still running.
-    ``uniforms`` as in :func:`run_episodes`. Returns the final outcome codes and the number of
-    steps per episode.
-    """
-    if not isinstance(planner, Planner):
-        checks.fail("planner", planner, "an object with decide(d_obs, v_obs) and "
-                    "decide_batch(d_obs, v_obs) (fql.model.policy.Planner)")
-    if not isinstance(planner, GreedyPlanner):  # the other planners read the default world
-        refuse_readings(check_config(config), f"the planner {type(planner).__name__}")
-    return run_episodes(lambda rows, d, v: planner.decide_batch(d, v), n, sizes, velocity,
-                        config, uniforms)
-
-
-def run_episodes(decide_rows: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray], n: int,
-                 sizes: np.ndarray | float, velocity: VelocityProcess, config: FQLConfig,
-                 uniforms: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Run one episode per row, each row with its own policy, vectorised over rows (the engine
-    of :func:`run_policy`, and of many trained agents tested side by side).
-
-    ``decide_rows(rows, d_obs, v_obs) -> step lengths (m)`` is called with the indices of the
-    episodes still running and their observations. ``uniforms (n, max_steps + 1)`` feed the
-    velocity process (column 0: the episode's base and the second before the first step;
-    column k: step k); constant velocities need none. Returns the final outcome codes and the
-    number of steps per episode.
+    ``planner``: a :class:`Planner` (its ``decide_batch`` is called with the observations of the
+    episodes still running; the world's rule switches of ``config``, docs/model.md §7, are then
+    refused unless it is a :class:`GreedyPlanner`, since the other planners model the default
+    world), or a function ``decide(rows, d_obs, v_obs)`` called with the indices of the
+    episodes still running and their observations (each row with its own policy: many trained
+    agents tested side by side). A decision is the step lengths (m), or the pair ``(lengths,
+    durations)`` (m, s; durations in [0.6, 1.4]) for a planner that chooses the durations too;
+    lengths alone last ``DT``. The world is ``config``'s (start, cap, rule switches, eq. (8)'s
+    band unit); ``uniforms (n, max_steps + 1)`` feed the velocity process (column 0: the
+    episode's base and the second before the first step; column k: step k); constant
+    velocities need none. Returns the final outcome codes and the number of steps per episode.
     """
     check_config(config)
+    if isinstance(planner, Planner):
+        if not isinstance(planner, GreedyPlanner):  # the other planners read the default world
+            refuse_readings(config, f"the planner {type(planner).__name__}")
+
+        def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> Any:
+            return planner.decide_batch(d, v)
+    elif callable(planner):
+        decide = planner
+    else:
+        checks.fail("planner", planner, "an object with decide(d_obs, v_obs) and "
+                    "decide_batch(d_obs, v_obs) (fql.model.policy.Planner), or a function "
+                    "decide(rows, d_obs, v_obs)")
     n = checks.positive_int(n, "n")
     if uniforms is None:
         uniforms = np.zeros((n, config.max_steps + 1))
@@ -184,9 +227,13 @@ def run_episodes(decide_rows: Callable[[np.ndarray, np.ndarray, np.ndarray], np.
     k = 0
     while live.size:
         k += 1
-        y = check_step_lengths(decide_rows(live, env.d_obs(live), env.v_obs[live]),
-                               "decide(...)")
-        _, out, trunc, _ = env.advance(y, uniforms[live, k], rows=live)
+        out = decide(live, env.d_obs(live), env.v_obs[live])
+        if isinstance(out, tuple):
+            y = check_step_lengths(out[0], "decide(...) step length")
+            t = check_durations(out[1], "decide(...) duration")
+        else:
+            y, t = check_step_lengths(out, "decide(...)"), DT
+        _, out, trunc, _ = env.advance(y, uniforms[live, k], rows=live, duration=t)
         n_steps[live] += 1
         done = (out != RUNNING) | trunc
         outcome[live[done]] = out[done]
@@ -197,13 +244,14 @@ def run_episodes(decide_rows: Callable[[np.ndarray, np.ndarray, np.ndarray], np.
 def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
                config: FQLConfig, uniforms: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
-    """Greedy FQL tables ``(n, rules)`` of step lengths (m), one episode per row, compiled
+    """Greedy FQL tables ``(n, rules)`` of step lengths (m), or ``(n, rules, 2)`` of (length,
+    duration) pairs with durations (:func:`greedy_table`), one episode per row, compiled
     (:func:`fql.model.compiled.greedy_run`) for constant and redrawn velocities; the same
     outcomes and step counts as :func:`run_greedy_numpy`, which serves the other processes."""
     tables = np.asarray(tables, dtype=float)
     n = tables.shape[0]
-    if not isinstance(velocity, (ConstantVelocity, NoisyVelocity)) or tables.ndim != 2 \
-            or tables.shape[1] != config.n_rules:
+    shape = (n, config.n_rules, 2) if config.with_durations else (n, config.n_rules)
+    if not isinstance(velocity, (ConstantVelocity, NoisyVelocity)) or tables.shape != shape:
         return run_greedy_numpy(tables, sizes, velocity, config, uniforms)
     u = np.zeros((n, config.max_steps + 1)) if uniforms is None else np.asarray(uniforms, dtype=float)
     if u.ndim != 2 or u.shape[0] != n or u.shape[1] < config.max_steps + 1:
@@ -218,49 +266,56 @@ def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
     v_base, amp = (0.0, 0.0) if constant else (float(velocity.base), float(velocity.amplitude))
     fis, cv, cd = fis_arrays(rule_base_for(config))
     outcome, n_steps = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
-    bad = greedy_run(tables, sizes_a, np.ascontiguousarray(u[:, 0]), u, constant, v_const, v_base,
+    lengths, durations = split_table(tables, config)
+    bad = greedy_run(lengths, sizes_a, np.ascontiguousarray(u[:, 0]), u, constant, v_const, v_base,
                      amp, fis, cv, cd, float(config.initial_distance), config.max_steps,
-                     config.v_obs_mode == "current", outcome, n_steps, world_flags(config))
+                     config.v_obs_mode == "current", outcome, n_steps, world_flags(config),
+                     durations)
     if bad >= 0:  # the message of the numpy runner's check
         run_greedy_numpy(tables[bad:bad + 1], sizes_a[bad:bad + 1], velocity if not constant else
                          ConstantVelocity(v_const[bad]), config, u[bad:bad + 1])
-        raise ValueError(f"decide(...) of row {bad} is invalid: allowed [{STEP_MIN}, {STEP_MAX}] m")
+        raise ValueError(f"decide(...) of row {bad} is invalid: allowed [{STEP_MIN}, {STEP_MAX}] m"
+                         + (f" and [{T_MIN}, {T_MAX}] s" if durations is not None else ""))
     return outcome, n_steps
 
 
 def run_greedy_numpy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
                      config: FQLConfig, uniforms: np.ndarray | None = None
                      ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`run_episodes` with greedy FQL tables ``(n, rules)`` of step lengths (m), one per row."""
-    tables = np.asarray(tables, dtype=float)
+    """:func:`run_policy` with greedy FQL tables (as :func:`run_greedy`), one per row."""
+    lengths, durations = split_table(tables, config)
     rb = rule_base_for(config)
-    flat = tables.reshape(-1)
-    offset = np.arange(tables.shape[0]) * tables.shape[1]
+    flat = lengths.reshape(-1)
+    flat_t = None if durations is None else durations.reshape(-1)
+    offset = np.arange(lengths.shape[0]) * lengths.shape[1]
 
-    def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> Any:
         rules, alpha = rb.fire_columns(v, d)
-        return at_least_shortest(np.sum(alpha * flat[offset[rows] + rules], axis=0), config)
+        cells = offset[rows] + rules
+        return eq3(alpha, flat[cells], None if flat_t is None else flat_t[cells], config)
 
-    return run_episodes(decide, tables.shape[0], sizes, velocity, config, uniforms)
+    return run_policy(decide, lengths.shape[0], sizes, velocity, config, uniforms)
 
 
 def evaluate_constant(tables: np.ndarray, sizes: np.ndarray, velocities: np.ndarray,
                       config: FQLConfig) -> np.ndarray:
-    """Outcome codes ``(n, m)``: greedy table ``i`` with size ``sizes[i]`` (m) at each constant
-    velocity (m/s)."""
+    """Outcome codes ``(n, m)``: greedy table ``i`` (as :func:`run_greedy`) with size
+    ``sizes[i]`` (m) at each constant velocity (m/s)."""
     tables = np.asarray(tables, dtype=float)
     velocities = np.asarray(velocities, dtype=float)
     n, m = tables.shape[0], velocities.size
     sizes_a = np.broadcast_to(np.asarray(sizes, dtype=float), (n,)).copy()
-    if tables.ndim == 2 and tables.shape[1] == config.n_rules and velocities.ndim == 1 \
-            and np.all(np.isfinite(velocities)) and np.all(velocities >= 0):
+    shape = (n, config.n_rules, 2) if config.with_durations else (n, config.n_rules)
+    if tables.shape == shape and velocities.ndim == 1 and np.all(np.isfinite(velocities)) \
+            and np.all(velocities >= 0):
         for s in np.unique(sizes_a):
             check_obstacle_size(float(s))
         outcome, n_steps = np.zeros((n, m), dtype=np.int64), np.zeros((n, m), dtype=np.int64)
         fis, cv, cd = fis_arrays(rule_base_for(config))
-        bad = greedy_sweep(np.ascontiguousarray(tables), sizes_a, velocities, fis, cv, cd,
+        lengths, durations = split_table(tables, config)
+        bad = greedy_sweep(lengths, sizes_a, velocities, fis, cv, cd,
                            float(config.initial_distance), config.max_steps, outcome, n_steps,
-                           world_flags(config))
+                           world_flags(config), durations)
         if bad < 0:
             return outcome
         # an invalid step: the compiled runner's error message

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from fql.model import checks
-from fql.model.agent import rule_base_for
+from fql.model.agent import q_columns, rule_base_for
 from fql.model.config import FQLConfig, check_config
 from fql.model.env import (
     DT,
@@ -30,11 +30,12 @@ from fql.model.env import (
     step_physics,
 )
 from fql.model.policy import (
-    at_least_shortest,
     check_q,
+    eq3,
     evaluate_constant,
     greedy_table,
     run_greedy,
+    split_table,
 )
 from fql.model.train import train_batch
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
@@ -43,9 +44,9 @@ from fql.runtime.seeding import generator
 
 @dataclass
 class TrainedAgents:
-    """q-tables ``(n_sizes, n_seeds, rules, actions)`` for ``sizes`` (m) x ``seeds`` (indices).
+    """q-tables ``(n_sizes, n_seeds, rules, q_width)`` for ``sizes`` (m) x ``seeds`` (indices).
 
-    With ``snapshot_every``: ``snapshots (n_snap, n_sizes, n_seeds, rules, actions)`` after
+    With ``snapshot_every``: ``snapshots (n_snap, n_sizes, n_seeds, rules, q_width)`` after
     every ``snapshot_every`` episodes and the mean |TD error| per block ``td_abs
     (n_blocks, n_sizes, n_seeds)``.
     """
@@ -93,7 +94,7 @@ def evaluate_agents(q: np.ndarray, sizes: np.ndarray, config: FQLConfig,
                     velocities: np.ndarray | None = None) -> np.ndarray:
     """Outcome codes ``(n_sizes, n_seeds, n_velocities)`` of greedy policies ``q``.
 
-    ``q`` is ``(n_sizes, n_seeds, rules, actions)``, agent ``[i, j]`` tested with ``sizes[i]``
+    ``q`` is ``(n_sizes, n_seeds, rules, q_width)``, agent ``[i, j]`` tested with ``sizes[i]``
     (m) at each constant velocity (m/s; default :func:`test_velocities`).
     """
     q = check_q(q, check_config(config), leading=2)
@@ -102,7 +103,8 @@ def evaluate_agents(q: np.ndarray, sizes: np.ndarray, config: FQLConfig,
     ns, nr = q.shape[:2]
     if np.size(sizes) != ns:
         raise ValueError(f"sizes has {np.size(sizes)} values: allowed one per row of q ({ns})")
-    tables = greedy_table(q, config).reshape(ns * nr, -1)
+    tables = greedy_table(q, config)
+    tables = tables.reshape(ns * nr, *tables.shape[2:])
     out = evaluate_constant(tables, np.repeat(np.asarray(sizes, dtype=float), nr), vel, config)
     return out.reshape(ns, nr, vel.size)
 
@@ -123,8 +125,8 @@ def random_velocity_uniforms(config: FQLConfig, n_trials: int) -> np.ndarray:
 def random_velocity_trials(q: np.ndarray, size: float, config: FQLConfig,
                            base: float = 0.1, amplitude: float = 0.1, n_trials: int = 1000
                            ) -> np.ndarray:
-    """Outcome codes ``(n_agents, n_trials)`` of greedy policies ``q (n_agents, rules, A)``
-    against a velocity redrawn every second, ``v_k = base + U[-amplitude, amplitude]`` m/s."""
+    """Outcome codes ``(n_agents, n_trials)`` of greedy policies ``q (n_agents, rules, q_width)``
+    against a velocity redrawn every step, ``v_k = base + U[-amplitude, amplitude]`` m/s."""
     size = check_obstacle_size(size, "size")
     q = check_q(q, check_config(config), leading=1)
     u = random_velocity_uniforms(config, n_trials)
@@ -145,6 +147,8 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
     (m/s) observed before the step, ``v`` (m/s, during it), ``step_length`` (m), ``x_rob``,
     ``x_obs`` and ``d_after`` (m, after it), ``reward``, ``q_value`` (eq. 4 of the greedy
     choice), ``outcome``, and per firing rule ``rules``, ``alpha``, ``local_steps`` (m) (lists).
+    With durations (docs/model.md §1.2) also ``duration``, ``t_start`` and ``t_end`` (s) after
+    ``step_length``, and ``local_durations`` (s).
     """
     check_config(config)
     size = check_obstacle_size(size, "size")
@@ -156,29 +160,39 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
                          f"{config.max_steps + 1} values")
     q = check_q(q, config, leading=0)
     rb = rule_base_for(config)
-    steps, q_best = greedy_table(q, config), q.max(axis=-1)
+    steps, durations = split_table(greedy_table(q, config), config)
+    q_best = [q[:, lo:lo + n].max(axis=-1) for lo, n in q_columns(config)]
     base = process.episode_base(u[:1], np.array([0]))
     v_obs = 0.0 if config.v_obs_start == "zero" else float(process.step_velocity(base, u[:1])[0])
-    x_rob, x_obs = 0.0, config.initial_distance
+    x_rob, x_obs, t = 0.0, config.initial_distance, 0.0
     rows = []
     for k in range(1, config.max_steps + 1):
         d_obs = observed_gap(x_rob, x_obs, size, config.d_obs_side)
         rules, alpha = rb.fire_columns(np.array([v_obs]), np.array([d_obs]))
         rules, alpha = rules[:, 0], alpha[:, 0]
-        y = float(at_least_shortest(np.sum(alpha * steps[rules]), config))  # eq. (3)
-        qv = float(np.sum(alpha * q_best[rules]))  # eq. (4)
+        out = eq3(alpha, steps[rules], None if durations is None else durations[rules], config)
+        y, dur = (float(out[0]), float(out[1])) if durations is not None else (float(out), DT)
+        qvs = [float(np.sum(alpha * best[rules])) for best in q_best]  # eq. (4)
+        qv = qvs[0] if len(qvs) == 1 else 0.5 * (qvs[0] + qvs[1])
         drawn = float(process.step_velocity(base, u[k:k + 1])[0])
         v = v_obs if config.v_obs_mode == "current" else drawn  # velocity during the step
-        xr, xo, r, o = step_physics(x_rob, x_obs, y, v, size, config.band_at)
+        xr, xo, r, o = step_physics(x_rob, x_obs, y, v, size, config.band_at, dur,
+                                    config.band_unit)
         x_rob, x_obs = float(xr), float(xo)
-        rows.append({"step": k, "d_obs": d_obs, "v_obs": v_obs, "v": v, "step_length": y,
-                     "x_rob": x_rob, "x_obs": x_obs, "d_after": x_obs - x_rob,
-                     "reward": float(r), "q_value": qv, "outcome": OUTCOMES[int(o)],
-                     "rules": rules.tolist(), "alpha": alpha.tolist(),
-                     "local_steps": steps[rules].tolist()})
+        row = {"step": k, "d_obs": d_obs, "v_obs": v_obs, "v": v, "step_length": y}
+        if durations is not None:
+            row.update({"duration": dur, "t_start": t, "t_end": t + dur})
+        row.update({"x_rob": x_rob, "x_obs": x_obs, "d_after": x_obs - x_rob,
+                    "reward": float(r), "q_value": qv, "outcome": OUTCOMES[int(o)],
+                    "rules": rules.tolist(), "alpha": alpha.tolist(),
+                    "local_steps": steps[rules].tolist()})
+        if durations is not None:
+            row["local_durations"] = durations[rules].tolist()
+        rows.append(row)
+        t += dur
         v_obs = drawn
         if config.v_obs_mode == "gap":  # the change of d_obs over the step (docs/model.md §7.5)
-            v_obs = (d_obs - observed_gap(x_rob, x_obs, size, config.d_obs_side)) / DT
+            v_obs = (d_obs - observed_gap(x_rob, x_obs, size, config.d_obs_side)) / dur
         if int(o) != RUNNING:
             break
     return pd.DataFrame(rows)

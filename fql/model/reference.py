@@ -1,8 +1,9 @@
 """A short scalar reference of the same model and equations, in plain Python, for the tests.
 
 It shares no code with the batched path beyond the configuration: memberships by the triangle
-formula, the collision rules and the reward written out again. Fed the same draws (see
-:mod:`fql.model.train` for their order), it must produce the same q-table as :func:`train_batch`.
+formula, the collision rules and the reward written out again, with one output or two (the
+step duration, docs/model.md §4.2). Fed the same draws (see :mod:`fql.model.train` for their
+order), it must produce the same q-table as :func:`fql.model.train.train_batch`.
 """
 
 from __future__ import annotations
@@ -84,11 +85,13 @@ def observed_gap(cfg: FQLConfig, x_rob: float, x_obs: float, size: float) -> flo
     return (x_obs + size) - x_rob if cfg.d_obs_side == "far" else x_obs - x_rob
 
 
-def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float, before: bool = False
-            ) -> tuple[float, float, float, str]:
-    """One step of the world (docs/model.md §1.2-1.4): new positions, reward (eqs. 8-9), outcome;
-    ``before``: eq. (8) on the gap before the step (``band_at = "before"``, §7.18)."""
-    x_rob2, x_obs2 = x_rob + s, x_obs - v
+def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float, before: bool = False,
+            t: float = 1.0, band: str = "nominal") -> tuple[float, float, float, str]:
+    """One step of length ``s`` (m) and duration ``t`` (s) of the world (docs/model.md
+    §1.2-1.4): new positions, reward (eqs. 8-9), outcome; ``before``: eq. (8) on the gap before
+    the step (``band_at = "before"``, §7.18); ``band``: its band in units of ``v * 1 s``
+    ("nominal") or ``v t`` ("step")."""
+    x_rob2, x_obs2 = x_rob + s, x_obs - v * t
     if x_obs2 <= x_rob:
         return x_rob2, x_obs2, -2.0, "crash_stance"
     if x_rob2 > x_obs2 + size:
@@ -96,7 +99,8 @@ def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float, before:
     if x_rob2 >= x_obs2:
         return x_rob2, x_obs2, -2.0, "crash_landing"
     gap = x_obs - x_rob if before else x_obs2 - x_rob2
-    r = 0.0 if gap >= 1.2 * v else (1.0 if gap >= 1.1 * v else -1.0)
+    unit = v * t if band == "step" else v * 1.0
+    r = 0.0 if gap >= 1.2 * unit else (1.0 if gap >= 1.1 * unit else -1.0)
     return x_rob2, x_obs2, r, "running"
 
 
@@ -116,12 +120,30 @@ def schedule(start: float, final: float | None, episode: int, episodes: int) -> 
     return start + (final - start) * min(1.0, episode / max(episodes - 1, 1))
 
 
+def choose(row: list[float], u_explore: float, u_action: float, u_tie: float,
+           p_greedy: float) -> int:
+    """Epsilon-greedy (§4.1) over one rule's cells ``row``: the index chosen."""
+    ties = [j for j in range(len(row)) if row[j] == max(row)]
+    if u_explore < p_greedy:
+        return ties[min(int(u_tie * len(ties)), len(ties) - 1)]
+    return min(int(u_action * len(row)), len(row) - 1)
+
+
 def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np.ndarray:
-    """Train one agent for ``cfg.episodes`` episodes, drawing from ``rng`` in the trainer's order."""
-    n_a = len(cfg.actions)
-    q = [[cfg.q_init] * n_a for _ in range(cfg.n_rules)]
+    """Train one agent for ``cfg.episodes`` episodes, drawing from ``rng`` in the trainer's
+    order: its q-table ``(rules, q_width)``: the lengths, the (length, duration) pairs
+    ``i_s * n_T + i_T``, or the length table then the duration table."""
+    lengths, durations = list(cfg.actions), list(cfg.durations)
+    two = cfg.duration_choice == "independent" and len(durations) > 1
+    # each table: its first column and its (length, duration) per column (None: not its output)
+    if two:
+        tables = [(0, [(s, None) for s in lengths]), (len(lengths), [(None, t) for t in durations])]
+    else:
+        tables = [(0, [(s, t) for s in lengths for t in durations])]
+    width = sum(len(cols) for _, cols in tables)
+    q = [[cfg.q_init] * width for _ in range(cfg.n_rules)]
     lam = cfg.trace_lambda
-    trace = [[0.0] * n_a for _ in range(cfg.n_rules)]
+    trace = [[0.0] * width for _ in range(cfg.n_rules)]
     current = cfg.v_obs_mode == "current"
     lo, hi = cfg.train_v_low, cfg.train_v_high
     zero_start = cfg.v_obs_start == "zero"  # v_obs = 0 before the first step
@@ -129,57 +151,70 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
     base = lo + (hi - lo) * u0[0]
     v_obs = 0.0 if zero_start else velocity_draw(cfg, base, u0[1])
     x_rob, x_obs, n_steps, episode = 0.0, cfg.initial_distance, 0, 0
+
+    def value(fire: list[tuple[int, float]]) -> float:  # eq. (6), the mean over two tables
+        vals = [sum(a * max(q[k][first:first + len(cols)]) for k, a in fire)
+                for first, cols in tables]
+        return vals[0] if len(vals) == 1 else 0.5 * (vals[0] + vals[1])
+
     while episode < cfg.episodes:
-        u = rng.random(3 * N_FIRE + 3)  # explore, action, tie per rule; step, base, pre
+        u = rng.random(3 * len(tables) * N_FIRE + 3)  # per table: explore, action, tie; then
+        # the step's velocity, the next episode's base and the second before it
         p_greedy = schedule(cfg.p_greedy, cfg.p_greedy_final, episode, cfg.episodes)
         beta = schedule(cfg.beta, cfg.beta_final, episode, cfg.episodes)
         fire = firing(cfg, observed_gap(cfg, x_rob, x_obs, size), v_obs)
-        chosen, y, big_q = [], 0.0, 0.0
-        for slot, (k, a) in enumerate(fire):
-            best = max(q[k])
-            ties = [j for j in range(n_a) if q[k][j] == best]
-            if u[slot] < p_greedy:
-                j = ties[min(int(u[2 * N_FIRE + slot] * len(ties)), len(ties) - 1)]
-            else:
-                j = min(int(u[N_FIRE + slot] * n_a), n_a - 1)
-            chosen.append((k, j, a))
-            y += a * cfg.actions[j]  # eq. (3)
-            big_q += a * q[k][j]  # eq. (4)
+        chosen, y, dt, qs = [], 0.0, 0.0, []
+        for j, (first, cols) in enumerate(tables):
+            qj = 0.0
+            for slot, (k, a) in enumerate(fire):
+                i = choose(q[k][first:first + len(cols)], u[3 * j * N_FIRE + slot],
+                           u[(3 * j + 1) * N_FIRE + slot], u[(3 * j + 2) * N_FIRE + slot],
+                           p_greedy)
+                chosen.append((k, first + i, a))
+                qj += a * q[k][first + i]  # eq. (4)
+                s, t = cols[i]
+                if s is not None:
+                    y += a * s  # eq. (3)
+                if t is not None:
+                    dt += a * (t - 1.0)  # eq. (3) for the duration
+            qs.append(qj)
+        big_q = qs[0] if len(qs) == 1 else 0.5 * (qs[0] + qs[1])
+        duration = 1.0 + dt
         if cfg.set_ends == "triangles":  # strengths sum to < 1 outside the centres
             y = max(y, 0.1)
-        drawn = velocity_draw(cfg, base, u[3 * N_FIRE])
+        drawn = velocity_draw(cfg, base, u[-3])
         v = v_obs if current else drawn  # velocity during this step
         d_before = observed_gap(cfg, x_rob, x_obs, size)
-        x_rob, x_obs, r, out = outcome(x_rob, x_obs, y, v, size, cfg.band_at == "before")
+        x_rob, x_obs, r, out = outcome(x_rob, x_obs, y, v, size, cfg.band_at == "before",
+                                       duration, cfg.band_unit)
         n_steps += 1
         v_obs = drawn
-        if cfg.v_obs_mode == "gap":  # the change of d_obs over the step just past, per 1 s
-            v_obs = (d_before - observed_gap(cfg, x_rob, x_obs, size)) / 1.0
+        if cfg.v_obs_mode == "gap":  # the change of d_obs over the step just past, per second
+            v_obs = (d_before - observed_gap(cfg, x_rob, x_obs, size)) / duration
         end = out != "running"
         truncated = not end and n_steps >= cfg.max_steps
-        v_next = sum(a * max(q[k]) for k, a in firing(cfg, observed_gap(cfg, x_rob, x_obs, size),
-                                                         v_obs))  # eq. (6)
+        v_next = value(firing(cfg, observed_gap(cfg, x_rob, x_obs, size), v_obs))
         if end and not cfg.terminal_bootstrap:
             v_next = 0.0
-        dq = beta * (r + cfg.gamma * v_next - big_q)  # eq. (5)
+        dq = beta * (r + cfg.gamma * v_next - big_q)  # eq. (5), one for every table
         if lam == 0:
             for k, j, a in chosen:
                 q[k][j] += dq * a  # eq. (7)
         else:  # eq. (7) with eligibility traces: e <- gamma lambda e + alpha, q += dQ e
             for row in trace:
-                for j in range(n_a):
+                for j in range(width):
                     row[j] *= cfg.gamma * lam
             for k, j, a in chosen:
                 trace[k][j] += a
             for k in range(cfg.n_rules):
-                for j in range(n_a):
+                for j in range(width):
                     q[k][j] += dq * trace[k][j]
         if end or truncated:
             episode += 1
-            base = lo + (hi - lo) * u[3 * N_FIRE + 1]
-            v_obs = 0.0 if zero_start else velocity_draw(cfg, base, u[3 * N_FIRE + 2])
+            base = lo + (hi - lo) * u[-2]
+            v_obs = 0.0 if zero_start else velocity_draw(cfg, base, u[-1])
             x_rob, x_obs, n_steps = 0.0, cfg.initial_distance, 0
-            trace = [[0.0] * n_a for _ in range(cfg.n_rules)]
+            trace = [[0.0] * width for _ in range(cfg.n_rules)]
     return np.array(q)
 
 

@@ -1,9 +1,10 @@
 """Training N independent FQL agents, each on its own episodes and stream.
 
-:func:`train_batch` runs the compiled kernel (:mod:`fql.model.compiled`), agents spread over an
+:func:`train_batch` runs the compiled loop (:mod:`fql.model.compiled`), agents spread over an
 executor (:mod:`fql.runtime.parallel`); :func:`train_batch_numpy` is the same trainer on numpy
-arrays, all agents in lock-step, kept as a second implementation to test the kernel against:
-both give bit-identical q-tables, snapshots and mean |TD errors|.
+arrays, all agents in lock-step, kept as a second implementation to test the compiled one
+against: both give bit-identical q-tables, snapshots and mean |TD errors|, with one output or
+two (the step duration, ``FQLConfig.durations``).
 
 In the numpy trainer every loop iteration takes one step in every agent's episode; an episode
 that ends is replaced at once by the agent's next one, so all agents consume their streams at
@@ -11,8 +12,11 @@ the same rate.
 
 Draws of one agent, in order: two uniforms for its first episode (base velocity, velocity of the
 second before the first step), then ``3 R + 3`` uniforms per step (``R`` = number of firing
-rules): ``R`` explore-or-not, ``R`` random-action, ``R`` tie-break, one for the velocity during
-the step, and two for the next episode should this step end the current one. The rule switches
+rules): ``R`` explore-or-not, ``R`` random-action, ``R`` tie-break (for the length, or the
+(length, duration) pair), with two tables (``duration_choice = "independent"``) ``3 R`` more
+for the duration in the same order, then one for the velocity during the step, and two for the
+next episode should this step end the current one; so runs with and without durations share
+their random numbers. The rule switches
 of docs/model.md §7 keep this order and count: ``train_velocity="step"`` draws the step's
 velocity from the step's velocity uniform and the second before an episode from its second
 uniform, ``v_obs_start="zero"`` still draws (and ignores) that second uniform, and random
@@ -33,7 +37,7 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import BatchFQL
-from fql.model.compiled import train_agents_kernel
+from fql.model.compiled import draws_per_step, train_compiled
 from fql.model.config import FQLConfig, check_config
 from fql.model.env import RUNNING, BatchStepOverEnv, check_obstacle_size
 from fql.model.velocity import training_velocity
@@ -44,15 +48,12 @@ from fql.runtime.seeding import DrawBuffer, agent_generator
 BLOCK = 512  # steps of uniforms drawn per refill (does not change any result)
 
 
-def draws_per_step(n_firing: int) -> int:
-    return 3 * n_firing + 3
-
-
 @dataclass
 class TrainResult:
-    """q-tables ``(n, rules, actions)``; optional snapshots ``(n_snap, n, rules, actions)``
-    taken after every ``snapshot_every`` episodes; mean |TD error| per block of
-    ``snapshot_every`` episodes ``(n_blocks, n)``; steps taken per agent."""
+    """q-tables ``(n, rules, q_width)`` (:attr:`fql.model.config.FQLConfig.q_width`); optional
+    snapshots ``(n_snap, n, rules, q_width)`` taken after every ``snapshot_every`` episodes;
+    mean |TD error| per block of ``snapshot_every`` episodes ``(n_blocks, n)``; steps taken
+    per agent."""
 
     q: np.ndarray
     snapshots: np.ndarray | None
@@ -73,6 +74,17 @@ def progress_bar(total: int, enabled: bool | None, desc: str = "training"):
 
         bar = tqdm(total=total, desc=desc, unit="agent-episode", unit_scale=True)
     return watched(bar, total, desc)  # and to the file the notebook runner watches, when it sets one
+
+
+def training_text(config: FQLConfig) -> str:
+    """The progress bar's description: "training", and the candidate durations and how they
+    are chosen when the configuration has durations."""
+    if not config.with_durations:
+        return "training"
+    text = "{" + ", ".join(f"{t:g}" for t in config.durations) + "} s"
+    if len(config.durations) > 1:
+        text += f", {config.duration_choice}"
+    return f"training (T in {text}" + (", band v T)" if config.band_unit == "step" else ")")
 
 
 def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -156,7 +168,8 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
         gens = None if generators is None else generators[c.start:c.stop]
         return config, sizes[c.start:c.stop], seed_indices[c.start:c.stop], snapshot_every, gens
 
-    parts = run_agents(train_agents_kernel, sizes.size, config.episodes, args_of, executor, progress)
+    parts = run_agents(train_compiled, sizes.size, config.episodes, args_of, executor, progress,
+                       training_text(config))
     q = np.concatenate([p["q"] for p in parts])
     steps = np.concatenate([p["steps"] for p in parts])
     if not snapshot_every:
@@ -179,8 +192,6 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     velocity = training_velocity(config.train_v_low, config.train_v_high, config.train_noise,
                                  config.train_velocity == "step")
     env = BatchStepOverEnv.for_config(config, n, sizes, velocity)
-    n_fire = agent.rule_base.n_firing
-    k = draws_per_step(n_fire)
     first = np.array([g.random(2) for g in gens])
     env.reset_rows(np.arange(n), first[:, 0], first[:, 1])
 
@@ -193,17 +204,16 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     steps = np.zeros(n, dtype=np.int64)
     active = np.ones(n, dtype=bool)
     rows = np.arange(n)
-    draws = DrawBuffer(gens, k, BLOCK)
-    bar = progress_bar(n * config.episodes, progress)
+    draws = DrawBuffer(gens, draws_per_step(config), BLOCK)
+    bar = progress_bar(n * config.episodes, progress, training_text(config))
 
     rules, alpha = agent.observe(env.d_obs(), env.v_obs)
     while active.any():
         u = draws.next()
         p_now = None if config.p_greedy_final is None else config.p_greedy_at(episodes)
         beta_now = None if config.beta_final is None else config.beta_at(episodes)
-        local, y, q = agent.act(rules, alpha, u[:n_fire], u[n_fire:2 * n_fire],
-                                u[2 * n_fire:3 * n_fire], p_now)
-        reward, outcome, truncated, _ = env.advance(y, u[-3])
+        local, y, t, q = agent.act(rules, alpha, u, p_now)
+        reward, outcome, truncated, _ = env.advance(y, u[-3], duration=t)
         terminal = outcome != RUNNING
         ended = terminal | truncated
         idx = np.flatnonzero(ended)
