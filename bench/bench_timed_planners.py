@@ -20,8 +20,9 @@ import numpy as np
 
 from bench import machine  # bench/bench.py (this folder is on the path)
 from fql.model.config import PAPER
+from fql.model.env import DURATIONS
+from fql.model.policy import run_policy
 from fql.model.protocols import random_velocity_uniforms
-from fql.model.timed import DURATIONS, run_timed_policy
 from fql.model.velocity import NoisyVelocity
 from fql.planners.timed_dp import solve_timed_dp, solve_timed_dp_numpy
 from fql.planners.timed_search import TimedSearchPlanner
@@ -52,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(("DP solve", c_new, c_old, same))
 
     def trials(decide):
-        return cpu(lambda: run_timed_policy(lambda r, d, v: decide(d, v), args.trials, size, vel, cfg, u))
+        return cpu(lambda: run_policy(lambda r, d, v: decide(d, v), args.trials, size, vel, cfg, u))
 
     c_new, r_new = trials(lambda d, v: new.action_for(d))
     c_old, r_old = trials(lambda d, v: new.action_for_numpy(d))

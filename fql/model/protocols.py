@@ -123,13 +123,19 @@ def random_velocity_uniforms(config: FQLConfig, n_trials: int) -> np.ndarray:
 
 
 def random_velocity_trials(q: np.ndarray, size: float, config: FQLConfig,
-                           base: float = 0.1, amplitude: float = 0.1, n_trials: int = 1000
-                           ) -> np.ndarray:
+                           base: float = 0.1, amplitude: float = 0.1, n_trials: int = 1000,
+                           uniforms: np.ndarray | None = None) -> np.ndarray:
     """Outcome codes ``(n_agents, n_trials)`` of greedy policies ``q (n_agents, rules, q_width)``
-    against a velocity redrawn every step, ``v_k = base + U[-amplitude, amplitude]`` m/s."""
+    against a velocity redrawn every step, ``v_k = base + U[-amplitude, amplitude]`` m/s, on
+    the trials :func:`random_velocity_uniforms` (or the rows of ``uniforms``, ``(n_trials,
+    >= max_steps + 1)``)."""
     size = check_obstacle_size(size, "size")
     q = check_q(q, check_config(config), leading=1)
-    u = random_velocity_uniforms(config, n_trials)
+    u = random_velocity_uniforms(config, n_trials) if uniforms is None else np.asarray(uniforms,
+                                                                                       dtype=float)
+    if u.ndim != 2 or u.shape[0] != n_trials or u.shape[1] < config.max_steps + 1:
+        raise ValueError(f"uniforms has shape {u.shape}: allowed (n_trials={n_trials}, >= "
+                         f"max_steps + 1 = {config.max_steps + 1})")
     n = q.shape[0]
     tables = np.repeat(greedy_table(q, config), n_trials, axis=0)
     out, _ = run_greedy(tables, np.full(n * n_trials, size), NoisyVelocity(base, amplitude),

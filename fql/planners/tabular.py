@@ -15,7 +15,7 @@ from fql.model import checks
 from fql.model.agent import best_steps, pick_tied
 from fql.model.config import PAPER, FQLConfig, check_config, refuse_readings
 from fql.model.env import RUNNING, BatchStepOverEnv
-from fql.model.policy import check_observation, check_observations, run_episodes
+from fql.model.policy import check_observation, check_observations, run_policy
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
 from fql.planners.tabular_compiled import train_tabular_kernel
@@ -209,7 +209,7 @@ def run_tabular(q: np.ndarray, grid: TabularGrid, sizes: np.ndarray, velocity: V
     def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> np.ndarray:
         return flat[offset[rows] + grid.cell(d, v)]
 
-    out, _ = run_episodes(decide, tables.shape[0], sizes, velocity, cfg, uniforms)
+    out, _ = run_policy(decide, tables.shape[0], sizes, velocity, cfg, uniforms)
     return out
 
 

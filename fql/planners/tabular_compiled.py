@@ -16,7 +16,6 @@ import numpy as np
 from fql.model.compiled import _pick, _row_max, _step, jit
 from fql.model.config import FQLConfig
 from fql.model.env import RUNNING
-from fql.model.timed_kernels import _timed_step
 from fql.model.velocity import UniformConstantVelocity
 from fql.runtime.parallel import default_executor, executor_workers, run_chunks, split
 
@@ -101,7 +100,7 @@ def timed_tabular_run(u, state, count, q, pair_s, pair_t, grid, n_d, n_v, learne
         else:
             a = min(np.int64(ut[1] * n_a), n_a - 1)
         v = base
-        x_rob, x_obs, reward, outcome = _timed_step(x_rob, x_obs, pair_s[a], pair_t[a], v, size, False)
+        x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, pair_s[a], v, size, pair_t[a])
         v_obs = v
         n_steps += 1
         terminal = outcome != RUNNING

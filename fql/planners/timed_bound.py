@@ -27,8 +27,8 @@ from fractions import Fraction
 import numpy as np
 
 from fql.model.config import PAPER, STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
+from fql.model.env import DURATIONS, T_MAX, T_MIN, check_duration_set
 from fql.model.protocols import test_velocities
-from fql.model.timed import DURATIONS, T_MAX, T_MIN, check_duration_set
 from fql.planners.bound import TIE, reachable_sums
 
 

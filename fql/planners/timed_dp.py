@@ -32,8 +32,8 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.config import PAPER, STEP_MAX, STEP_MIN, FQLConfig, check_obstacle_size
-from fql.model.env import SUCCESS
-from fql.model.timed import DURATIONS, check_duration_set, run_timed_policy
+from fql.model.env import DURATIONS, SUCCESS, check_duration_set
+from fql.model.policy import run_policy
 from fql.model.velocity import NoisyVelocity
 from fql.planners.dp import TIE_TOL, _antiderivative, _Backup
 from fql.planners.timed_dp_kernel import best_pairs, sweep
@@ -154,8 +154,8 @@ def _solve(size, base, amplitude, cfg, n_d, n_lengths, durations, max_sweeps, nu
 
 def simulate_timed_dp(policy: TimedDPPolicy, cfg: FQLConfig, uniforms: np.ndarray) -> np.ndarray:
     """Outcome codes of the DP policy on the random-velocity trials ``uniforms`` (one per row)."""
-    out, _, _ = run_timed_policy(lambda rows, d, v: policy.decide_batch(d, v), uniforms.shape[0], policy.size,
-                                 NoisyVelocity(policy.base, policy.amplitude), cfg, uniforms)
+    out, _ = run_policy(lambda rows, d, v: policy.decide_batch(d, v), uniforms.shape[0], policy.size,
+                        NoisyVelocity(policy.base, policy.amplitude), cfg, uniforms)
     return out
 
 

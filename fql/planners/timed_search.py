@@ -25,7 +25,8 @@ import math
 import numpy as np
 
 from fql.model.config import PAPER, FQLConfig, check_obstacle_size
-from fql.model.timed import DURATIONS, check_duration_set, run_timed_policy
+from fql.model.env import DURATIONS, check_duration_set
+from fql.model.policy import run_policy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
 from fql.planners.search import GAP_QUANTUM, MIN_MARGIN
 from fql.planners.timed_search_kernel import first_actions
@@ -150,8 +151,8 @@ def timed_search_constant(size: float, velocities: np.ndarray, cfg: FQLConfig = 
     """Outcome codes of the planner (replanning every step) at each constant velocity (m/s)."""
     v = np.asarray(velocities, dtype=float)
     planner = TimedSearchPlanner(size, cfg, durations, **kwargs)
-    out, _, _ = run_timed_policy(lambda rows, d, v: planner.decide_batch(d, v), v.size, size,
-                                 ConstantVelocity(v), cfg)
+    out, _ = run_policy(lambda rows, d, v: planner.decide_batch(d, v), v.size, size,
+                        ConstantVelocity(v), cfg)
     return out
 
 
@@ -160,8 +161,8 @@ def timed_search_random(size: float, cfg: FQLConfig, uniforms: np.ndarray, base:
                         **kwargs) -> np.ndarray:
     """Outcome codes of the planner on the random-velocity trials ``uniforms``."""
     planner = TimedSearchPlanner(size, cfg, durations, **kwargs)
-    out, _, _ = run_timed_policy(lambda rows, d, v: planner.decide_batch(d, v), uniforms.shape[0], size,
-                                 NoisyVelocity(base, amplitude), cfg, uniforms)
+    out, _ = run_policy(lambda rows, d, v: planner.decide_batch(d, v), uniforms.shape[0], size,
+                        NoisyVelocity(base, amplitude), cfg, uniforms)
     return out
 
 

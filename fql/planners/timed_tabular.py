@@ -15,8 +15,8 @@ import numpy as np
 
 from fql.model.agent import pick_tied
 from fql.model.config import FQLConfig, refuse_readings
-from fql.model.env import RUNNING
-from fql.model.timed import DURATIONS, BatchTimedEnv, check_duration_set, run_timed_policy
+from fql.model.env import DURATIONS, RUNNING, BatchStepOverEnv, check_duration_set
+from fql.model.policy import run_policy
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
 from fql.planners.tabular import DRAWS, TabularGrid, tabular_generator
@@ -57,7 +57,7 @@ def train_timed_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndar
         q, _ = train_tabular_kernel(cfg, sizes, gens, (grid.n_d, grid.n_v, tuple(grid.d_range),
                                                        tuple(grid.v_range)), pairs=(pair_s, pair_t))
         return TimedTabular(q, sizes, seeds, grid, pair_s, pair_t)
-    env = BatchTimedEnv(n, sizes, UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high),
+    env = BatchStepOverEnv(n, sizes, UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high),
                         cfg.initial_distance, cfg.max_steps)
     first = np.array([g.random(2) for g in gens])
     env.reset_rows(np.arange(n), first[:, 0], first[:, 1])
@@ -75,7 +75,7 @@ def train_timed_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndar
         greedy = pick_tied(qa == qa.max(axis=0), u[2])
         rand = np.minimum((u[1] * n_a).astype(np.int64), n_a - 1)
         a = np.where(u[0] < cfg.p_greedy, greedy, rand)
-        reward, outcome, truncated, _ = env.advance(pair_s[a], pair_t[a], u[3])
+        reward, outcome, truncated, _ = env.advance(pair_s[a], u[3], duration=pair_t[a])
         terminal = outcome != RUNNING
         cell_pre = base + grid.cell(env.x_obs - env.x_rob, env.v_obs)
         v_next = qf[cell_pre * n_a + a_off].max(axis=0)
@@ -115,8 +115,8 @@ def timed_tabular_constant(tab: TimedTabular, rows: np.ndarray, velocities: np.n
     rows = np.asarray(rows)
     m = vel.size
     r = np.repeat(rows, m)
-    out, _, _ = run_timed_policy(_decider(tab, rows, m), r.size, tab.sizes[r],
-                                 ConstantVelocity(np.tile(vel, rows.size)), cfg)
+    out, _ = run_policy(_decider(tab, rows, m), r.size, tab.sizes[r],
+                        ConstantVelocity(np.tile(vel, rows.size)), cfg)
     return out.reshape(rows.size, m)
 
 
@@ -126,8 +126,8 @@ def timed_tabular_random(tab: TimedTabular, rows: np.ndarray, cfg: FQLConfig, un
     rows = np.asarray(rows)
     m = uniforms.shape[0]
     r = np.repeat(rows, m)
-    out, _, _ = run_timed_policy(_decider(tab, rows, m), r.size, tab.sizes[r],
-                                 NoisyVelocity(base, amplitude), cfg, np.tile(uniforms, (rows.size, 1)))
+    out, _ = run_policy(_decider(tab, rows, m), r.size, tab.sizes[r],
+                        NoisyVelocity(base, amplitude), cfg, np.tile(uniforms, (rows.size, 1)))
     return out.reshape(rows.size, m)
 
 

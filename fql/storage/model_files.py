@@ -24,13 +24,13 @@ FORMAT = "fql-qtables-v1"
 
 @dataclass
 class SavedModels:
-    """q-tables ``(n_sizes, n_seeds, rules, actions)`` with their sizes (m) and seed indices."""
+    """q-tables ``(n_sizes, n_seeds, rules, q_width)`` with their sizes (m) and seed indices."""
 
     q: np.ndarray
     sizes: np.ndarray
     seeds: np.ndarray
     config: FQLConfig
-    snapshots: np.ndarray | None = None  # (n_snap, n_sizes, n_seeds, rules, actions)
+    snapshots: np.ndarray | None = None  # (n_snap, n_sizes, n_seeds, rules, q_width)
     td_abs: np.ndarray | None = None  # (n_blocks, n_sizes, n_seeds)
     snapshot_every: int = 0  # 0: no snapshots
     key: str = ""  # the cache key's fields as canonical JSON (fql.storage.store); "" for none
@@ -73,7 +73,7 @@ def atomic_write(path: Path, write) -> None:
 def save_models(path: Path, models: SavedModels) -> None:
     cfg = models.config
     q = np.asarray(models.q, dtype=float)
-    expect = (len(models.sizes), len(models.seeds), cfg.n_rules, len(cfg.actions))
+    expect = (len(models.sizes), len(models.seeds), cfg.n_rules, cfg.q_width)
     if q.shape != expect:
         raise ValueError(f"q has shape {q.shape}: allowed {expect} for this configuration")
 
@@ -123,7 +123,7 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
         cfg = FQLConfig.from_dict(json.loads(cfg_json))
     except (ValueError, TypeError) as exc:
         raise ValueError(f"model file {path} holds an invalid configuration: {exc}") from exc
-    expect = (sizes.size, seeds.size, cfg.n_rules, len(cfg.actions))
+    expect = (sizes.size, seeds.size, cfg.n_rules, cfg.q_width)
     if q.shape != expect:
         raise ValueError(f"model file {path} is damaged: q has shape {q.shape}, expected {expect} "
                          f"for its sizes, seeds and configuration: delete it to train anew")

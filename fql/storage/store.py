@@ -1,12 +1,11 @@
 """Trained agents on disk, keyed by what they are: reuse when the key matches, else train.
 
-The key hashes the learner configuration, the sizes, the seeds, the snapshot interval and the
-source of the modules that training runs through (``TRAINING_SOURCES``), so a change of any of
-them trains anew, and a test-protocol change (test velocities) does not. Processes that ask for
-the same key at once (notebooks run side by side) train it once: the first holds the key's lock
-file while it trains, the others wait for it and then load its file. The two-output learners
-with step durations (:func:`load_or_train_timed`) are stored the same way, their key holding
-the duration spec too and the source of ``TIMED_TRAINING_SOURCES``.
+The key hashes the learner configuration (with its durations, ``FQLConfig.durations``, when
+they are not the paper's 1 s), the sizes, the seeds, the snapshot interval and the code that
+training runs (:func:`training_code_digest`), so a change of any of them trains anew, and a
+test-protocol change (test velocities) does not. Processes that ask for the same key at once
+(notebooks run side by side) train it once: the first holds the key's lock file while it
+trains, the others wait for it and then load its file.
 """
 
 from __future__ import annotations
@@ -25,34 +24,22 @@ import numpy as np
 
 from fql.model.config import FQLConfig
 from fql.model.protocols import TrainedAgents, train_agents
-from fql.model.timed_agent import DurationSpec, TimedAgents, train_timed_agents
 from fql.storage.digest import PACKAGE
-from fql.storage.model_files import SavedModels, atomic_write, load_models, save_models
+from fql.storage.model_files import SavedModels, load_models, save_models
 from fql.storage.paths import Paths
 
 TRAINING_SOURCES = tuple(f"model/{name}.py" for name in (
     "config", "env", "velocity", "fis", "agent", "train", "compiled")) + ("runtime/seeding.py",)
-TIMED_TRAINING_SOURCES = TRAINING_SOURCES + tuple(f"model/{name}.py" for name in (
-    "timed", "timed_agent", "timed_kernels"))
-TIMED_FORMAT = "fql-timed-qtables-v1"
-PREFIX, TIMED_PREFIX = "fql-", "fqlt-"  # model file names: prefix + the key's hash
-
-
-def _sources_digest(sources: tuple[str, ...]) -> str:
-    h = hashlib.sha256()
-    for name in sources:
-        h.update(name.encode() + b"\0" + (PACKAGE / name).read_bytes() + b"\0")
-    return h.hexdigest()
+PREFIX = "fql-"  # model file names: prefix + the key's hash
 
 
 def training_code_digest() -> str:
-    """sha256 of the modules a training run executes: an edit there makes stored models stale."""
-    return _sources_digest(TRAINING_SOURCES)
-
-
-def timed_code_digest() -> str:
-    """The same for the two-output learner (``TIMED_TRAINING_SOURCES``)."""
-    return _sources_digest(TIMED_TRAINING_SOURCES)
+    """sha256 of the modules a training run executes (``TRAINING_SOURCES``): an edit there
+    makes stored models stale."""
+    h = hashlib.sha256()
+    for name in TRAINING_SOURCES:
+        h.update(name.encode() + b"\0" + (PACKAGE / name).read_bytes() + b"\0")
+    return h.hexdigest()
 
 
 def key_fields(config: FQLConfig, sizes: tuple[float, ...], seeds: tuple[int, ...],
@@ -66,11 +53,12 @@ def key_fields(config: FQLConfig, sizes: tuple[float, ...], seeds: tuple[int, ..
 
 def model_key(config: FQLConfig, sizes: tuple[float, ...], seeds: tuple[int, ...],
               snapshot_every: int | None) -> str:
-    return _name(PREFIX, key_fields(config, sizes, seeds, snapshot_every))
+    return model_key_of(key_fields(config, sizes, seeds, snapshot_every))
 
 
-def _name(prefix: str, fields: str) -> str:
-    return prefix + hashlib.sha256(fields.encode()).hexdigest()[:16]
+def model_key_of(fields: str) -> str:
+    """The model file's name (without ``.npz``) of the key ``fields`` (:func:`key_fields`)."""
+    return PREFIX + hashlib.sha256(fields.encode()).hexdigest()[:16]
 
 
 def load_or_train(config: FQLConfig, paths: Paths, sizes: tuple[float, ...] | None = None,
@@ -95,75 +83,6 @@ def load_or_train(config: FQLConfig, paths: Paths, sizes: tuple[float, ...] | No
         save_models(path, SavedModels(t.q, t.sizes, t.seeds, config, t.snapshots, t.td_abs,
                                       snapshot_every or 0, key=fields))
     return t
-
-
-def timed_key_fields(config: FQLConfig, spec: DurationSpec, snapshot_every: int | None) -> str:
-    """:func:`key_fields` of the two-output agents of ``config`` (every size, seeds ``0..n_seeds
-    - 1``) for ``spec``: also its durations (s), reading and band, and the two-output code."""
-    return json.dumps({"learner": config.learner_dict(),
-                       "sizes": [float(s) for s in config.obstacle_sizes],
-                       "seeds": list(range(config.n_seeds)),
-                       "durations": [float(t) for t in spec.durations], "reading": spec.reading,
-                       "band": spec.band, "snapshot_every": snapshot_every or 0,
-                       "code": timed_code_digest()}, sort_keys=True)
-
-
-def load_or_train_timed(config: FQLConfig, spec: DurationSpec, paths: Paths,
-                        snapshot_every: int | None = None,
-                        progress: bool | None = None) -> TimedAgents:
-    """:func:`fql.model.timed_agent.train_timed_agents` through the store: loaded when a file
-    under the key's name holds every field of :func:`timed_key_fields`, else trained and saved
-    (atomically)."""
-    fields = timed_key_fields(config, spec, snapshot_every)
-    path = paths.model(_name(TIMED_PREFIX, fields))
-    with key_lock(path):
-        if path.exists():
-            agents = _load_timed(path, fields, config, spec)
-            if agents is not None:
-                return agents
-        agents = train_timed_agents(config, spec, snapshot_every, progress)
-        _save_timed(path, agents, fields)
-    return agents
-
-
-def _save_timed(path: Path, agents: TimedAgents, fields: str) -> None:
-    tables = {f"q{j}": np.asarray(q, dtype=float) for j, q in enumerate(agents.q)}
-    if agents.snapshots:
-        tables.update({f"snapshots{j}": np.stack([s[j] for s in agents.snapshots]).astype(float)
-                       for j in range(len(agents.q))})
-
-    def write(tmp: Path) -> None:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, format=np.array(TIMED_FORMAT), key=np.array(fields),
-                     tables=np.array(len(agents.q)), sizes=np.asarray(agents.sizes, dtype=float),
-                     seeds=np.asarray(agents.seeds, dtype=np.int64),
-                     steps=np.asarray(agents.steps, dtype=np.int64),
-                     snapshot_every=np.array(int(agents.snapshot_every or 0)), **tables)
-
-    atomic_write(path, write)
-
-
-def _load_timed(path: Path, fields: str, config: FQLConfig, spec: DurationSpec
-                ) -> TimedAgents | None:
-    """The agents of ``path`` if it holds ``fields`` (None if it holds another key); a file
-    that is not a two-output model raises ``ValueError`` naming it."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if "format" not in z.files or str(z["format"]) != TIMED_FORMAT:
-                raise ValueError(f"{path} is not a two-output model file ({TIMED_FORMAT})")
-            if str(z["key"]) != fields:
-                return None
-            n = int(z["tables"])
-            q = tuple(z[f"q{j}"] for j in range(n))
-            snapshots = None
-            if "snapshots0" in z.files:
-                stacked = [z[f"snapshots{j}"] for j in range(n)]
-                snapshots = [tuple(s[k] for s in stacked) for k in range(stacked[0].shape[0])]
-            every = int(z["snapshot_every"]) or None
-            return TimedAgents(q, z["sizes"], z["seeds"], config, spec, z["steps"], snapshots,
-                               every)
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"{path} cannot be read as a two-output model file: {exc}") from exc
 
 
 def lock_path(path: Path) -> Path:
@@ -206,21 +125,21 @@ def prune_models(paths: Paths) -> list[Path]:
     other training code (an edit of the simulator or the learner), without a stored key, or
     stored under a name that is not their key's. Returns the files deleted."""
     removed = []
-    for prefix, code in ((PREFIX, training_code_digest()), (TIMED_PREFIX, timed_code_digest())):
-        for f in sorted(paths.models.glob(f"{prefix}*.npz")):
-            try:
-                with np.load(f, allow_pickle=False) as z:
-                    fields = str(z["key"]) if "key" in z.files else ""
-            except (OSError, ValueError, EOFError, zipfile.BadZipFile):
-                continue  # damaged: loading it says so; not ours to judge here
-            try:
-                stale = json.loads(fields).get("code") != code
-            except (ValueError, AttributeError):
-                stale = True
-            if stale or f.stem != _name(prefix, fields):
-                with contextlib.suppress(OSError):
-                    f.unlink()
-                    removed.append(f)
+    code = training_code_digest()
+    for f in sorted(paths.models.glob("*.npz")):
+        try:
+            with np.load(f, allow_pickle=False) as z:
+                fields = str(z["key"]) if "key" in z.files else ""
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+            continue  # damaged: loading it says so; not ours to judge here
+        try:
+            stale = json.loads(fields).get("code") != code
+        except (ValueError, AttributeError):
+            stale = True
+        if stale or f.stem != model_key_of(fields):
+            with contextlib.suppress(OSError):
+                f.unlink()
+                removed.append(f)
     return sorted(removed)
 
 

@@ -1,11 +1,12 @@
-"""Notebook 12's computations: what choosing each step's duration buys (docs/model.md §9).
+"""Notebook 12's computations: what choosing each step's duration buys (the duration axis of
+docs/model.md §1.2 and §4.2).
 
-Every planner is run on the paper's two protocols (docs/model.md §5: the constant test velocities; the
-random velocity ``v_k = base + U[-a, a]`` m/s on the trials shared by every planner), once with
-every step lasting 1 s (today's model, bit for bit) and once choosing the duration among the
-candidates. The functions return long tables, one row per protocol, obstacle size (m),
-planner and duration setting, with success rates (%) summarised over seeds
-(:func:`fql.studies.stats.summarize`); the notebook only concatenates, writes and plots them.
+Every planner is run on the paper's two protocols (docs/model.md §5: the constant test
+velocities; the random velocity ``v_k = base + U[-a, a]`` m/s on the trials shared by every
+planner), once with every step lasting 1 s (the paper's model, bit for bit) and once choosing
+the duration among the candidates. The functions return long tables, one row per protocol,
+obstacle size (m), planner and duration setting, with success rates (%) summarised over seeds
+(:func:`fql.studies.stats.summarize`); the notebook concatenates, writes and plots them.
 """
 
 from __future__ import annotations
@@ -16,36 +17,93 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from fql.model import checks
 from fql.model.config import FQLConfig
-from fql.model.env import SUCCESS
-from fql.model.protocols import success_rate
-from fql.model.timed import DURATIONS
-from fql.model.timed_agent import (
-    FIXED,
-    DurationSpec,
-    TimedAgents,
-    greedy_decider,
-    greedy_tables,
-    timed_constant,
-    timed_random,
-    train_timed_agents,
+from fql.model.env import DURATIONS, T_MAX, T_MIN
+from fql.model.policy import GreedyPlanner
+from fql.model.protocols import (
+    TrainedAgents,
+    evaluate_agents,
+    random_velocity_trials,
+    success_rate,
+    trace_episode,
+    train_agents,
 )
+from fql.model.velocity import NoisyVelocity
 from fql.planners.tabular import TabularGrid
 from fql.planners.timed_bound import feasible_timed_continuous, feasible_timed_discrete
-from fql.planners.timed_dp import TimedDPPolicy, simulate_timed_dp, solve_timed_dp
+from fql.planners.timed_dp import TimedDPPolicy, simulate_timed_dp, solve_timed_dp, timed_dp_check
 from fql.planners.timed_search import timed_search_constant, timed_search_random
 from fql.planners.timed_tabular import (
     timed_tabular_constant,
     timed_tabular_random,
     train_timed_tabular,
 )
+from fql.runtime.seeding import generator
 from fql.storage.paths import Paths
-from fql.storage.store import load_or_train_timed
+from fql.storage.store import load_or_train
+from fql.studies.experiments import check_dp_grid
 from fql.studies.stats import summarize
 from fql.studies.variants import FINAL_CONSTANT, improved_config
 
 CONSTANT, RANDOM = "constant", "random"  # protocol keys of the long tables
 NO, YES = "T = 1 s", "T chosen"  # the duration column's two values
+ONE_SECOND, CANDIDATES = "T = 1 s", "5 candidates"  # the DP's duration sets compared
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Notebook 12's budget and protocols (its parameters, checked; :func:`plan`): the
+    random-velocity trials and the DP check's fresh trials, the random velocity ``base +
+    U[-amplitude, amplitude]`` m/s, the DP grid ``(gap nodes, lengths)`` and the number of
+    evenly spread durations it is also solved with, the training episodes of each learner,
+    the goal (points below the DP policy) and the candidate durations (s)."""
+
+    n_trials: int = 1000
+    check_trials: int = 10_000
+    base: float = 0.1
+    amplitude: float = 0.1
+    dp_grid: tuple[int, int] = (2001, 161)
+    dp_fine_durations: int = 17
+    episodes_paper: int = 10_000
+    episodes_improved: int = 50_000
+    episodes_random: int = 100_000
+    tabular_episodes: int = 2000
+    goal: float = 2.0
+    durations: tuple[float, ...] = DURATIONS
+
+    @property
+    def fine_durations(self) -> tuple[float, ...]:
+        """The DP's finer duration set: ``dp_fine_durations`` durations evenly over [T_MIN,
+        T_MAX] s (rounded to 1e-6 s)."""
+        return tuple(float(t) for t in np.round(np.linspace(T_MIN, T_MAX, self.dp_fine_durations), 6))
+
+    @property
+    def duration_sets(self) -> dict[str, tuple[float, ...]]:
+        """The DP's duration sets by name: 1 s, the candidates, the finer set."""
+        fine = self.fine_durations
+        return {ONE_SECOND: (1.0,), CANDIDATES: self.durations, f"{len(fine)} durations": fine}
+
+
+QUICK_PLAN = {"episodes_paper": 100, "episodes_improved": 100, "episodes_random": 150,
+              "tabular_episodes": 100, "n_trials": 100, "check_trials": 500,
+              "dp_grid": (251, 41), "dp_fine_durations": 5}  # a smoke test in seconds
+
+
+def plan(quick: bool = False, **params) -> Plan:
+    """The notebook's parameters as a :class:`Plan`, each checked (``ValueError`` naming it);
+    in quick mode :data:`QUICK_PLAN` replaces the budget."""
+    for name in ("n_trials", "check_trials", "dp_fine_durations", "episodes_paper",
+                 "episodes_improved", "episodes_random", "tabular_episodes"):
+        if name in params:
+            params[name] = checks.positive_int(params[name], name)
+    if "dp_grid" in params:
+        params["dp_grid"] = tuple(check_dp_grid(params["dp_grid"], "dp_grid"))
+    if "goal" in params:
+        params["goal"] = checks.number(params["goal"], "goal", low=0.0, unit="percentage points")
+    out = Plan(**{**params, **(QUICK_PLAN if quick else {})})
+    NoisyVelocity(out.base, out.amplitude)  # validates the velocity model
+    return out
 
 
 def durations_text(durations: Sequence[float]) -> str:
@@ -85,6 +143,22 @@ def bound_rows(cfg: FQLConfig, velocities: np.ndarray, durations: tuple[float, .
 
 
 # ---- dynamic programming ---------------------------------------------------------------------
+def dp_study(cfg: FQLConfig, pl: Plan, uniforms: np.ndarray
+             ) -> tuple[dict[tuple[str, float], TimedDPPolicy], list[dict], pd.DataFrame,
+                        pd.DataFrame]:
+    """The DP optimum with each duration set of ``pl``: the policies by (set, size), their
+    rows on the trials ``uniforms`` (:func:`dp_rows`), the gain table (:func:`dp_gain`) and the
+    check of the predictions against ``pl.check_trials`` fresh trials (their own stream)."""
+    dps = solve_dps(cfg, pl.dp_grid, pl.duration_sets, pl.base, pl.amplitude)
+    rows = dp_rows(cfg, dps, uniforms, ONE_SECOND, CANDIDATES)
+    names = [n for n in pl.duration_sets if n != ONE_SECOND]
+    gain = dp_gain(dps, cfg.obstacle_sizes, ONE_SECOND, names, pd.DataFrame(rows))
+    fresh = generator(cfg.seed, "dp", 12).random((pl.check_trials, cfg.max_steps + 1))
+    check = pd.DataFrame([timed_dp_check(dps[(k, s)], cfg, fresh) for k in (ONE_SECOND, CANDIDATES)
+                          for s in cfg.obstacle_sizes])
+    return dps, rows, gain, check
+
+
 def solve_dps(cfg: FQLConfig, grid: tuple[int, int], duration_sets: dict[str, tuple[float, ...]],
               base: float, amplitude: float) -> dict[tuple[str, float], TimedDPPolicy]:
     """The DP policy per (duration-set name, size) on the grid ``(gap nodes, lengths)``."""
@@ -167,101 +241,121 @@ def tabular_rows(cfg: FQLConfig, grid: TabularGrid, n_seeds: int, velocities: np
 # ---- fuzzy Q-learning ------------------------------------------------------------------------
 @dataclass(frozen=True)
 class FQLRun:
-    """One trained population: ``learner`` key, its label, its configuration, the duration
-    spec, and whether it is tested on the constant-velocity protocol (not when trained on the
-    random-velocity process)."""
+    """One trained population: ``learner`` key, its label, its configuration (with or without
+    durations, ``FQLConfig.durations``), and whether it is tested on the constant-velocity
+    protocol (not when trained on the random-velocity process)."""
 
     learner: str
     label: str
     config: FQLConfig
-    spec: DurationSpec
     constant: bool = True
 
     @property
     def control(self) -> str:
-        return NO if self.spec.fixed else YES
+        return YES if self.config.with_durations else NO
 
     @property
     def name(self) -> str:
-        if self.spec.fixed:
+        c = self.config
+        if not c.with_durations:
             return f"FQL {self.label}"
-        return f"FQL {self.label}, {self.spec.reading}" + (", band v T" if self.spec.band == "step" else "")
+        return f"FQL {self.label}, {c.duration_choice}" + (", band v T" if c.band_unit == "step" else "")
 
 
-def learners(cfg: FQLConfig, episodes_paper: int, episodes_improved: int, episodes_random: int,
-             base: float = 0.1, amplitude: float = 0.1) -> dict[str, tuple[str, FQLConfig, bool]]:
+def learners(cfg: FQLConfig, pl: Plan) -> dict[str, tuple[str, FQLConfig, bool]]:
     """The three learners: ``key -> (label, config, tested at constant velocity)``: the paper
     preset; the improved learner of notebook 09 (its changes up to the longer training, whose
-    episodes are set here); the same trained on the random-velocity process (``episodes_random``
-    episodes)."""
-    improved = improved_config(cfg, FINAL_CONSTANT).replace(episodes=int(episodes_improved))
+    episodes are set here); the same trained on the random-velocity process."""
+    improved = improved_config(cfg, FINAL_CONSTANT).replace(episodes=int(pl.episodes_improved))
     return {
-        "paper": ("paper preset", cfg.replace(episodes=int(episodes_paper)), True),
+        "paper": ("paper preset", cfg.replace(episodes=int(pl.episodes_paper)), True),
         "improved": ("improved", improved, True),
         "improved_random": ("improved, trained on the random process",
-                            improved.replace(train_noise=amplitude, train_v_low=base, train_v_high=base,
-                                             episodes=int(episodes_random)),
+                            improved.replace(train_noise=pl.amplitude, train_v_low=pl.base,
+                                             train_v_high=pl.base, episodes=int(pl.episodes_random)),
                             False),
     }
 
 
-def fql_runs(cfg: FQLConfig, episodes_paper: int, episodes_improved: int, episodes_random: int,
-             base: float = 0.1, amplitude: float = 0.1, durations: tuple[float, ...] = DURATIONS
-             ) -> list[FQLRun]:
+def fql_runs(cfg: FQLConfig, pl: Plan) -> list[FQLRun]:
     """Every FQL population of notebook 12, in table order: the paper preset and the improved
-    learner with T = 1 s and with both readings of the two outputs; the learner trained on the
-    random process with T = 1 s, both readings with eq. (8)'s band in units of ``v * 1 s``, and
-    the joint reading with the band in units of ``v T``."""
+    learner with T = 1 s and with both ways of choosing the duration; the learner trained on
+    the random process with T = 1 s, both ways with eq. (8)'s band in units of ``v * 1 s``, and
+    the joint way with the band in units of ``v T``."""
     runs = []
-    for key, (label, c, const) in learners(cfg, episodes_paper, episodes_improved, episodes_random,
-                                           base, amplitude).items():
+    for key, (label, c, const) in learners(cfg, pl).items():
+        chosen = c.replace(durations=pl.durations)
+        configs = [c, chosen, chosen.replace(duration_choice="independent")]
         if key == "improved_random":
-            specs = [FIXED, DurationSpec(durations, "joint"), DurationSpec(durations, "independent"),
-                     DurationSpec(durations, "joint", "step")]
-        else:
-            specs = [FIXED, DurationSpec(durations, "joint"), DurationSpec(durations, "independent")]
-        runs += [FQLRun(key, label, c, s, const) for s in specs]
+            configs.append(chosen.replace(band_unit="step"))
+        runs += [FQLRun(key, label, x, const) for x in configs]
     return runs
 
 
+def find_run(runs: Sequence[FQLRun], learner: str, choice: str = "joint",
+             band_unit: str = "nominal") -> int:
+    """The index of the run of ``learner`` choosing the duration ``choice``-wise with eq. (8)'s
+    band in ``band_unit``, or ``ValueError``."""
+    for i, r in enumerate(runs):
+        c = r.config
+        if r.learner == learner and c.with_durations and c.duration_choice == choice \
+                and c.band_unit == band_unit:
+            return i
+    raise ValueError(f"learner={learner!r} is invalid: allowed one of the runs' learners "
+                     f"{sorted({r.learner for r in runs})} with durations chosen {choice!r}")
+
+
+def goal_run(runs: Sequence[FQLRun]) -> int:
+    """The run the goal is set for: the learner trained on the random process, joint, eq. (8)'s
+    band in units of ``v * 1 s``."""
+    return find_run(runs, "improved_random")
+
+
 def train_runs(runs: Sequence[FQLRun], snapshot_every: dict[int, int] | None = None,
-               progress: bool | None = None, paths: Paths | None = None) -> list[TimedAgents]:
+               progress: bool | None = None, paths: Paths | None = None) -> list[TrainedAgents]:
     """Train every run (``snapshot_every[i]``: snapshots of run ``i``); with ``paths``, through
-    the model store (:func:`fql.storage.store.load_or_train_timed`: trained once, then loaded)."""
+    the model store (:func:`fql.storage.store.load_or_train`: trained once, then loaded)."""
     snapshot_every = snapshot_every or {}
     if paths is None:
-        return [train_timed_agents(r.config, r.spec, snapshot_every.get(i), progress)
+        return [train_agents(r.config, snapshot_every=snapshot_every.get(i), progress=progress)
                 for i, r in enumerate(runs)]
-    return [load_or_train_timed(r.config, r.spec, paths, snapshot_every.get(i), progress)
+    return [load_or_train(r.config, paths, snapshot_every=snapshot_every.get(i), progress=progress)
             for i, r in enumerate(runs)]
 
 
-def fql_rows(runs: Sequence[FQLRun], agents: Sequence[TimedAgents], velocities: np.ndarray,
+def _random_rates(q: np.ndarray, size: float, config: FQLConfig, uniforms: np.ndarray,
+                  base: float, amplitude: float) -> np.ndarray:
+    """Random-velocity success (%) per seed of the agents ``q (n_seeds, rules, q_width)`` on
+    the trials ``uniforms``."""
+    return success_rate(random_velocity_trials(q, size, config, base, amplitude,
+                                               uniforms.shape[0], uniforms))
+
+
+def fql_rows(runs: Sequence[FQLRun], agents: Sequence[TrainedAgents], velocities: np.ndarray,
              uniforms: np.ndarray, base: float, amplitude: float) -> tuple[list[dict], dict]:
     """Rows of every FQL run on both protocols (the constant one only where the run is tested
     on it); also the per-seed random-velocity rates ``{(run index, size): (n_seeds,)}``."""
     rows, per_seed = [], {}
     for i, (run, ag) in enumerate(zip(runs, agents, strict=True)):
-        detail = f"{run.config.episodes} episodes, " + durations_text(run.spec.durations)
+        detail = f"{run.config.episodes} episodes, " + durations_text(run.config.durations)
         if run.constant:
-            rates = success_rate(timed_constant(ag, velocities))
+            rates = success_rate(evaluate_agents(ag.q, ag.sizes, run.config, velocities))
             for j, size in enumerate(ag.sizes):
                 rows.append(_row(CONSTANT, size, run.name, run.control, rates[j], detail))
         for j, size in enumerate(ag.sizes):
-            r = success_rate(timed_random(ag, j, uniforms, base, amplitude))
+            r = _random_rates(ag.q[j], float(size), run.config, uniforms, base, amplitude)
             per_seed[(i, float(size))] = r
             rows.append(_row(RANDOM, size, run.name, run.control, r, detail))
     return rows, per_seed
 
 
-def learning_curve(run: FQLRun, agents: TimedAgents, uniforms: np.ndarray, base: float,
+def learning_curve(run: FQLRun, agents: TrainedAgents, uniforms: np.ndarray, base: float,
                    amplitude: float) -> pd.DataFrame:
     """Random-velocity success (%) of the snapshots of one run, per size: mean and 95% CI."""
     rows = []
-    for k, snap in enumerate(agents.snapshots or []):
-        ag = TimedAgents(snap, agents.sizes, agents.seeds, agents.config, agents.spec, agents.steps)
+    for k, snap in enumerate([] if agents.snapshots is None else agents.snapshots):
         for j, size in enumerate(agents.sizes):
-            s = summarize(success_rate(timed_random(ag, j, uniforms, base, amplitude)))
+            s = summarize(_random_rates(snap[j], float(size), run.config, uniforms, base, amplitude))
             rows.append({"episode": (k + 1) * agents.snapshot_every, "L_obs (m)": float(size),
                          "mean (%)": s["mean"], "ci_low (%)": s["ci_low"], "ci_high (%)": s["ci_high"]})
     return pd.DataFrame(rows)
@@ -300,10 +394,10 @@ def band_difference(runs: Sequence[FQLRun], per_seed: dict, sizes: Sequence[floa
     """Eq. (8)'s two bands: per size, the random-velocity success of the joint learner trained
     on the random process with the band in units of ``v * 1 s`` and of ``v T``, and the
     per-seed difference (step - nominal; mean and 95% CI, points)."""
-    find = {(r.learner, r.spec.reading, r.spec.band, r.spec.fixed): i for i, r in enumerate(runs)}
-    i_nom = find.get(("improved_random", "joint", "nominal", False))
-    i_step = find.get(("improved_random", "joint", "step", False))
-    if i_nom is None or i_step is None:
+    try:
+        i_nom, i_step = find_run(runs, "improved_random"), find_run(runs, "improved_random",
+                                                                    band_unit="step")
+    except ValueError:
         return pd.DataFrame()
     rows = []
     for size in sizes:
@@ -315,46 +409,55 @@ def band_difference(runs: Sequence[FQLRun], per_seed: dict, sizes: Sequence[floa
     return pd.DataFrame(rows)
 
 
-def example_trace(tables_s: np.ndarray, tables_t: np.ndarray, cfg: FQLConfig, size: float,
-                  velocity, uniforms: np.ndarray | None = None, band: str = "nominal") -> pd.DataFrame:
-    """One greedy episode of one agent's tables ``(rules,)``, one row per step: ``step``,
-    ``t_start``/``t_end`` (s), ``d_obs`` (m), ``v_obs``/``v`` (m/s), ``step_length`` (m),
-    ``duration`` (s), ``x_rob``/``x_obs`` (m, after), ``reward``, ``outcome``."""
-    from fql.model.timed import simulate_timed_sequence
-    from fql.model.velocity import ConstantVelocity
-
-    process = ConstantVelocity(float(velocity)) if np.isscalar(velocity) else velocity
-    u = np.zeros(cfg.max_steps + 1) if uniforms is None else np.asarray(uniforms, dtype=float)
-    decide = greedy_decider(tables_s[None], tables_t[None], cfg)
-    b = process.episode_base(u[:1], np.array([0]))
-    v_obs = float(process.step_velocity(b, u[:1])[0])
-    steps, durs, vels, obs = [], [], [], []
-    x_rob, x_obs = 0.0, cfg.initial_distance
-    for k in range(1, cfg.max_steps + 1):
-        s, t = decide(np.array([0]), np.array([x_obs - x_rob]), np.array([v_obs]))
-        v = float(process.step_velocity(b, u[k:k + 1])[0])
-        steps.append(float(s[0]))
-        durs.append(float(t[0]))
-        vels.append(v)
-        obs.append((x_obs - x_rob, v_obs))
-        df = simulate_timed_sequence(steps, durs, vels, size, cfg.initial_distance, band)
-        last = df.iloc[-1]
-        if last["outcome"] != "running" or len(df) < len(steps):
-            break
-        x_rob, x_obs, v_obs = float(last["x_rob"]), float(last["x_obs"]), v
-    df = df.rename(columns={"d_before": "d_obs"})
-    df.insert(3, "v_obs", [o[1] for o in obs[:len(df)]])
-    return df
+def example_trace(q: np.ndarray, cfg: FQLConfig, size: float, velocity,
+                  uniforms: np.ndarray | None = None) -> pd.DataFrame:
+    """One greedy episode of one agent ``q (rules, q_width)`` (:func:`fql.model.protocols.
+    trace_episode`), one row per step: ``step``, ``v`` (m/s), ``step_length`` (m), ``v_obs``
+    (m/s), ``duration``, ``t_start``/``t_end`` (s), ``d_obs`` (m, before the step),
+    ``x_rob``/``x_obs``/``d_obs`` (m, after it), ``reward``, ``outcome``."""
+    tr = trace_episode(q, size, cfg, velocity, uniforms)
+    cols = ["step", "v", "step_length", "v_obs", "duration", "t_start", "t_end", "d_obs", "x_rob",
+            "x_obs", "d_after", "reward", "outcome"]
+    return tr[cols].rename(columns={"d_after": "d_obs"})
 
 
-def agent_tables(agents: TimedAgents, size_index: int, seed_index: int) -> tuple[np.ndarray, np.ndarray]:
-    """One agent's greedy length (m) and duration (s) per rule."""
-    ts, tt = greedy_tables(tuple(q[size_index, seed_index] for q in agents.q), agents.config, agents.spec)
-    return ts, tt
+def examples(runs: Sequence[FQLRun], agents: Sequence[TrainedAgents], cfg: FQLConfig, pl: Plan,
+             uniforms: np.ndarray, size: float = 0.2, velocity: float = 0.1
+             ) -> tuple[float, list[tuple[pd.DataFrame, str]]]:
+    """The two example episodes of seed 0 at ``size`` (m; the first size if it is not one of
+    ``cfg``'s): the improved learner choosing its durations jointly at the constant
+    ``velocity`` (m/s), and the goal run (:func:`goal_run`) on random-velocity trial 0. Returns
+    the size shown and ``(trace, title)`` per episode (:func:`example_trace`)."""
+    sizes = list(cfg.obstacle_sizes)
+    i = sizes.index(size) if size in sizes else 0
+    c, g = find_run(runs, "improved"), goal_run(runs)
+    traces = [(example_trace(agents[c].q[i, 0], runs[c].config, sizes[i], velocity),
+               f"{runs[c].name}, seed 0, v = {velocity:g} m/s"),
+              (example_trace(agents[g].q[i, 0], runs[g].config, sizes[i],
+                             NoisyVelocity(pl.base, pl.amplitude), uniforms[0]),
+               f"{runs[g].name}, seed 0, random-velocity trial 0")]
+    return float(sizes[i]), traces
 
 
-def outcome_share(outcomes: np.ndarray) -> float:
-    return float(100.0 * np.mean(np.asarray(outcomes) == SUCCESS))
+def policy_curves(run: FQLRun, agents: TrainedAgents, dps: Mapping[tuple[str, float], TimedDPPolicy],
+                  pl: Plan, n_points: int = 501) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
+    """The greedy ``(s, T)`` against ``d_obs`` (m, over [0, initial_distance]) of seed 0 of
+    ``run`` at ``v_obs = pl.base`` and of the DP policy with the candidates, per size: ``(label,
+    d, s, T)``."""
+    d = np.linspace(0.0, run.config.initial_distance, n_points)
+    curves = []
+    for j, size in enumerate(agents.sizes):
+        s, t = GreedyPlanner(agents.q[j, 0], run.config).decide_batch(d, np.full(d.size, pl.base))
+        curves.append((f"FQL, L = {size:g} m (seed 0, v_obs = {pl.base:g} m/s)", d, s, t))
+        s, t = dps[(CANDIDATES, float(size))].action_for(d)
+        curves.append((f"DP policy, L = {size:g} m", d, s, t))
+    return curves
+
+
+def curve_targets(run: FQLRun, short: pd.DataFrame) -> dict[float, float]:
+    """The DP policy's rate (%) per size that ``run``'s learning curve is drawn against."""
+    return {float(r["L_obs (m)"]): float(r["DP policy (%)"]) for _, r in short.iterrows()
+            if r["planner"] == run.name}
 
 
 # ---- notebook 12's report section ------------------------------------------------------------
@@ -468,39 +571,36 @@ def goal_verdict(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.Dat
     return verdict
 
 
-def report_blocks(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.DataFrame,
-                  gain: pd.DataFrame, tables: Mapping[str, str], figures: Sequence[str], *,
-                  goal: float, protocols: Mapping[str, str], n_trials: int, check_trials: int,
-                  episodes_paper: int, episodes_improved: int, episodes_random: int,
-                  tabular_episodes: int, durations: Sequence[float] = DURATIONS,
-                  long: pd.DataFrame | None = None) -> list[str]:
+def report_blocks(cfg: FQLConfig, pl: Plan, run: FQLRun, short: pd.DataFrame,
+                  curve: pd.DataFrame, gain: pd.DataFrame, tables: Mapping[str, str],
+                  figures: Sequence[str], long: pd.DataFrame | None = None) -> list[str]:
     """The blocks of notebook 12's report section, in order (the notebook joins them under
     :data:`REPORT_TITLE`).
 
-    ``run``: the learner trained on the random process with T chosen; ``short``, ``curve``,
-    ``gain``: :func:`shortfall`, :func:`learning_curve`, :func:`dp_gain`; ``tables``: the
-    Markdown of the tables shown, keyed by :data:`REPORT_TABLES`; ``figures``: the Markdown of
-    :data:`FIGURES`; ``goal``: points below the DP policy allowed; ``protocols``:
-    :func:`protocol_texts`; ``n_trials``, ``check_trials``: the random-velocity trials and the
-    DP check's fresh trials; the episode counts: the training budget; ``long``: the long table
-    (every row), for the verdict's comparison with the learner's T = 1 s version."""
+    ``pl``: the budget and protocols (:func:`plan`); ``run``: the learner trained on the
+    random process with T chosen; ``short``, ``curve``, ``gain``: :func:`shortfall`,
+    :func:`learning_curve`, :func:`dp_gain`; ``tables``: the Markdown of the tables shown,
+    keyed by :data:`REPORT_TABLES`; ``figures``: the Markdown of :data:`FIGURES`; ``long``:
+    the long table (every row), for the verdict's comparison with the learner's T = 1 s
+    version."""
     missing = [k for k in REPORT_TABLES if k not in tables]
     if missing:
         raise ValueError(f"tables={sorted(tables)} is invalid: allowed a mapping with the keys "
                          f"{list(REPORT_TABLES)} (missing {missing})")
+    protocols = protocol_texts(cfg.n_test_velocities, pl.base, pl.amplitude, pl.n_trials)
     dp_text = " / ".join(f"{r['DP, T = 1 s (%)']:.1f} -> {r['DP, T in {0.6, 0.8, 1, 1.2, 1.4} s (%)']:.1f}"
                          for _, r in gain.iterrows())
     return [
         "The paper's first future work: every step has a length `s` in [0.1, 0.5] m and a duration `T` in "
         "[0.6, 1.4] s; during a step the obstacle moves `v T`, `v_obs` is the previous step's displacement "
         "over its duration, the collision rules are unchanged and eq. (8)'s band stays in units of `v * 1 s` "
-        "(docs/model.md §9). With every `T = 1 s` the world, bound, DP and learners are today's, bit for bit "
-        "(tests). Every planner below is run with `T = 1 s` and choosing `T` (candidates "
-        f"{durations_text(durations)}) on the same protocols and trials: {protocols[CONSTANT]}; "
-        f"{protocols[RANDOM]}; learned planners: mean over {cfg.n_seeds} seeds.",
+        "(docs/model.md §1.2, §1.4, §2.2). With every `T = 1 s` the world, bound, DP and learners are the "
+        "paper's model, bit for bit (tests). Every planner below is run with `T = 1 s` and choosing `T` "
+        f"(candidates {durations_text(pl.durations)}) on the same protocols and trials: "
+        f"{protocols[CONSTANT]}; {protocols[RANDOM]}; learned planners: mean over {cfg.n_seeds} seeds.",
         f"Training budget (the compiled two-output trainer, bit-identical to the numpy one, over every "
-        f"core): FQL paper preset {episodes_paper} episodes, improved {episodes_improved}, improved "
-        f"trained on the random process {episodes_random}, tabular Q {tabular_episodes} (the paper "
+        f"core): FQL paper preset {pl.episodes_paper} episodes, improved {pl.episodes_improved}, improved "
+        f"trained on the random process {pl.episodes_random}, tabular Q {pl.tabular_episodes} (the paper "
         f"trains {FQLConfig().episodes} episodes, notebook 09 its improved learner "
         f"{improved_config(FQLConfig(), FINAL_CONSTANT).episodes}); with and without durations use the "
         "same episodes, seeds and streams.",
@@ -508,16 +608,16 @@ def report_blocks(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.Da
         "and the learners trained at constant velocity; random velocity: every planner):",
         tables["closing"],
         "**DP gain.** Choosing the duration raises the random-velocity optimum at L = 0.1 / 0.2 / 0.3 / "
-        f"0.4 m from {dp_text} % (predicted; the last columns: the policies on the {n_trials} trials). "
+        f"0.4 m from {dp_text} % (predicted; the last columns: the policies on the {pl.n_trials} trials). "
         "A short last step shrinks the obstacle's uncertain displacement (`v T`, uniform on [0, 0.2 T] m) "
         "that the landing window `s - L` must cover; long steps are for the approach.",
         tables["gain"],
-        f"The DP predictions against {check_trials} fresh trials (own stream):",
+        f"The DP predictions against {pl.check_trials} fresh trials (own stream):",
         tables["check"],
         "**FQL with durations against its own DP optimum** (random velocity; the DP policy with the 5 "
         "candidates on the same trials; shortfall in points with its 95% CI over seeds):",
         tables["shortfall"],
-        goal_verdict(cfg, run, short, curve, goal, durations, long),
+        goal_verdict(cfg, run, short, curve, pl.goal, pl.durations, long),
         "**Eq. (8)'s band, two readings** (learner trained on the random process, joint reading; per-seed "
         "difference band `v T` minus band `v * 1 s`, points, 95% CI):",
         tables["band"],
@@ -529,8 +629,10 @@ def report_blocks(cfg: FQLConfig, run: FQLRun, short: pd.DataFrame, curve: pd.Da
     ]
 
 
-__all__ = ["CONSTANT", "FIGURES", "NO", "RANDOM", "REPORT_TABLES", "REPORT_TITLE", "YES", "FQLRun",
-           "agent_tables", "band_difference", "bound_rows", "closing_table", "dp_gain", "dp_rows",
-           "durations_text", "example_trace", "fql_rows", "fql_runs", "goal_verdict", "learners",
-           "learning_curve", "outcome_share", "protocol_texts", "report_blocks", "search_rows",
-           "shortfall", "solve_dps", "tabular_rows", "train_runs"]
+__all__ = ["CANDIDATES", "CONSTANT", "FIGURES", "NO", "ONE_SECOND", "QUICK_PLAN", "RANDOM",
+           "REPORT_TABLES", "REPORT_TITLE", "YES", "FQLRun", "Plan", "band_difference",
+           "bound_rows", "closing_table", "curve_targets", "dp_gain", "dp_rows", "dp_study",
+           "durations_text", "example_trace", "examples", "find_run", "fql_rows", "fql_runs",
+           "goal_run", "goal_verdict", "learners", "learning_curve", "plan", "policy_curves",
+           "protocol_texts", "report_blocks", "search_rows", "shortfall", "solve_dps",
+           "tabular_rows", "train_runs"]
