@@ -231,10 +231,15 @@ def test_every_planner_has_one_interface(planner):
         planner.decide_batch(np.array([1.0, 2.0]), np.array([0.1, 0.2, 0.3]))
 
 
-def test_run_policy_takes_any_planner_and_refuses_a_function():
+def test_run_policy_takes_any_planner_or_decide_function_and_refuses_anything_else():
     out, _ = run_policy(SearchPlanner(0.2), 2, 0.2, ConstantVelocity(np.array([0.05, 0.1])), PAPER)
     assert out.shape == (2,)
+    out, _ = run_policy(lambda rows, d, v: np.full(rows.size, 0.5), 2, 0.2,
+                        ConstantVelocity(np.array([0.05, 0.1])), PAPER)
+    assert out.shape == (2,)
     with pytest.raises(ValueError, match=r"^planner=.* is invalid: allowed an object with decide"):
+        run_policy(0.5, 1, 0.2, ConstantVelocity(0.1), PAPER)
+    with pytest.raises(ValueError, match=r"^decide\(...\)=.* is invalid: allowed"):
         run_policy(lambda rows, d, v: d, 1, 0.2, ConstantVelocity(0.1), PAPER)
 
 

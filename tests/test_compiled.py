@@ -1,11 +1,14 @@
 """The compiled trainer against the numpy trainer (bit for bit) and the plain-Python reference,
-over every learner option the studies train; compiled greedy evaluation against the numpy one."""
+over every learner option the studies train, in the paper's 1-s world and with durations (one
+or two outputs); 1-s steps through the duration code paths against the 1-s paths; compiled
+greedy evaluation against the numpy one."""
 
 import numpy as np
 import pytest
 
-from fql.model.config import PAPER
-from fql.model.policy import run_greedy, run_greedy_numpy
+from fql.model.config import PAPER, FQLConfig
+from fql.model.env import DURATIONS
+from fql.model.policy import evaluate_constant, run_greedy, run_greedy_numpy
 from fql.model.reference import train_reference
 from fql.model.train import train_batch, train_batch_numpy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
@@ -38,6 +41,16 @@ OPTION_GRID = {
     "uneven_actions": BASE.replace(actions=(0.1, 0.15, 0.4, 0.5), gamma=0.5, beta=0.3),
 }
 SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
+# the duration axis (docs/model.md §1.2, §4.2): the paper's 1 s, and the ways of choosing it
+WORLDS = {
+    "1s": {},
+    "joint": {"durations": DURATIONS},
+    "independent": {"durations": DURATIONS, "duration_choice": "independent"},
+    "joint_band_vT": {"durations": DURATIONS, "band_unit": "step"},
+    "three_independent_band_vT": {"durations": (0.6, 1.0, 1.4), "duration_choice": "independent",
+                                  "band_unit": "step"},
+    "one_of_1.2s": {"durations": (1.2,)},
+}
 
 
 def assert_same(a, b):
@@ -49,22 +62,47 @@ def assert_same(a, b):
         assert np.array_equal(a.td_abs, b.td_abs)
 
 
+@pytest.mark.parametrize("world", list(WORLDS))
 @pytest.mark.parametrize("name", list(OPTION_GRID))
-def test_kernel_is_bit_identical_to_the_numpy_trainer(name):
-    cfg = OPTION_GRID[name]
+def test_kernel_is_bit_identical_to_the_numpy_trainer(name, world):
+    cfg = OPTION_GRID[name].replace(**WORLDS[world])
     kernel = train_batch(cfg, SIZES, SEEDS, snapshot_every=40, executor=None)
     numpy_ = train_batch_numpy(cfg, SIZES, SEEDS, snapshot_every=40)
     assert_same(kernel, numpy_)
     assert np.abs(kernel.q).max() > 0.1  # it learnt something
-    assert kernel.snapshots.shape == (3, len(SIZES), cfg.n_rules, len(cfg.actions))
+    assert kernel.snapshots.shape == (3, len(SIZES), cfg.n_rules, cfg.q_width)
 
 
+@pytest.mark.parametrize("world", list(WORLDS))
 @pytest.mark.parametrize("name", list(OPTION_GRID))
-def test_kernel_equals_the_plain_python_reference(name):
-    cfg = OPTION_GRID[name]
+def test_kernel_equals_the_plain_python_reference(name, world):
+    cfg = OPTION_GRID[name].replace(**WORLDS[world])
     q = train_batch(cfg, [0.3], [2], executor=None).q[0]
     ref = train_reference(cfg, 0.3, agent_generator(cfg.seed, 0.3, 2))
     np.testing.assert_allclose(q, ref, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["paper", "traces_bootstrap_truncation", "noisy_current",
+                                  "other_partition"])
+def test_one_second_steps_through_the_duration_paths_are_the_one_second_results(name, monkeypatch):
+    # the duration output of every engine (eq. 3 for T, steps of T s, the band's unit) with the
+    # single candidate 1 s gives the 1-s loop's tables, snapshots and TD errors bit for bit
+    cfg = OPTION_GRID[name]
+    plain = train_batch(cfg, SIZES, SEEDS, snapshot_every=40, executor=None)
+    lengths = greedy_tables(cfg, 8)
+    u = np.random.default_rng(1).random((8, cfg.max_steps + 1))
+    runs = run_greedy(lengths, np.full(8, 0.2), NoisyVelocity(0.1, 0.1), cfg, u)
+    pairs = np.stack([lengths, np.ones_like(lengths)], axis=-1)
+    for band_unit in ("nominal", "step"):
+        one = cfg.replace(band_unit=band_unit)
+        monkeypatch.setattr(FQLConfig, "with_durations", property(lambda self: True))
+        a = train_batch(one, SIZES, SEEDS, snapshot_every=40, executor=None)
+        b = train_batch_numpy(one, SIZES, SEEDS, snapshot_every=40)
+        timed_runs = run_greedy(pairs, np.full(8, 0.2), NoisyVelocity(0.1, 0.1), one, u)
+        monkeypatch.undo()
+        assert_same(a, plain)
+        assert_same(b, plain)
+        assert all(np.array_equal(x, y) for x, y in zip(timed_runs, runs, strict=True))
 
 
 def test_every_trained_study_variant_is_bit_identical():
@@ -110,13 +148,20 @@ def test_generators_argument():
 
 
 def greedy_tables(cfg, n, seed=0):
+    """Random greedy tables: a candidate length per rule, and with durations a candidate
+    duration too (``(n, rules, 2)``)."""
     rng = np.random.default_rng(seed)
-    return np.asarray(cfg.actions)[rng.integers(0, len(cfg.actions), (n, cfg.n_rules))]
+    lengths = np.asarray(cfg.actions)[rng.integers(0, len(cfg.actions), (n, cfg.n_rules))]
+    if not cfg.with_durations:
+        return lengths
+    t = np.asarray(cfg.durations)[rng.integers(0, len(cfg.durations), (n, cfg.n_rules))]
+    return np.stack([lengths, t], axis=-1)
 
 
+@pytest.mark.parametrize("world", list(WORLDS))
 @pytest.mark.parametrize("mode", ["previous", "current"])
-def test_compiled_greedy_runs_equal_numpy(mode):
-    cfg = PAPER.replace(v_obs_mode=mode, max_steps=30)
+def test_compiled_greedy_runs_equal_numpy(mode, world):
+    cfg = PAPER.replace(v_obs_mode=mode, max_steps=30, **WORLDS[world])
     tables = greedy_tables(cfg, 40)
     sizes = np.tile([0.1, 0.2, 0.3, 0.4], 10)
     vel = np.linspace(0.0, 0.4, 40)
@@ -135,12 +180,19 @@ def test_compiled_greedy_run_rejects_an_invalid_step():
     tables[1, :] = 0.7
     with pytest.raises(ValueError, match="is invalid: allowed"):
         run_greedy(tables, [0.1, 0.1], ConstantVelocity(0.1), cfg)
+    timed = cfg.replace(durations=DURATIONS)
+    pairs = np.stack([np.full((2, cfg.n_rules), 0.3), np.ones((2, cfg.n_rules))], axis=-1)
+    pairs[1, :, 1] = 1.5  # a duration beyond 1.4 s
+    with pytest.raises(ValueError, match=r"decide\(...\) duration=.* is invalid: allowed"):
+        run_greedy(pairs, [0.1, 0.1], ConstantVelocity(0.1), timed)
+    with pytest.raises(ValueError, match=r"decide\(...\) duration=.* is invalid: allowed"):
+        evaluate_constant(pairs, [0.1, 0.1], np.array([0.1, 0.2]), timed)
 
 
+@pytest.mark.parametrize("world", list(WORLDS))
 @pytest.mark.parametrize("mode", ["previous", "current"])
-def test_compiled_constant_sweep_equals_numpy(mode):
-    from fql.model.policy import evaluate_constant
-    cfg = PAPER.replace(v_obs_mode=mode, d_sets=9, max_steps=40)
+def test_compiled_constant_sweep_equals_numpy(mode, world):
+    cfg = PAPER.replace(v_obs_mode=mode, d_sets=9, max_steps=40, **WORLDS[world])
     tables = greedy_tables(cfg, 12, seed=4)
     sizes = np.tile([0.1, 0.2, 0.3, 0.4], 3)
     vel = np.linspace(0.0, 0.4, 101)
@@ -150,6 +202,6 @@ def test_compiled_constant_sweep_equals_numpy(mode):
     assert np.array_equal(out.reshape(-1), ref)
     assert len(set(ref.tolist())) > 1
     bad = tables.copy()
-    bad[3] = 0.7
+    bad[3] = 0.7  # every length, and with durations every duration too, out of range
     with pytest.raises(ValueError, match="is invalid: allowed"):
         evaluate_constant(bad, sizes, vel, cfg)

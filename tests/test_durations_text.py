@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 import fql.studies.durations as du
-from fql.model.timed import DURATIONS
+from fql.model.env import DURATIONS
 from fql.pipeline.report import figure, section, table, with_notebook_link
 from fql.storage.paths import Paths
 from fql.storage.store import experiment_config
@@ -15,15 +15,10 @@ from fql.storage.store import experiment_config
 FIXED_DP, CHOSEN_DP = "DP, T = 1 s (%)", "DP, T in {0.6, 0.8, 1, 1.2, 1.4} s (%)"  # dp_gain columns
 
 
-def goal_run(runs: list[du.FQLRun]) -> int:
-    return next(i for i, r in enumerate(runs) if r.learner == "improved_random" and not r.spec.fixed
-                and r.spec.band == "nominal")
-
-
 def small(shortfalls: tuple[float, float] = (1.0, 3.0)):
     cfg = experiment_config(True)
-    runs = du.fql_runs(cfg, 10, 20, 30)
-    run = runs[goal_run(runs)]
+    runs = du.fql_runs(cfg, du.Plan(episodes_paper=10, episodes_improved=20, episodes_random=30))
+    run = runs[du.goal_run(runs)]
     short = pd.DataFrame({"planner": [run.name, run.name, "other"], "L_obs (m)": [0.1, 0.2, 0.1],
                           "shortfall (points)": [*shortfalls, 50.0],
                           "shortfall ci_low": [0.5, 2.25, 40.0], "shortfall ci_high": [1.5, 3.75, 60.0]})
@@ -32,6 +27,34 @@ def small(shortfalls: tuple[float, float] = (1.0, 3.0)):
                           "ci_low (%)": [0, 0, 0, 0, 89.0, 79.0], "ci_high (%)": [0, 0, 0, 0, 93.5, 81.0]})
     gain = pd.DataFrame({FIXED_DP: [99.0, 93.75], CHOSEN_DP: [100.0, 99.5]})
     return cfg, run, short, curve, gain
+
+
+def test_the_runs_and_the_plan():
+    cfg = experiment_config(True)
+    plan = du.plan(False, n_trials=300, episodes_random=40)
+    runs = du.fql_runs(cfg, plan)
+    assert [r.name for r in runs] == [
+        "FQL paper preset", "FQL paper preset, joint", "FQL paper preset, independent",
+        "FQL improved", "FQL improved, joint", "FQL improved, independent",
+        "FQL improved, trained on the random process",
+        "FQL improved, trained on the random process, joint",
+        "FQL improved, trained on the random process, independent",
+        "FQL improved, trained on the random process, joint, band v T"]
+    assert [r.control for r in runs[:3]] == [du.NO, du.YES, du.YES]
+    goal = runs[du.goal_run(runs)]
+    assert goal.config.durations == DURATIONS and goal.config.episodes == 40 and not goal.constant
+    assert goal.config.train_noise == 0.1 and goal.config.band_unit == "nominal"
+    assert du.find_run(runs, "improved_random", band_unit="step") == 9
+    with pytest.raises(ValueError, match="learner='other' is invalid"):
+        du.find_run(runs, "other")
+    quick = du.plan(True, n_trials=300)
+    assert quick.n_trials == du.QUICK_PLAN["n_trials"] and quick.dp_grid == (251, 41)
+    assert plan.fine_durations[0] == 0.6 and len(plan.fine_durations) == 17
+    assert list(plan.duration_sets) == [du.ONE_SECOND, du.CANDIDATES, "17 durations"]
+    with pytest.raises(ValueError, match="n_trials=0 is invalid"):
+        du.plan(n_trials=0)
+    with pytest.raises(ValueError, match="amplitude=0.3 is invalid"):
+        du.plan(amplitude=0.3)
 
 
 def test_protocol_texts():
@@ -84,9 +107,10 @@ def test_goal_verdict_reached_and_not():
 def test_report_blocks_order_numbers_and_bad_tables():
     cfg, run, short, curve, gain = small()
     tables = {k: f"TABLE {k}" for k in du.REPORT_TABLES}
-    kw = dict(goal=2.0, protocols=du.protocol_texts(7, 0.1, 0.1, 11), n_trials=11, check_trials=13,
-              episodes_paper=10, episodes_improved=20, episodes_random=30, tabular_episodes=40)
-    blocks = du.report_blocks(cfg, run, short, curve, gain, tables, ["FIG a", "FIG b"], **kw)
+    plan = du.Plan(n_trials=11, check_trials=13, episodes_paper=10, episodes_improved=20,
+                   episodes_random=30, tabular_episodes=40)
+    cfg = cfg.replace(n_test_velocities=7)
+    blocks = du.report_blocks(cfg, plan, run, short, curve, gain, tables, ["FIG a", "FIG b"])
     text = "\n\n".join(blocks)
     assert [b for b in blocks if b.startswith(("TABLE", "FIG"))] == [
         "TABLE closing", "TABLE gain", "TABLE check", "TABLE shortfall", "TABLE band", "FIG a", "FIG b"]
@@ -98,7 +122,7 @@ def test_report_blocks_order_numbers_and_bad_tables():
            "trials)" in text
     assert "against 13 fresh trials" in text and "not reached.**" in text
     with pytest.raises(ValueError, match=r"tables=\['band'\] is invalid: allowed a mapping with the keys"):
-        du.report_blocks(cfg, run, short, curve, gain, {"band": ""}, [], **kw)
+        du.report_blocks(cfg, plan, run, short, curve, gain, {"band": ""}, [])
 
 
 def test_the_committed_section_is_rebuilt_from_the_committed_tables():
@@ -111,16 +135,13 @@ def test_the_committed_section_is_rebuilt_from_the_committed_tables():
     if f"## {du.REPORT_TITLE}" not in report:
         pytest.skip("no notebook 12 section in the committed report")
     cfg = experiment_config(False)
-    n_trials, check_trials, goal = 1000, 10_000, 2.0
-    episodes = dict(episodes_paper=10_000, episodes_improved=50_000, episodes_random=100_000,
-                    tabular_episodes=2000)
-    runs = du.fql_runs(cfg, episodes["episodes_paper"], episodes["episodes_improved"],
-                       episodes["episodes_random"], 0.1, 0.1, DURATIONS)
+    plan = du.plan()  # the notebook's default parameters
+    runs = du.fql_runs(cfg, plan)
     read = {k: pd.read_csv(paths.table(f"12_{k}")) for k in
             ("closing", "dp_gain", "dp_check", "shortfall", "band", "learning_curve", "long")}
-    dps = du.solve_dps(cfg, (2001, 161), {"T = 1 s": (1.0,), "5 candidates": DURATIONS}, 0.1, 0.1)
+    dps = du.solve_dps(cfg, plan.dp_grid, {du.ONE_SECOND: (1.0,), du.CANDIDATES: DURATIONS}, 0.1, 0.1)
     gain = read["dp_gain"].copy()
-    for name, col in (("T = 1 s", FIXED_DP), ("5 candidates", CHOSEN_DP)):
+    for name, col in ((du.ONE_SECOND, FIXED_DP), (du.CANDIDATES, CHOSEN_DP)):
         solved = [100 * dps[(name, float(s))].success_probability for s in gain["L_obs (m)"]]
         assert [f"{x:.2f}" for x in solved] == [f"{x:.2f}" for x in gain[col]], col
         gain[col] = solved
@@ -128,8 +149,6 @@ def test_the_committed_section_is_rebuilt_from_the_committed_tables():
               "check": table(read["dp_check"], 3), "shortfall": table(read["shortfall"], 2),
               "band": table(read["band"], 2)}
     text = section(du.REPORT_TITLE, *du.report_blocks(
-        cfg, runs[goal_run(runs)], read["shortfall"], read["learning_curve"], gain, tables,
-        [figure(n, c) for n, c in du.FIGURES], goal=goal,
-        protocols=du.protocol_texts(cfg.n_test_velocities, 0.1, 0.1, n_trials), n_trials=n_trials,
-        check_trials=check_trials, durations=DURATIONS, long=read["long"], **episodes))
+        cfg, plan, runs[du.goal_run(runs)], read["shortfall"], read["learning_curve"], gain, tables,
+        [figure(n, c) for n, c in du.FIGURES], read["long"]))
     assert "\n\n" + with_notebook_link(text.strip("\n"), "12_step_duration") + "\n\n## " in report

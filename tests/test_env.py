@@ -310,3 +310,104 @@ def test_env_docstring_states_the_interface():
 def test_public_names():
     assert fql.simulate_sequence is simulate_sequence
     assert OUTCOMES == ("running", "success", "crash_stance", "crash_landing")
+
+
+# ---- the duration axis (docs/model.md §1.2, §1.4) ------------------------------------------
+def test_one_second_steps_are_the_one_second_physics_bit_for_bit():
+    rng = np.random.default_rng(5)
+    n = 20_000
+    x_rob = rng.uniform(0, 2, n)
+    x_obs = x_rob + rng.uniform(0, 1.2, n)
+    s, v = rng.uniform(0.1, 0.5, n), rng.uniform(0, 0.4, n)
+    size = rng.choice([0.1, 0.2, 0.3, 0.4], n)
+    plain = step_physics(x_rob, x_obs, s, v, size)
+    for band_unit in ("nominal", "step"):
+        for band_at in ("after", "before"):
+            ones = step_physics(x_rob, x_obs, s, v, size, band_at, np.ones(n), band_unit)
+            assert all(np.array_equal(a, b) for a, b in
+                       zip(step_physics(x_rob, x_obs, s, v, size, band_at), ones, strict=True))
+    assert all(np.array_equal(a, b) for a, b in zip(plain, step_physics(
+        x_rob, x_obs, s, v, size, duration=1.0, band_unit="step"), strict=True))
+
+
+def test_the_batch_env_with_one_second_durations_is_the_one_second_env():
+    rng = np.random.default_rng(2)
+    n = 64
+    sizes = rng.choice([0.1, 0.4], n)
+    for process in (UniformConstantVelocity(), NoisyVelocity(0.1, 0.1)):
+        for mode in ("previous", "current", "gap"):
+            plain, timed = (BatchStepOverEnv(n, sizes, process, v_obs_mode=mode) for _ in range(2))
+            u = rng.random((2, n))
+            plain.reset_rows(np.arange(n), *u)
+            timed.reset_rows(np.arange(n), *u)
+            for _ in range(8):
+                s, u = rng.uniform(0.1, 0.5, n), rng.random(n)
+                a = plain.advance(s, u)
+                b = timed.advance(s, u, duration=np.ones(n))
+                assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+                assert np.array_equal(plain.observation(), timed.observation())
+            assert np.array_equal(timed.time, timed.steps.astype(float))
+
+
+def test_a_long_step_clears_what_a_one_second_step_lands_on():
+    # gap 0.5 m, L = 0.2 m, v = 0.2 m/s, a 0.5 m step: after 1 s the near side is at 0.3 m and
+    # the far side at 0.5 m, the foot lands on the far edge (crash); after 1.4 s the obstacle
+    # has moved 0.28 m, the far side is at 0.42 m and the foot lands beyond it
+    x = np.zeros(3)
+    out = step_physics(x, np.full(3, 0.5), np.full(3, 0.5), np.full(3, 0.2), np.full(3, 0.2),
+                       duration=np.array([0.6, 1.0, 1.4]))
+    assert out[3].tolist() == [CRASH_LANDING, CRASH_LANDING, SUCCESS]
+    np.testing.assert_allclose(out[1], [0.38, 0.3, 0.22], atol=1e-15)
+    assert out[2].tolist() == [-2.0, -2.0, 2.0]
+    # gap 0.25 m at 0.2 m/s: in 1.4 s the obstacle covers 0.28 m > 0.25 m (stance crash)
+    out = step_physics(np.zeros(2), np.full(2, 0.25), np.full(2, 0.5), np.full(2, 0.2),
+                       np.full(2, 0.2), duration=np.array([1.0, 1.4]))
+    assert out[3].tolist() == [SUCCESS, CRASH_STANCE]
+
+
+def test_the_two_units_of_eq8s_band():
+    # v = 0.2 m/s, T = 0.6 s, gap after the step 0.2 m: below 1.1 v * 1 s = 0.22 m (too close,
+    # -1) but above 1.2 v T = 0.144 m (far, 0); gap 0.14 m: ready (+1) in units of v T
+    # (0.132 <= 0.14 < 0.144), too close in units of v * 1 s
+    for x_obs, nominal, step in ((0.82, -1.0, 0.0), (0.76, -1.0, 1.0)):
+        args = (np.zeros(1), np.array([x_obs]), np.array([0.5]), np.array([0.2]), np.array([0.1]))
+        a = step_physics(*args, duration=0.6)
+        b = step_physics(*args, duration=0.6, band_unit="step")
+        assert a[3][0] == RUNNING == b[3][0]
+        assert a[2][0] == nominal and b[2][0] == step
+
+
+def test_simulate_sequence_with_durations_gives_landing_times():
+    df = simulate_sequence([0.5, 0.5, 0.5], 0.1, 0.1, initial_distance=1.5, durations=[0.6, 1.4, 1.0])
+    assert list(df.columns) == ["step", "v", "step_length", "duration", "t_start", "t_end",
+                                "d_before", "x_rob", "x_obs", "d_obs", "reward", "outcome"]
+    np.testing.assert_allclose(df["t_end"], [0.6, 2.0, 3.0])
+    np.testing.assert_allclose(df["t_start"], [0.0, 0.6, 2.0])
+    np.testing.assert_allclose(df["x_obs"], [1.5 - 0.06, 1.5 - 0.2, 1.5 - 0.3], atol=1e-12)
+    assert list(df["outcome"]) == ["running", "running", "success"]  # 1.5 > 1.2 + 0.1
+    plain = simulate_sequence([0.3, 0.2, 0.5], 0.15, 0.2)
+    ones = simulate_sequence([0.3, 0.2, 0.5], 0.15, 0.2, durations=1.0)
+    assert ones.drop(columns=["duration", "t_start", "t_end"]).equals(plain)
+    env = BatchStepOverEnv(1, 0.2, ConstantVelocity(0.3))
+    env.reset(seed=0)
+    obs, *_, info = env.step(np.array([0.2]), np.array([0.6]))
+    assert obs[0, 1] == 0.3 and info["time"][0] == 0.6
+    np.testing.assert_allclose(obs[0, 0], 2.5 - 0.18 - 0.2)
+
+
+def test_bad_durations_are_refused_with_their_name():
+    from fql.model.env import check_duration_set, check_durations
+    with pytest.raises(ValueError, match=r"duration=\[0.5\] is invalid: allowed finite values in \[0.6"):
+        check_durations([0.5, 1.0])
+    with pytest.raises(ValueError, match="durations=.* is invalid"):
+        check_duration_set((1.0, 0.8))
+    with pytest.raises(ValueError, match="band_unit='x' is invalid"):
+        BatchStepOverEnv(2, 0.2, band_unit="x")
+    with pytest.raises(ValueError, match="durations=.* is invalid"):
+        simulate_sequence([0.2, 0.3], 0.1, 0.2, durations=[1.0, 2.0])
+    with pytest.raises(ValueError, match="durations=.* is invalid: allowed one duration"):
+        simulate_sequence([0.2, 0.3], 0.1, 0.2, durations=[1.0, 1.0, 1.0])
+    env = BatchStepOverEnv(1, 0.2)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="duration"):
+        env.step(np.array([0.2]), np.array([2.0]))

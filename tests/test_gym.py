@@ -295,3 +295,66 @@ def test_every_planner_drives_gymnasium_make_as_the_suite_runner_does(trained, n
     np.testing.assert_array_equal(outcomes, suite)
     np.testing.assert_array_equal(steps, suite_steps)
     assert np.any(outcomes == SUCCESS)  # each planner steps over at some velocity
+
+
+# ---- the duration axis (docs/model.md §1.2): the action is (length, duration) ---------------
+DURATIONS_ENV = {"durations": (0.6, 0.8, 1.0, 1.2, 1.4)}
+
+
+def test_with_durations_the_action_is_the_length_and_the_duration():
+    made = gymnasium.make(ENV_ID, obstacle_size=0.2, velocity=ConstantVelocity(0.2),
+                          initial_distance=0.5, **DURATIONS_ENV)
+    messages = checked(made.unwrapped)
+    assert len(messages) == 1 and ACTION_SPACE_ADVICE in messages[0], messages
+    env = made.unwrapped
+    assert env.action_space.shape == (2,)
+    assert env.action_space.low.tolist() == [0.1, 0.6] and env.action_space.high.tolist() == [0.5, 1.4]
+    assert env.observation_space.low[0] == pytest.approx(-(0.4 * 1.4 + 0.5) - 1e-9)
+    # a long step clears what a one-second step lands on (gap 0.5 m, L = 0.2 m, v = 0.2 m/s)
+    for t, outcome in ((1.0, "crash_landing"), (1.4, "success")):
+        env.reset(seed=0)
+        obs, r, term, _, info = env.step(np.array([0.5, t]))
+        assert term and info["outcome"] == outcome and info["time"] == t
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"step_length duration=\[1.5\] is invalid"):
+        env.step(np.array([0.5, 1.5]))
+    with pytest.raises(ValueError, match="step_length=.* is invalid: allowed .step_length m, duration s"):
+        env.step(0.5)
+    # one candidate: the action is the length, and every step lasts the candidate
+    one = StepOverEnv(0.2, ConstantVelocity(0.2), initial_distance=0.5, durations=(1.4,))
+    assert one.action_space.shape == (1,)
+    one.reset(seed=0)
+    assert one.step(0.5)[4]["outcome"] == "success"
+
+
+def test_vector_env_with_durations_equals_sync_vector_env():
+    n, size, velocity = 5, 0.2, NoisyVelocity(0.15, 0.1)
+    ours = StepOverVectorEnv(n, size, velocity, **DURATIONS_ENV)
+    sync = SyncVectorEnv([lambda: StepOverEnv(size, velocity, **DURATIONS_ENV) for _ in range(n)])
+    assert ours.action_space.shape == (n, 2)
+    assert data_equivalence(ours.reset(seed=4), sync.reset(seed=4), exact=True)
+    rng = np.random.default_rng(3)
+    ends = 0
+    for _ in range(80):
+        act = np.stack([rng.uniform(0.1, 0.5, n), rng.uniform(0.6, 1.4, n)], axis=1)
+        a, b = ours.step(act), sync.step(act)
+        assert data_equivalence(a, b, exact=True), (a, b)
+        ends += int(np.sum(a[2] | a[3]))
+    assert ends > n
+    with pytest.raises(ValueError, match=r"allowed \(5, 2\)"):
+        ours.step(np.full(n, 0.3))
+
+
+def test_a_planner_of_pairs_drives_both_environments():
+    cfg = FQLConfig(episodes=150, n_seeds=1, obstacle_sizes=(0.2,), durations=(0.6, 1.0, 1.4))
+    agents = train_agents(cfg)
+    planner = GreedyPlanner(agents.q[0, 0], cfg)
+    vel = np.linspace(0.0, 0.4, 12)
+    env = gymnasium.make(ENV_ID, obstacle_size=0.2, durations=cfg.durations)
+    outcomes, steps = drive_episodes(env, planner, vel)
+    ref, ref_steps = run_policy(planner, vel.size, 0.2, ConstantVelocity(vel), cfg)
+    assert outcomes.tolist() == ref.tolist() and steps.tolist() == ref_steps.tolist()
+    assert evaluate_agents(agents.q, agents.sizes, cfg, vel)[0, 0].tolist() == ref.tolist()
+    policy = PlannerPolicy(planner)
+    assert policy(np.array([1.0, 0.1])).shape == (2,)
+    assert policy(np.array([[1.0, 0.1], [0.5, 0.2]])).shape == (2, 2)

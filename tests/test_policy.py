@@ -5,7 +5,7 @@ import pytest
 
 from fql.model.config import PAPER
 from fql.model.env import CRASH_LANDING, CRASH_STANCE, RUNNING, SUCCESS
-from fql.model.policy import GreedyPlanner, evaluate_constant, greedy_table, run_episodes, run_greedy
+from fql.model.policy import GreedyPlanner, evaluate_constant, greedy_table, run_greedy, run_policy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
 
 
@@ -74,13 +74,13 @@ def closed_form_fixed_steps(s, v, size, d0=2.5, max_k=100):
     return RUNNING, max_k
 
 
-def test_run_episodes_any_planner_matches_a_direct_calculation():
+def test_run_policy_any_planner_matches_a_direct_calculation():
     # random velocities: a decimal grid would put some episodes exactly on a boundary (e.g.
     # s = 0.3, v = 0.05, step 8: x_obs' = 2.1 = x_rob), where s*k and a running sum of s differ
     # in the last bit
     vel = np.random.default_rng(5).uniform(0.0, 0.4, 200)
     for s, size in [(0.5, 0.1), (0.3, 0.2), (0.1, 0.4)]:
-        out, n = run_episodes(lambda rows, d, v, s=s: np.full(rows.size, s), vel.size, size,
+        out, n = run_policy(lambda rows, d, v, s=s: np.full(rows.size, s), vel.size, size,
                             ConstantVelocity(vel), PAPER)
         expect = [closed_form_fixed_steps(s, float(v), size) for v in vel]
         assert out.tolist() == [e[0] for e in expect]
@@ -93,33 +93,33 @@ def test_run_episodes_any_planner_matches_a_direct_calculation():
                             for v, L in [(0.0123, 0.1), (0.1234, 0.2), (0.2345, 0.3)]]
 
 
-def test_run_episodes_sees_observations_and_validates_steps():
+def test_run_policy_sees_observations_and_validates_steps():
     seen = []
 
     def decide(rows, d, v):
         seen.append((rows.copy(), d.copy(), v.copy()))
         return np.full(rows.size, 0.5)
 
-    run_episodes(decide, 2, 0.2, ConstantVelocity(np.array([0.1, 0.0])), PAPER)
+    run_policy(decide, 2, 0.2, ConstantVelocity(np.array([0.1, 0.0])), PAPER)
     rows, d, v = seen[0]
     assert rows.tolist() == [0, 1] and d.tolist() == [2.5, 2.5] and v.tolist() == [0.1, 0.0]
     assert seen[1][1] == pytest.approx([1.9, 2.0])  # 2.5 - 0.5 - v
     with pytest.raises(ValueError, match="decide"):
-        run_episodes(lambda rows, d, v: np.full(rows.size, 0.7), 1, 0.2, ConstantVelocity(0.1), PAPER)
+        run_policy(lambda rows, d, v: np.full(rows.size, 0.7), 1, 0.2, ConstantVelocity(0.1), PAPER)
 
 
-def test_run_episodes_rejects_uniforms_of_the_wrong_shape():
+def test_run_policy_rejects_uniforms_of_the_wrong_shape():
     def decide(rows, d, v):
         return np.full(rows.size, 0.5)
 
     for shape in [(2, PAPER.max_steps + 1), (3, PAPER.max_steps), (3,)]:
         with pytest.raises(ValueError, match="uniforms has shape"):
-            run_episodes(decide, 3, 0.2, NoisyVelocity(0.1, 0.1), PAPER, np.full(shape, 0.5))
+            run_policy(decide, 3, 0.2, NoisyVelocity(0.1, 0.1), PAPER, np.full(shape, 0.5))
 
 
-def test_run_episodes_truncates_at_max_steps():
+def test_run_policy_truncates_at_max_steps():
     cfg = PAPER.replace(max_steps=5)
-    out, n = run_episodes(lambda rows, d, v: np.full(rows.size, 0.1), 1, 0.2, ConstantVelocity(0.0), cfg)
+    out, n = run_policy(lambda rows, d, v: np.full(rows.size, 0.1), 1, 0.2, ConstantVelocity(0.0), cfg)
     assert out.tolist() == [RUNNING] and n.tolist() == [5]
 
 
@@ -139,3 +139,55 @@ def test_evaluate_constant_shape_and_rows():
     assert out.shape == (2, 3)
     assert out[0].tolist() == [closed_form_fixed_steps(0.5, v, 0.1)[0] for v in vel]
     assert out[1].tolist() == [closed_form_fixed_steps(0.1, v, 0.4)[0] for v in vel]
+
+
+# ---- durations (docs/model.md §1.2): decisions that are (length, duration) pairs ------------
+def test_run_policy_with_durations_by_hand_and_one_second_pairs_are_lengths():
+    # a 0.5 m step from a gap of 0.5 m over a 0.2 m obstacle at 0.2 m/s: after 1 s (or 0.6 s)
+    # the far side is at 0.5 m (0.58 m) and the foot lands on the obstacle; after 1.4 s the
+    # obstacle has moved 0.28 m, the far side is at 0.42 m and the foot lands beyond it. From a
+    # gap of 0.25 m a 1.4 s step lets the near side reach the stance foot (0.28 m > 0.25 m).
+    def pairs(t):
+        return lambda rows, d, v: (np.full(rows.size, 0.5), np.full(rows.size, t))
+
+    for gap, t, outcome in ((0.5, 0.6, CRASH_LANDING), (0.5, 1.0, CRASH_LANDING), (0.5, 1.4, SUCCESS),
+                            (0.25, 1.0, SUCCESS), (0.25, 1.4, CRASH_STANCE)):
+        out, n = run_policy(pairs(t), 1, 0.2, ConstantVelocity(0.2), PAPER.replace(initial_distance=gap))
+        assert out.tolist() == [outcome] and n.tolist() == [1], (gap, t)
+    vel = np.random.default_rng(7).uniform(0.0, 0.4, 300)
+    u = np.random.default_rng(8).random((300, PAPER.max_steps + 1))
+
+    def lengths(rows, d, v):
+        return np.clip(0.35 * d - v, 0.1, 0.5)
+
+    for velocity, uu in ((ConstantVelocity(vel), None), (NoisyVelocity(0.1, 0.1), u)):
+        a = run_policy(lengths, 300, 0.2, velocity, PAPER, uu)
+        b = run_policy(lambda r, d, v: (lengths(r, d, v), np.ones(r.size)), 300, 0.2, velocity,
+                       PAPER, uu)
+        assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    with pytest.raises(ValueError, match=r"decide\(...\) duration=\[1.5\] is invalid"):
+        run_policy(pairs(1.5), 1, 0.2, ConstantVelocity(0.2), PAPER)
+
+
+def test_greedy_planner_with_durations_decides_pairs():
+    cfg = PAPER.replace(durations=(0.6, 1.0, 1.4))
+    rng = np.random.default_rng(4)
+    planner = GreedyPlanner(rng.normal(size=(66, 15)), cfg)
+    d, v = rng.uniform(-0.5, 3.0, 300), rng.uniform(0.0, 0.4, 300)
+    s, t = planner.decide_batch(d, v)
+    single = [planner.decide(float(a), float(b)) for a, b in zip(d, v, strict=True)]
+    np.testing.assert_allclose([x[0] for x in single], s, atol=1e-12)
+    np.testing.assert_allclose([x[1] for x in single], t, atol=1e-12)
+    assert np.all((t >= 0.6 - 1e-12) & (t <= 1.4 + 1e-12)) and len(np.unique(t.round(6))) > 3
+    # the greedy table of pairs runs as any planner: compiled runner = numpy runner
+    tables = greedy_table(rng.normal(size=(4, 66, 15)), cfg)
+    assert tables.shape == (4, 66, 2)
+    vel = np.linspace(0, 0.4, 50)
+    out = evaluate_constant(tables, np.full(4, 0.2), vel, cfg)
+    rows = np.repeat(np.arange(4), vel.size)
+    ref, _ = run_policy(GreedyPlanner(np.zeros((66, 15)), cfg), 1, 0.2, ConstantVelocity(0.1), cfg)
+    assert ref.shape == (1,)
+    from fql.model.policy import run_greedy_numpy
+    expect, _ = run_greedy_numpy(tables[rows], np.full(rows.size, 0.2), ConstantVelocity(np.tile(vel, 4)),
+                                 cfg)
+    assert np.array_equal(out.reshape(-1), expect)

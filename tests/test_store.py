@@ -139,52 +139,29 @@ def test_prune_models_deletes_what_no_key_can_reach(tmp_path, monkeypatch):
     assert store.prune_models(paths) == []
 
 
-TIMED_CFG = CFG.replace(episodes=30)
+TIMED_CFG = CFG.replace(episodes=30, durations=(0.8, 1.0, 1.2))
 
 
-def test_two_output_agents_are_trained_once_then_loaded_bit_for_bit(tmp_path, monkeypatch):
-    from fql.model.timed_agent import DurationSpec
-
+def test_two_output_agents_are_stored_under_the_one_key_scheme(tmp_path, monkeypatch):
+    # the durations are fields of the configuration: its key, its file, loaded bit for bit
     paths = Paths(tmp_path).make()
-    joint, indep = DurationSpec((0.8, 1.0, 1.2), "joint"), DurationSpec((0.8, 1.0, 1.2), "independent")
-    first = store.load_or_train_timed(TIMED_CFG, joint, paths, snapshot_every=10, progress=False)
-    other = store.load_or_train_timed(TIMED_CFG, indep, paths, progress=False)
-    assert len(first.q) == 1 and len(other.q) == 2 and len(first.snapshots) == 3
+    indep_cfg = TIMED_CFG.replace(duration_choice="independent")
+    first = load_or_train(TIMED_CFG, paths, snapshot_every=10, progress=False)
+    other = load_or_train(indep_cfg, paths, progress=False)
+    plain = load_or_train(CFG.replace(episodes=30), paths, progress=False)
+    assert first.q.shape[-1] == 15 and other.q.shape[-1] == 8 and plain.q.shape[-1] == 5
+    assert first.snapshots.shape[0] == 3 and first.td_abs.shape == (3, 2, 2)
     names = sorted(p.name for p in paths.models.glob("*.npz"))
-    assert len(names) == 2 and all(n.startswith(store.TIMED_PREFIX) for n in names)
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("trained again")
-
-    monkeypatch.setattr(store, "train_timed_agents", refuse)
-    again = store.load_or_train_timed(TIMED_CFG, joint, paths, snapshot_every=10, progress=False)
-    assert again.q[0].tobytes() == first.q[0].tobytes()
-    assert again.steps.tobytes() == first.steps.tobytes() and again.snapshot_every == 10
-    assert all(a[0].tobytes() == b[0].tobytes() for a, b in zip(again.snapshots, first.snapshots,
-                                                                 strict=True))
-    both = store.load_or_train_timed(TIMED_CFG, indep, paths, progress=False)
-    assert [t.tobytes() for t in both.q] == [t.tobytes() for t in other.q]
-    assert both.snapshots is None and both.spec == indep and both.config == TIMED_CFG
-    for changed in ({"snapshot_every": 5}, {"spec": DurationSpec((0.8, 1.0, 1.2), "joint", "step")},
-                    {"config": TIMED_CFG.replace(gamma=0.5)}):
-        args = {"config": TIMED_CFG, "spec": joint, "snapshot_every": 10, **changed}
-        with pytest.raises(AssertionError, match="trained again"):  # another key: not loaded
-            store.load_or_train_timed(args["config"], args["spec"], paths, args["snapshot_every"],
-                                      progress=False)
-
-
-def test_two_output_files_are_pruned_when_their_code_changes(tmp_path, monkeypatch):
-    from fql.model.timed_agent import FIXED
-
-    paths = Paths(tmp_path).make()
-    store.load_or_train_timed(TIMED_CFG, FIXED, paths, progress=False)
-    (current,) = paths.models.glob("*.npz")
-    monkeypatch.setattr(store, "timed_code_digest", lambda: "an older two-output trainer")
-    store.load_or_train_timed(TIMED_CFG, FIXED, paths, progress=False)
-    monkeypatch.undo()
-    assert len(list(paths.models.glob("*.npz"))) == 2
-    (stale,) = [p for p in paths.models.glob("*.npz") if p != current]
-    assert store.prune_models(paths) == [stale] and list(paths.models.glob("*.npz")) == [current]
-    current.write_bytes(b"not a model")
-    with pytest.raises(ValueError, match="cannot be read as a two-output model file"):
-        store.load_or_train_timed(TIMED_CFG, FIXED, paths, progress=False)
+    assert len(names) == 3 and all(n.startswith(store.PREFIX) for n in names)
+    assert "durations" in TIMED_CFG.learner_dict() and "durations" not in CFG.learner_dict()
+    calls = _trained_again(monkeypatch)
+    again = load_or_train(TIMED_CFG, paths, snapshot_every=10, progress=False)
+    assert not calls and again.q.tobytes() == first.q.tobytes()
+    assert again.snapshots.tobytes() == first.snapshots.tobytes() and again.config == TIMED_CFG
+    assert load_or_train(indep_cfg, paths, progress=False).q.tobytes() == other.q.tobytes()
+    assert not calls
+    for changed in (TIMED_CFG.replace(band_unit="step"), TIMED_CFG.replace(durations=(0.8, 1.2)),
+                    TIMED_CFG.replace(gamma=0.5)):
+        load_or_train(changed, paths, snapshot_every=10, progress=False)  # another key: trained
+    assert len(calls) == 3
+    assert store.prune_models(paths) == []

@@ -1,12 +1,13 @@
 """The rule switches of docs/model.md §7 (readings of the paper's open choices): hand-worked
 cases, the compiled trainer against the numpy trainer (bit for bit) and the plain-Python
-reference, the compiled greedy runners against the numpy ones, the configuration's checks and
-the model key."""
+reference and the compiled greedy runners against the numpy ones, in the paper's 1-s world and
+with durations (every switch works with them), the configuration's checks and the model key."""
 
 import numpy as np
 import pytest
 
 from fql.model.config import PAPER, READING_DEFAULTS, FQLConfig
+from fql.model.env import DURATIONS
 from fql.model.policy import evaluate_constant, run_greedy, run_greedy_numpy
 from fql.model.protocols import trace_episode
 from fql.model.reference import train_reference
@@ -54,15 +55,19 @@ MIXES = {
 SILENT_ALONE = {"set_ends_triangles", "test_ties_random"}
 GRID = {"default": {}, **ALONE, **MIXES}
 SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
+WORLDS = {"1s": {}, "joint": {"durations": DURATIONS},
+          "independent_band_vT": {"durations": (0.6, 1.0, 1.4), "duration_choice": "independent",
+                                  "band_unit": "step"}}
 
 
-def config(name, **extra):
-    return BASE.replace(**{**GRID[name], **extra})
+def config(name, world="1s", **extra):
+    return BASE.replace(**{**GRID[name], **WORLDS[world], **extra})
 
 
+@pytest.mark.parametrize("world", list(WORLDS))
 @pytest.mark.parametrize("name", list(GRID))
-def test_kernel_is_bit_identical_to_numpy(name):
-    cfg = config(name)
+def test_kernel_is_bit_identical_to_numpy(name, world):
+    cfg = config(name, world)
     a = train_batch(cfg, SIZES, SEEDS, snapshot_every=50, executor=None)
     b = train_batch_numpy(cfg, SIZES, SEEDS, snapshot_every=50)
     assert np.array_equal(a.q, b.q) and np.array_equal(a.steps, b.steps)
@@ -70,9 +75,10 @@ def test_kernel_is_bit_identical_to_numpy(name):
     assert np.abs(a.q).max() > 0.1
 
 
+@pytest.mark.parametrize("world", list(WORLDS))
 @pytest.mark.parametrize("name", list(GRID))
-def test_kernel_equals_the_reference(name):
-    cfg = config(name)
+def test_kernel_equals_the_reference(name, world):
+    cfg = config(name, world)
     for size, seed in ((0.3, 2), (0.1, 5)):
         q = train_batch(cfg, [size], [seed], executor=None).q[0]
         ref = train_reference(cfg, size, agent_generator(cfg.seed, size, seed))
@@ -88,12 +94,17 @@ def test_every_switch_changes_training(name):
 
 def random_tables(cfg, n, seed=0):
     rng = np.random.default_rng(seed)
-    return np.asarray(cfg.actions)[rng.integers(0, len(cfg.actions), (n, cfg.n_rules))]
+    lengths = np.asarray(cfg.actions)[rng.integers(0, len(cfg.actions), (n, cfg.n_rules))]
+    if not cfg.with_durations:
+        return lengths
+    t = np.asarray(cfg.durations)[rng.integers(0, len(cfg.durations), (n, cfg.n_rules))]
+    return np.stack([lengths, t], axis=-1)
 
 
+@pytest.mark.parametrize("world", list(WORLDS))
 @pytest.mark.parametrize("name", list(GRID))
-def test_compiled_greedy_runners_equal_numpy(name):
-    cfg = config(name, max_steps=40)
+def test_compiled_greedy_runners_equal_numpy(name, world):
+    cfg = config(name, world, max_steps=40)
     tables = random_tables(cfg, 40)
     sizes = np.tile([0.1, 0.2, 0.3, 0.4], 10)
     vel = np.linspace(0.0, 0.4, 40)
@@ -146,22 +157,15 @@ def test_refused_combinations():
 
 @pytest.mark.parametrize("name", list(ALONE))
 def test_consumers_without_a_switch_refuse_it(name):
-    from fql.model.timed_agent import check_learner
     from fql.planners.tabular import train_tabular
     cfg = config(name)
-    with pytest.raises(ValueError, match="is invalid: allowed .* with durations"):
-        check_learner(cfg)
     with pytest.raises(ValueError, match="is invalid: allowed .* with tabular Q-learning"):
         train_tabular(cfg, [0.2], [0])
     from fql.model.policy import run_policy
     from fql.planners.search import SearchPlanner
     with pytest.raises(ValueError, match="is invalid: allowed .* with the planner SearchPlanner"):
         run_policy(SearchPlanner(0.2), 2, 0.2, ConstantVelocity(0.1), cfg)
-    from fql.model.timed import run_timed_policy
     from fql.planners.timed_tabular import train_timed_tabular
-    with pytest.raises(ValueError, match="is invalid: allowed .* with durations"):
-        run_timed_policy(lambda rows, d, v: (np.full(rows.size, 0.3), np.ones(rows.size)), 2, 0.2,
-                         ConstantVelocity(0.1), cfg)
     with pytest.raises(ValueError, match="is invalid: allowed .* with durations"):
         train_timed_tabular(cfg, [0.2], [0])
 

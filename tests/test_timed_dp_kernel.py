@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from fql.model.config import PAPER
+from fql.model.env import DURATIONS
+from fql.model.policy import run_policy
 from fql.model.protocols import random_velocity_uniforms
-from fql.model.timed import DURATIONS, run_timed_policy
 from fql.model.velocity import NoisyVelocity
 from fql.planners.timed_dp import solve_timed_dp, solve_timed_dp_numpy
 
@@ -44,7 +45,7 @@ def test_compiled_solve_and_decisions_are_the_numpy_ones_bit_for_bit(size, base,
 def test_compiled_trials_are_the_numpy_trials(size, base, amplitude, durations):
     p = solve_timed_dp(size, base, amplitude, n_d=401, n_lengths=41, durations=durations)
     u = random_velocity_uniforms(PAPER, 300)
-    runs = [run_timed_policy(lambda rows, d, v, f=f: f(d), 300, size, NoisyVelocity(base, amplitude),
-                             PAPER, u) for f in (p.action_for, p.action_for_numpy)]
+    runs = [run_policy(lambda rows, d, v, f=f: f(d), 300, size, NoisyVelocity(base, amplitude),
+                       PAPER, u) for f in (p.action_for, p.action_for_numpy)]
     for a, b in zip(runs[0], runs[1], strict=True):
         assert np.array_equal(a, b)

@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from fql.model.config import PAPER, FQLConfig
-from fql.model.env import SUCCESS
+from fql.model.env import SUCCESS, simulate_sequence
 from fql.model.protocols import random_velocity_uniforms, test_velocities
-from fql.model.timed import simulate_timed_sequence
 from fql.planners.bound import feasible_continuous, feasible_discrete
 from fql.planners.dp import simulate_dp, solve_dp
 from fql.planners.search import search_constant, search_random
@@ -51,7 +50,7 @@ def test_continuous_durations_hand_case():
     assert not feasible_timed_continuous(v, 0.1, duration_range=(1.0, 1.0))[0]
     assert not feasible_timed_discrete(v, 0.1, durations=(0.6, 0.8, 1.0, 1.4))[0]
     assert feasible_timed_discrete(v, 0.1, durations=(1.2,))[0]
-    seq = simulate_timed_sequence([0.5], [1.2], 2.0, 0.1)
+    seq = simulate_sequence([0.5], 2.0, 0.1, durations=[1.2])
     assert seq["outcome"].iloc[0] == "success"
 
 
@@ -107,7 +106,7 @@ def test_search_with_durations_is_exact_at_constant_velocity():
     plan = TimedSearchPlanner(0.1, PAPER).plan(0.2, 0.1)
     assert plan is not None and len(plan) == 1
     s, t = plan[0]
-    seq = simulate_timed_sequence([s], [t], 0.1, 0.1, initial_distance=0.2)
+    seq = simulate_sequence([s], 0.1, 0.1, initial_distance=0.2, durations=[t])
     assert seq["outcome"].iloc[0] == "success"
 
 

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from fql.model.config import PAPER
+from fql.model.env import DURATIONS
+from fql.model.policy import run_policy
 from fql.model.protocols import random_velocity_uniforms, test_velocities
-from fql.model.timed import DURATIONS, run_timed_policy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
 from fql.planners.timed_search import TimedSearchPlanner
 
@@ -47,7 +48,7 @@ def test_compiled_trials_are_the_python_trials(size):
     u = random_velocity_uniforms(PAPER, 200)
     vel = test_velocities(PAPER)
     for n, velocity, uniforms in ((200, NoisyVelocity(0.1, 0.1), u), (vel.size, ConstantVelocity(vel), None)):
-        runs = [run_timed_policy(f, n, size, velocity, PAPER, uniforms)
+        runs = [run_policy(f, n, size, velocity, PAPER, uniforms)
                 for f in (lambda rows, d, v: planner.decide_batch(d, v), _python_batch(planner))]
         for a, b in zip(runs[0], runs[1], strict=True):
             assert np.array_equal(a, b)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from fql.model.config import PAPER
+from fql.model.env import DURATIONS
 from fql.model.protocols import random_velocity_uniforms, test_velocities
-from fql.model.timed import DURATIONS
 from fql.planners.timed_tabular import timed_tabular_constant, timed_tabular_random, train_timed_tabular
 
 

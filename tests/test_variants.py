@@ -9,7 +9,7 @@ import pytest
 import fql
 from fql.model.config import PAPER, FQLConfig
 from fql.model.env import SUCCESS, BatchStepOverEnv
-from fql.model.policy import run_episodes
+from fql.model.policy import run_policy
 from fql.model.reference import train_reference
 from fql.model.train import train_batch
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
@@ -122,9 +122,9 @@ def test_current_velocity_is_identical_at_constant_velocity():
     b = train_batch(FQLConfig(episodes=150, v_obs_mode="current"), [0.2], [3]).q
     assert np.array_equal(a, b)
     cfg = FQLConfig(v_obs_mode="current")
-    out, _ = run_episodes(lambda rows, d, v: np.full(rows.size, 0.5), 3, 0.1,
+    out, _ = run_policy(lambda rows, d, v: np.full(rows.size, 0.5), 3, 0.1,
                         ConstantVelocity(np.array([0.0, 0.1, 0.4])), cfg)
-    out2, _ = run_episodes(lambda rows, d, v: np.full(rows.size, 0.5), 3, 0.1,
+    out2, _ = run_policy(lambda rows, d, v: np.full(rows.size, 0.5), 3, 0.1,
                          ConstantVelocity(np.array([0.0, 0.1, 0.4])), PAPER)
     assert np.array_equal(out, out2)
 
