@@ -18,7 +18,7 @@ from test_live import Clock, Written, code_cell
 from test_reproduce import ENV, INTERRUPTED, TRAIN_BODY, assert_kernel_gone, quiet, write_notebook
 
 from fql.pipeline import reproduce
-from fql.pipeline.kernel_setup import PROGRESS_ENV, written_path
+from fql.pipeline.kernel_setup import written_path
 from fql.pipeline.live import PLAIN_INTERVAL, Live
 from fql.storage.paths import ROOT, Paths
 
@@ -235,7 +235,6 @@ def test_without_stamps_the_notebooks_own_estimate_orders_them(tmp_path):
 
 
 def test_the_kernel_set_up_names_the_progress_file_and_records_writes(tmp_path):
-    assert PROGRESS_ENV == __import__("fql.runtime.progress", fromlist=["ENV"]).ENV
     root = tmp_path / "out"
     assert written_path("open", (str(root / "a.csv"), "w", 0)) == str(root / "a.csv")
     assert written_path("open", (str(root / "a.csv"), "rb", 0)) is None
@@ -251,10 +250,11 @@ def test_the_kernel_set_up_names_the_progress_file_and_records_writes(tmp_path):
               "(root / 'x.txt').write_text('x'); (root / '.y.tmp').write_text('y')\n"
               "os.replace(root / '.y.tmp', root / 'y.txt'); (root / 'x.txt').read_text()\n"
               f"open({str(tmp_path / 'elsewhere')!r}, 'w').close()\n"
-              "print(os.environ['FQL_PROGRESS_FILE'])")
+              "from fql.runtime import progress; bar = progress.reported(None, 3, 'x'); bar.close()\n"
+              "print(progress.read(" + repr(str(tmp_path / 'p.json')) + ")['total'])")
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == str(tmp_path / "p.json")
+    assert r.stdout.strip() == "3"  # the registered reporter writes the progress file
     assert reproduce.kernel_writes(journal, root) == {"x.txt", ".y.tmp", "y.txt"}
 
 

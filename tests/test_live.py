@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from fql.model.config import FQLConfig
 from fql.model.train import train_batch
@@ -131,9 +132,21 @@ def test_the_trainer_reports_to_the_file_and_its_results_do_not_change(tmp_path,
     sizes, seeds = np.array([0.2, 0.2]), np.array([0, 1])
     plain = train_batch(cfg, sizes, seeds, progress=False)
     target = tmp_path / "p.json"
-    monkeypatch.setenv(progress.ENV, str(target))
-    watched = train_batch(cfg, sizes, seeds, progress=False)
-    state = progress.read(target)
-    assert state["n"] == state["total"] == 40 and state["done"] is True
+    unregister = progress.register(progress.file_reporter(target))
+    try:
+        watched = train_batch(cfg, sizes, seeds, progress=False)
+        state = progress.read(target)
+        assert state["n"] == state["total"] == 40 and state["done"] is True
+        target.unlink()
+        with progress.silenced():  # a block whose runs no registered reporter hears of
+            train_batch(cfg, sizes, seeds, progress=False)
+        assert not target.exists()
+        timed = cfg.replace(durations=(0.6, 1.4), duration_choice="independent")
+        train_batch(timed, sizes, seeds, progress=False)
+        assert progress.read(target)["desc"] == "training (T in {0.6, 1.4} s, independent)"
+    finally:
+        unregister()
     np.testing.assert_array_equal(plain.q, watched.q)
     np.testing.assert_array_equal(plain.steps, watched.steps)
+    with pytest.raises(ValueError, match="reporter=1 is invalid"):
+        progress.register(1)

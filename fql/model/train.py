@@ -42,7 +42,7 @@ from fql.model.config import FQLConfig, check_config
 from fql.model.env import RUNNING, BatchStepOverEnv, check_obstacle_size
 from fql.model.velocity import training_velocity
 from fql.runtime.parallel import default_executor, executor_workers, run_chunks, split
-from fql.runtime.progress import watched
+from fql.runtime.progress import reported
 from fql.runtime.seeding import DrawBuffer, agent_generator
 
 BLOCK = 512  # steps of uniforms drawn per refill (does not change any result)
@@ -64,8 +64,8 @@ class TrainResult:
 
 def progress_bar(total: int, enabled: bool | None, desc: str = "training"):
     """A progress bar of ``total`` agent-episodes (``update``/``close``), or ``None``: a tqdm
-    bar when ``enabled`` (``None``: on a terminal outside CI), plus the watcher's file
-    (:func:`fql.runtime.progress.watched`)."""
+    bar when ``enabled`` (``None``: on a terminal outside CI), with the bars of the reporters
+    registered in :mod:`fql.runtime.progress` (:func:`fql.runtime.progress.reported`)."""
     if enabled is None:
         enabled = sys.stderr.isatty() and not os.environ.get("CI")
     bar = None
@@ -73,7 +73,7 @@ def progress_bar(total: int, enabled: bool | None, desc: str = "training"):
         from tqdm.auto import tqdm
 
         bar = tqdm(total=total, desc=desc, unit="agent-episode", unit_scale=True)
-    return watched(bar, total, desc)  # and to the file the notebook runner watches, when it sets one
+    return reported(bar, total, desc)
 
 
 def training_text(config: FQLConfig) -> str:

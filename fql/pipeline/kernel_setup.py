@@ -1,7 +1,8 @@
 """What the runner sets up in a notebook's kernel before its first cell.
 
-- ``$FQL_PROGRESS_FILE`` (:mod:`fql.runtime.progress`): the file this notebook's training reports
-  its progress to, one per notebook, so that notebooks running side by side are shown apart.
+- The file this notebook's training reports its progress to, one per notebook, so that
+  notebooks running side by side are shown apart: a reporter registered with
+  :func:`fql.runtime.progress.register`.
 - With a ``journal``: every file this process opens for writing or renames into place under
   ``root`` (``sys.addaudithook``: the ``open`` and ``os.rename`` events, which ``os.replace``
   raises too) is appended to ``journal``, one absolute path a line. When notebooks run side by
@@ -10,8 +11,8 @@
 
 The runner has the kernel run this file with :func:`runpy.run_path` (the kernel's
 ``IPKernelApp.exec_lines``, which run outside the notebook's cells, namespace and history), so
-that nothing of the package is imported before the notebook imports it: only the standard library
-is used here.
+that nothing of the package is imported before the notebook imports it but the progress
+registry :mod:`fql.runtime.progress` (standard library only).
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ from __future__ import annotations
 import os
 import sys
 
-PROGRESS_ENV = "FQL_PROGRESS_FILE"  # the name fql.runtime.progress reads
 _WRITE_FLAGS = os.O_WRONLY | os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_TRUNC
 
 
@@ -56,7 +56,10 @@ def record_writes(journal: str, root: str) -> None:
 
 
 def setup(progress: str, journal: str | None = None, root: str = ".") -> None:
-    """Name ``progress`` to the trainer, and record the writes under ``root`` in ``journal``."""
-    os.environ[PROGRESS_ENV] = progress
+    """Report the trainer's progress to the file ``progress``, and record the writes under
+    ``root`` in ``journal``."""
+    from fql.runtime.progress import file_reporter, register
+
+    register(file_reporter(progress))
     if journal is not None:
         record_writes(journal, root)

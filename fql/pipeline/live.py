@@ -2,8 +2,8 @@
 
 :class:`Live` shows the cell being run (its number and first line), the time since the notebook
 started and, while agents train, the trainer's progress (agent-episodes done of the total, rate,
-ETA), which the trainer writes to the file named by ``$FQL_PROGRESS_FILE``
-(:mod:`fql.runtime.progress`; the runner sets it for the kernel). Two forms:
+ETA), which the trainer writes to the progress file the runner's kernel set-up registers
+(:func:`fql.runtime.progress.file_reporter`). Two forms:
 
 - on a terminal (``tty=True``): one line redrawn in place with a carriage return every
   :data:`TTY_INTERVAL` seconds, replaced at the end by the notebook's status;

@@ -1,10 +1,16 @@
-"""Training progress for a watcher in another process (the notebook runner's terminal line).
+"""Training progress: the trainers report to the reporters registered here.
 
-When the environment variable :data:`ENV` names a file, a training run writes its progress there
-as one line of JSON, replaced atomically at most every :data:`INTERVAL` seconds and once at the
-end: ``{"desc": str, "n": done, "total": int, "unit": str, "elapsed": seconds, "done": bool}``
-(``n`` and ``total`` count agent-episodes). Without the variable nothing is written. The report
-never changes a result, and a file that cannot be written is skipped silently.
+A reporter is a callable ``reporter(total, desc) -> bar``, called when a training run starts
+(``total`` agent-episodes, ``desc`` what trains); the bar it returns gets ``update(n)`` as
+agents finish their episodes and ``close()`` at the end. :func:`register` adds one for the
+process (the notebook runner's kernel set-up, :mod:`fql.pipeline.kernel_setup`, registers
+:func:`file_reporter`, the file its terminal line reads); :func:`silenced` turns them off for a
+block. A report never changes a result.
+
+:class:`FileProgress` writes its progress as one line of JSON, replaced atomically at most every
+:data:`INTERVAL` seconds and once at the end: ``{"desc": str, "n": done, "total": int, "unit":
+str, "elapsed": seconds, "done": bool}`` (``n`` and ``total`` count agent-episodes); a file that
+cannot be written is skipped silently. :func:`read` reads it back.
 """
 
 from __future__ import annotations
@@ -13,11 +19,40 @@ import contextlib
 import json
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
-ENV = "FQL_PROGRESS_FILE"
 INTERVAL = 0.5  # s between two writes of the file
+Reporter = Callable[[int, str], Any]  # (total agent-episodes, desc) -> a bar: update(n), close()
+_REPORTERS: list[Reporter] = []
+
+
+def register(reporter: Reporter) -> Callable[[], None]:
+    """Report every training run of this process to ``reporter`` from now on; returns the
+    function that removes it again."""
+    if not callable(reporter):
+        raise ValueError(f"reporter={reporter!r} is invalid: allowed a callable "
+                         "reporter(total, desc) returning an object with update(n) and close()")
+    _REPORTERS.append(reporter)
+
+    def unregister() -> None:
+        with contextlib.suppress(ValueError):
+            _REPORTERS.remove(reporter)
+
+    return unregister
+
+
+@contextlib.contextmanager
+def silenced() -> Iterator[None]:
+    """No registered reporter hears of the training runs of the block (nested runs whose
+    progress another bar shows)."""
+    saved = _REPORTERS[:]
+    _REPORTERS.clear()
+    try:
+        yield
+    finally:
+        _REPORTERS[:] = saved
 
 
 class FileProgress:
@@ -49,8 +84,13 @@ class FileProgress:
             os.replace(tmp, self.path)
 
 
+def file_reporter(path: str | Path) -> Reporter:
+    """The reporter writing each training run's progress to ``path`` (:class:`FileProgress`)."""
+    return lambda total, desc: FileProgress(path, total, desc)
+
+
 class _Both:
-    """Forward ``update``/``close`` to a progress bar and a :class:`FileProgress`."""
+    """Forward ``update``/``close`` to several bars."""
 
     def __init__(self, *bars) -> None:
         self.bars = bars
@@ -64,13 +104,14 @@ class _Both:
             b.close()
 
 
-def watched(bar, total: int, desc: str = "training"):
-    """``bar`` (a tqdm bar or ``None``), plus a :class:`FileProgress` when :data:`ENV` is set."""
-    target = os.environ.get(ENV)
-    if not target:
-        return bar
-    report = FileProgress(target, total, desc)
-    return report if bar is None else _Both(bar, report)
+def reported(bar, total: int, desc: str = "training"):
+    """``bar`` (a tqdm bar or ``None``), together with the bar of every registered reporter for
+    a run of ``total`` agent-episodes; ``None`` when there is none."""
+    bars = [b for b in ([bar] if bar is not None else []) + [r(total, desc) for r in _REPORTERS]
+            if b is not None]
+    if not bars:
+        return None
+    return bars[0] if len(bars) == 1 else _Both(*bars)
 
 
 def read(path: str | Path) -> dict | None:

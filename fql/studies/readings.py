@@ -29,8 +29,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -41,9 +39,9 @@ import pandas as pd
 from fql.model import checks
 from fql.model.config import FQLConfig
 from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities, train_agents
+from fql.model.train import progress_bar
+from fql.runtime import progress as reporting
 from fql.runtime.parallel import default_executor, executor_workers, run_chunks, split
-from fql.runtime.progress import ENV as PROGRESS_ENV
-from fql.runtime.progress import watched
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train
 from fql.studies import experiments as ex
@@ -290,8 +288,7 @@ def _screen_chunk(configs: list[FQLConfig], names: list[str], n_trials: int,
     configuration: per-seed numbers. The training runs do not report to the runner's progress
     file (the screening's bar does)."""
     out = []
-    saved = os.environ.pop(PROGRESS_ENV, None)
-    try:
+    with reporting.silenced():
         for name, cfg in zip(names, configs, strict=True):
             if paths is None:
                 agents = train_agents(cfg, progress=False, executor=None)
@@ -299,9 +296,6 @@ def _screen_chunk(configs: list[FQLConfig], names: list[str], n_trials: int,
                 agents = load_or_train(cfg, paths, progress=False, executor=None)
             nums = per_seed_numbers(agents, n_trials)
             out.append(pd.DataFrame({"reading": name, "seed": agents.seeds.astype(int), **nums}))
-    finally:
-        if saved is not None:
-            os.environ[PROGRESS_ENV] = saved
     return out
 
 
@@ -318,7 +312,7 @@ def screen(variants: Sequence[Variant], base: FQLConfig, n_trials: int,
     executor = default_executor() if len(configs) > 1 else None
     chunks = split(len(configs), executor_workers(executor))
     per_reading = len(base.obstacle_sizes) * base.n_seeds * base.episodes
-    bar = _bar(len(configs) * per_reading, progress)
+    bar = progress_bar(len(configs) * per_reading, progress, "screening")
 
     def args_of(c: range) -> tuple:
         return configs[c.start:c.stop], names[c.start:c.stop], n_trials, paths
@@ -333,17 +327,6 @@ def screen(variants: Sequence[Variant], base: FQLConfig, n_trials: int,
         if bar is not None:
             bar.close()
     return pd.concat([df for part in parts for df in part], ignore_index=True)
-
-
-def _bar(total: int, enabled: bool | None):
-    if enabled is None:
-        enabled = sys.stderr.isatty() and not os.environ.get("CI")
-    bar = None
-    if enabled:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=total, desc="screening", unit="agent-episode", unit_scale=True)
-    return watched(bar, total, "screening")
 
 
 def screening_table(summary: pd.DataFrame, variants: Sequence[Variant], x: np.ndarray,
