@@ -59,7 +59,6 @@ lint: venv
 ## make bench: throughput and latency figures (not a test).
 bench: venv
 	$(PY) bench/bench.py
-	$(PY) bench/bench_timed.py
 	$(PY) bench/bench_timed_planners.py
 	@if [ -f bench/bench_baselines.py ]; then $(PY) bench/bench_baselines.py; fi
 

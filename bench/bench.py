@@ -1,14 +1,16 @@
 """Throughput of the trainers and latency of a trained planner (``make bench``; not a test).
 
 (a) Training: 120 agents (30 seeds x 4 obstacle sizes) x 10,000 episodes, paper preset, in one
-    run: the compiled kernel on one core (``fql.model.train.train_batch``, ``executor=None``),
-    the kernel on a pool of 2 worker processes, the numpy lock-step trainer
+    run: the compiled loop on one core (``fql.model.train.train_batch``, ``executor=None``),
+    the compiled loop on a pool of 2 worker processes, the numpy lock-step trainer
     (``train_batch_numpy``), and the plain-Python reference (``fql.model.reference``) on a few
     agents, extrapolated; ratios between them; the q-tables of the three trainers compared bit
     for bit. The first-call compile time (empty numba cache, in a fresh process) and the load
-    of the cached code are reported apart from these steady-state figures.
+    of the cached code are reported apart from these steady-state figures. Then the same for
+    the two-output learner choosing among the 5 candidate durations (docs/model.md §4.2), each
+    way of choosing them (joint, independent): compiled on one core and on 2 workers, numpy.
 (b) Greedy evaluation: the constant-velocity test of the 120 agents at 1,000 velocities,
-    compiled against numpy.
+    compiled against numpy; with durations also 1,000 random-velocity trials per agent.
 (c) Decision latency of a trained planner (``fql.model.policy.GreedyPlanner``): one ``decide`` for one
     state, and ``decide_batch`` on 10,000 states (per state).
 
@@ -32,13 +34,20 @@ import time
 
 import numpy as np
 
-from fql.model.compiled import train_agents_kernel
+from fql.model.compiled import train_compiled
 from fql.model.config import PAPER
-from fql.model.policy import GreedyPlanner, evaluate_constant, greedy_table, run_greedy_numpy
-from fql.model.protocols import test_velocities
+from fql.model.env import DURATIONS
+from fql.model.policy import (
+    GreedyPlanner,
+    evaluate_constant,
+    greedy_table,
+    run_greedy,
+    run_greedy_numpy,
+)
+from fql.model.protocols import random_velocity_uniforms, test_velocities
 from fql.model.reference import train_reference
 from fql.model.train import train_batch, train_batch_numpy
-from fql.model.velocity import ConstantVelocity
+from fql.model.velocity import ConstantVelocity, NoisyVelocity
 from fql.runtime.parallel import executor_workers, process_pool, run_chunks, split
 from fql.runtime.seeding import agent_generator
 
@@ -58,8 +67,8 @@ def machine() -> str:
             f"numpy {np.__version__}, load average {load}")
 
 
-def agents(episodes: int):
-    cfg = PAPER.replace(episodes=episodes)
+def agents(episodes: int, **changes):
+    cfg = PAPER.replace(episodes=episodes, **changes)
     return (cfg, np.repeat(cfg.obstacle_sizes, cfg.n_seeds),
             np.tile(np.arange(cfg.n_seeds), len(cfg.obstacle_sizes)))
 
@@ -126,9 +135,9 @@ def bench_decide_batch(planner: GreedyPlanner, repeats: int, n: int = 10_000) ->
 
 
 def cpu_chunk(*args) -> tuple[int, float]:
-    """One chunk of :func:`train_agents_kernel` in a worker: its process id and CPU seconds."""
+    """One chunk of :func:`train_compiled` in a worker: its process id and CPU seconds."""
     c0 = time.process_time()
-    train_agents_kernel(*args)
+    train_compiled(*args)
     return os.getpid(), time.process_time() - c0
 
 
@@ -143,8 +152,7 @@ def worker_cpu(cfg, sizes, seeds, pool) -> list[float]:
     return sorted(per.values(), reverse=True)
 
 
-def evaluation_inputs(q: np.ndarray):
-    cfg = PAPER
+def evaluation_inputs(q: np.ndarray, cfg=PAPER):
     vel = test_velocities(cfg)
     tables = greedy_table(q, cfg)
     n, m = tables.shape[0], vel.size
@@ -153,10 +161,64 @@ def evaluation_inputs(q: np.ndarray):
     return cfg, tables, sizes, vel, rows
 
 
+def bench_durations(episodes: int, repeats: int, numpy_repeats: int, pool) -> tuple[list, bool]:
+    """Rows of the two-output learner (the 5 candidate durations, joint and independent):
+    compiled on one core and on ``pool``, numpy, their q-tables compared; then the greedy
+    evaluation of the joint agents, compiled against numpy."""
+    rows, ok, kept = [], True, None
+    _, sizes, seeds = agents(episodes)
+    for choice in ("joint", "independent"):
+        cfg = PAPER.replace(episodes=episodes, durations=DURATIONS, duration_choice=choice)
+        train_batch(cfg.replace(episodes=2), sizes[:1], seeds[:1], executor=None)  # load
+        train_batch(cfg.replace(episodes=2), sizes, seeds, executor=pool)  # start the workers
+        k1, k1_cpu, r1 = timed(lambda c=cfg: train_batch(c, sizes, seeds, executor=None), repeats)
+        k2, _, r2 = timed(lambda c=cfg: train_batch(c, sizes, seeds, executor=pool), repeats)
+        nb, nb_cpu, rn = timed(lambda c=cfg: train_batch_numpy(c, sizes, seeds, progress=False),
+                               numpy_repeats)
+        identical = np.array_equal(r1.q, rn.q) and np.array_equal(r2.q, rn.q)
+        ok = ok and identical
+        work = sizes.size * episodes
+        rows += [
+            (f"durations, {choice}: compiled, 1 core", f"{k1:.3f} s",
+             f"median of {repeats}; CPU {k1_cpu:.3f} s; {work / k1:,.0f} agent-episodes/s"),
+            (f"durations, {choice}: compiled, 2 worker processes", f"{k2:.3f} s",
+             f"median of {repeats}; speed-up {k1 / k2:.2f} x"),
+            (f"durations, {choice}: numpy lock-step trainer", f"{nb:.2f} s",
+             f"median of {numpy_repeats}; ratio numpy / compiled {nb / k1:.1f} x (CPU "
+             f"{nb_cpu / k1_cpu:.1f} x)"),
+            (f"durations, {choice}: q-tables 1 core = 2 workers = numpy",
+             "yes" if identical else "NO", "np.array_equal"),
+        ]
+        if choice == "joint":
+            kept = (cfg, r1.q)
+    cfg, q = kept
+    ecfg, tables, esizes, vel, erows = evaluation_inputs(q, cfg)
+    u = random_velocity_uniforms(cfg, 1000)
+    evaluate_constant(tables[:1], esizes[:1], vel[:2], ecfg)  # load the compiled runners
+    e_k, _, out_k = timed(lambda: evaluate_constant(tables, esizes, vel, ecfg), repeats)
+    e_n, _, out_n = timed(lambda: run_greedy_numpy(tables[erows], esizes[erows],
+                                                   ConstantVelocity(np.tile(vel, len(tables))),
+                                                   ecfg)[0], 1)
+    per = np.repeat(np.arange(len(tables)), u.shape[0])
+    trials = (tables[per], esizes[per], NoisyVelocity(0.1, 0.1), ecfg, np.tile(u, (len(tables), 1)))
+    run_greedy(*(a[:1] if isinstance(a, np.ndarray) else a for a in trials))  # load the runner
+    r_k, _, rk = timed(lambda: run_greedy(*trials)[0], repeats)
+    r_n, _, rn_ = timed(lambda: run_greedy_numpy(*trials)[0], 1)
+    same_eval = np.array_equal(out_k.reshape(-1), out_n) and np.array_equal(rk, rn_)
+    rows += [
+        ("durations, joint: test sweep 120 agents x 1,000 velocities, compiled", f"{e_k:.3f} s",
+         f"median of {repeats}; numpy runner {e_n:.2f} s, ratio {e_n / e_k:.0f} x"),
+        ("durations, joint: 1,000 random trials x 120 agents, compiled", f"{r_k:.3f} s",
+         f"median of {repeats}; numpy runner {r_n:.2f} s, ratio {r_n / r_k:.0f} x; outcomes "
+         f"equal: {'yes' if same_eval else 'NO'}"),
+    ]
+    return rows, ok and same_eval
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=PAPER.episodes, help="episodes per agent (a)")
-    ap.add_argument("--repeats", type=int, default=5, help="repeats of the kernel runs (a)")
+    ap.add_argument("--repeats", type=int, default=5, help="repeats of the compiled runs (a)")
     ap.add_argument("--numpy-repeats", type=int, default=1, help="repeats of the numpy run (a)")
     ap.add_argument("--ref-agents", type=int, default=2, help="agents of the scalar reference")
     ap.add_argument("--ref-episodes", type=int, default=2000, help="episodes per reference agent")
@@ -196,12 +258,14 @@ def main(argv: list[str] | None = None) -> int:
     planner = GreedyPlanner(r1.q[cfg.n_seeds], cfg)  # obstacle 0.2 m, seed 0
     one = bench_decide(planner, args.latency_repeats)
     per_state = bench_decide_batch(planner, args.latency_repeats)
+    duration_rows, durations_ok = bench_durations(args.episodes, args.repeats, args.numpy_repeats,
+                                                  pool)
 
     rows_out = [
-        ("kernel, 1 core, 120 agents", f"{k1:.3f} s",
+        ("compiled, 1 core, 120 agents", f"{k1:.3f} s",
          f"median of {args.repeats}; CPU {k1_cpu:.3f} s; {work / k1:,.0f} agent-episodes/s"),
-        ("kernel, 2 worker processes", f"{k2:.3f} s", f"median of {args.repeats}"),
-        ("kernel, 2 workers: CPU of each worker", " / ".join(f"{c:.3f}" for c in w_cpu) + " s",
+        ("compiled, 2 worker processes", f"{k2:.3f} s", f"median of {args.repeats}"),
+        ("compiled, 2 workers: CPU of each worker", " / ".join(f"{c:.3f}" for c in w_cpu) + " s",
          "the larger is the wall time on 2 idle cores"),
         ("numpy lock-step trainer", f"{nb:.2f} s", f"median of {args.numpy_repeats}; CPU {nb_cpu:.2f} s"),
         ("plain-Python reference, per agent-episode", f"{ref * 1e6:.0f} us",
@@ -210,10 +274,10 @@ def main(argv: list[str] | None = None) -> int:
          "extrapolated"),
         ("ratio 2 workers / 1 core", f"{k1 / k2:.2f} x",
          f"speed-up, wall; on CPU (1-core CPU / busier worker's CPU) {k1_cpu / w_cpu[0]:.2f} x"),
-        ("ratio numpy / kernel 1 core", f"{nb / k1:.1f} x", f"on CPU time {nb_cpu / k1_cpu:.1f} x"),
-        ("ratio reference / kernel 1 core", f"{ref * work / k1:.0f} x",
+        ("ratio numpy / compiled 1 core", f"{nb / k1:.1f} x", f"on CPU time {nb_cpu / k1_cpu:.1f} x"),
+        ("ratio reference / compiled 1 core", f"{ref * work / k1:.0f} x",
          f"on CPU time {ref_cpu * work / k1_cpu:.0f} x"),
-        ("q-tables kernel 1 core = 2 workers = numpy", "yes" if identical else "NO",
+        ("q-tables compiled 1 core = 2 workers = numpy", "yes" if identical else "NO",
          "np.array_equal"),
         ("first call, empty numba cache (compile)", f"{t_compile:.1f} s",
          f"fresh process; importing fql {t_import:.1f} s"),
@@ -226,6 +290,7 @@ def main(argv: list[str] | None = None) -> int:
          f"median of {args.latency_repeats} x 20,000 calls"),
         ("GreedyPlanner.decide_batch, per state", f"{per_state * 1e9:.0f} ns",
          f"10,000 states, median of {args.latency_repeats}"),
+        *duration_rows,
     ]
     w0, w1 = max(len(r[0]) for r in rows_out), max(len(r[1]) for r in rows_out)
     print()
@@ -236,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(f"machine at end: {machine()}")
     if k1_cpu < 0.8 * k1:
-        print(f"note: the machine is shared: the one-core kernel got {k1_cpu:.2f} s of CPU in "
+        print(f"note: the machine is shared: the one-core compiled loop got {k1_cpu:.2f} s of CPU in "
               f"{k1:.2f} s of wall time, so the wall figures are pessimistic")
     scale = PAPER.episodes / args.episodes
     unit = "s" + (" (scaled from the episodes run)" if scale != 1 else "")
@@ -255,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
     for text, value, target, unit_, below in checks:
         verdict = "met" if (value <= target if below else value >= target) else "NOT met"
         print(f"target {verdict}: {text} (measured {value:.3g} {unit_})")
-    return 0 if identical and same_eval else 1
+    return 0 if identical and same_eval and durations_ok else 1
 
 
 if __name__ == "__main__":
