@@ -32,10 +32,10 @@ V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md 
 D_OBS_SIDES = ("near", "far")  # where d_obs is measured to (docs/model.md §2.1, §7.17)
 BAND_ATS = ("after", "before")  # the gap eq. (8) is evaluated on (docs/model.md §1.4, §7.18)
 TRAIN_VELOCITIES = ("episode", "step")  # when the training velocity is drawn (§7.12)
-# The step-duration axis (docs/model.md §9): every step may last T instead of DT.
+# The step-duration axis (docs/model.md §1.2): every step may last T instead of DT.
 T_MIN, T_MAX = 0.6, 1.4  # s, shortest and longest step duration
 DURATIONS = (0.6, 0.8, 1.0, 1.2, 1.4)  # s, the candidate durations of the duration-choosing planners
-BAND_UNITS = ("nominal", "step")  # eq. (8)'s band in units of v * DT, or of v * T (§9.3)
+BAND_UNITS = ("nominal", "step")  # eq. (8)'s band in units of v * DT, or of v * T (§1.4)
 DURATION_SLACK = 1e-12  # s, rounding of eq. (3) for the duration tolerated at both ends
 
 # outcome codes of a step
@@ -53,7 +53,7 @@ def shaping_reward(gap: np.ndarray, v: np.ndarray, dt: Any = DT) -> np.ndarray:
 
     ``gap = x_obs' - x_rob'`` (m) after the step, ``v`` (m/s) the velocity during it, ``dt``
     (s) the band's unit of time (the paper's ``DT``, or the step's duration, docs/model.md
-    §9.3): 0 if ``gap >= 1.2 v dt``, +1 if ``1.1 v dt <= gap < 1.2 v dt``, -1 if
+    §1.4): 0 if ``gap >= 1.2 v dt``, +1 if ``1.1 v dt <= gap < 1.2 v dt``, -1 if
     ``gap < 1.1 v dt``.
     """
     gap = np.asarray(gap, dtype=float)
@@ -73,7 +73,7 @@ def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, 
     if ``x_obs' <= x_rob' <= x_obs' + L``; success if ``x_rob' > x_obs' + L``; otherwise eq. (8)
     on the gap ``x_obs' - x_rob'`` after the step, or (``band_at="before"``, docs/model.md
     §7.18) on the gap ``x_obs - x_rob`` before it, the band in units of ``v * DT``
-    (``band_unit="nominal"``) or of ``v T`` (``band_unit="step"``, docs/model.md §9.3). With
+    (``band_unit="nominal"``) or of ``v T`` (``band_unit="step"``, docs/model.md §1.4). With
     ``duration = DT`` the two units are the same number (``v * 1.0 == v``).
     """
     x_rob_new = x_rob + step_length

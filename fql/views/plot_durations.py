@@ -1,4 +1,4 @@
-"""Notebook 12's figures (docs/model.md §9): what choosing the duration buys, step sequences
+"""Notebook 12's figures (docs/model.md §5.6): what choosing the duration buys, step sequences
 on a time axis, the learned policy's map ``d_obs -> (s, T)``, and a rerun recording of an
 episode on the ``time`` timeline with the real step durations."""
 
