@@ -84,12 +84,13 @@ def test_kernel_equals_the_plain_python_reference(name, world):
 
 @pytest.mark.parametrize("name", ["paper", "traces_bootstrap_truncation", "noisy_current",
                                   "other_partition"])
-def test_one_second_steps_through_the_duration_paths_are_the_one_second_results(name, monkeypatch):
+def test_one_second_steps_through_the_duration_paths_are_the_one_second_results(name, monkeypatch,
+                                                                               random_tables):
     # the duration output of every engine (eq. 3 for T, steps of T s, the band's unit) with the
     # single candidate 1 s gives the 1-s loop's tables, snapshots and TD errors bit for bit
     cfg = OPTION_GRID[name]
     plain = train_batch(cfg, SIZES, SEEDS, snapshot_every=40, executor=None)
-    lengths = greedy_tables(cfg, 8)
+    lengths = random_tables(cfg, 8)
     u = np.random.default_rng(1).random((8, cfg.max_steps + 1))
     runs = run_greedy(lengths, np.full(8, 0.2), NoisyVelocity(0.1, 0.1), cfg, u)
     pairs = np.stack([lengths, np.ones_like(lengths)], axis=-1)
@@ -147,22 +148,11 @@ def test_generators_argument():
     assert_same(a, b)
 
 
-def greedy_tables(cfg, n, seed=0):
-    """Random greedy tables: a candidate length per rule, and with durations a candidate
-    duration too (``(n, rules, 2)``)."""
-    rng = np.random.default_rng(seed)
-    lengths = np.asarray(cfg.actions)[rng.integers(0, len(cfg.actions), (n, cfg.n_rules))]
-    if not cfg.with_durations:
-        return lengths
-    t = np.asarray(cfg.durations)[rng.integers(0, len(cfg.durations), (n, cfg.n_rules))]
-    return np.stack([lengths, t], axis=-1)
-
-
 @pytest.mark.parametrize("world", list(WORLDS))
 @pytest.mark.parametrize("mode", ["previous", "current"])
-def test_compiled_greedy_runs_equal_numpy(mode, world):
+def test_compiled_greedy_runs_equal_numpy(mode, world, random_tables):
     cfg = PAPER.replace(v_obs_mode=mode, max_steps=30, **WORLDS[world])
-    tables = greedy_tables(cfg, 40)
+    tables = random_tables(cfg, 40)
     sizes = np.tile([0.1, 0.2, 0.3, 0.4], 10)
     vel = np.linspace(0.0, 0.4, 40)
     for velocity, u in ((ConstantVelocity(vel), None), (ConstantVelocity(0.17), None),
@@ -191,9 +181,9 @@ def test_compiled_greedy_run_rejects_an_invalid_step():
 
 @pytest.mark.parametrize("world", list(WORLDS))
 @pytest.mark.parametrize("mode", ["previous", "current"])
-def test_compiled_constant_sweep_equals_numpy(mode, world):
+def test_compiled_constant_sweep_equals_numpy(mode, world, random_tables):
     cfg = PAPER.replace(v_obs_mode=mode, d_sets=9, max_steps=40, **WORLDS[world])
-    tables = greedy_tables(cfg, 12, seed=4)
+    tables = random_tables(cfg, 12, seed=4)
     sizes = np.tile([0.1, 0.2, 0.3, 0.4], 3)
     vel = np.linspace(0.0, 0.4, 101)
     out = evaluate_constant(tables, sizes, vel, cfg)

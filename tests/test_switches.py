@@ -92,18 +92,9 @@ def test_every_switch_changes_training(name):
     assert not np.array_equal(a, b)
 
 
-def random_tables(cfg, n, seed=0):
-    rng = np.random.default_rng(seed)
-    lengths = np.asarray(cfg.actions)[rng.integers(0, len(cfg.actions), (n, cfg.n_rules))]
-    if not cfg.with_durations:
-        return lengths
-    t = np.asarray(cfg.durations)[rng.integers(0, len(cfg.durations), (n, cfg.n_rules))]
-    return np.stack([lengths, t], axis=-1)
-
-
 @pytest.mark.parametrize("world", list(WORLDS))
 @pytest.mark.parametrize("name", list(GRID))
-def test_compiled_greedy_runners_equal_numpy(name, world):
+def test_compiled_greedy_runners_equal_numpy(name, world, random_tables):
     cfg = config(name, world, max_steps=40)
     tables = random_tables(cfg, 40)
     sizes = np.tile([0.1, 0.2, 0.3, 0.4], 10)
