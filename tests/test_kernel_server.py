@@ -194,9 +194,9 @@ def test_the_cached_compiled_code_is_loaded_before_any_call(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     fill = "from fql.model import compiled; compiled._maximum(1.0, 2.0)"
     subprocess.run([sys.executable, "-c", fill], env=env, cwd=ROOT, check=True)
-    check = ("from fql.model import kernels; from fql.pipeline.kernel_server import load_compiled; "
+    check = ("from fql.model import compiled; from fql.pipeline.kernel_server import load_compiled; "
              "before = len(compiled._maximum.signatures); n = load_compiled(['fql.model.compiled']); "
-             "print(before, n, len(kernels._maximum.signatures))")
+             "print(before, n, len(compiled._maximum.signatures))")
     out = subprocess.run([sys.executable, "-c", check], env=env, cwd=ROOT, check=True,
                          capture_output=True, text=True).stdout.split()
     assert out[0] == "0" and int(out[1]) >= 1 and out[2] == "1"
