@@ -1,11 +1,14 @@
 """Compiled (numba) FQL training and greedy evaluation, one agent or one episode at a time.
 
-The same equations as :mod:`fql.model.agent` and :mod:`fql.model.train`, written as scalar
-loops over one agent's steps, so that a core runs them at its own speed. Each agent still draws
-from its own numpy stream in the trainer's order (two uniforms for the first episode, then
-``3 R + 3`` per step): the stream is drawn in blocks here and handed to the loop, and since a
+The same equations as :mod:`fql.model.agent` and :mod:`fql.model.train`, with one output or
+two (the step's duration, docs/model.md §4.2), written as scalar loops over one agent's steps,
+so that a core runs them at its own speed. Each agent still draws from its own numpy stream in
+the trainer's order (two uniforms for the first episode, then ``3 R + 3`` per step, ``6 R + 3``
+with two tables): the stream is drawn in blocks here and handed to the loop, and since a
 generator's stream does not depend on how it is chunked, every q-table, snapshot and mean
-|TD error| is bit-identical to :func:`fql.model.train.train_batch_numpy`.
+|TD error| is bit-identical to :func:`fql.model.train.train_batch_numpy`. The 1-s world (no
+duration output) and the default world (no rule switch of docs/model.md §7) are compiled as
+specialisations of their own (``None`` arguments), as fast as loops written without them.
 
 Bit-identity rests on doing every floating-point operation as numpy does it: sums over the
 firing rules are taken in rule order starting from the first term (numpy reduces an ``(R, n)``

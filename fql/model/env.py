@@ -34,7 +34,7 @@ BAND_ATS = ("after", "before")  # the gap eq. (8) is evaluated on (docs/model.md
 TRAIN_VELOCITIES = ("episode", "step")  # when the training velocity is drawn (§7.12)
 # The step-duration axis (docs/model.md §1.2): every step may last T instead of DT.
 T_MIN, T_MAX = 0.6, 1.4  # s, shortest and longest step duration
-DURATIONS = (0.6, 0.8, 1.0, 1.2, 1.4)  # s, the candidate durations of the duration-choosing planners
+DURATIONS = (0.6, 0.8, 1.0, 1.2, 1.4)  # s, the candidate durations the notebooks choose from
 BAND_UNITS = ("nominal", "step")  # eq. (8)'s band in units of v * DT, or of v * T (§1.4)
 DURATION_SLACK = 1e-12  # s, rounding of eq. (3) for the duration tolerated at both ends
 
