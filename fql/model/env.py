@@ -174,7 +174,8 @@ class BatchStepOverEnv:
         self.band_at = checks.one_of(band_at, "band_at", BAND_ATS)
         self.band_unit = checks.one_of(band_unit, "band_unit", BAND_UNITS)
         n = checks.positive_int(n, "n")
-        sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE, unit="m")
+        sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE,
+                             low_open=True, unit="m")  # (0, 0.4], as check_obstacle_size says
         if sizes.ndim > 1 or sizes.ndim == 1 and sizes.size != n:
             checks.fail("obstacle_size", obstacle_size, f"one size, or one per episode ({n})")
         sizes = np.broadcast_to(sizes, (n,)).copy()

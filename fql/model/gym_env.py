@@ -183,7 +183,7 @@ class StepOverEnv(gymnasium.Env):
         with several candidate durations (see Action)."""
         if self._done:
             raise RuntimeError("step() called on a finished episode: call reset() first")
-        s, t = split_actions(action, 1, self.durations, "step_length")
+        s, t = split_actions(action, 1, self.durations, "step_length", single=True)
         obs, reward, term, trunc, info = self._batch.step(s, t)
         self._done = bool(term[0] or trunc[0])
         out = {"outcome": OUTCOMES[int(info["outcome"][0])], "v": float(info["v"][0]),
@@ -213,22 +213,23 @@ def action_space(durations: tuple[float, ...]) -> gymnasium.spaces.Box:
                                 np.array([STEP_MAX, durations[-1]]), (2,), np.float64)
 
 
-def split_actions(actions: Any, n: int, durations: tuple[float, ...], name: str = "actions"
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def split_actions(actions: Any, n: int, durations: tuple[float, ...], name: str = "actions",
+                  single: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """``n`` actions as step lengths (m) and durations (s), each ``(n,)``, or ``ValueError``
-    naming ``name``: with one candidate duration ``n`` lengths in [0.1, 0.5] m (shape ``(n,)``
-    or ``(n, 1)``, or a number), every step lasting the candidate; with several, ``(n, 2)``
-    rows of (length, duration) (``(2,)`` for one), each duration within the candidates'."""
+    naming ``name``: with one candidate duration ``n`` lengths in [0.1, 0.5] m (shape ``(n,)``;
+    one episode's, ``single``: a number or shape ``(1,)``), every step lasting the candidate;
+    with several, ``(n, 2)`` rows of (length, duration) (one episode's: shape ``(2,)``), each
+    duration within the candidates'."""
     if len(durations) == 1:
         a = np.asarray(check_step_lengths(actions, name))
-        if a.size != n:
-            checks.fail(name, checks.shaped(a), f"an array of shape ({n},) or ({n}, 1)" if n > 1
-                        else "a number or an array of shape (1,)")
+        if a.shape not in (((), (1,)) if single else ((n,),)):  # (1, 1) too: the space is (1,)
+            checks.fail(name, checks.shaped(a), "a number or an array of shape (1,)" if single
+                        else f"an array of shape ({n},)")
         return a.reshape(n), np.full(n, durations[0])
     a = checks.array(actions, name, unit="m, s")
-    if a.size != 2 * n:
-        checks.fail(name, checks.shaped(a), f"rows (step_length m, duration s), shape ({n}, 2)"
-                    if n > 1 else "[step_length m, duration s], shape (2,)")
+    if a.shape != ((2,) if single else (n, 2)):
+        checks.fail(name, checks.shaped(a), "[step_length m, duration s], shape (2,)" if single
+                    else f"rows (step_length m, duration s), shape ({n}, 2)")
     a = a.reshape(n, 2)
     t = checks.array(a[:, 1], f"{name} duration", low=durations[0], high=durations[-1],
                      unit="s", slack=DURATION_SLACK)
@@ -377,7 +378,7 @@ class StepOverVectorEnv(VectorEnv):
         reward, term, trunc = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
         outcome, v = np.full(n, None, dtype=object), np.zeros(n)
         if live.size:
-            s, t = split_actions(a[live], live.size, self.durations)
+            s, t = split_actions(a[live, 0] if width == 1 else a[live], live.size, self.durations)
             u = self._draw(live)
             fixed = ~np.isnan(self._fixed[live])
             for part, process in ((~fixed, self.velocity),

@@ -2,16 +2,20 @@
 
 The key hashes the learner configuration (with its durations, ``FQLConfig.durations``, when
 they are not the paper's 1 s), the sizes, the seeds, the snapshot interval and the code that
-training runs (:func:`training_code_digest`), so a change of any of them trains anew, and a
-test-protocol change (test velocities) does not. Processes that ask for the same key at once
-(notebooks run side by side) train it once: the first holds the key's lock file while it
-trains, the others wait for it and then load its file.
+training runs: :func:`training_code_digest`, :func:`fql.storage.digest.code_digest` of the
+module holding the trainer (``train_agents``), which covers every module of the package it
+imports, found from the import statements. So an edit of any of them that changes code trains
+anew, an edit of a comment or a docstring does not, and neither does a test-protocol change
+(test velocities). Processes that ask for the same key at once (notebooks run side by side)
+train it once: the first holds the key's lock file while it trains, the others wait for it and
+then load its file.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import hashlib
 import json
 import os
@@ -24,22 +28,20 @@ import numpy as np
 
 from fql.model.config import FQLConfig
 from fql.model.protocols import TrainedAgents, train_agents
-from fql.storage.digest import PACKAGE
-from fql.storage.model_files import SavedModels, load_models, save_models
+from fql.storage.digest import code_digest
+from fql.storage.model_files import READ_ONLY, SavedModels, load_models, save_models, write_error
 from fql.storage.paths import Paths
 
-TRAINING_SOURCES = tuple(f"model/{name}.py" for name in (
-    "config", "env", "velocity", "fis", "agent", "train", "compiled")) + ("runtime/seeding.py",)
 PREFIX = "fql-"  # model file names: prefix + the key's hash
+TRAINER = train_agents.__module__  # the module holding the trainer
 
 
+@functools.cache
 def training_code_digest() -> str:
-    """sha256 of the modules a training run executes (``TRAINING_SOURCES``): an edit there
-    makes stored models stale."""
-    h = hashlib.sha256()
-    for name in TRAINING_SOURCES:
-        h.update(name.encode() + b"\0" + (PACKAGE / name).read_bytes() + b"\0")
-    return h.hexdigest()
+    """:func:`fql.storage.digest.code_digest` of the module holding ``train_agents``: the code a
+    training run executes, with one output or two (an edit there makes stored models stale).
+    Computed once per process, from the sources as they are when it is first asked for."""
+    return code_digest([TRAINER])
 
 
 def key_fields(config: FQLConfig, sizes: tuple[float, ...], seeds: tuple[int, ...],
@@ -95,11 +97,19 @@ def lock_path(path: Path) -> Path:
 def key_lock(path: Path) -> Iterator[None]:
     """Hold the exclusive lock of model file ``path`` (``fcntl.flock`` on :func:`lock_path`) for
     the block; another process holding it makes this wait. The lock file is deleted on the way
-    out; a waiter that finds the file it locked deleted or replaced locks the new one."""
+    out; a waiter that finds the file it locked deleted or replaced locks the new one. In a
+    folder that cannot be written, a model file that is there is read without the lock (nobody
+    can replace it), and one that is not stops with :func:`write_error` naming it."""
     lock = lock_path(path)
-    lock.parent.mkdir(parents=True, exist_ok=True)
     while True:
-        fh = open(lock, "a")  # noqa: SIM115 (held for the block)
+        try:
+            lock.parent.mkdir(parents=True, exist_ok=True)
+            fh = open(lock, "a")  # noqa: SIM115 (held for the block)
+        except OSError as exc:
+            if exc.errno in READ_ONLY and path.exists():  # a read-only store: nobody writes it
+                yield
+                return
+            raise write_error(path, exc) from exc
         try:
             fcntl.flock(fh, fcntl.LOCK_EX)
             try:

@@ -41,7 +41,13 @@ from fql.model.config import FQLConfig
 from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities, train_agents
 from fql.model.train import progress_bar
 from fql.runtime import progress as reporting
-from fql.runtime.parallel import default_executor, executor_workers, run_chunks, split
+from fql.runtime.parallel import (
+    check_settings,
+    default_executor,
+    executor_workers,
+    run_chunks,
+    split,
+)
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train
 from fql.studies import experiments as ex
@@ -309,6 +315,7 @@ def screen(variants: Sequence[Variant], base: FQLConfig, n_trials: int,
     checks.positive_int(n_trials, "n_trials")
     configs = [v.apply(base) for v in variants]  # validates every reading before any work
     names = [v.name for v in variants]
+    check_settings()  # before any work, one reading too
     executor = default_executor() if len(configs) > 1 else None
     chunks = split(len(configs), executor_workers(executor))
     per_reading = len(base.obstacle_sizes) * base.n_seeds * base.episodes
