@@ -1,4 +1,4 @@
-"""The environment settings the package reads (fql.model.settings) are checked before any work,
+"""The environment settings the package reads (fql.runtime.settings) are checked before any work,
 small jobs too, naming the variable and what is allowed; an unreachable scheduler is named with
 its address at once (a short connect time-out), not after dask's 30 s."""
 
@@ -9,10 +9,9 @@ import socket
 import numpy as np
 import pytest
 
-from fql.model import settings
 from fql.model.config import PAPER
 from fql.model.train import train_batch
-from fql.runtime import parallel
+from fql.runtime import parallel, settings
 
 SMALL = PAPER.replace(episodes=5)  # two agents, ten agent-episodes: run in this process
 

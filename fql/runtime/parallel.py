@@ -31,7 +31,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from fql.model.settings import SCHEDULER_ENV, WORKERS_ENV, check_settings, scheduler, workers
+from fql.runtime.settings import SCHEDULER_ENV, WORKERS_ENV, check_settings, scheduler, workers
 
 CHUNKS_PER_WORKER = 16  # work items are cut into this many chunks per worker (load balance)
 IDLE_SECONDS = 30.0  # s without work after which the workers of a pool of this process end
@@ -242,7 +242,7 @@ def dask_executor(address: str) -> cf.Executor:
 
 def default_executor() -> cf.Executor | None:
     """The executor of :mod:`fql.runtime.parallel`'s rules, or ``None`` (in this process); every
-    setting is checked first (:func:`fql.model.settings.check_settings`)."""
+    setting is checked first (:func:`fql.runtime.settings.check_settings`)."""
     check_settings()
     address = scheduler()
     if address:

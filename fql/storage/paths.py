@@ -10,7 +10,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from fql.model.settings import ROOT_ENV
+from fql.runtime.settings import ROOT_ENV
 
 
 def _checkout() -> Path:
