@@ -97,14 +97,8 @@ def test_the_other_settings_are_checked_too(monkeypatch, tmp_path):
                                          r"folder"):
         settings.check_settings()
     monkeypatch.setenv(settings.ROOT_ENV, str(tmp_path))
-    monkeypatch.setenv(settings.PROGRESS_ENV, str(tmp_path / "nowhere" / "progress.json"))
-    with pytest.raises(ValueError, match=r"^FQL_PROGRESS_FILE='.*progress.json' is invalid: "
-                                         r"allowed a file in an existing folder"):
-        settings.check_settings()
-    monkeypatch.setenv(settings.PROGRESS_ENV, str(tmp_path / "progress.json"))
     monkeypatch.setenv(settings.WORKERS_ENV, "2")
-    assert settings.check_settings() == {settings.WORKERS_ENV: "2", settings.ROOT_ENV: str(tmp_path),
-                                         settings.PROGRESS_ENV: str(tmp_path / "progress.json")}
+    assert settings.check_settings() == {settings.WORKERS_ENV: "2", settings.ROOT_ENV: str(tmp_path)}
 
 
 def test_empty_settings_mean_unset(monkeypatch):

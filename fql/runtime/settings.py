@@ -1,19 +1,18 @@
 """The environment settings the package reads, each with its check; :func:`check_settings` checks
 them all before any work.
 
-- ``FQL_WORKERS``: workers of the local process pool (:mod:`fql.model.parallel`), an integer in
+- ``FQL_WORKERS``: workers of the local process pool (:mod:`fql.runtime.parallel`), an integer in
   [1, :data:`WORKERS_PER_CORE` per core]; default one per core; 1: no pool.
 - ``FQL_SCHEDULER``: a dask.distributed scheduler to send the work to instead,
   ``protocol://host:port`` (tcp, tls, ws, wss, ucx), which must accept a connection within
   :data:`CONNECT_TIMEOUT` seconds.
-- ``FQL_PROGRESS_FILE``: the file training reports its progress to (:mod:`fql.model.progress`),
-  in an existing folder.
 - ``FQL_ROOT``: the checkout the notebooks and results live in (:mod:`fql.storage.paths`), an
   existing folder.
 
 An empty value is the same as none. A bad value raises ``ValueError`` in the package's one
 form, ``FQL_WORKERS='0' is invalid: allowed ...``, naming the variable. This module imports only
-the standard library, so that anything (a workflow's first step) can call it cheaply.
+the standard library, so that anything (a workflow's first step) can call it cheaply. Training
+progress is not a setting: reporters are registered in :mod:`fql.runtime.progress`.
 """
 
 from __future__ import annotations
@@ -26,9 +25,8 @@ from typing import NoReturn
 
 WORKERS_ENV = "FQL_WORKERS"
 SCHEDULER_ENV = "FQL_SCHEDULER"
-PROGRESS_ENV = "FQL_PROGRESS_FILE"
 ROOT_ENV = "FQL_ROOT"
-SETTINGS = (WORKERS_ENV, SCHEDULER_ENV, PROGRESS_ENV, ROOT_ENV)
+SETTINGS = (WORKERS_ENV, SCHEDULER_ENV, ROOT_ENV)
 WORKERS_PER_CORE = 4  # at most this many local workers per core (each holds a copy of the process)
 CONNECT_TIMEOUT = 3.0  # s a scheduler has to accept a connection
 SCHEDULER_PROTOCOLS = ("tcp", "tls", "ws", "wss", "ucx")  # dask.distributed's comm protocols
@@ -38,9 +36,8 @@ _REACHED: set[str] = set()  # scheduler addresses that accepted a connection in 
 
 
 def _fail(name: str, value: str, allowed: str) -> NoReturn:
-    from fql.model.checks import fail  # the package's one form of input error
-
-    fail(name, value, allowed)
+    """The package's one form of input error (as :func:`fql.model.checks.fail`)."""
+    raise ValueError(f"{name}={value!r} is invalid: allowed {allowed}")
 
 
 def setting(name: str) -> str | None:
@@ -90,15 +87,6 @@ def scheduler() -> str | None:
     return raw
 
 
-def progress_file() -> str | None:
-    """``FQL_PROGRESS_FILE`` checked (None when unset): a file in an existing folder."""
-    raw = setting(PROGRESS_ENV)
-    if raw is not None and not os.path.isdir(os.path.dirname(os.path.abspath(raw))):
-        _fail(PROGRESS_ENV, raw, "a file in an existing folder (where training reports its "
-                                 "progress), or nothing")
-    return raw
-
-
 def root() -> str | None:
     """``FQL_ROOT`` checked (None when unset): an existing folder."""
     raw = setting(ROOT_ENV)
@@ -113,10 +101,10 @@ def check_settings() -> dict[str, str]:
     those set. Called before any work: by the default executor and the trainers (small jobs too),
     and callable by a workflow before it runs a notebook."""
     values = {WORKERS_ENV: workers() and setting(WORKERS_ENV), SCHEDULER_ENV: scheduler(),
-              PROGRESS_ENV: progress_file(), ROOT_ENV: root()}
+              ROOT_ENV: root()}
     return {k: v for k, v in values.items() if v is not None}
 
 
-__all__ = ["CONNECT_TIMEOUT", "PROGRESS_ENV", "ROOT_ENV", "SCHEDULER_ENV", "SETTINGS",
-           "WORKERS_ENV", "check_settings", "progress_file", "root", "scheduler", "setting",
+__all__ = ["CONNECT_TIMEOUT", "ROOT_ENV", "SCHEDULER_ENV", "SETTINGS",
+           "WORKERS_ENV", "check_settings", "root", "scheduler", "setting",
            "workers"]
