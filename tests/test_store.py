@@ -139,29 +139,29 @@ def test_prune_models_deletes_what_no_key_can_reach(tmp_path, monkeypatch):
     assert store.prune_models(paths) == []
 
 
-TIMED_CFG = CFG.replace(episodes=30, durations=(0.8, 1.0, 1.2))
+DURATIONS_CFG = CFG.replace(episodes=30, durations=(0.8, 1.0, 1.2))
 
 
 def test_two_output_agents_are_stored_under_the_one_key_scheme(tmp_path, monkeypatch):
     # the durations are fields of the configuration: its key, its file, loaded bit for bit
     paths = Paths(tmp_path).make()
-    indep_cfg = TIMED_CFG.replace(duration_choice="independent")
-    first = load_or_train(TIMED_CFG, paths, snapshot_every=10, progress=False)
+    indep_cfg = DURATIONS_CFG.replace(duration_choice="independent")
+    first = load_or_train(DURATIONS_CFG, paths, snapshot_every=10, progress=False)
     other = load_or_train(indep_cfg, paths, progress=False)
     plain = load_or_train(CFG.replace(episodes=30), paths, progress=False)
     assert first.q.shape[-1] == 15 and other.q.shape[-1] == 8 and plain.q.shape[-1] == 5
     assert first.snapshots.shape[0] == 3 and first.td_abs.shape == (3, 2, 2)
     names = sorted(p.name for p in paths.models.glob("*.npz"))
     assert len(names) == 3 and all(n.startswith(store.PREFIX) for n in names)
-    assert "durations" in TIMED_CFG.learner_dict() and "durations" not in CFG.learner_dict()
+    assert "durations" in DURATIONS_CFG.learner_dict() and "durations" not in CFG.learner_dict()
     calls = _trained_again(monkeypatch)
-    again = load_or_train(TIMED_CFG, paths, snapshot_every=10, progress=False)
+    again = load_or_train(DURATIONS_CFG, paths, snapshot_every=10, progress=False)
     assert not calls and again.q.tobytes() == first.q.tobytes()
-    assert again.snapshots.tobytes() == first.snapshots.tobytes() and again.config == TIMED_CFG
+    assert again.snapshots.tobytes() == first.snapshots.tobytes() and again.config == DURATIONS_CFG
     assert load_or_train(indep_cfg, paths, progress=False).q.tobytes() == other.q.tobytes()
     assert not calls
-    for changed in (TIMED_CFG.replace(band_unit="step"), TIMED_CFG.replace(durations=(0.8, 1.2)),
-                    TIMED_CFG.replace(gamma=0.5)):
+    for changed in (DURATIONS_CFG.replace(band_unit="step"), DURATIONS_CFG.replace(durations=(0.8, 1.2)),
+                    DURATIONS_CFG.replace(gamma=0.5)):
         load_or_train(changed, paths, snapshot_every=10, progress=False)  # another key: trained
     assert len(calls) == 3
     assert store.prune_models(paths) == []
