@@ -9,7 +9,8 @@ import pytest
 import fql
 from fql.model import checks
 from fql.model.config import PAPER, FQLConfig
-from fql.model.env import BatchStepOverEnv, StepOverEnv, check_step_lengths, simulate_sequence
+from fql.model.env import BatchStepOverEnv, check_step_lengths, simulate_sequence
+from fql.model.gym_env import StepOverEnv
 from fql.model.policy import GreedyPlanner, Planner, run_policy
 from fql.model.protocols import evaluate_agents, random_velocity_trials, trace_episode, train_agents
 from fql.model.train import train_batch
@@ -133,7 +134,7 @@ def test_absurd_sizes_refused_stating_the_bound_and_why(field, value, bound):
 
 
 def test_q_table_size_bounded_across_fields():
-    with pytest.raises(ValueError, match=r"v_sets x d_sets x len\(actions\)=1250000 is invalid: "
+    with pytest.raises(ValueError, match=r"v_sets x d_sets x q_width=1250000 is invalid: "
                                          r"allowed <= 1000000"):
         FQLConfig(v_sets=1000, d_sets=250)
 
@@ -230,10 +231,15 @@ def test_every_planner_has_one_interface(planner):
         planner.decide_batch(np.array([1.0, 2.0]), np.array([0.1, 0.2, 0.3]))
 
 
-def test_run_policy_takes_any_planner_and_refuses_a_function():
+def test_run_policy_takes_any_planner_or_decide_function_and_refuses_anything_else():
     out, _ = run_policy(SearchPlanner(0.2), 2, 0.2, ConstantVelocity(np.array([0.05, 0.1])), PAPER)
     assert out.shape == (2,)
+    out, _ = run_policy(lambda rows, d, v: np.full(rows.size, 0.5), 2, 0.2,
+                        ConstantVelocity(np.array([0.05, 0.1])), PAPER)
+    assert out.shape == (2,)
     with pytest.raises(ValueError, match=r"^planner=.* is invalid: allowed an object with decide"):
+        run_policy(0.5, 1, 0.2, ConstantVelocity(0.1), PAPER)
+    with pytest.raises(ValueError, match=r"^decide\(...\)=.* is invalid: allowed"):
         run_policy(lambda rows, d, v: d, 1, 0.2, ConstantVelocity(0.1), PAPER)
 
 

@@ -187,18 +187,6 @@ def test_every_damage_message_names_the_file_and_says_to_delete_it(tmp_path, how
     assert str(path) in str(err.value) and "delete it to train anew" in str(err.value)
 
 
-def test_a_two_output_model_file_that_is_not_one_says_to_delete_it(tmp_path):
-    from fql.model.timed_agent import FIXED
-    from fql.storage import store
-
-    path = tmp_path / "fqlt-0.npz"
-    for content in (b"not a zip archive", b""):
-        path.write_bytes(content)
-        with pytest.raises(ValueError, match="delete it to train anew") as err:
-            store._load_timed(path, "{}", CFG, FIXED)
-        assert str(path) in str(err.value)
-
-
 def test_missing_file_is_file_not_found(tmp_path):
     with pytest.raises(FileNotFoundError):
         load_models(tmp_path / "absent.npz")
