@@ -1,10 +1,13 @@
+"""The exact bound, with 1 s steps and with step durations: against every step sequence through
+the simulator, against an independent interval form, its witnesses in the simulator, hand cases."""
+
 import itertools
 
 import numpy as np
 import pytest
 
 from fql.model.config import PAPER
-from fql.model.env import RUNNING, SUCCESS, simulate_sequence, step_physics
+from fql.model.env import DURATIONS, OUTCOMES, RUNNING, SUCCESS, simulate_sequence, step_physics
 from fql.model.protocols import test_velocities
 from fql.planners.bound import (
     bound_success_rate,
@@ -16,6 +19,20 @@ from fql.planners.bound import (
 )
 
 SIZES = (0.1, 0.2, 0.3, 0.4)
+DURATION_SETS = [(1.0,), DURATIONS, (0.7, 1.3)]  # s: the paper's steps, the candidates, a pair
+
+
+def outcomes_of(steps, v: float, size: float, distance: float = 2.5) -> list[str]:
+    """Outcome of each step of a sequence (lengths, or (length, duration) pairs) at constant
+    ``v``, through the simulator; stops at the step that ends the episode."""
+    x_rob, x_obs, out = 0.0, distance, []
+    for step in steps:
+        s, t = step if isinstance(step, tuple) else (step, 1.0)
+        x_rob, x_obs, _, o = step_physics(x_rob, x_obs, s, v, size, duration=t)
+        out.append(OUTCOMES[int(o)])
+        if o != RUNNING:
+            break
+    return out
 
 
 def brute_force_discrete(v: float, size: float, distance: float, actions=PAPER.actions) -> bool:
@@ -30,14 +47,18 @@ def brute_force_discrete(v: float, size: float, distance: float, actions=PAPER.a
     return go(0.0, distance)
 
 
-def brute_force_grid(v: float, size: float, distance: float, steps: np.ndarray, depth: int) -> bool:
-    """Every sequence of up to ``depth`` steps from a grid, vectorised through the simulator."""
+def brute_force_grid(v: float, size: float, distance: float, steps: np.ndarray, depth: int,
+                     durations: tuple[float, ...] = (1.0,)) -> bool:
+    """Every sequence of up to ``depth`` steps, each a length of ``steps`` lasting one of
+    ``durations`` (s), vectorised through the simulator."""
+    pairs = list(itertools.product(steps, durations))
     for n in range(1, depth + 1):
-        seqs = np.array(list(itertools.product(steps, repeat=n)))
+        seqs = np.array(list(itertools.product(pairs, repeat=n)))  # (sequences, n, 2)
         x_rob, x_obs = np.zeros(len(seqs)), np.full(len(seqs), distance)
         alive = np.ones(len(seqs), dtype=bool)
         for k in range(n):
-            x_rob, x_obs, _, out = step_physics(x_rob, x_obs, seqs[:, k], v, size)
+            x_rob, x_obs, _, out = step_physics(x_rob, x_obs, seqs[:, k, 0], v, size,
+                                                duration=seqs[:, k, 1])
             if k == n - 1 and np.any(alive & (out == SUCCESS)):
                 return True
             alive &= out == RUNNING
@@ -100,29 +121,86 @@ def test_continuous_matches_interval_reachability(size):
     assert exact.any() and not exact.all()
 
 
-def test_continuous_bound_against_a_fine_grid_and_its_witnesses():
+@pytest.mark.parametrize("durations", [(1.0,), (0.6, 1.0, 1.4)])
+def test_continuous_bound_against_a_fine_grid_and_its_witnesses(durations):
     distance = 0.8
     cfg = PAPER.replace(initial_distance=distance)
-    steps = np.round(np.arange(0.1, 0.5001, 0.02), 10)
-    v = np.random.default_rng(4).uniform(0.15, 0.9, 25)
+    steps = np.round(np.arange(0.1, 0.5001, 0.04 if len(durations) > 1 else 0.02), 10)
+    span = (durations[0], durations[-1])
+    v = np.random.default_rng(4).uniform(0.15, 1.6, 25)
+    answers = []
     for size in (0.1, 0.4):
-        exact = feasible_continuous(v, size, cfg)
+        exact = feasible_continuous(v, size, cfg, duration_range=span)
+        answers.append(exact)
         for x, ok in zip(v, exact, strict=True):
-            grid = brute_force_grid(float(x), size, distance, steps, depth=3)
+            grid = brute_force_grid(float(x), size, distance, steps, 3, durations)
             assert ok or not grid  # a success on the grid is a success in the continuum
             if ok:
-                w = witness_continuous(float(x), size, cfg)
-                assert simulate_sequence(w, float(x), size, distance)["outcome"].iloc[-1] == "success"
+                w = witness_continuous(float(x), size, cfg, duration_range=span)
+                assert outcomes_of(w, float(x), size, distance)[-1] == "success"
+                assert all(span[0] <= t <= span[1] for _, t in w) if len(durations) > 1 else True
+    assert np.any(answers) and not np.all(answers)  # the sample covers both answers
 
 
-def test_witnesses_succeed_in_the_simulator_at_the_test_velocities():
-    v = test_velocities(PAPER)[::37]
+@pytest.mark.parametrize("durations", DURATION_SETS)
+def test_witnesses_succeed_in_the_simulator_at_the_test_velocities(durations):
+    v = test_velocities(PAPER)[::37 if len(durations) == 1 else 61]
+    span = (durations[0], durations[-1])
     for size in SIZES:
         for x in v:
-            for w in (witness_continuous(float(x), size), witness_discrete(float(x), size)):
+            for w in (witness_continuous(float(x), size, duration_range=span),
+                      witness_discrete(float(x), size, durations=durations)):
                 if w is not None:
-                    trace = simulate_sequence(w, float(x), size)
-                    assert trace["outcome"].tolist() == ["running"] * (len(w) - 1) + ["success"]
+                    assert outcomes_of(w, float(x), size) == ["running"] * (len(w) - 1) + ["success"]
+                    if len(durations) == 1:  # lengths only, as the world of 1 s steps replays them
+                        trace = simulate_sequence(w, float(x), size)
+                        assert trace["outcome"].iloc[-1] == "success"
+
+
+@pytest.mark.parametrize("durations", DURATION_SETS)
+def test_discrete_matches_every_sequence_of_lengths_and_durations(durations):
+    # at 0.8 m and v >= 0.3 m/s every step shortens the gap by at least 0.1 + 0.3 * 0.6 m:
+    # no episode runs past three steps, so sequences of up to three steps are all of them
+    distance = 0.8
+    cfg = PAPER.replace(initial_distance=distance)
+    v = np.random.default_rng(6).uniform(0.3, 1.5, 30)
+    for size in (0.1, 0.3, 0.4):
+        exact = feasible_discrete(v, size, cfg, durations=durations)
+        brute = [brute_force_grid(float(x), size, distance, np.array(PAPER.actions), 3, durations)
+                 for x in v]
+        np.testing.assert_array_equal(exact, brute)
+        # the continuous bound over [min, max] of the durations contains the discrete one
+        assert not np.any(exact & ~feasible_continuous(v, size, cfg,
+                                                        duration_range=(durations[0], durations[-1])))
+    assert exact.any() and not exact.all()
+
+
+def test_durations_never_lose_a_velocity_and_recover_the_discrete_tie_at_0_4_m_per_s():
+    v = test_velocities(PAPER)
+    for size in SIZES:
+        assert np.all(feasible_discrete(v, size, durations=DURATIONS) >= feasible_discrete(v, size))
+        assert np.all(feasible_continuous(v, size, duration_range=(0.6, 1.4)) >= feasible_continuous(v, size))
+    # L = 0.4 m, v = 0.4 m/s: with 1 s steps the last gap would have to be exactly 0.1 m (a tie);
+    # a 1.2 s step moves the obstacle 0.48 m, off the 0.1 m lattice
+    assert not feasible_discrete(0.4, 0.4).item()
+    assert feasible_discrete(0.4, 0.4, durations=DURATIONS).item()
+    assert feasible_discrete(0.4, 0.4, durations=(1.2,)).item()
+    # v = 0: the obstacle does not move, durations cannot help
+    assert not feasible_discrete(0.0, 0.4, durations=DURATIONS).item()
+    assert bound_success_rate(0.4, PAPER, True, DURATIONS) > bound_success_rate(0.4, PAPER, True)
+
+
+def test_continuous_durations_hand_case():
+    # D = 2.5 m, v = 2 m/s (far above the test range), L = 0.1 m, one 0.5 m step from the start:
+    # it succeeds iff the near side X = 2.5 - 2 T after it is in (0, 0.4): T in (1.05, 1.25) s
+    assert feasible_continuous(2.0, 0.1, duration_range=(0.6, 1.4)).item()
+    assert not feasible_continuous(2.0, 0.1).item()
+    assert not feasible_discrete(2.0, 0.1, durations=(0.6, 0.8, 1.0, 1.4)).item()
+    assert feasible_discrete(2.0, 0.1, durations=(1.2,)).item()
+    assert witness_discrete(2.0, 0.1, durations=(1.0, 1.2)) == [(0.5, 1.2)]
+    (s, t), = witness_continuous(2.0, 0.1, duration_range=(0.6, 1.4))
+    assert s == 0.5 and t == pytest.approx(1.15)  # the middle of (1.05, 1.25) s
+    assert outcomes_of([(0.5, 1.2)], 2.0, 0.1) == ["success"]
 
 
 def test_hand_cases():
@@ -166,12 +244,22 @@ def test_reachable_sums_are_exact_integers():
 
 
 def test_bad_input_raises():
-    with pytest.raises(ValueError, match="size"):
+    with pytest.raises(ValueError, match="size=0.5 is invalid"):
         feasible_continuous(0.1, 0.5)
-    with pytest.raises(ValueError, match="v="):
+    with pytest.raises(ValueError, match="v=-0.1 is invalid"):
         feasible_discrete(-0.1, 0.2)
-    with pytest.raises(ValueError, match="step_range"):
+    with pytest.raises(ValueError, match="step_range=.* is invalid: allowed"):
         feasible_continuous(0.1, 0.2, PAPER, (0.5, 0.1))
+    with pytest.raises(ValueError, match="duration_range=.* is invalid: allowed"):
+        feasible_continuous(0.1, 0.2, duration_range=(1.2, 1.0))
+    with pytest.raises(ValueError, match="duration_range=.* is invalid: allowed"):
+        feasible_continuous(0.1, 0.2, duration_range=(0.5, 1.0))
+    with pytest.raises(ValueError, match="durations=.* is invalid: allowed"):
+        feasible_discrete(0.1, 0.2, durations=(1.0, 0.8))
+    with pytest.raises(ValueError, match="durations=.* is invalid: allowed"):
+        witness_discrete(0.1, 0.2, durations=(2.0,))
+    with pytest.raises(ValueError, match="actions=.* is invalid: allowed"):
+        feasible_discrete(0.1, 0.2, actions=())
 
 
 def test_the_step_cap_counts():

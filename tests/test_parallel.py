@@ -9,8 +9,8 @@ import pytest
 from fql.model import parallel
 from fql.model.config import PAPER
 from fql.model.train import train_batch, train_batch_numpy
-from fql.planners.tabular import TabularGrid, tabular_generator, train_tabular
-from fql.planners.tabular_compiled import train_tabular_kernel
+from fql.planners.tabular import TabularGrid, step_pairs, tabular_generator, train_tabular
+from fql.planners.tabular_compiled import train_tabular_compiled
 
 CFG = PAPER.replace(episodes=150, trace_lambda=0.3, p_greedy_final=0.9)
 SIZES = np.repeat([0.1, 0.2, 0.3, 0.4], 3)
@@ -99,7 +99,8 @@ def test_dask_local_cluster_is_bit_identical(inline):
         grid = TabularGrid.like_fis(cfg)
         gens = [tabular_generator(cfg.seed, s, i) for s, i in zip(SIZES, SEEDS, strict=True)]
         shape = (grid.n_d, grid.n_v, grid.d_range, grid.v_range)
-        q, steps = train_tabular_kernel(cfg, SIZES, gens, shape, executor)
+        q, steps = train_tabular_compiled(cfg, SIZES, gens, shape, step_pairs(cfg.actions, (1.0,)),
+                                          executor=executor)
         ref = train_tabular(cfg, SIZES, SEEDS, grid, compiled=False)
         assert np.array_equal(q, ref.q) and np.array_equal(steps, ref.steps)
         # and through the environment variable that points make reproduce at a scheduler

@@ -158,12 +158,11 @@ def test_consumers_without_a_switch_refuse_it(name):
     with pytest.raises(ValueError, match="is invalid: allowed .* with the planner SearchPlanner"):
         run_policy(SearchPlanner(0.2), 2, 0.2, ConstantVelocity(0.1), cfg)
     from fql.model.timed import run_timed_policy
-    from fql.planners.timed_tabular import train_timed_tabular
     with pytest.raises(ValueError, match="is invalid: allowed .* with durations"):
         run_timed_policy(lambda rows, d, v: (np.full(rows.size, 0.3), np.ones(rows.size)), 2, 0.2,
                          ConstantVelocity(0.1), cfg)
-    with pytest.raises(ValueError, match="is invalid: allowed .* with durations"):
-        train_timed_tabular(cfg, [0.2], [0])
+    with pytest.raises(ValueError, match="is invalid: allowed .* with tabular Q-learning"):
+        train_tabular(cfg, [0.2], [0], durations=(0.6, 1.0, 1.4))
 
 
 # -- hand-worked cases ---------------------------------------------------------------------

@@ -55,7 +55,7 @@ PRELOAD = ("fql.model.compiled",  # first: it sets NUMBA_CACHE_DIR before numba 
            "ipykernel.kernelapp", "ipykernel.ipkernel", "fql.model.train", "fql.model.protocols",
            "fql.model.policy", "fql.storage.store", "fql.studies.experiments", "fql.views.plots",
            "fql.pipeline.report", "fql.model.timed_kernels", "fql.planners.tabular_compiled",
-           "fql.planners.timed_dp_kernel", "fql.planners.timed_search_kernel")
+           "fql.planners.dp_compiled", "fql.planners.search_compiled")
 WORTH_IT = 2  # kernels a run starts from which the server pays for itself (its start: 1.9 s
 # of CPU once; a kernel started the usual way: about 2 s each, under 1 s for a notebook that
 # imports little)

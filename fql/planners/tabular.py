@@ -1,8 +1,10 @@
 """Tabular Watkins Q-learning on a grid of cells over ``(d_obs, v_obs)`` (docs/model.md §8.5).
 
-The paper's reward, episodes and training velocities, many agents in lock-step on
-:class:`fql.model.env.BatchStepOverEnv`, one :mod:`fql.model.seeding` stream per agent
-(:func:`train_tabular`); :class:`TabularPlanner` and :func:`run_tabular` use the greedy tables.
+The paper's reward, episodes and training velocities, many agents in lock-step, one
+:mod:`fql.model.seeding` stream per agent (:func:`train_tabular`); :class:`TabularPlanner` and
+:func:`run_tabular` use the greedy tables. The actions are the candidate step lengths, each
+lasting 1 s (the paper), or every (length, duration) pair of the lengths and the candidate
+durations (pair ``i_s * n_T + i_T``), with the same cells, reward, draws and streams.
 """
 
 from __future__ import annotations
@@ -13,17 +15,19 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import best_steps, pick_tied
-from fql.model.config import PAPER, FQLConfig, check_config, refuse_readings
-from fql.model.env import RUNNING, BatchStepOverEnv
-from fql.model.policy import check_observation, check_observations, run_episodes
+from fql.model.config import PAPER, FQLConfig, check_config
+from fql.model.env import BAND_UNITS, DT, RUNNING, BatchStepOverEnv, check_duration_set
+from fql.model.policy import check_observation, check_observations
 from fql.model.seeding import DrawBuffer, generator, size_key
+from fql.model.timed import BatchTimedEnv
 from fql.model.train import agent_rows
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity, VelocityProcess
-from fql.planners.tabular_compiled import train_tabular_kernel
+from fql.planners.episodes import check_world, run_planner
+from fql.planners.tabular_compiled import DRAWS, train_tabular_compiled
 
 MAX_CELLS_PER_AXIS = 10_000  # cell centres per axis of a grid (q-tables grow as n_d x n_v)
 TABULAR_KEY = 1  # stream key of tabular Q-learning under the "baseline" purpose
-DRAWS = 6  # per agent and step: explore-or-not, random action, tie-break, velocity, 2 for a reset
+WHERE = "tabular Q-learning"
 
 
 @dataclass(frozen=True)
@@ -75,9 +79,16 @@ class TabularGrid:
         return idx(v_obs, *self.v_range, self.n_v) * self.n_d + idx(d_obs, *self.d_range, self.n_d)
 
 
+def step_pairs(actions: tuple[float, ...], durations: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The actions as steps: lengths (m) and durations (s) of pair ``i_s * n_T + i_T``."""
+    return (np.repeat(np.asarray(actions, dtype=float), len(durations)),
+            np.tile(np.asarray(durations, dtype=float), len(actions)))
+
+
 @dataclass
 class TabularResult:
-    """q-tables ``(n, cells, actions)`` of agents ``(sizes[i], seeds[i])`` on ``grid``."""
+    """q-tables ``(n, cells, actions)`` of agents ``(sizes[i], seeds[i])`` on ``grid``; the
+    actions are the steps :func:`step_pairs` of ``config.actions`` and ``durations`` (s)."""
 
     q: np.ndarray
     sizes: np.ndarray
@@ -85,6 +96,7 @@ class TabularResult:
     grid: TabularGrid
     config: FQLConfig
     steps: np.ndarray
+    durations: tuple[float, ...] = (DT,)
 
 
 def tabular_generator(root: int, size: float, seed_index: int) -> np.random.Generator:
@@ -92,9 +104,22 @@ def tabular_generator(root: int, size: float, seed_index: int) -> np.random.Gene
     return generator(root, "baseline", TABULAR_KEY, size_key(size), seed_index)
 
 
+def _training_world(cfg: FQLConfig, sizes: np.ndarray, durations: tuple[float, ...], band_unit: str,
+                    pairs: tuple[np.ndarray, np.ndarray]):
+    """The batched training episodes and ``advance(actions, u_step)``: 1 s steps, or the
+    steps of ``pairs`` with eq. (8)'s band in ``band_unit``."""
+    velocity = UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high)
+    if durations == (DT,):
+        env = BatchStepOverEnv(sizes.size, sizes, velocity, cfg.initial_distance, cfg.max_steps,
+                               cfg.v_obs_mode)
+        return env, lambda a, u: env.advance(pairs[0][a], u)
+    env = BatchTimedEnv(sizes.size, sizes, velocity, cfg.initial_distance, cfg.max_steps, band_unit)
+    return env, lambda a, u: env.advance(pairs[0][a], pairs[1][a], u)
+
+
 def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
-                  grid: TabularGrid | None = None, block: int = 512, compiled: bool = True
-                  ) -> TabularResult:
+                  grid: TabularGrid | None = None, block: int = 512, compiled: bool = True,
+                  durations: tuple[float, ...] = (DT,), band_unit: str = "nominal") -> TabularResult:
     """Watkins Q-learning, one agent per ``(sizes[i], seed_indices[i])``, in lock-step.
 
     Per agent: ``cfg.episodes`` episodes, velocity ``U[train_v_low, train_v_high]`` constant in
@@ -102,26 +127,27 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     (probability of the greedy action, ties broken at random), the paper's reward (eqs. 8-9),
     ``Q(c, a) += beta (r + gamma max_a' Q(c', a') - Q(c, a))`` with ``max Q = 0`` after a
     success or crash (bootstrapped from the pre-reset state on truncation). Its stream:
-    :func:`tabular_generator` (the grid does not change the draws). The observation follows
-    ``cfg.v_obs_mode``, the initial value ``cfg.q_init``; the FQL-only extras (schedules,
-    traces, training noise) are not used. ``compiled`` (default) runs
-    :func:`fql.planners.tabular_compiled.train_tabular_kernel` (bit-identical, agents over the
-    default executor); ``False`` the numpy loop below.
+    :func:`tabular_generator` (the grid and the durations do not change the draws). The
+    observation follows ``cfg.v_obs_mode``, the initial value ``cfg.q_init``; the FQL-only
+    extras (schedules, traces, training noise) are not used. The actions: the lengths
+    ``cfg.actions`` with every candidate of ``durations`` (s; default 1 s), eq. (8)'s band in
+    units of ``v * 1 s`` (``band_unit="nominal"``) or ``v T`` (``"step"``, docs/model.md §9.3).
+    ``compiled`` (default) runs :func:`fql.planners.tabular_compiled.train_tabular_compiled`
+    (bit-identical, agents over the default executor); ``False`` the numpy loop below.
     """
-    check_config(cfg, "cfg")
-    refuse_readings(cfg, "tabular Q-learning")
+    durations = check_world(cfg, durations, WHERE)
+    band_unit = checks.one_of(band_unit, "band_unit", BAND_UNITS)
     sizes, seeds = agent_rows(sizes, seed_indices)
     grid = grid or TabularGrid.like_fis(cfg)
     n = sizes.size
-    acts = np.asarray(cfg.actions, dtype=float)
-    n_a = acts.size
+    pairs = step_pairs(cfg.actions, durations)
+    n_a = pairs[0].size
     gens = [tabular_generator(cfg.seed, s, i) for s, i in zip(sizes, seeds, strict=True)]
     if compiled:
-        q, steps = train_tabular_kernel(cfg, sizes, gens, (grid.n_d, grid.n_v, tuple(grid.d_range),
-                                                            tuple(grid.v_range)))
-        return TabularResult(q, sizes, seeds, grid, cfg, steps)
-    env = BatchStepOverEnv(n, sizes, UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high),
-                           cfg.initial_distance, cfg.max_steps, cfg.v_obs_mode)
+        shape = (grid.n_d, grid.n_v, tuple(grid.d_range), tuple(grid.v_range))
+        q, steps = train_tabular_compiled(cfg, sizes, gens, shape, pairs, band_unit == "step")
+        return TabularResult(q, sizes, seeds, grid, cfg, steps, durations)
+    env, advance = _training_world(cfg, sizes, durations, band_unit, pairs)
     first = np.array([g.random(2) for g in gens])
     env.reset_rows(np.arange(n), first[:, 0], first[:, 1])
     q = np.full((n, grid.n_cells, n_a), cfg.q_init)
@@ -140,7 +166,7 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
         greedy = pick_tied(qa == qa.max(axis=0), u[2])
         rand = np.minimum((u[1] * n_a).astype(np.int64), n_a - 1)
         a = np.where(u[0] < p_greedy, greedy, rand)
-        reward, outcome, truncated, _ = env.advance(acts[a], u[3])
+        reward, outcome, truncated, _ = advance(a, u[3])
         terminal = outcome != RUNNING
         ended = terminal | truncated
         cell_pre = base + grid.cell(env.x_obs - env.x_rob, env.v_obs)
@@ -159,32 +185,44 @@ def train_tabular(cfg: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
             cell = base + grid.cell(env.x_obs - env.x_rob, env.v_obs)
         else:
             cell = cell_pre
-    return TabularResult(q, sizes, seeds, grid, cfg, steps)
+    return TabularResult(q, sizes, seeds, grid, cfg, steps, durations)
 
 
-def check_tables(q: np.ndarray, grid: TabularGrid, cfg: FQLConfig, leading: int) -> np.ndarray:
+def check_tables(q: np.ndarray, grid: TabularGrid, cfg: FQLConfig, leading: int,
+                 durations: tuple[float, ...] = (DT,)) -> np.ndarray:
     """Tabular q-tables ``(n..., cells, actions)`` as a float array with finite values, or
     ``ValueError`` naming the expected shape."""
-    what = f"shape ({'n, ' * leading}{grid.n_cells}, {len(cfg.actions)}) (cells x actions), finite values"
+    n_a = len(cfg.actions) * len(durations)
+    what = f"shape ({'n, ' * leading}{grid.n_cells}, {n_a}) (cells x actions), finite values"
     q = np.asarray(q)
-    if q.dtype.kind not in "iuf" or q.shape[leading:] != (grid.n_cells, len(cfg.actions)) \
-            or q.ndim != leading + 2:
+    if q.dtype.kind not in "iuf" or q.shape[leading:] != (grid.n_cells, n_a) or q.ndim != leading + 2:
         checks.fail("q", checks.shaped(q), what)
     return checks.array(q, "q", what=what)
 
 
+def _greedy(q: np.ndarray, grid: TabularGrid, cfg: FQLConfig, leading: int,
+            durations: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Step length (m) and duration (s) of each cell's first best action."""
+    q = check_tables(q, grid, check_config(cfg, "cfg"), leading, durations)
+    return tuple(best_steps(q, x) for x in step_pairs(cfg.actions, durations))
+
+
 class TabularPlanner:
     """One greedy tabular agent (:class:`fql.model.policy.Planner`): ``(d_obs, v_obs) -> step``
-    (m) by cell lookup."""
+    (m), or ``(length, duration)`` with more than one duration, by cell lookup."""
 
-    def __init__(self, q: np.ndarray, grid: TabularGrid, cfg: FQLConfig = PAPER) -> None:
+    def __init__(self, q: np.ndarray, grid: TabularGrid, cfg: FQLConfig = PAPER,
+                 durations: tuple[float, ...] = (DT,)) -> None:
         self.grid = grid
-        self.table = best_steps(check_tables(q, grid, check_config(cfg, "cfg"), 0), cfg.actions)
-        self._rows = self.table.tolist()
+        self.durations = check_duration_set(durations)
+        self.table, self.table_t = _greedy(q, grid, cfg, 0, self.durations)
+        self._pairs = len(self.durations) > 1
+        self._rows = (list(zip(self.table.tolist(), self.table_t.tolist(), strict=True)) if self._pairs
+                      else self.table.tolist())
         self._d = (grid.d_range[0], (grid.n_d - 1) / (grid.d_range[1] - grid.d_range[0]), grid.n_d)
         self._v = (grid.v_range[0], (grid.n_v - 1) / (grid.v_range[1] - grid.v_range[0]), grid.n_v)
 
-    def decide(self, d_obs: float, v_obs: float) -> float:
+    def decide(self, d_obs: float, v_obs: float) -> float | tuple[float, float]:
         """One decision in plain Python (the latency the bench measures)."""
         d_obs, v_obs = check_observation(d_obs, v_obs)
         lo, sc, n = self._d
@@ -193,48 +231,55 @@ class TabularPlanner:
         i_v = min(max(round((v_obs - lo) * sc), 0), n - 1)
         return self._rows[i_v * self.grid.n_d + i_d]
 
-    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> np.ndarray:
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray
+                     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Decisions for arrays of observations (same shape), vectorised."""
-        return self.table[self.grid.cell(*check_observations(d_obs, v_obs))]
+        c = self.grid.cell(*check_observations(d_obs, v_obs))
+        return (self.table[c], self.table_t[c]) if self._pairs else self.table[c]
 
 
 def run_tabular(q: np.ndarray, grid: TabularGrid, sizes: np.ndarray, velocity: VelocityProcess,
-                cfg: FQLConfig, uniforms: np.ndarray | None = None) -> np.ndarray:
-    """Outcome codes ``(n,)``: greedy table ``q[i] (cells, A)`` on episode ``i``."""
-    tables = best_steps(check_tables(q, grid, check_config(cfg, "cfg"), 1), cfg.actions)
-    refuse_readings(cfg, "tabular Q-learning")
-    flat = tables.reshape(-1)
-    offset = np.arange(tables.shape[0]) * grid.n_cells
+                cfg: FQLConfig, uniforms: np.ndarray | None = None,
+                durations: tuple[float, ...] = (DT,)) -> np.ndarray:
+    """Outcome codes ``(n,)``: greedy table ``q[i] (cells, A)`` on episode ``i``, its actions
+    those of ``durations`` (:func:`step_pairs`)."""
+    durations = check_world(cfg, durations, WHERE)
+    tables, tables_t = (x.reshape(-1) for x in _greedy(q, grid, cfg, 1, durations))
+    n = np.shape(q)[0]
+    offset = np.arange(n) * grid.n_cells
 
-    def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return flat[offset[rows] + grid.cell(d, v)]
+    def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray):
+        c = offset[rows] + grid.cell(d, v)
+        return (tables[c], tables_t[c]) if len(durations) > 1 else tables[c]
 
-    out, _ = run_episodes(decide, tables.shape[0], sizes, velocity, cfg, uniforms)
+    out, _ = run_planner(decide, n, sizes, velocity, cfg, uniforms, durations, WHERE)
     return out
 
 
 def tabular_constant(q: np.ndarray, grid: TabularGrid, sizes: np.ndarray, velocities: np.ndarray,
-                     cfg: FQLConfig) -> np.ndarray:
+                     cfg: FQLConfig, durations: tuple[float, ...] = (DT,)) -> np.ndarray:
     """Outcome codes ``(n, m)``: agent ``q[i]`` with ``sizes[i]`` at each constant velocity."""
     q = np.asarray(q, dtype=float)
     vel = np.asarray(velocities, dtype=float)
     n, m = q.shape[0], vel.size
     rows = np.repeat(np.arange(n), m)
     out = run_tabular(q[rows], grid, np.asarray(sizes, dtype=float)[rows],
-                      ConstantVelocity(np.tile(vel, n)), cfg)
+                      ConstantVelocity(np.tile(vel, n)), cfg, durations=durations)
     return out.reshape(n, m)
 
 
 def tabular_random(q: np.ndarray, grid: TabularGrid, size: float, cfg: FQLConfig,
-                   uniforms: np.ndarray, base: float = 0.1, amplitude: float = 0.1) -> np.ndarray:
+                   uniforms: np.ndarray, base: float = 0.1, amplitude: float = 0.1,
+                   durations: tuple[float, ...] = (DT,)) -> np.ndarray:
     """Outcome codes ``(n, trials)`` of agents ``q (n, cells, A)`` on the random-velocity
     trials ``uniforms (trials, max_steps + 1)`` (common random numbers)."""
     q = np.asarray(q, dtype=float)
     n, m = q.shape[0], uniforms.shape[0]
     out = run_tabular(np.repeat(q, m, axis=0), grid, np.full(n * m, float(size)),
-                      NoisyVelocity(base, amplitude), cfg, np.tile(uniforms, (n, 1)))
+                      NoisyVelocity(base, amplitude), cfg, np.tile(uniforms, (n, 1)), durations)
     return out.reshape(n, m)
 
 
 __all__ = ["DRAWS", "TABULAR_KEY", "TabularGrid", "TabularPlanner", "TabularResult", "check_tables",
-           "run_tabular", "tabular_constant", "tabular_generator", "tabular_random", "train_tabular"]
+           "run_tabular", "step_pairs", "tabular_constant", "tabular_generator", "tabular_random",
+           "train_tabular"]

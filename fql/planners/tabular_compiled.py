@@ -1,4 +1,5 @@
-"""Compiled (numba) tabular Watkins Q-learning, one agent at a time, agents over an executor.
+"""Compiled (numba) tabular Watkins Q-learning, one agent at a time, agents over an executor
+(docs/model.md §8.5), with 1 s steps or over (length, duration) pairs.
 
 The same updates, draws and order as the lock-step numpy loop of
 :func:`fql.planners.tabular.train_tabular` (six uniforms per agent and step: explore-or-not,
@@ -13,7 +14,7 @@ import concurrent.futures as cf
 
 import numpy as np
 
-from fql.model.compiled import _pick, _row_max, _step, jit
+from fql.model.compiled import _pick, _row_max, jit
 from fql.model.config import FQLConfig
 from fql.model.env import RUNNING
 from fql.model.parallel import default_executor, executor_workers, run_chunks, split
@@ -34,12 +35,14 @@ def _index(x, lo, scale, n):
 
 
 @jit
-def tabular_run(u, state, count, q, actions, grid, n_d, n_v, learner, bootstrap, current,
-                episodes, max_steps, size):
+def tabular_run(u, state, count, q, pair_s, pair_t, grid, n_d, n_v, learner, bootstrap, current,
+                band_step, episodes, max_steps, size):
     """Train one agent over the block of draws ``u (T, 6)``; resumable like
-    :func:`fql.model.compiled.fql_run`. ``grid`` = ``[d_low, d_scale, v_low, v_scale]``,
+    :func:`fql.model.compiled.fql_run`. Action ``a`` is the step of length ``pair_s[a]`` (m)
+    lasting ``pair_t[a]`` (s); eq. (8)'s band in units of ``v T`` with ``band_step``, else of
+    ``v * 1 s``. ``grid`` = ``[d_low, d_scale, v_low, v_scale]``,
     ``learner`` = ``[p_greedy, beta, gamma, train_v_low, train_v_high, initial_distance]``."""
-    n_a = actions.size
+    n_a = pair_s.size
     p_greedy, beta, gamma, lo, hi, d0 = (learner[0], learner[1], learner[2], learner[3],
                                          learner[4], learner[5])
     x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
@@ -56,53 +59,9 @@ def tabular_run(u, state, count, q, actions, grid, n_d, n_v, learner, bootstrap,
             a = min(np.int64(ut[1] * n_a), n_a - 1)
         drawn = base
         v = v_obs if current else drawn
-        x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, actions[a], v, size)
+        x_rob, x_obs, reward, outcome = _timed_step(x_rob, x_obs, pair_s[a], pair_t[a], v, size,
+                                                    band_step)
         v_obs = drawn
-        n_steps += 1
-        terminal = outcome != RUNNING
-        truncated = not terminal and n_steps >= max_steps
-        if terminal and not bootstrap:
-            v_next = 0.0
-        else:
-            c2 = (_index(v_obs, grid[2], grid[3], n_v) * n_d
-                  + _index(x_obs - x_rob, grid[0], grid[1], n_d))
-            v_next = _row_max(q, c2)
-        if terminal or truncated:
-            base = lo + (hi - lo) * ut[4]
-            v_obs = base
-            x_rob, x_obs, n_steps = 0.0, d0, 0
-            episode += 1
-        q[c, a] += beta * (reward + gamma * v_next - q[c, a])
-        total += 1
-    state[0], state[1], state[2], state[3] = x_rob, x_obs, base, v_obs
-    count[0], count[1], count[2] = n_steps, episode, total
-    return t
-
-
-@jit
-def timed_tabular_run(u, state, count, q, pair_s, pair_t, grid, n_d, n_v, learner, bootstrap,
-                      episodes, max_steps, size):
-    """:func:`tabular_run` over (length, duration) pairs ``pair_s``/``pair_t`` (m, s) in the
-    world with durations (eq. 8's nominal band; ``v_obs`` the previous step's velocity), as
-    the lock-step loop of :func:`fql.planners.timed_tabular.train_timed_tabular`."""
-    n_a = pair_s.size
-    p_greedy, beta, gamma, lo, hi, d0 = (learner[0], learner[1], learner[2], learner[3],
-                                         learner[4], learner[5])
-    x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
-    n_steps, episode, total = count[0], count[1], count[2]
-    t = 0
-    while t < u.shape[0] and episode < episodes:
-        ut = u[t]
-        t += 1
-        c = (_index(v_obs, grid[2], grid[3], n_v) * n_d
-             + _index(x_obs - x_rob, grid[0], grid[1], n_d))
-        if ut[0] < p_greedy:
-            a = _pick(q, c, ut[2])
-        else:
-            a = min(np.int64(ut[1] * n_a), n_a - 1)
-        v = base
-        x_rob, x_obs, reward, outcome = _timed_step(x_rob, x_obs, pair_s[a], pair_t[a], v, size, False)
-        v_obs = v
         n_steps += 1
         terminal = outcome != RUNNING
         truncated = not terminal and n_steps >= max_steps
@@ -126,22 +85,21 @@ def timed_tabular_run(u, state, count, q, pair_s, pair_t, grid, n_d, n_v, learne
 
 def train_chunk(cfg: FQLConfig, sizes: np.ndarray, generators: list[np.random.Generator],
                 shape: tuple[int, int, tuple[float, float], tuple[float, float]],
-                pairs: tuple[np.ndarray, np.ndarray] | None = None
+                pairs: tuple[np.ndarray, np.ndarray], band_step: bool = False
                 ) -> tuple[np.ndarray, np.ndarray]:
     """q-tables ``(n, cells, A)`` and steps of agents ``sizes[i]`` drawing from
     ``generators[i]``, on the grid ``shape = (n_d, n_v, d_range, v_range)``, on this core;
-    with ``pairs = (lengths, durations)`` the learner over those (length, duration) pairs in the
-    world with durations (:func:`timed_tabular_run`)."""
+    the actions are the steps ``pairs = (lengths, durations)`` (m, s), eq. (8)'s band in units
+    of ``v T`` with ``band_step``."""
     n_d, n_v, d_range, v_range = shape
-    actions = np.asarray(cfg.actions, dtype=float)
+    pair_s, pair_t = (np.ascontiguousarray(x, dtype=float) for x in pairs)
     grid = np.array([d_range[0], (n_d - 1) / (d_range[1] - d_range[0]),
                      v_range[0], (n_v - 1) / (v_range[1] - v_range[0])])
     learner = np.array([cfg.p_greedy, cfg.beta, cfg.gamma, cfg.train_v_low, cfg.train_v_high,
                         cfg.initial_distance])
     velocity = UniformConstantVelocity(cfg.train_v_low, cfg.train_v_high)
     n = len(sizes)
-    n_a = actions.size if pairs is None else pairs[0].size
-    q = np.full((n, n_d * n_v, n_a), cfg.q_init)
+    q = np.full((n, n_d * n_v, pair_s.size), cfg.q_init)
     steps = np.zeros(n, dtype=np.int64)
     block = np.empty((BLOCK_STEPS, DRAWS))
     for i in range(n):
@@ -153,35 +111,29 @@ def train_chunk(cfg: FQLConfig, sizes: np.ndarray, generators: list[np.random.Ge
         count = np.zeros(3, dtype=np.int64)
         while count[1] < cfg.episodes:
             g.random(out=block)
-            if pairs is None:
-                tabular_run(block, state, count, q[i], actions, grid, n_d, n_v, learner,
-                            cfg.terminal_bootstrap, cfg.v_obs_mode == "current", cfg.episodes,
-                            cfg.max_steps, float(sizes[i]))
-            else:
-                timed_tabular_run(block, state, count, q[i], pairs[0], pairs[1], grid, n_d, n_v,
-                                  learner, cfg.terminal_bootstrap, cfg.episodes, cfg.max_steps,
-                                  float(sizes[i]))
+            tabular_run(block, state, count, q[i], pair_s, pair_t, grid, n_d, n_v, learner,
+                        cfg.terminal_bootstrap, cfg.v_obs_mode == "current", band_step,
+                        cfg.episodes, cfg.max_steps, float(sizes[i]))
         steps[i] = count[2]
     return q, steps
 
 
-def train_tabular_kernel(cfg: FQLConfig, sizes: np.ndarray,
-                         generators: list[np.random.Generator],
-                         shape: tuple[int, int, tuple[float, float], tuple[float, float]],
-                         executor: cf.Executor | None | str = "default",
-                         pairs: tuple[np.ndarray, np.ndarray] | None = None
-                         ) -> tuple[np.ndarray, np.ndarray]:
+def train_tabular_compiled(cfg: FQLConfig, sizes: np.ndarray,
+                           generators: list[np.random.Generator],
+                           shape: tuple[int, int, tuple[float, float], tuple[float, float]],
+                           pairs: tuple[np.ndarray, np.ndarray], band_step: bool = False,
+                           executor: cf.Executor | None | str = "default"
+                           ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`train_chunk` of every agent, chunks of agents on ``executor`` (as in
-    :func:`fql.model.train.train_batch`); the result does not depend on it. ``pairs``: as
-    :func:`train_chunk`."""
+    :func:`fql.model.train.train_batch`); the result does not depend on it."""
     n = len(sizes)
     if isinstance(executor, str):
         executor = default_executor() if n > 1 and n * cfg.episodes >= INLINE_WORK else None
     chunks = split(n, executor_workers(executor))
     parts = run_chunks(train_chunk, chunks,
-                       lambda c: (cfg, sizes[c.start:c.stop], generators[c.start:c.stop], shape, pairs),
-                       executor)
+                       lambda c: (cfg, sizes[c.start:c.stop], generators[c.start:c.stop], shape, pairs,
+                                  band_step), executor)
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
-__all__ = ["DRAWS", "tabular_run", "timed_tabular_run", "train_chunk", "train_tabular_kernel"]
+__all__ = ["DRAWS", "tabular_run", "train_chunk", "train_tabular_compiled"]

@@ -31,15 +31,10 @@ from fql.model.timed_agent import (
     timed_random,
     train_timed_agents,
 )
-from fql.planners.tabular import TabularGrid
-from fql.planners.timed_bound import feasible_timed_continuous, feasible_timed_discrete
-from fql.planners.timed_dp import TimedDPPolicy, simulate_timed_dp, solve_timed_dp
-from fql.planners.timed_search import timed_search_constant, timed_search_random
-from fql.planners.timed_tabular import (
-    timed_tabular_constant,
-    timed_tabular_random,
-    train_timed_tabular,
-)
+from fql.planners.bound import feasible_continuous, feasible_discrete
+from fql.planners.dp import DPPolicy, simulate_dp, solve_dp
+from fql.planners.search import search_constant, search_random
+from fql.planners.tabular import TabularGrid, tabular_constant, tabular_random, train_tabular
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train_timed
 from fql.studies.variants import FINAL_CONSTANT, improved_config
@@ -73,11 +68,11 @@ def bound_rows(cfg: FQLConfig, velocities: np.ndarray, durations: tuple[float, .
     for size in cfg.obstacle_sizes:
         for name, fixed, chosen in (
                 ("bound, continuous steps",
-                 feasible_timed_continuous(velocities, size, cfg, duration_range=(1.0, 1.0)),
-                 feasible_timed_continuous(velocities, size, cfg, duration_range=(lo, hi))),
+                 feasible_continuous(velocities, size, cfg, duration_range=(1.0, 1.0)),
+                 feasible_continuous(velocities, size, cfg, duration_range=(lo, hi))),
                 ("bound, discrete steps",
-                 feasible_timed_discrete(velocities, size, cfg, durations=(1.0,)),
-                 feasible_timed_discrete(velocities, size, cfg, durations=durations))):
+                 feasible_discrete(velocities, size, cfg, durations=(1.0,)),
+                 feasible_discrete(velocities, size, cfg, durations=durations))):
             rows.append(_row(CONSTANT, size, name, NO, 100 * fixed.mean()))
             detail = f"T in [{lo:g}, {hi:g}] s" if "continuous" in name else durations_text(durations)
             rows.append(_row(CONSTANT, size, name, YES, 100 * chosen.mean(), detail))
@@ -86,13 +81,13 @@ def bound_rows(cfg: FQLConfig, velocities: np.ndarray, durations: tuple[float, .
 
 # ---- dynamic programming ---------------------------------------------------------------------
 def solve_dps(cfg: FQLConfig, grid: tuple[int, int], duration_sets: dict[str, tuple[float, ...]],
-              base: float, amplitude: float) -> dict[tuple[str, float], TimedDPPolicy]:
+              base: float, amplitude: float) -> dict[tuple[str, float], DPPolicy]:
     """The DP policy per (duration-set name, size) on the grid ``(gap nodes, lengths)``."""
-    return {(name, size): solve_timed_dp(size, base, amplitude, cfg, grid[0], grid[1], t)
+    return {(name, size): solve_dp(size, base, amplitude, cfg, grid[0], grid[1], durations=t)
             for name, t in duration_sets.items() for size in cfg.obstacle_sizes}
 
 
-def dp_rows(cfg: FQLConfig, dps: dict[tuple[str, float], TimedDPPolicy], uniforms: np.ndarray,
+def dp_rows(cfg: FQLConfig, dps: dict[tuple[str, float], DPPolicy], uniforms: np.ndarray,
             fixed: str, chosen: str) -> list[dict]:
     """Rows of the DP optimum (predicted) and of the DP policy on the trials ``uniforms``."""
     rows = []
@@ -103,11 +98,11 @@ def dp_rows(cfg: FQLConfig, dps: dict[tuple[str, float], TimedDPPolicy], uniform
             rows.append(_row(RANDOM, size, "DP optimum (predicted)", control,
                              100 * p.success_probability, detail))
             rows.append(_row(RANDOM, size, "DP policy", control,
-                             success_rate(simulate_timed_dp(p, cfg, uniforms)), detail))
+                             success_rate(simulate_dp(p, cfg, uniforms)), detail))
     return rows
 
 
-def dp_gain(dps: dict[tuple[str, float], TimedDPPolicy], sizes: Sequence[float], fixed: str,
+def dp_gain(dps: dict[tuple[str, float], DPPolicy], sizes: Sequence[float], fixed: str,
             names: Sequence[str], sim: pd.DataFrame) -> pd.DataFrame:
     """Per size: the predicted DP optimum with T = 1 s and with each duration set of ``names``
     (%), the gain over T = 1 s (points), and the DP policies' rates on the common trials
@@ -135,10 +130,10 @@ def search_rows(cfg: FQLConfig, velocities: np.ndarray, uniforms: np.ndarray, ba
     for size in cfg.obstacle_sizes:
         for control, t in ((NO, (1.0,)), (YES, durations)):
             rows.append(_row(CONSTANT, size, "A* search", control,
-                             success_rate(timed_search_constant(size, velocities, cfg, t)),
+                             success_rate(search_constant(size, velocities, cfg, durations=t)),
                              durations_text(t)))
             rows.append(_row(RANDOM, size, "A* search", control,
-                             success_rate(timed_search_random(size, cfg, uniforms, base, amplitude, t)),
+                             success_rate(search_random(size, cfg, uniforms, base, amplitude, durations=t)),
                              durations_text(t)))
     return rows
 
@@ -152,14 +147,15 @@ def tabular_rows(cfg: FQLConfig, grid: TabularGrid, n_seeds: int, velocities: np
     rows = []
     name = f"tabular Q {grid.label} ({n_seeds} seeds, {cfg.episodes} episodes)"
     for control, t in ((NO, (1.0,)), (YES, durations)):
-        tab = train_timed_tabular(cfg, np.repeat(sizes, n_seeds), np.tile(seeds, sizes.size), grid, t)
+        tab = train_tabular(cfg, np.repeat(sizes, n_seeds), np.tile(seeds, sizes.size), grid, durations=t)
         for i, size in enumerate(sizes):
-            idx = np.arange(i * n_seeds, (i + 1) * n_seeds)
+            own = slice(i * n_seeds, (i + 1) * n_seeds)
+            q = tab.q[own]
             rows.append(_row(CONSTANT, size, name, control,
-                             success_rate(timed_tabular_constant(tab, idx, velocities, cfg)),
+                             success_rate(tabular_constant(q, grid, tab.sizes[own], velocities, cfg, t)),
                              durations_text(t)))
             rows.append(_row(RANDOM, size, name, control,
-                             success_rate(timed_tabular_random(tab, idx, cfg, uniforms, base, amplitude)),
+                             success_rate(tabular_random(q, grid, size, cfg, uniforms, base, amplitude, t)),
                              durations_text(t)))
     return rows
 

@@ -1,11 +1,11 @@
-"""Compiled (numba) A* over (length, duration) pairs (docs/model.md §9): the first action of
-:meth:`fql.planners.timed_search.TimedSearchPlanner.plan` at many states.
+"""Compiled (numba) A* over (length, duration) pairs (docs/model.md §8.4): the first action of
+:meth:`fql.planners.search.SearchPlanner.plan` at many states.
 
-The same search as the Python planner (its tested second engine,
-``tests/test_timed_search_kernel.py``): nodes keyed by ``round(g / GAP_QUANTUM)`` (ties to
-even, as Python's ``round``), a binary heap of ``(f, kind, counter, key)`` popped in the same
-order (``counter`` is unique), the same costs and heuristic in the same floating-point
-order, the same expansion cap; so every decision is the Python planner's.
+The same search as the Python planner (its tested second engine, ``tests/test_search.py``):
+nodes keyed by ``round(g / GAP_QUANTUM)`` (ties to even, as Python's ``round``), a binary heap
+of ``(f, kind, counter, key)`` popped in the same order (``counter`` is unique), the same costs
+and heuristic in the same floating-point order, the same expansion cap; so every decision is
+the Python planner's.
 """
 
 from __future__ import annotations

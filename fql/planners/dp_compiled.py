@@ -1,10 +1,10 @@
-"""Compiled (numba) Bellman backups of the DP planner with step durations (docs/model.md §9).
+"""Compiled (numba) Bellman backups of the DP planner (docs/model.md §8.3).
 
 The look-ahead value of every (length, duration) pair at a gap, written as a scalar loop over
 one gap at a time: :func:`sweep` (one value-iteration sweep over the grid) and
 :func:`best_pairs` (the tie-aware best pair at arbitrary gaps, the policy's decision). They
 do, operation by operation, what :class:`fql.planners.dp._Backup` does on arrays (the tested
-second engine, ``tests/test_timed_dp_kernel.py``): the same products and sums in the same
+second engine, ``tests/test_dp.py``): the same products and sums in the same
 order, numpy's choice between equal values in ``minimum``/``maximum``, ``_locate``'s
 clip-then-truncate cell index, and no fast-math flag (no fused multiply-add), so every value
 and every decision is bit-identical to it. The antiderivative ``W`` is computed by the
