@@ -60,7 +60,6 @@ lint: venv
 bench: venv
 	$(PY) bench/bench.py
 	$(PY) bench/bench_timed.py
-	$(PY) bench/bench_timed_planners.py
 	@if [ -f bench/bench_baselines.py ]; then $(PY) bench/bench_baselines.py; fi
 
 ## make lab [LAB_ARGS=...]: serve the notebooks with JupyterLab and print its URL (open it in a
