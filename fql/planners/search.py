@@ -69,15 +69,20 @@ class SearchPlanner:
         self.max_expansions = checks.positive_int(max_expansions, "max_expansions")
         self.min_margin = checks.number(min_margin, "min_margin", 0.0, unit="m")
         self.compiled = checks.flag(compiled, "compiled")
+        self.pairs = len(self.durations) > 1  # answers with (length, duration) pairs
         self.fallback = (self.actions[0], min(self.durations, key=lambda t: (abs(t - DT), t)))
         self._arrays = np.array(self.actions), np.array(self.durations)
+        # per duration T: each length a with the step as a plan lists it, a or (a, T)
+        self._options = [(t, [(a, (a, t) if self.pairs else a) for a in self.actions])
+                         for t in self.durations]
         self.expansions = 0  # nodes expanded by the last plan in Python
 
-    def _finish(self, g: float, v: float) -> tuple[float, float, float] | None:
-        """Best last step from gap ``g``: ``(length, duration, margin)``, or ``None``."""
+    def _finish(self, g: float, moves: list) -> tuple[float, float, float] | None:
+        """Best last step from gap ``g``: ``(length, duration, margin)``, or ``None``;
+        ``moves``: each duration ``T`` with the obstacle's predicted displacement ``v T``."""
         best = None
-        for t in self.durations:
-            stance = g - v * t
+        for t, vt, _ in moves:
+            stance = g - vt
             if stance <= self.min_margin:
                 continue
             for a in self.actions:
@@ -88,22 +93,23 @@ class SearchPlanner:
                         best = (a, t, c)
         return best
 
-    def _h(self, g: float, v: float) -> float:
-        reach = self.a_max + v * self.t_max - self.size  # a last step needs g < reach
-        if g < reach:
-            return 1.0
-        return 1.0 + math.floor((g - reach) / (self.a_max + v * self.t_max)) + 1.0
-
     def plan(self, d_obs: float, v_obs: float) -> list | None:
         """The optimal step sequence from gap ``d_obs`` (m) at predicted ``v_obs`` (m/s), in
         Python: lengths (m), or ``(length, duration)`` pairs with more than one duration."""
         v = float(v_obs)
         w, c_max = self.clearance_weight, self.c_max
+        moves = [(t, v * t, options) for t, options in self._options]  # with the displacement v T
+        stride = self.a_max + v * self.t_max  # the most a step shortens the gap
+        reach = stride - self.size  # a last step needs g < reach
+
+        def h(g: float) -> float:  # a lower bound on the steps left
+            return 1.0 if g < reach else 1.0 + math.floor((g - reach) / stride) + 1.0
+
         start = float(d_obs)
         key0 = round(start / GAP_QUANTUM)
         gaps, cost = {key0: start}, {key0: 0.0}
-        parent: dict[int, tuple[int | None, tuple[float, float] | None]] = {key0: (None, None)}
-        heap: list[tuple[float, int, int, int]] = [(self._h(start, v), 0, 0, key0)]  # f, kind, tie, key
+        parent: dict[int, tuple[int | None, object]] = {key0: (None, None)}
+        heap: list[tuple[float, int, int, int]] = [(h(start), 0, 0, key0)]  # f, kind, tie, key
         counter = 0
         closed: set[int] = set()
         goal: dict[int, tuple[float, float, float]] = {}
@@ -111,7 +117,12 @@ class SearchPlanner:
         while heap:
             _, kind, _, key = heapq.heappop(heap)
             if kind == 1:  # a complete plan popped first is optimal
-                return self._path(parent, key, goal[key][:2])
+                a, t, _ = goal[key]
+                steps = [(a, t) if self.pairs else a]
+                while parent[key][0] is not None:
+                    key, step = parent[key]
+                    steps.append(step)
+                return steps[::-1]
             if key in closed:
                 continue
             closed.add(key)
@@ -119,39 +130,30 @@ class SearchPlanner:
             if self.expansions > self.max_expansions:
                 break
             g, k = gaps[key], cost[key]
-            fin = self._finish(g, v)
+            fin = self._finish(g, moves)
             if fin is not None:
                 goal[key] = fin
                 counter += 1
                 heapq.heappush(heap, (k + 1.0 + w * (1.0 - fin[2] / c_max), 1, counter, key))
-            for t in self.durations:
-                for a in self.actions:
-                    g2 = g - v * t - a
+            for _, vt, options in moves:
+                for a, step in options:
+                    g2 = g - vt - a
                     if g2 <= 0:
                         break  # actions are sorted: longer steps crash too
                     key2 = round(g2 / GAP_QUANTUM)
                     if key2 in closed or cost.get(key2, math.inf) <= k + 1.0:
                         continue
-                    gaps[key2], cost[key2], parent[key2] = g2, k + 1.0, (key, (a, t))
+                    gaps[key2], cost[key2], parent[key2] = g2, k + 1.0, (key, step)
                     counter += 1
-                    heapq.heappush(heap, (k + 1.0 + self._h(g2, v), 0, counter, key2))
+                    heapq.heappush(heap, (k + 1.0 + h(g2), 0, counter, key2))
         return None
-
-    def _path(self, parent: dict, key: int, last: tuple[float, float]) -> list:
-        steps = [last]
-        while parent[key][0] is not None:
-            key, step = parent[key]
-            steps.append(step)
-        return [s if len(self.durations) > 1 else s[0] for s in steps[::-1]]
-
-    def _answer(self, s: np.ndarray, t: np.ndarray, shape: tuple[int, ...]
-                ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-        return (s.reshape(shape), t.reshape(shape)) if len(self.durations) > 1 else s.reshape(shape)
 
     def _decide_arrays(self, d: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """First lengths and durations of fresh plans at observations ``d``, ``v`` (flat)."""
         if not self.compiled:
             first = [self._first(a, b) for a, b in zip(d.tolist(), v.tolist(), strict=True)]
+            if not self.pairs:
+                return np.array(first, dtype=float), np.full(d.size, self.durations[0])
             return np.array([f[0] for f in first], dtype=float), np.array([f[1] for f in first])
         lengths, durations = self._arrays
         ia, it = first_actions(d, v, lengths, durations, self.size, self.clearance_weight, self.c_max,
@@ -160,29 +162,27 @@ class SearchPlanner:
         return (np.where(none, self.fallback[0], lengths[np.maximum(ia, 0)]),
                 np.where(none, self.fallback[1], durations[np.maximum(it, 0)]))
 
-    def _first(self, d_obs: float, v_obs: float) -> tuple[float, float]:
+    def _first(self, d_obs: float, v_obs: float) -> float | tuple[float, float]:
+        """The first step of the plan in Python, or the fallback step."""
         p = self.plan(d_obs, v_obs)
-        if not p:
-            return self.fallback
-        return p[0] if len(self.durations) > 1 else (p[0], self.durations[0])
+        return p[0] if p else (self.fallback if self.pairs else self.fallback[0])
 
     def decide(self, d_obs: float, v_obs: float) -> float | tuple[float, float]:
         """The first step of the plan from ``(d_obs, v_obs)``, or the fallback step: a length
         (m), or ``(length, duration)`` with more than one duration."""
         d_obs, v_obs = check_observation(d_obs, v_obs)
-        if self.compiled:
-            s, t = self._decide_arrays(np.array([d_obs]), np.array([v_obs]))
-            s, t = float(s[0]), float(t[0])
-        else:
-            s, t = self._first(d_obs, v_obs)
-        return (s, t) if len(self.durations) > 1 else s
+        if not self.compiled:
+            return self._first(d_obs, v_obs)
+        s, t = self._decide_arrays(np.array([d_obs]), np.array([v_obs]))
+        return (float(s[0]), float(t[0])) if self.pairs else float(s[0])
 
     def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray
                      ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """One fresh plan per observation: first steps (m), or ``(lengths, durations)``, in the
         shape of ``d_obs``."""
         d, v = check_observations(d_obs, v_obs)
-        return self._answer(*self._decide_arrays(d.ravel(), v.ravel()), d.shape)
+        s, t = self._decide_arrays(d.ravel(), v.ravel())
+        return (s.reshape(d.shape), t.reshape(d.shape)) if self.pairs else s.reshape(d.shape)
 
 
 def run_search(planner: SearchPlanner, velocity: VelocityProcess, n: int, cfg: FQLConfig = PAPER,
