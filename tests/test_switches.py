@@ -156,9 +156,8 @@ def test_consumers_without_a_switch_refuse_it(name):
     from fql.planners.search import SearchPlanner
     with pytest.raises(ValueError, match="is invalid: allowed .* with the planner SearchPlanner"):
         run_policy(SearchPlanner(0.2), 2, 0.2, ConstantVelocity(0.1), cfg)
-    from fql.planners.timed_tabular import train_timed_tabular
-    with pytest.raises(ValueError, match="is invalid: allowed .* with durations"):
-        train_timed_tabular(cfg, [0.2], [0])
+    with pytest.raises(ValueError, match="is invalid: allowed .* with tabular Q-learning"):
+        train_tabular(cfg, [0.2], [0], durations=(0.6, 1.0, 1.4))
 
 
 # -- hand-worked cases ---------------------------------------------------------------------
