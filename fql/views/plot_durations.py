@@ -15,8 +15,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from fql.model.config import FQLConfig, check_obstacle_size
-from fql.model.env import MAX_OBSTACLE_SIZE, STEP_MAX
-from fql.model.timed import T_MAX, T_MIN
+from fql.model.env import MAX_OBSTACLE_SIZE, STEP_MAX, T_MAX, T_MIN
 from fql.views.recording import (
     APP_EPISODES,
     COLORS,

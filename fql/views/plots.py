@@ -13,7 +13,7 @@ import pandas as pd
 from matplotlib.patches import Rectangle
 
 from fql.model.checks import same_size, size_position, value_at_size
-from fql.model.paper import FIGURE3_SIZE, TRAINING_EPISODES
+from fql.studies.paper import FIGURE3_SIZE, TRAINING_EPISODES
 from fql.views.style import (
     LEFT_COLOUR,
     PAPER_COLOUR,
