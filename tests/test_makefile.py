@@ -269,7 +269,7 @@ def test_the_package_without_extras_runs_the_model_the_planners_and_the_environm
     (site_packages(python) / "deps.pth").write_text(str(deps) + "\n")
     script = """
 import importlib.util, numpy as np, gymnasium, fql
-from fql.model.env import StepOverEnv
+from fql.model.gym_env import StepOverEnv
 from fql.model.protocols import evaluate_agents
 from fql.planners.bound import bound_success_rate
 from fql.planners.dp import solve_dp
