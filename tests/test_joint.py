@@ -53,9 +53,9 @@ def synthetic(model: joint.SeedModel, n_readings: int, n_seeds: int, seed: int =
 
 def test_the_fit_recovers_the_dispersion_and_the_correlations():
     truth = true_model()
-    seeds, one = synthetic(truth, 300, 6, one_every=2)
+    seeds, one = synthetic(truth, 800, 6, one_every=2)
     m = joint.fit_seed_model(seeds, NUMBERS, COUNTS, one)
-    assert m.df == 300 * 5 and np.all(m.d0 > 15)  # one dispersion for all: a large d0
+    assert m.df == 800 * 5 and np.all(m.d0 > 15)  # one dispersion for all: a large d0
     np.testing.assert_allclose(m.phi, PHI, rtol=0.15)
     np.testing.assert_allclose(m.corr_each, truth.corr_each, atol=0.08)
     np.testing.assert_allclose(m.corr_all, truth.corr_all, atol=0.08)
