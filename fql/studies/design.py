@@ -1,5 +1,5 @@
 """Two-level factorial designs and their effect models, for the search over the readings of
-the paper (notebook ``13_which_reading``, docs/model.md §7.26).
+the paper (notebook ``13_which_reading``, docs/model.md §7.24).
 
 Factors are letters; a run is a row of ±1 (-1: the first level, the preset's reading). A
 regular fraction (:func:`fraction`) is a full factorial in the base letters with each generated

@@ -1,5 +1,5 @@
 """The joint criterion of notebook ``13_which_reading``: how probable the paper's six published
-numbers are, together, under one reading's distribution over seeds (docs/model.md §7.26).
+numbers are, together, under one reading's distribution over seeds (docs/model.md §7.24).
 
 A reading (one configuration of the open choices) gives, per seed, a six-vector of success
 rates (%): Table 1 at the four sizes, Figure 3's number (the rate above 0.12 m/s at 0.2 m) and

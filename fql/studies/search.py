@@ -1,5 +1,5 @@
 """The model-based stage of the search over the readings (notebook ``13_which_reading``,
-docs/model.md §7.26): Optuna's tree-structured Parzen estimator over the searched choices
+docs/model.md §7.24): Optuna's tree-structured Parzen estimator over the searched choices
 (:data:`fql.studies.space.SEARCHED`), told every result of the factorial stage first.
 
 The study is deterministic: a seeded ``TPESampler`` (multivariate, so that the choices are

@@ -1,5 +1,5 @@
 """The space of readings of the paper searched by notebook ``13_which_reading``
-(docs/model.md §7.26): every open choice that is a configuration field, with the paper's words,
+(docs/model.md §7.24): every open choice that is a configuration field, with the paper's words,
 its levels or range, and whether it acts in training or only at test time.
 
 Three kinds of choice (:class:`Choice`):

@@ -1,5 +1,5 @@
 """The velocity threshold of the paper's Figure 3, measured (notebook ``13_which_reading``,
-docs/model.md §7.27).
+docs/model.md §7.25).
 
 The paper: "there is a threshold (0.12m/s approximately when L_obs = 0.2m) where our footstep
 planning never finds a solution". Its Table 1 fits a clean threshold at every size: a policy
