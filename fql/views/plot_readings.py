@@ -1,80 +1,123 @@
-"""Figure of notebook 13 (which reading of the paper reproduces the paper): the effects of the
-open choices over the screened readings.
+"""Figures of notebook 13 (which reading of the paper reproduces the paper): the search, the
+confirmed readings' prediction intervals and the threshold study.
 
-The function takes the effects table of :func:`fql.studies.readings.effects` (never trains or
+Each function takes the study's tables (:mod:`fql.studies.readings`; it never trains or
 simulates) and returns a matplotlib figure, to be saved with
-:func:`fql.storage.files.save_figure`. Effects in percentage points.
+:func:`fql.storage.files.save_figure`. Success rates in %, velocities in m/s.
 """
 
 from __future__ import annotations
+
+import math
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from fql.studies.readings import FACTORS, NUMBER_LABELS, NUMBERS, largest_interactions
+from fql.studies.readings import NUMBER_LABELS, NUMBERS, SIZES, TARGETS
 
-CLOSER, FARTHER = "#2ca02c", "#d62728"  # lowers rms (closer to the paper) / raises it
-
-
-def _factor_label(letter: str) -> str:
-    f = next(f for f in FACTORS if f.letter == letter)
-    v = f.values[1]
-    shown = f"[{v[0]:g}, {v[1]:g}]" if isinstance(v, tuple) else str(v)
-    return f"{letter} {f.field} = {shown}"
+RUN, PREDICTED, TRIAL, BEST, PAPER = "#1f77b4", "#bbbbbb", "#ff7f0e", "#2ca02c", "#d62728"
 
 
-def effects(eff: pd.DataFrame, n_interactions: int = 10) -> plt.Figure:
-    """Three panels: the main effect of every choice on ``rms`` (second reading minus today's;
-    negative = closer to the paper), the ``n_interactions`` largest two-factor interactions on
-    ``rms``, and the main effects on each of the six numbers as an annotated heat map."""
-    main = eff[(eff["response"] == "rms") & (eff["kind"] == "main")].set_index("term")
-    letters = [f.letter for f in FACTORS]
-    fig = plt.figure(figsize=(16, 6.2))
-    grid = fig.add_gridspec(1, 3, width_ratios=[1.25, 1.0, 1.55], wspace=0.55)
-    ax1, ax2, ax3 = (fig.add_subplot(grid[0, i]) for i in range(3))
+def search(stage1: pd.DataFrame, predicted: pd.DataFrame, trials: pd.DataFrame,
+           confirmed: pd.DataFrame, level: float) -> plt.Figure:
+    """Three panels: (a) the stage-1 runs' best ``log10 P`` sorted, with the predicted unrun
+    half; (b) stage 2's trial values and the best so far; (c) the confirmed readings' ``log10 P``
+    on fresh seeds with their 5-95 % bootstrap intervals, against ``log10 level``."""
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(16, 5.2), gridspec_kw={"width_ratios": [1.1, 1, 1.3]})
+    y1 = np.sort(stage1["log10 P"].to_numpy())[::-1]
+    pred = predicted.groupby("row")["log10 P"].max().sort_values(ascending=False).to_numpy()
+    a.plot(np.arange(1, y1.size + 1) / y1.size, y1, color=RUN, lw=2, label=f"run ({y1.size})")
+    a.plot(np.arange(1, pred.size + 1) / max(pred.size, 1), pred, color=PREDICTED, lw=2, ls="--",
+           label=f"predicted, not run ({pred.size})")
+    a.axhline(math.log10(level), color=PAPER, ls=":", lw=1.2, label=f"plan's level (P = {level:g})")
+    a.set_xlabel("share of the combinations, best first")
+    a.set_ylabel("log10 P (joint probability of the six numbers)")
+    a.set_title("(a) Stage 1: the factorial, one seed", fontsize=10)
+    a.grid(alpha=0.3)
+    a.legend(loc="lower left", fontsize=8, frameon=True)
 
-    y = np.arange(len(letters))
-    vals = main.reindex(letters)["effect"].to_numpy(dtype=float)
-    ax1.barh(y, np.nan_to_num(vals), color=[CLOSER if v < 0 else FARTHER for v in np.nan_to_num(vals)])
-    ax1.set_yticks(y, [_factor_label(c) for c in letters], fontsize=8)
-    ax1.invert_yaxis()
-    ax1.axvline(0, color="black", lw=0.8)
-    ax1.set_xlabel("effect on rms (pp; green: closer to the paper)")
-    ax1.set_title("Main effects on rms", fontsize=10)
-    ax1.grid(axis="x", alpha=0.3)
+    t = trials["trial"].to_numpy() + 1
+    b.scatter(t, trials["value"], s=14, color=TRIAL, label="trial (best test-time reading)")
+    b.step(t, trials["best"], where="post", color=BEST, lw=2, label="best so far")
+    b.axhline(math.log10(level), color=PAPER, ls=":", lw=1.2)
+    b.set_xlabel("trial")
+    b.set_ylabel("log10 P")
+    b.set_title("(b) Stage 2: TPE, three seeds", fontsize=10)
+    b.grid(alpha=0.3)
+    b.legend(loc="lower right", fontsize=8, frameon=True)
 
-    top = largest_interactions(eff, "rms", n_interactions)
-    y2 = np.arange(len(top))
-    ax2.barh(y2, top["effect"], color=[CLOSER if v < 0 else FARTHER for v in top["effect"]])
-    ax2.set_yticks(y2, [f"{t[0]} x {t[1]}" for t in top["term"]], fontsize=8)
-    ax2.invert_yaxis()
-    ax2.axvline(0, color="black", lw=0.8)
-    ax2.set_xlabel("effect on rms (pp)")
-    ax2.set_title(f"Largest {len(top)} two-factor interactions on rms", fontsize=10)
-    ax2.grid(axis="x", alpha=0.3)
-
-    m = eff[(eff["kind"] == "main") & (eff["response"].isin(NUMBERS))]
-    grid_v = m.pivot(index="term", columns="response", values="effect").reindex(
-        index=letters, columns=list(NUMBERS)).to_numpy(dtype=float)
-    lim = max(float(np.nanmax(np.abs(grid_v))) if np.isfinite(grid_v).any() else 1.0, 1e-9)
-    im = ax3.imshow(grid_v, cmap="coolwarm", vmin=-lim, vmax=lim, aspect="auto")
-    for i in range(grid_v.shape[0]):
-        for j in range(grid_v.shape[1]):
-            v = grid_v[i, j]
-            ax3.text(j, i, "–" if not np.isfinite(v) else f"{v:+.1f}", ha="center", va="center",
-                     fontsize=7, color="black")
-    ax3.set_yticks(np.arange(len(letters)), letters, fontsize=8)
-    short = [NUMBER_LABELS[n].replace("Figure 3: success ", "Fig. 3: ").replace("random velocity",
-                                                                                "random v")
-             for n in NUMBERS]
-    ax3.set_xticks(np.arange(len(NUMBERS)), short, rotation=30, ha="right", fontsize=8)
-    ax3.set_title("Main effects on each number (pp)", fontsize=10)
-    fig.colorbar(im, ax=ax3, fraction=0.04, pad=0.02, label="effect (pp)")
-    fig.suptitle("Which reading reproduces the paper: effects of the open choices over the "
-                 "screened readings (second reading minus today's)", fontsize=11)
-    fig.subplots_adjust(left=0.13, right=0.95, bottom=0.2, top=0.88)
+    conf = confirmed.sort_values("log10 P", ascending=True)
+    y = np.arange(len(conf))
+    lo = conf["log10 P"] - conf["log10 P 5%"]
+    hi = conf["log10 P 95%"] - conf["log10 P"]
+    c.errorbar(conf["log10 P"], y, xerr=[lo.clip(lower=0), hi.clip(lower=0)], fmt="o", color=BEST,
+               ecolor="#555555", capsize=3)
+    c.axvline(math.log10(level), color=PAPER, ls=":", lw=1.2, label=f"P = {level:g}")
+    c.set_yticks(y, conf["reading"], fontsize=8)
+    c.set_xlabel("log10 P on fresh seeds (5-95 % bootstrap)")
+    c.set_title("(c) Confirmation", fontsize=10)
+    c.grid(axis="x", alpha=0.3)
+    c.legend(loc="lower right", fontsize=8, frameon=True)
+    fig.suptitle("Which reading reproduces the paper: the joint probability of its six published "
+                 "numbers over the search", fontsize=11)
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.12, top=0.86, wspace=0.32)
     return fig
 
 
-__all__ = ["effects"]
+def confirmation(intervals: pd.DataFrame, order: list[str]) -> plt.Figure:
+    """Six panels, one per number: each confirmed reading's mean and 95 % prediction interval
+    for one further seed (``intervals`` of :func:`fql.studies.readings.prediction_intervals`),
+    readings in ``order`` (best first), and the paper's value."""
+    fig, axes = plt.subplots(2, 3, figsize=(15, 7.5), sharey=True)
+    y = np.arange(len(order))[::-1]
+    for ax, n in zip(axes.ravel(), NUMBERS, strict=True):
+        g = intervals[intervals["number"] == n].set_index("reading").loc[order]
+        col = np.where(g["inside"], BEST, RUN)
+        ax.hlines(y, g["low"], g["high"], color=col, lw=3, alpha=0.7)
+        ax.scatter(g["mean"], y, color="black", s=12, zorder=3)
+        ax.axvline(TARGETS[n], color=PAPER, ls="--", lw=1.5)
+        ax.set_title(NUMBER_LABELS[n], fontsize=9)
+        ax.set_xlim(-2, 102)
+        ax.set_xlabel("success rate (%)")
+        ax.grid(axis="x", alpha=0.3)
+    for ax in axes[:, 0]:
+        ax.set_yticks(y, order, fontsize=8)
+    handles = [plt.Line2D([], [], color=BEST, lw=3, label="95 % interval holds the paper's value"),
+               plt.Line2D([], [], color=RUN, lw=3, label="does not"),
+               plt.Line2D([], [], color=PAPER, ls="--", label="the paper")]
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=9, frameon=False)
+    fig.suptitle("Confirmed readings on fresh seeds: 95 % prediction intervals of one further seed",
+                 fontsize=11)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.13, top=0.9, hspace=0.4, wspace=0.12)
+    return fig
+
+
+def thresholds(table: pd.DataFrame, implied: dict[float, float]) -> plt.Figure:
+    """The fitted threshold ``v*`` (mean over seeds) against the obstacle size for each
+    mechanism of ``table`` (:func:`fql.studies.threshold.mechanism_table`), marker area by the
+    step's agreement, beside the thresholds Table 1 implies for clean steps."""
+    fig, ax = plt.subplots(figsize=(11, 6))
+    x = np.array(SIZES)
+    cmap = plt.get_cmap("tab20")
+    for i, (_, r) in enumerate(table.iterrows()):
+        v = np.array([r[f"v* at {s:g} m (m/s)"] for s in SIZES])
+        ag = np.array([r[f"agreement at {s:g} m"] for s in SIZES])
+        ax.plot(x + (i - len(table) / 2) * 0.002, v, "-o", color=cmap(i % 20), lw=1.2,
+                ms=0, label=r["mechanism"])
+        ax.scatter(x + (i - len(table) / 2) * 0.002, v, s=30 + 200 * np.clip(ag - 0.5, 0, 1),
+                   color=cmap(i % 20), zorder=3)
+    ax.plot(x, [implied[s] for s in SIZES], "k--", lw=2.5, label="the paper (Table 1 as clean steps)")
+    ax.set_xlabel("obstacle size L_obs (m)")
+    ax.set_ylabel("fitted threshold v* (m/s)")
+    ax.set_xticks(x)
+    ax.set_ylim(-0.01, 0.42)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8, frameon=False)
+    ax.set_title("The velocity threshold: each mechanism alone (marker area: the step's agreement, "
+                 "0.5 to 1)", fontsize=11)
+    fig.subplots_adjust(left=0.08, right=0.7, bottom=0.1, top=0.92)
+    return fig
+
+
+__all__ = ["confirmation", "search", "thresholds"]
