@@ -468,6 +468,18 @@ def mechanism_fits(base: FQLConfig, paths: Paths, plan: Plan) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def threshold_study(base: FQLConfig, paths: Paths, plan: Plan, searched: Sequence[pd.DataFrame]
+                    ) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame, dict[float, float]]:
+    """The threshold study: the mechanisms' per-seed fits (:func:`mechanism_fits`), their table
+    with the signature flags (:func:`fql.studies.threshold.mechanism_table`), the signature of
+    every reading of the score tables ``searched``, and the thresholds Table 1 implies."""
+    v_range = (base.test_v_low, base.test_v_high)
+    fits = mechanism_fits(base, paths, plan)
+    table = threshold.mechanism_table(fits, SIZES, v_range)
+    sig = signature_count(pd.concat(list(searched), ignore_index=True), v_range)
+    return fits, table, sig, threshold.implied_thresholds(pp.TABLE1_SUCCESS, *v_range)
+
+
 def signature_count(sc: pd.DataFrame, v_range: tuple[float, float]) -> pd.DataFrame:
     """Per reading of a score table: the :func:`fql.studies.threshold.signature` flags of its
     mean threshold fits."""
@@ -477,6 +489,97 @@ def signature_count(sc: pd.DataFrame, v_range: tuple[float, float]) -> pd.DataFr
                                   {s: r[f"agreement_{s:g}"] for s in SIZES}, v_range)
         rows.append({"reading": r["reading"], **sig})
     return pd.DataFrame(rows)
+
+
+# ---- the stages as the notebook runs them -------------------------------------------------
+@dataclass
+class Stage1:
+    """Stage 1's results: the long per-seed tables of the runs (``runs``) and of the pilot
+    (``pilot``), the seed model, the runs' scores (``scores``, one row per reading), each
+    run's best reading (``best``), the predicted unrun half (``predicted``) and the effect
+    model of the best ``log10 P`` per run (``effects``, order 2)."""
+
+    runs: pd.DataFrame
+    pilot: pd.DataFrame
+    model: joint.SeedModel
+    scores: pd.DataFrame
+    best: pd.DataFrame
+    predicted: pd.DataFrame
+    effects: dict[str, float]
+
+
+def run_stage1(x: np.ndarray, points: Sequence[tuple[str, dict[str, Any]]], base: FQLConfig,
+               paths: Paths, plan: Plan) -> Stage1:
+    """Stage 1 (the runs, the pilot, the seed model fitted on the pilot's readings with their
+    stage-1 seed, the scores, the predicted half and the effects)."""
+    runs = evaluate_points(points, base, paths, plan.stage1_seeds, plan.n_trials)
+    pilot = evaluate_points(pilot_points(points, plan), base, paths, plan.pilot_seeds, plan.n_trials)
+    replicated = pd.concat([runs[runs["point"].isin(pilot["point"])], pilot], ignore_index=True)
+    model = fit_model(replicated, base, plan.n_trials)
+    sc = scores(model, runs)
+    best = best_per_point(sc)
+    order = min(2, design.clear_order(plan.generators, len(space.LETTERS)))
+    y = best.set_index("point").loc[[p for p, _ in points], "log10 P"].to_numpy()
+    return Stage1(runs, pilot, model, sc, best, predicted_half(x, runs, model, plan),
+                  design.fit_effects(x, y, space.LETTERS, order))
+
+
+def trial_params(trials: pd.DataFrame) -> dict[str, dict[str, Any]]:
+    """The parameters of every evaluated stage-2 trial, by its point name."""
+    ev = trials[trials["evaluated"]]
+    return {r["point"]: {c.name: r[c.name] for c in space.SEARCHED} for _, r in ev.iterrows()}
+
+
+@dataclass
+class Confirmation:
+    """The noise set of stage 2 (``noise``), the points retrained (``chosen``), their long
+    per-seed table on fresh seeds (``seeds``, every test-time reading), the scores of every
+    reading retrained (``all``), the confirmed readings (those within noise, and the preset's
+    greedy reading) with their bootstrap and empirical probabilities (``confirmed``), the
+    confirmed readings' per-seed rows (``confirmed_seeds``), their 95 % prediction intervals
+    (``intervals``) and the seed model's check on the held-out fresh seeds (``check``)."""
+
+    noise: pd.DataFrame
+    chosen: list[str]
+    seeds: pd.DataFrame
+    all: pd.DataFrame
+    confirmed: pd.DataFrame
+    confirmed_seeds: pd.DataFrame
+    intervals: pd.DataFrame
+    check: pd.DataFrame
+
+
+def run_confirmation(model: joint.SeedModel, stage2: pd.DataFrame, trials: pd.DataFrame,
+                     base: FQLConfig, paths: Paths, plan: Plan) -> Confirmation:
+    """The noise set of stage 2, its points retrained on fresh seeds (:func:`confirm`), and the
+    confirmed readings scored with their uncertainty."""
+    noise = noise_set(model, stage2, plan)
+    chosen = chosen_points(noise, plan)
+    params = trial_params(trials)
+    seeds = confirm([(p, params[p]) for p in chosen], base, paths, plan)
+    every = scores(model, seeds)
+    within = set(noise.loc[noise["within"], "reading"])
+    keep = every["reading"].isin(within) | (every["reading"] == "preset/t0")
+    conf_seeds = seeds[seeds["reading"].isin(every.loc[keep, "reading"])]
+    boot = noise_set(model, conf_seeds, plan).drop(columns=["within", "share"])
+    confirmed = every[keep].merge(boot, on=["reading", "log10 P"]).merge(
+        empirical(model, conf_seeds), on="reading", how="left")
+    confirmed = confirmed.sort_values(["log10 P", "reading"], ascending=[False, True],
+                                      kind="stable").reset_index(drop=True)
+    return Confirmation(noise, chosen, seeds, every, confirmed, conf_seeds,
+                        prediction_intervals(model, conf_seeds),
+                        joint.loo_check(model, seeds, one_agent_map(seeds)))
+
+
+def reached_numbers(model: joint.SeedModel, tables: Sequence[pd.DataFrame]) -> pd.DataFrame:
+    """Per number: how many readings of ``tables`` (those with three seeds or more) there are,
+    and how many hold the paper's value inside their 95 % prediction interval."""
+    t = pd.concat(tables, ignore_index=True)
+    n = t.groupby("reading")["seed"].transform("size")
+    iv = prediction_intervals(model, t[n >= 3])
+    g = iv.groupby("number", sort=False)
+    return pd.DataFrame({"number": list(g.groups), "readings": g.size().to_numpy(),
+                         "inside": g["inside"].sum().to_numpy().astype(int)})
 
 
 # ---- Tables 2 and 3: the shape of the sequences (reported, not in the criterion) ---------
@@ -507,9 +610,11 @@ def shape_shares(agents: TrainedAgents, n_trials: int, trial: int = 0) -> dict[s
     return out
 
 
-__all__ = ["ABOVE", "NUMBERS", "NUMBER_LABELS", "Plan", "QUICK_PLAN", "SIZES", "TARGET",
+__all__ = ["ABOVE", "Confirmation", "NUMBERS", "Stage1", "reached_numbers", "run_confirmation",
+           "run_stage1", "trial_params", "NUMBER_LABELS", "Plan", "QUICK_PLAN", "SIZES", "TARGET",
            "TARGETS", "VARIANT_LABELS", "best_per_point", "budget", "chosen_points", "confirm",
            "counts", "empirical", "evaluate", "evaluate_points", "fit_model", "has_paper_shape",
            "mechanism_fits", "noise_set", "one_agent", "one_agent_map", "pilot_points",
            "point_config", "point_label", "predicted_half", "prediction_intervals", "run_stage2",
-           "scores", "shape_shares", "signature_count", "stage1_points", "test_numbers", "trained"]
+           "scores", "shape_shares", "signature_count", "stage1_points", "test_numbers",
+           "threshold_study", "trained"]

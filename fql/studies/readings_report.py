@@ -135,35 +135,39 @@ def space_table() -> pd.DataFrame:
 def shown(sc: pd.DataFrame, labels: dict[str, str], noise: pd.DataFrame | None = None,
           n: int | None = None, decimals: int = 1) -> pd.DataFrame:
     """A score table for reading: the reading, its changes, the test-time combination, seeds,
-    the six means, ``log10 P`` (with its bootstrap interval and rank interval when ``noise``
-    is given), the Table-1 rms and the threshold at 0.2 m."""
+    the six means, ``log10 P`` (with its bootstrap interval and rank interval when the table,
+    or ``noise`` merged into it, has them; the empirical probability when it has it), the
+    Table-1 rms and the threshold at 0.2 m."""
     t = sc if n is None else sc.head(n)
     if noise is not None:
         t = t.merge(noise, on=["reading", "log10 P"], how="left")
+    with_boot = "log10 P 5%" in t.columns
     rows = []
     for _, r in t.iterrows():
         row = {"reading": r["reading"], "changes": labels.get(r["point"], ""),
                "test": VARIANT_LABELS[int(r["variant"])], "seeds": int(r["n"])}
         row.update({NUMBER_LABELS[k]: round(float(r[k]), decimals) for k in NUMBERS})
         row["log10 P"] = round(float(r["log10 P"]), 2)
-        if noise is not None:
+        if with_boot:
             row["log10 P 5-95 %"] = f"[{r['log10 P 5%']:.2f}, {r['log10 P 95%']:.2f}]"
             row["rank 5-95 %"] = f"[{r['rank 5%']:.0f}, {r['rank 95%']:.0f}]"
+        if "empirical P" in t.columns:
+            row["empirical P"] = round(float(r["empirical P"]), 3)
         row["Table 1 rms (pp)"] = round(float(r["table1 rms"]), decimals)
         row["v* at 0.2 m (m/s)"] = round(float(r["v_star_0.2"]), 3)
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def verdict(confirmed: pd.DataFrame, noise: pd.DataFrame, intervals: pd.DataFrame,
-            reached: pd.DataFrame, labels: dict[str, str], emp: pd.DataFrame, plan: Plan) -> str:
-    """The answer, as Markdown, from the confirmation's scores (``confirmed``), their bootstrap
-    (``noise``), their 95 % marginal prediction intervals (``intervals``), the numbers reached
-    by any reading on three seeds or more (``reached``: ``number``, ``readings``, ``inside``),
-    the empirical probabilities (``emp``), and the plan's rule."""
+def verdict(confirmed: pd.DataFrame, intervals: pd.DataFrame, reached: pd.DataFrame,
+            labels: dict[str, str], plan: Plan) -> str:
+    """The answer, as Markdown, from the confirmed readings (``confirmed``: scores, bootstrap
+    intervals, empirical probabilities), their 95 % marginal prediction intervals
+    (``intervals``), the numbers reached by any reading on three seeds or more (``reached``:
+    ``number``, ``readings``, ``inside``) and the plan's rule."""
     best = confirmed.sort_values(["log10 P", "reading"], ascending=[False, True]).iloc[0]
-    nb = noise.set_index("reading").loc[best["reading"]]
-    e = emp.set_index("reading")["empirical P"].get(best["reading"], math.nan)
+    nb = best
+    e = float(best.get("empirical P", math.nan))
     p = 10.0 ** float(best["log10 P"])
     iv = intervals[intervals["reading"] == best["reading"]].set_index("number")
     name = f"**{best['reading']}** ({labels.get(best['point'], '')}; test: " \
@@ -209,14 +213,6 @@ def verdict(confirmed: pd.DataFrame, noise: pd.DataFrame, intervals: pd.DataFram
                  f"({labels.get(t1['point'], '')}; test: {VARIANT_LABELS[int(t1['variant'])]}), "
                  f"rms {t1['table1 rms']:.1f} points, log10 P {t1['log10 P']:.1f}.")
     return "\n\n".join(lines)
-
-
-def reached_numbers(intervals: pd.DataFrame) -> pd.DataFrame:
-    """Per number: how many readings (of ``intervals``) there are and how many hold the
-    paper's value inside their 95 % prediction interval."""
-    g = intervals.groupby("number", sort=False)
-    return pd.DataFrame({"number": list(g.groups), "readings": g.size().to_numpy(),
-                         "inside": g["inside"].sum().to_numpy().astype(int)})
 
 
 def model_check_text(check: pd.DataFrame, model: joint.SeedModel) -> str:
@@ -308,5 +304,5 @@ def model_numbers_table(model: joint.SeedModel) -> pd.DataFrame:
 
 
 __all__ = ["REPORT_TITLE", "effects_text", "figure_captions", "model_check_text",
-           "model_numbers_table", "plan_blocks", "reached_numbers", "report_blocks", "shown",
+           "model_numbers_table", "plan_blocks", "report_blocks", "shown",
            "space_table", "threshold_text", "verdict"]
