@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 PURPOSES = {"train": 1, "random_velocity": 2, "trace": 3, "dp": 4, "baseline": 5,
-            "test_ties": 6}
+            "test_ties": 6, "search": 7, "test_explore": 8, "test_learning": 9, "test_order": 10,
+            "train_size": 11}
 
 
 def size_key(size: float) -> int:

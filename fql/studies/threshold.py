@@ -123,13 +123,15 @@ MECHANISMS: tuple[Mechanism, ...] = (
 def mechanism_table(fits: pd.DataFrame, sizes: Sequence[float], v_range: tuple[float, float],
                     clean: float = CLEAN) -> pd.DataFrame:
     """One row per mechanism of the long per-seed fit table ``fits`` (columns ``mechanism``,
-    ``size``, ``seed``, ``v_star``, ``agreement``, ``rate``): per size the mean threshold,
-    agreement and rate, then the :func:`signature` flags, in the mechanisms' order."""
+    ``group``, ``size``, ``seed``, ``v_star``, ``agreement``, ``rate``): its group, per size the
+    mean threshold, agreement and rate, then the :func:`signature` flags, in the mechanisms'
+    order."""
     rows = []
     for name, g in fits.groupby("mechanism", sort=False):
         by = g.groupby("size")
         vs, ag, rt = by["v_star"].mean(), by["agreement"].mean(), by["rate"].mean()
-        row: dict[str, Any] = {"mechanism": name}
+        row: dict[str, Any] = {"mechanism": name,
+                               "group": str(g["group"].iloc[0]) if "group" in g else ""}
         for s in sizes:
             hit = [x for x in vs.index if checks.same_size(float(x), float(s))]
             key = hit[0] if hit else None

@@ -24,7 +24,7 @@ def search(stage1: pd.DataFrame, predicted: pd.DataFrame, trials: pd.DataFrame,
     """Three panels: (a) the stage-1 runs' best ``log10 P`` sorted, with the predicted unrun
     half; (b) stage 2's trial values and the best so far; (c) the confirmed readings' ``log10 P``
     on fresh seeds with their 5-95 % bootstrap intervals, against ``log10 level``."""
-    fig, (a, b, c) = plt.subplots(1, 3, figsize=(16, 5.2), gridspec_kw={"width_ratios": [1.1, 1, 1.3]})
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(16, 6), gridspec_kw={"width_ratios": [1.1, 1, 1.3]})
     y1 = np.sort(stage1["log10 P"].to_numpy())[::-1]
     pred = predicted.groupby("row")["log10 P"].max().sort_values(ascending=False).to_numpy()
     a.plot(np.arange(1, y1.size + 1) / y1.size, y1, color=RUN, lw=2, label=f"run ({y1.size})")
@@ -35,7 +35,7 @@ def search(stage1: pd.DataFrame, predicted: pd.DataFrame, trials: pd.DataFrame,
     a.set_ylabel("log10 P (joint probability of the six numbers)")
     a.set_title("(a) Stage 1: the factorial, one seed", fontsize=10)
     a.grid(alpha=0.3)
-    a.legend(loc="lower left", fontsize=8, frameon=True)
+    a.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, frameon=False, ncol=2)
 
     t = trials["trial"].to_numpy() + 1
     b.scatter(t, trials["value"], s=14, color=TRIAL, label="trial (best test-time reading)")
@@ -45,7 +45,7 @@ def search(stage1: pd.DataFrame, predicted: pd.DataFrame, trials: pd.DataFrame,
     b.set_ylabel("log10 P")
     b.set_title("(b) Stage 2: TPE, three seeds", fontsize=10)
     b.grid(alpha=0.3)
-    b.legend(loc="lower right", fontsize=8, frameon=True)
+    b.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, frameon=False, ncol=2)
 
     conf = confirmed.sort_values("log10 P", ascending=True)
     y = np.arange(len(conf))
@@ -58,10 +58,10 @@ def search(stage1: pd.DataFrame, predicted: pd.DataFrame, trials: pd.DataFrame,
     c.set_xlabel("log10 P on fresh seeds (5-95 % bootstrap)")
     c.set_title("(c) Confirmation", fontsize=10)
     c.grid(axis="x", alpha=0.3)
-    c.legend(loc="lower right", fontsize=8, frameon=True)
+    c.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, frameon=False)
     fig.suptitle("Which reading reproduces the paper: the joint probability of its six published "
                  "numbers over the search", fontsize=11)
-    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.12, top=0.86, wspace=0.32)
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.24, top=0.86, wspace=0.32)
     return fig
 
 
@@ -93,20 +93,30 @@ def confirmation(intervals: pd.DataFrame, order: list[str]) -> plt.Figure:
     return fig
 
 
+GROUP_COLOURS = {"preset": "#000000", "observation": "#1f77b4", "reward band": "#ff7f0e",
+                 "step bounds": "#2ca02c", "training distribution": "#9467bd",
+                 "exploration at test": "#8c564b"}
+STYLES = ("-", "--", ":", "-.")
+
+
 def thresholds(table: pd.DataFrame, implied: dict[float, float]) -> plt.Figure:
     """The fitted threshold ``v*`` (mean over seeds) against the obstacle size for each
-    mechanism of ``table`` (:func:`fql.studies.threshold.mechanism_table`), marker area by the
-    step's agreement, beside the thresholds Table 1 implies for clean steps."""
+    mechanism of ``table`` (:func:`fql.studies.threshold.mechanism_table`), coloured by its
+    group with a line style per mechanism of the group, marker area by the step's agreement,
+    beside the thresholds Table 1 implies for clean steps."""
     fig, ax = plt.subplots(figsize=(11, 6))
     x = np.array(SIZES)
-    cmap = plt.get_cmap("tab20")
+    seen: dict[str, int] = {}
     for i, (_, r) in enumerate(table.iterrows()):
+        g = str(r.get("group", "")) or "preset"
+        k = seen[g] = seen.get(g, -1) + 1
+        colour = GROUP_COLOURS.get(g, "#7f7f7f")
         v = np.array([r[f"v* at {s:g} m (m/s)"] for s in SIZES])
         ag = np.array([r[f"agreement at {s:g} m"] for s in SIZES])
-        ax.plot(x + (i - len(table) / 2) * 0.002, v, "-o", color=cmap(i % 20), lw=1.2,
-                ms=0, label=r["mechanism"])
-        ax.scatter(x + (i - len(table) / 2) * 0.002, v, s=30 + 200 * np.clip(ag - 0.5, 0, 1),
-                   color=cmap(i % 20), zorder=3)
+        dx = (i - len(table) / 2) * 0.002
+        ax.plot(x + dx, v, STYLES[k % len(STYLES)], color=colour, lw=1.4,
+                label=f"{g}: {r['mechanism']}" if g != "preset" else "preset")
+        ax.scatter(x + dx, v, s=30 + 200 * np.clip(ag - 0.5, 0, 1), color=colour, zorder=3)
     ax.plot(x, [implied[s] for s in SIZES], "k--", lw=2.5, label="the paper (Table 1 as clean steps)")
     ax.set_xlabel("obstacle size L_obs (m)")
     ax.set_ylabel("fitted threshold v* (m/s)")
