@@ -32,7 +32,13 @@ from fql.model import checks
 from fql.model import paper as pp
 from fql.model.config import FQLConfig
 from fql.model.env import SUCCESS
-from fql.model.parallel import default_executor, executor_workers, run_chunks, split
+from fql.model.parallel import (
+    check_settings,
+    default_executor,
+    executor_workers,
+    run_chunks,
+    split,
+)
 from fql.model.progress import ENV as PROGRESS_ENV
 from fql.model.protocols import (
     TrainedAgents,
@@ -226,6 +232,7 @@ def evaluate_points(points: Sequence[tuple[str, Mapping[str, Any]]], base: FQLCo
     items = [(str(p), dict(params)) for p, params in points]
     for _, params in items:
         point_config(params, base)
+    check_settings()  # the runner's settings, before any work
     executor = default_executor() if len(items) > 1 else None
     chunks = split(len(items), executor_workers(executor))
     seeds = tuple(int(s) for s in seeds)
