@@ -8,12 +8,12 @@ import pytest
 
 from fql.model.config import PAPER, READING_DEFAULTS, FQLConfig
 from fql.model.env import DURATIONS
-from fql.model.policy import evaluate_constant, run_greedy, run_greedy_numpy
+from fql.model.policy import SWEEP, evaluate_constant, run_greedy, run_greedy_numpy
 from fql.model.protocols import trace_episode
 from fql.model.reference import train_reference
 from fql.model.train import train_batch, train_batch_numpy
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
-from fql.runtime.seeding import agent_generator
+from fql.runtime.seeding import agent_generator, episode_sizes
 from fql.storage.store import model_key
 
 BASE = PAPER.replace(episodes=150)
@@ -27,6 +27,11 @@ ALONE = {
     "d_centres_dense": {"d_centres": "dense"},
     "set_ends_triangles": {"set_ends": "triangles"},
     "test_ties_random": {"test_ties": "random"},
+    "reward_point_rear": {"reward_point": "rear"},
+    "reward_point_body": {"reward_point": "body"},
+    "train_sizes_all": {"train_sizes": "all"},
+    "test_policy_epsilon": {"test_policy": "epsilon"},
+    "test_learning_on": {"test_learning": "on", "test_policy": "epsilon"},
 }
 MIXES = {
     "step_zero_narrow": {"train_velocity": "step", "v_obs_start": "zero", "train_v_low": 0.05,
@@ -45,14 +50,26 @@ MIXES = {
     "triangles_noise_zero": {"set_ends": "triangles", "train_noise": 0.2, "v_obs_start": "zero",
                              "band_at": "before"},
     "ties_triangles_far": {"test_ties": "random", "set_ends": "triangles", "d_obs_side": "far"},
+    "rear_before_gap": {"reward_point": "rear", "band_at": "before", "v_obs_mode": "gap"},
+    "body_far_triangles_bootstrap": {"reward_point": "body", "d_obs_side": "far",
+                                     "set_ends": "triangles", "terminal_bootstrap": True},
+    "all_sizes_body_step_zero": {"train_sizes": "all", "reward_point": "body",
+                                 "train_velocity": "step", "v_obs_start": "zero"},
+    "all_sizes_traces_far": {"train_sizes": "all", "trace_lambda": 0.5, "d_obs_side": "far"},
+    "epsilon_ties_triangles_gap": {"test_policy": "epsilon", "test_ties": "random",
+                                   "set_ends": "triangles", "v_obs_mode": "gap"},
+    "epsilon_explore_current": {"test_policy": "epsilon", "eps_reading": "explore",
+                                "v_obs_mode": "current"},
     "everything": {"test_ties": "random", "v_obs_mode": "gap", "d_obs_side": "far", "band_at": "before",
                    "d_centres": "dense", "set_ends": "triangles", "train_velocity": "step",
                    "v_obs_start": "zero", "eps_reading": "explore", "terminal_bootstrap": True,
                    "d_range": (0.0, 3.0), "q_init": 2.0},
 }
 # readings that leave training alone: the end sets in the paper's world (docs/model.md §7.19),
-# and the test-time ties
-SILENT_ALONE = {"set_ends_triangles", "test_ties_random"}
+# and the test-time readings (ties, exploration, learning during the test)
+SILENT_ALONE = {"set_ends_triangles", "test_ties_random", "test_policy_epsilon", "test_learning_on"}
+# test-time exploration: the traced episodes (greedy by definition) are not the runners'
+EXPLORING = {n for n, ch in {**ALONE, **MIXES}.items() if ch.get("test_policy") == "epsilon"}
 GRID = {"default": {}, **ALONE, **MIXES}
 SIZES, SEEDS = [0.1, 0.2, 0.3, 0.4, 0.2], [0, 1, 2, 3, 7]
 WORLDS = {"1s": {}, "joint": {"durations": DURATIONS},
@@ -60,12 +77,16 @@ WORLDS = {"1s": {}, "joint": {"durations": DURATIONS},
                                   "band_unit": "step"}}
 
 
+# exploration and learning at test time are defined for 1-s steps (the configuration refuses
+# them with durations)
+PAIRS = [(n, w) for w in WORLDS for n in GRID if w == "1s" or n not in EXPLORING]
+
+
 def config(name, world="1s", **extra):
     return BASE.replace(**{**GRID[name], **WORLDS[world], **extra})
 
 
-@pytest.mark.parametrize("world", list(WORLDS))
-@pytest.mark.parametrize("name", list(GRID))
+@pytest.mark.parametrize("name, world", PAIRS)
 def test_kernel_is_bit_identical_to_numpy(name, world):
     cfg = config(name, world)
     a = train_batch(cfg, SIZES, SEEDS, snapshot_every=50, executor=None)
@@ -75,14 +96,21 @@ def test_kernel_is_bit_identical_to_numpy(name, world):
     assert np.abs(a.q).max() > 0.1
 
 
-@pytest.mark.parametrize("world", list(WORLDS))
-@pytest.mark.parametrize("name", list(GRID))
+def reference(cfg, size, seed):
+    """The plain reference of agent (size, seed): for one agent over all sizes, its stream of
+    size key 0 and every episode's size."""
+    if cfg.train_sizes == "all":
+        sizes = episode_sizes(cfg.seed, seed, cfg.episodes, 0.4).tolist()
+        return train_reference(cfg, size, agent_generator(cfg.seed, 0.0, seed), sizes)
+    return train_reference(cfg, size, agent_generator(cfg.seed, size, seed))
+
+
+@pytest.mark.parametrize("name, world", PAIRS)
 def test_kernel_equals_the_reference(name, world):
     cfg = config(name, world)
     for size, seed in ((0.3, 2), (0.1, 5)):
         q = train_batch(cfg, [size], [seed], executor=None).q[0]
-        ref = train_reference(cfg, size, agent_generator(cfg.seed, size, seed))
-        np.testing.assert_allclose(q, ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(q, reference(cfg, size, seed), rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", sorted(set(ALONE) - SILENT_ALONE))
@@ -92,8 +120,7 @@ def test_every_switch_changes_training(name):
     assert not np.array_equal(a, b)
 
 
-@pytest.mark.parametrize("world", list(WORLDS))
-@pytest.mark.parametrize("name", list(GRID))
+@pytest.mark.parametrize("name, world", PAIRS)
 def test_compiled_greedy_runners_equal_numpy(name, world, random_tables):
     cfg = config(name, world, max_steps=40)
     tables = random_tables(cfg, 40)
@@ -107,7 +134,8 @@ def test_compiled_greedy_runners_equal_numpy(name, world, random_tables):
         assert len(set(out.tolist())) > 1
     sweep = evaluate_constant(tables[:8], sizes[:8], vel, cfg)
     rows = np.repeat(np.arange(8), vel.size)
-    ref, _ = run_greedy_numpy(tables[rows], sizes[rows], ConstantVelocity(np.tile(vel, 8)), cfg)
+    ref, _ = run_greedy_numpy(tables[rows], sizes[rows], ConstantVelocity(np.tile(vel, 8)), cfg,
+                              None, np.tile(np.arange(vel.size), 8), SWEEP)  # velocity j: episode j
     assert np.array_equal(sweep.reshape(-1), ref)
 
 
@@ -351,7 +379,7 @@ def test_random_test_ties():
     assert not np.array_equal(out_first, out_rand)
 
 
-@pytest.mark.parametrize("name", list(GRID))
+@pytest.mark.parametrize("name", sorted(set(GRID) - EXPLORING))
 def test_traced_episodes_equal_the_compiled_greedy_runner(name):
     # the traced episode (a scalar loop of its own) against the compiled runner, per episode
     cfg = config(name, max_steps=40)
@@ -370,3 +398,143 @@ def test_traced_episodes_equal_the_compiled_greedy_runner(name):
             assert len(t) == steps[i]
             assert t["outcome"].iloc[-1] == ("running", "success", "crash_stance",
                                              "crash_landing")[out[i]]
+
+
+# -- the readings of the search (docs/model.md §7.11, §7.20-7.22) ---------------------------
+LEARNING = {"plain": {}, "rear_gap": {"reward_point": "rear", "v_obs_mode": "gap"},
+            "body_triangles_zero": {"reward_point": "body", "set_ends": "triangles",
+                                    "v_obs_start": "zero"},
+            "schedules_traces_bootstrap": {"p_greedy_final": 1.0, "beta_final": 0.02,
+                                           "trace_lambda": 0.5, "terminal_bootstrap": True},
+            "current_far": {"v_obs_mode": "current", "d_obs_side": "far"}}
+
+
+@pytest.mark.parametrize("name", list(LEARNING))
+def test_learning_during_the_test_compiled_numpy_and_reference_agree(name):
+    from fql.model.reference import train_reference
+    from fql.model.train import learn_on_test
+    from fql.runtime.seeding import generator
+    cfg = BASE.replace(test_learning="on", test_policy="epsilon", max_steps=40, **LEARNING[name])
+    q0 = train_batch(cfg, [0.2], [3], executor=None).q[0]
+    vel = np.linspace(0.0, 0.4, 30)
+    const = np.repeat(vel[:, None], cfg.max_steps + 1, axis=1)
+    noisy = 0.1 + 0.1 * (2 * np.random.default_rng(1).random((30, cfg.max_steps + 1)) - 1)
+    for v in (const, noisy):
+        qa, oa = learn_on_test(cfg, q0, 0.2, v, generator(0, "test_learning", 9))
+        qb, ob = learn_on_test(cfg, q0, 0.2, v, generator(0, "test_learning", 9), numpy=True)
+        qc, oc = train_reference(cfg, 0.2, generator(0, "test_learning", 9), q0=q0, given=v)
+        assert np.array_equal(qa, qb) and np.array_equal(oa, ob)
+        np.testing.assert_allclose(qa, qc, rtol=0, atol=1e-12)
+        assert np.array_equal(oa, oc)
+        assert not np.array_equal(qa, q0) and len(set(oa.tolist())) > 1  # it learns, it varies
+
+
+def test_learning_during_the_test_through_the_protocols():
+    from fql.model.protocols import evaluate_agents, random_velocity_trials, success_rate
+    cfg = BASE.replace(n_test_velocities=40)
+    q = train_batch(cfg, [0.1, 0.2], [0, 0], executor=None).q.reshape(2, 1, cfg.n_rules, 5)
+    on = cfg.replace(test_learning="on", test_policy="epsilon")
+    a = evaluate_agents(q, [0.1, 0.2], on)
+    assert a.shape == (2, 1, 40) and np.array_equal(a, evaluate_agents(q, [0.1, 0.2], on))
+    shuffled = evaluate_agents(q, [0.1, 0.2], on.replace(test_order="shuffled"))
+    assert not np.array_equal(a, shuffled)  # the order matters when learning goes on
+    r = random_velocity_trials(q[0], 0.1, on, n_trials=30)
+    assert r.shape == (1, 30) and 0 <= success_rate(r)[0] <= 100
+    # frozen tests do not depend on the order: the configuration refuses it
+    with pytest.raises(ValueError, match="test_order='shuffled' is invalid: allowed 'ascending' "
+                                         "with test_learning='off'"):
+        cfg.replace(test_order="shuffled")
+
+
+def test_counter_uniforms_numpy_compiled_and_reference_agree():
+    from fql.model.compiled import _counter_uniform
+    from fql.model.reference import explore_reference
+    from fql.runtime.seeding import counter_uniforms, stream_key
+    key = stream_key(0, "test_explore", 123, 0)
+    idx = np.arange(5000)
+    u = counter_uniforms(key, idx)
+    assert np.array_equal(u, [_counter_uniform(key, np.uint64(i)) for i in idx])
+    assert 0.0 <= u.min() and u.max() < 1.0 and abs(u.mean() - 0.5) < 0.02
+    # the reference's Python integers give the same local choices as explore_steps
+    from fql.model.policy import explore_steps
+    cfg = PAPER.replace(test_policy="epsilon")
+    greedy = np.array([[0.5], [0.5], [0.5], [0.5]])
+    for e, k in ((0, 1), (7, 3), (999, 25)):
+        got = explore_steps(greedy, np.array([key]), np.array([e]), np.array([k]), cfg)[:, 0]
+        assert got.tolist() == explore_reference([0.5] * 4, cfg, int(key), e, k)
+
+
+def test_exploration_at_test_keeps_the_greedy_step_with_probability_p_greedy():
+    from fql.model.policy import explore_steps
+    from fql.runtime.seeding import stream_key
+    key = stream_key(0, "test_explore", 5, 1)
+    n = 20000
+    for reading, p in (("greedy", 0.1), ("explore", 0.9)):
+        cfg = PAPER.replace(test_policy="epsilon", eps_reading=reading)
+        out = explore_steps(np.full((4, n), 0.55), np.full(n, key), np.arange(n),
+                            np.ones(n, dtype=np.int64), cfg)
+        assert abs(np.mean(out == 0.55) - p) < 0.01  # 0.55 m is no candidate: kept = greedy
+        assert set(np.unique(out[out != 0.55])) == set(cfg.actions)
+
+
+def test_the_rear_foot_and_the_body_as_x_rob_on_known_steps():
+    from fql.model.env import step_physics
+    a = np.array
+    # a success: front foot from 1.0 to 1.5 m over the obstacle at [1.3, 1.4] after the step
+    # (it moves 0.1 m); the rear foot stays at 1.0 m (before the near side): eq. (8) on its gap
+    # 0.3 m against 1.2 v = 0.12 m: 0; the body at 1.25 m (before it): eq. (8) on 0.05 m: -1
+    for point, r in (("front", 2.0), ("rear", 0.0), ("body", -1.0)):
+        _, _, rew, out = step_physics(a([1.0]), a([1.4]), a([0.5]), a([0.1]), a([0.1]),
+                                      reward_point=point, x_rear=a([0.6]))
+        assert out[0] == 1 and rew[0] == r, point
+    # the body over the obstacle on a success: -2; beyond it: +2
+    _, _, rew, out = step_physics(a([1.1]), a([1.35]), a([0.5]), a([0.0]), a([0.2]),
+                                  reward_point="body")
+    assert out[0] == 1 and rew[0] == -2.0  # body 1.35 m on [1.35, 1.55]
+    _, _, rew, _ = step_physics(a([1.1]), a([1.15]), a([0.5]), a([0.0]), a([0.1]),
+                                reward_point="body")
+    assert rew[0] == 2.0  # body 1.35 m beyond 1.25 m
+    # a crash is -2 whatever the point; a running step: the band on the point's own gap
+    _, _, rew, out = step_physics(a([1.0]), a([1.05]), a([0.3]), a([0.1]), a([0.1]),
+                                  reward_point="rear")
+    assert out[0] == 2 and rew[0] == -2.0
+    # running, v = 0.1: front gap 1.0 - 0.5 -> 0.5 (far: 0); the rear foot's gap before the step
+    # (band_at="before") 1.6 - 0.2 = 1.4 m: 0; after the step 1.5 - 0.2 = 1.3: 0
+    for band in ("after", "before"):
+        _, _, rew, out = step_physics(a([0.2]), a([1.6]), a([0.5]), a([0.1]), a([0.1]), band,
+                                      reward_point="rear", x_rear=a([0.0]))
+        assert out[0] == 0 and rew[0] == 0.0
+    # the rear foot's reward: +1 when its gap after the step lies in [1.1, 1.2) v dt
+    _, _, rew, _ = step_physics(a([1.0]), a([1.215]), a([0.1]), a([0.1]), a([0.4]),
+                                reward_point="rear")
+    assert rew[0] == 1.0  # rear gap 1.115 - 1.0 = 0.115 m with v = 0.1 m/s
+
+
+def test_one_agent_for_all_sizes():
+    from fql.model.protocols import train_agents
+    cfg = BASE.replace(train_sizes="all", n_seeds=2)
+    sizes = episode_sizes(cfg.seed, 1, 5000, 0.4)
+    assert sizes.min() > 0 and sizes.max() <= 0.4 and abs(sizes.mean() - 0.2) < 0.01
+    a = train_agents(cfg, executor=None)
+    assert a.q.shape == (4, 2, cfg.n_rules, 5)
+    for i in range(1, 4):  # one table per seed, tested at every size
+        assert np.array_equal(a.q[i], a.q[0])
+    assert not np.array_equal(a.q[0, 0], a.q[0, 1])
+    alone = train_batch(cfg, [0.3], [1], executor=None).q[0]  # the size passed is not used
+    assert np.array_equal(alone, a.q[0, 1])
+    assert not np.array_equal(alone, train_batch(BASE, [0.3], [1], executor=None).q[0])
+
+
+def test_the_search_readings_refuse_what_they_do_not_define():
+    with pytest.raises(ValueError, match="test_learning='on' is invalid: allowed 'off' unless "
+                                         "test_policy='epsilon' and test_ties='first'"):
+        FQLConfig(test_learning="on")
+    with pytest.raises(ValueError, match="test_learning='on' is invalid"):
+        FQLConfig(test_learning="on", test_policy="epsilon", test_ties="random")
+    with pytest.raises(ValueError, match="test_policy='epsilon' is invalid: allowed the default "
+                                         "with step durations"):
+        FQLConfig(test_policy="epsilon", durations=(0.8, 1.2))
+    for field, value in (("reward_point", "knee"), ("train_sizes", "some"),
+                         ("test_policy", "soft"), ("test_learning", True), ("test_order", "down")):
+        with pytest.raises(ValueError, match=f"{field}=.* is invalid: allowed"):
+            FQLConfig(**{field: value})

@@ -30,9 +30,16 @@ from fql.runtime.seeding import table_generator
 
 
 def rule_base_for(config: FQLConfig) -> RuleBase:
-    """The two-input rule base ``(v_obs, d_obs)`` of ``config``'s partitions (docs/model.md §3)."""
-    return paper_rule_base(config.v_sets, config.v_range, config.d_sets, config.d_range,
-                           config.d_centres, config.set_ends)
+    """The two-input rule base ``(v_obs, d_obs)`` of ``config``'s partitions (docs/model.md §3),
+    built once per partition (rule bases are read, never written)."""
+    key = (config.v_sets, config.v_range, config.d_sets, config.d_range, config.d_centres,
+           config.set_ends)
+    if key not in _RULE_BASES:
+        _RULE_BASES[key] = paper_rule_base(*key)
+    return _RULE_BASES[key]
+
+
+_RULE_BASES: dict[tuple, RuleBase] = {}
 
 
 def pick_tied(best: np.ndarray, u: np.ndarray) -> np.ndarray:

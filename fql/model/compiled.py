@@ -36,6 +36,7 @@ from fql.model.env import (  # noqa: E402
     CRASH_LANDING,
     CRASH_STANCE,
     DT,
+    MAX_OBSTACLE_SIZE,
     R_CLOSE,
     R_CRASH,
     R_FAR,
@@ -52,7 +53,7 @@ from fql.model.env import (  # noqa: E402
 )
 from fql.model.fis import RuleBase  # noqa: E402
 from fql.model.velocity import training_velocity  # noqa: E402
-from fql.runtime.seeding import agent_generator  # noqa: E402
+from fql.runtime.seeding import agent_generator, episode_sizes  # noqa: E402
 
 N_FIRE = 4  # firing rules of the two-input rule base (v_obs, d_obs)
 BLOCK_STEPS = 4096  # steps of uniforms drawn per block and agent (does not change any result)
@@ -220,6 +221,33 @@ def _band(gap, unit):
 
 
 @jit
+def _point_reward(point, x_rear, x_rob, x_rob_new, x_obs, x_obs_new, size, unit, band_before):
+    """Eqs. (8)-(9) at the point ``point`` of the robot (1: the rear foot, 2: the body; docs/
+    model.md §7.20) for a step that did not crash: eq. (8) on the gap from the point to the near
+    side while the point is before it, else -2 over the obstacle and +2 beyond (as
+    :func:`fql.model.env.step_physics`)."""
+    if point == 1:
+        after, before = x_rob, x_rear
+    else:
+        after, before = 0.5 * (x_rob + x_rob_new), 0.5 * (x_rear + x_rob)
+    if after < x_obs_new:
+        return _band(x_obs - before if band_before else x_obs_new - after, unit)
+    if after <= x_obs_new + size:
+        return R_CRASH
+    return R_SUCCESS
+
+
+@jit
+def _counter_uniform(key, index):
+    """:func:`fql.runtime.seeding.counter_uniforms` of one counter (``key``, ``index``: uint64)."""
+    z = key + (index + np.uint64(1)) * np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@jit
 def _d_obs(x_rob, x_obs, size, far):
     """The observed d_obs (m): front foot to the near side, or to the far side with ``far``."""
     if far:
@@ -247,7 +275,8 @@ def _schedule(start, final, has_final, episode, episodes):
 # -- FQL training ----------------------------------------------------------------------------
 @jit
 def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions, fis, cv,
-             cd, learner, flags, episodes, max_steps, every, size, world, timing):
+             cd, learner, flags, episodes, max_steps, every, size, world, timing, sizes_ep,
+             given):
     """The loop of :func:`fql_run`. ``world``: the rule switches of :func:`world_flags`
     (docs/model.md §7: the first v_obs, the per-step training velocity, d_obs to the far side,
     v_obs as the change of d_obs, eq. (8) before the step, triangular end sets; the same
@@ -255,7 +284,11 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
     :func:`duration_arrays`, or ``None`` for 1-s steps. For a ``None`` numba compiles a version
     of its own in which every switch is the constant ``False`` (and every step lasts the
     constant ``DT``) and its branches are folded away, as fast as a loop written without
-    them."""
+    them. ``sizes_ep``: the obstacle size (m) of every episode when the world trains one agent
+    for all sizes (``W_ALL_SIZES``); ``given``: ``None`` for training, or, for learning during
+    a test (docs/model.md §7.22), ``(velocities (E, max_steps + 1), outcomes (E,))``: episode
+    ``e``'s velocity of step ``k`` is ``velocities[e, k]`` (column 0: the second before the
+    first step) and its outcome code is written to ``outcomes[e]``."""
     n_a = actions.size
     p0, p1, b0, b1 = learner[0], learner[1], learner[2], learner[3]
     gamma, decay, lo, hi, noise, d0 = (learner[4], learner[5], learner[6], learner[7],
@@ -263,7 +296,8 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
     has_p, has_b, traces, bootstrap, current = flags[0], flags[1], flags[2], flags[3], flags[4]
     sparse = flags[5]
     if world is None:  # the default world: every switch off, known when compiling
-        start_zero = per_step = far = gap = band_before = triangles = False
+        start_zero = per_step = far = gap = band_before = triangles = all_sizes = False
+        point = 0
     else:
         start_zero = world[W_START_ZERO] != 0
         per_step = world[W_STEP_VELOCITY] != 0
@@ -271,6 +305,8 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
         gap = world[W_GAP] != 0
         band_before = world[W_BAND_BEFORE] != 0
         triangles = world[W_TRIANGLES] != 0
+        all_sizes = world[W_ALL_SIZES] != 0
+        point = world[W_POINT]
     if timing is None:  # 1-s steps, one table of the step lengths: known when compiling
         two = band_step = False
         n_t = 0
@@ -287,13 +323,15 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
     local_t = np.empty(N_FIRE, dtype=np.int64)  # the duration table's choices (two tables)
     rules2 = np.empty(N_FIRE, dtype=np.int64)
     alpha2 = np.empty(N_FIRE)
-    x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
+    x_rob, x_obs, base, v_obs, x_rear = state[0], state[1], state[2], state[3], state[4]
     n_steps, episode, total, n_touched = count[0], count[1], count[2], count[3]
     t = 0
     fired = False  # rules and alpha already hold the firing of the current state
     while t < u.shape[0] and episode < episodes:
         ut = u[t]
         t += 1
+        if all_sizes:  # this episode's obstacle
+            size = sizes_ep[episode]
         p_greedy = _schedule(p0, p1, has_p, episode, episodes)
         beta = _schedule(b0, b1, has_b, episode, episodes)
         if not fired:
@@ -334,16 +372,23 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
                 for c in range(1, N_FIRE):
                     q_t += alpha[c] * q[rules[c], local_t[c]]
                 big_q = 0.5 * (big_q + q_t)
-        if per_step:  # redrawn from U[lo, hi] every step
+        if given is not None:  # the test's velocity of this step
+            drawn = given[0][episode, n_steps + 1]
+        elif per_step:  # redrawn from U[lo, hi] every step
             drawn = lo + (hi - lo) * ut[k_vel]
         else:
             drawn = _velocity(base, ut[k_vel], noise)
         v = v_obs if current else drawn  # velocity during the step
         d_before = _d_obs(x_rob, x_obs, size, far)
         g_before = x_obs - x_rob  # the gap before the step (eq. 8 with band_before)
+        x_front, x_obs_before = x_rob, x_obs
         x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, y, v, size, duration, band_step)
         if band_before and outcome == RUNNING:
             reward = _band(g_before, _unit(v, duration, band_step))
+        if point != 0 and (outcome == RUNNING or outcome == SUCCESS):  # eqs. (8)-(9) at the point
+            reward = _point_reward(point, x_rear, x_front, x_rob, x_obs_before, x_obs, size,
+                                   _unit(v, duration, band_step), band_before)
+        x_rear = x_front
         # v_obs after the step: the draw, or the change of d_obs over the step per its duration
         v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / duration if gap else drawn
         n_steps += 1
@@ -365,13 +410,16 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
                 v_next = _value(q, rules2, alpha2)
         if terminal or truncated:
             base = lo + (hi - lo) * ut[k_vel + 1]
-            if per_step:
+            if given is not None:  # the test's outcome, and the next test episode's start
+                given[1][episode] = outcome
+                v_obs = given[0][min(episode + 1, given[0].shape[0] - 1), 0]
+            elif per_step:
                 v_obs = lo + (hi - lo) * ut[k_vel + 2]
             else:
                 v_obs = _velocity(base, ut[k_vel + 2], noise)
             if start_zero:
                 v_obs = 0.0
-            x_rob, x_obs, n_steps = 0.0, d0, 0
+            x_rob, x_obs, n_steps, x_rear = 0.0, d0, 0, 0.0
         td = reward + gamma * v_next - big_q
         dq = beta * td  # eq. (5), one for every table
         if not traces:
@@ -430,17 +478,17 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
             episode += 1
             if every > 0 and episode % every == 0:
                 snaps[episode // every - 1] = q
-    state[0], state[1], state[2], state[3] = x_rob, x_obs, base, v_obs
+    state[0], state[1], state[2], state[3], state[4] = x_rob, x_obs, base, v_obs, x_rear
     count[0], count[1], count[2], count[3] = n_steps, episode, total, n_touched
     return t
 
 
 @jit
 def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions, fis, cv,
-            cd, learner, flags, episodes, max_steps, every, size, world, timing):
+            cd, learner, flags, episodes, max_steps, every, size, world, timing, sizes_ep, given):
     """Train one agent over the block of draws ``u (T, K)``; resumable.
 
-    ``state`` = ``[x_rob, x_obs, base, v_obs]`` (m, m, m/s, m/s), ``count`` = ``[steps in the
+    ``state`` = ``[x_rob, x_obs, base, v_obs, x_rear]`` (m, m, m/s, m/s, m), ``count`` = ``[steps in the
     episode, episodes done, steps done, cells in touched]``; ``q`` (rules, q_width): one table
     whose column ``a`` is the step length ``actions[a]`` (m), or two side by side (the lengths
     ``actions``, then the durations); ``trace`` (as ``q``), ``touched`` (the flat cells chosen
@@ -452,15 +500,17 @@ def fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, a
     :func:`duration_arrays` or ``None`` (the loop :func:`_fql_run` compiled for
     ``world=None`` and for ``timing=None``, so that the default world's speed does not pay for
     the switches nor the 1-s loop for the durations). ``K`` = ``3 R + 3`` uniforms per step,
-    ``6 R + 3`` with two tables. Returns the number of rows of ``u`` used (stops when the agent
-    has trained ``episodes`` episodes or at the end of the block).
+    ``6 R + 3`` with two tables. ``sizes_ep`` and ``given``: as in :func:`_fql_run` (one
+    agent for all sizes; learning during a test). Returns the number of rows of ``u`` used
+    (stops when the agent has trained ``episodes`` episodes or at the end of the block).
     """
     if _any_set(world):
         return _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps,
                         actions, fis, cv, cd, learner, flags, episodes, max_steps, every, size,
-                        world, timing)
+                        world, timing, sizes_ep, given)
     return _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions,
-                    fis, cv, cd, learner, flags, episodes, max_steps, every, size, None, timing)
+                    fis, cv, cd, learner, flags, episodes, max_steps, every, size, None, timing,
+                    sizes_ep, given)
 
 
 # the rule switches of the world, one integer each in ``world`` (docs/model.md §7)
@@ -470,7 +520,9 @@ W_FAR_SIDE = 2  # d_obs_side == "far": d_obs is measured to the obstacle's far s
 W_GAP = 3  # v_obs_mode == "gap": v_obs = the change of d_obs over the step just past / its T
 W_BAND_BEFORE = 4  # band_at == "before": eq. (8) on the gap before the step
 W_TRIANGLES = 5  # set_ends == "triangles": end sets fall to 0 one spacing beyond the ends
-N_WORLD = 6
+W_POINT = 6  # reward_point: 0 the front foot, 1 the rear foot, 2 the body (eqs. 8-9)
+W_ALL_SIZES = 7  # train_sizes == "all": one agent trained over every size, drawn per episode
+N_WORLD = 8
 
 
 def world_flags(config: FQLConfig) -> np.ndarray:
@@ -482,6 +534,8 @@ def world_flags(config: FQLConfig) -> np.ndarray:
     world[W_GAP] = config.v_obs_mode == "gap"
     world[W_BAND_BEFORE] = config.band_at == "before"
     world[W_TRIANGLES] = config.set_ends == "triangles"
+    world[W_POINT] = ("front", "rear", "body").index(config.reward_point)
+    world[W_ALL_SIZES] = config.train_sizes == "all"
     return world
 
 
@@ -524,14 +578,7 @@ def train_compiled(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarra
     n, n_rules, width = len(sizes), rb.n_rules, config.q_width
     every = int(snapshot_every or 0)
     n_blocks = config.episodes // every if every else 0
-    learner = np.array([config.p_greedy, config.p_greedy_final or 0.0, config.beta,
-                        config.beta_final or 0.0, config.gamma,
-                        config.gamma * config.trace_lambda, config.train_v_low,
-                        config.train_v_high, config.train_noise, config.initial_distance])
-    flags = np.array([config.p_greedy_final is not None, config.beta_final is not None,
-                      config.trace_lambda > 0, config.terminal_bootstrap,
-                      config.v_obs_mode == "current",
-                      not (config.q_init == 0.0 and math.copysign(1.0, config.q_init) < 0)])
+    learner, flags = learner_arrays(config)
     q_all = np.full((n, n_rules, width), config.q_init)
     snaps = np.zeros((n_blocks, n, n_rules, width))
     td_sum = np.zeros((max(n_blocks, 1), n))
@@ -545,15 +592,18 @@ def train_compiled(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarra
     timing = duration_arrays(config)
     velocity = training_velocity(config.train_v_low, config.train_v_high, config.train_noise,
                                  config.train_velocity == "step")
+    all_sizes = config.train_sizes == "all"
     for i in range(n):
         g = generators[i] if generators is not None else agent_generator(
-            config.seed, float(sizes[i]), int(seed_indices[i]))
+            config.seed, 0.0 if all_sizes else float(sizes[i]), int(seed_indices[i]))
+        sizes_ep = episode_sizes(config.seed, int(seed_indices[i]), config.episodes,
+                                 MAX_OBSTACLE_SIZE) if all_sizes else np.zeros(1)
         first = g.random(2)
         base = velocity.episode_base(first[:1], np.zeros(1, dtype=np.int64))
         v_obs = velocity.step_velocity(base, first[1:])
         if config.v_obs_start == "zero":
             v_obs[:] = 0.0
-        state = np.array([0.0, config.initial_distance, base[0], v_obs[0]])
+        state = np.array([0.0, config.initial_distance, base[0], v_obs[0], 0.0])
         count = np.zeros(4, dtype=np.int64)
         trace[:] = 0.0
         marked[:] = False
@@ -563,11 +613,68 @@ def train_compiled(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarra
             g.random(out=block)
             fql_run(block, state, count, q_all[i], trace, touched, marked, tds, tdc, snap_i,
                     actions, fis, cv, cd, learner, flags, config.episodes, config.max_steps,
-                    every, float(sizes[i]), world, timing)
+                    every, float(sizes[i]), world, timing, sizes_ep, None)
         snaps[:, i] = snap_i
         td_sum[:, i], td_cnt[:, i] = tds, tdc
         steps[i] = count[2]
     return {"q": q_all, "snapshots": snaps, "td_sum": td_sum, "td_cnt": td_cnt, "steps": steps}
+
+
+def learner_arrays(config: FQLConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The ``learner`` and ``flags`` arrays of :func:`fql_run` for ``config``."""
+    learner = np.array([config.p_greedy, config.p_greedy_final or 0.0, config.beta,
+                        config.beta_final or 0.0, config.gamma,
+                        config.gamma * config.trace_lambda, config.train_v_low,
+                        config.train_v_high, config.train_noise, config.initial_distance])
+    flags = np.array([config.p_greedy_final is not None, config.beta_final is not None,
+                      config.trace_lambda > 0, config.terminal_bootstrap,
+                      config.v_obs_mode == "current",
+                      not (config.q_init == 0.0 and math.copysign(1.0, config.q_init) < 0)])
+    return learner, flags
+
+
+def learn_on_test_compiled(config: FQLConfig, q: np.ndarray, size: float, velocities: np.ndarray,
+                           generator: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Learning during a test (docs/model.md §7.22): the training loop of one agent, from its
+    table ``q (rules, A)``, over the test episodes whose velocities are the rows of
+    ``velocities (E, max_steps + 1)`` (m/s; column 0 the second before the first step), drawing
+    from ``generator`` in the training order (two uniforms for the start, ``3 R + 3`` per step;
+    the velocity ones unused). The schedules
+    of ``p_greedy`` and ``beta`` stay at their final values. Returns the table after the test
+    and every episode's outcome code ``(E,)``. Inputs are checked by the caller
+    (:func:`fql.model.train.learn_on_test`)."""
+    from fql.model.agent import column_outputs, rule_base_for
+
+    rb = rule_base_for(config)
+    fis, cv, cd = fis_arrays(rb)
+    actions = column_outputs(config)[0]
+    learner, flags = learner_arrays(config)
+    learner[0] = learner[1] if flags[0] else learner[0]  # the final exploration and rate
+    learner[2] = learner[3] if flags[1] else learner[2]
+    flags[0] = flags[1] = False
+    v = np.ascontiguousarray(velocities, dtype=float)
+    n_ep = v.shape[0]
+    out = np.zeros(n_ep, dtype=np.int64)
+    q = np.array(q, dtype=float)
+    width = q.shape[1]
+    trace = np.zeros_like(q)
+    touched = np.zeros(q.size, dtype=np.int64)
+    marked = np.zeros(q.size, dtype=np.bool_)
+    v_obs = 0.0 if config.v_obs_start == "zero" else v[0, 0]
+    state = np.array([0.0, config.initial_distance, 0.0, v_obs, 0.0])
+    count = np.zeros(4, dtype=np.int64)
+    none = np.zeros((0, q.shape[0], width))
+    tds, tdc = np.zeros(1), np.zeros(1)
+    block = np.empty((BLOCK_STEPS, draws_per_step(config)))
+    world = world_flags(config)
+    world[W_ALL_SIZES] = 0  # the test's obstacle is the one given
+    generator.random(2)  # the start's two uniforms, as in training (unused: the test's start)
+    while count[1] < n_ep:
+        generator.random(out=block)
+        fql_run(block, state, count, q, trace, touched, marked, tds, tdc, none, actions, fis, cv,
+                cd, learner, flags, n_ep, config.max_steps, 0, float(size), world,
+                duration_arrays(config), np.zeros(1), (v, out))
+    return q, out
 
 
 def draws_per_step(config: FQLConfig) -> int:
@@ -579,13 +686,17 @@ def draws_per_step(config: FQLConfig) -> int:
 # -- greedy evaluation -----------------------------------------------------------------------
 @jit
 def _greedy_episode(tables, tables_t, r, size, base, v_obs, amplitude, u, redrawn, fis, cv, cd,
-                    initial_distance, max_steps, current, world, rules, alpha):
+                    initial_distance, max_steps, current, world, rules, alpha, explore, actions,
+                    key, e):
     """One greedy episode of row ``r`` of ``tables (n, rules)`` (step lengths, m) and, unless
     ``None``, ``tables_t`` (durations, s): ``(outcome, steps)``, or ``(-1, step)`` at the first
     step whose length leaves [STEP_MIN, STEP_MAX] or whose duration leaves [T_MIN, T_MAX].
     The velocity is ``base`` throughout, or with ``redrawn`` ``base + amplitude (2 u[k] - 1)``
     for step ``k``; ``v_obs`` the first observation; ``world`` the switches or ``None`` (as in
-    :func:`_fql_run`)."""
+    :func:`_fql_run`). ``explore``: ``None`` (greedy), or ``[P_greedy]`` for the epsilon-greedy
+    choice at test time (docs/model.md §7.21): firing rule ``c`` at step ``k`` keeps its greedy
+    step if the counter uniform ``(e (max_steps + 1) + k) 2 R + 2 c`` of ``key`` is below
+    ``P_greedy``, else takes ``actions[floor(u A)]`` with the next one."""
     if world is None:  # the default world (as in :func:`_fql_run`)
         far = gap = triangles = False
     else:
@@ -601,9 +712,21 @@ def _greedy_episode(tables, tables_t, r, size, base, v_obs, amplitude, u, redraw
             _fire_ends(d_obs, v_obs, fis, cv, cd, rules, alpha)
         else:
             _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
-        y = alpha[0] * tables[r, rules[0]]
-        for c in range(1, N_FIRE):
-            y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
+        if explore is None:
+            y = alpha[0] * tables[r, rules[0]]
+            for c in range(1, N_FIRE):
+                y += alpha[c] * tables[r, rules[c]]  # eq. (3), greedy
+        else:  # eq. (3) over epsilon-greedy local steps
+            n_a = actions.size
+            first = np.uint64((e * (max_steps + 1) + k) * 2 * N_FIRE)
+            y = 0.0
+            for c in range(N_FIRE):
+                if _counter_uniform(key, first + np.uint64(2 * c)) < explore[0]:
+                    a = tables[r, rules[c]]
+                else:
+                    a = actions[min(np.int64(_counter_uniform(key, first + np.uint64(2 * c + 1))
+                                             * n_a), n_a - 1)]
+                y = alpha[c] * a if c == 0 else y + alpha[c] * a
         if triangles:
             y = _maximum(y, STEP_MIN)
         if not (y >= STEP_MIN - 1e-12 and y <= STEP_MAX + 1e-12):
@@ -629,7 +752,8 @@ def _greedy_episode(tables, tables_t, r, size, base, v_obs, amplitude, u, redraw
 
 @jit
 def _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
-                initial_distance, max_steps, current, outcome, n_steps, world, tables_t):
+                initial_distance, max_steps, current, outcome, n_steps, world, tables_t, explore,
+                actions, keys, episodes):
     """The loop of :func:`greedy_run`; ``world``: the switches, or ``None`` (as :func:`_fql_run`)."""
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
@@ -640,7 +764,8 @@ def _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, 
         v_obs = base if constant else base + amplitude * (2.0 * base_u[r] - 1.0)
         out, k = _greedy_episode(tables, tables_t, r, sizes[r], base, 0.0 if start_zero else v_obs,
                                  amplitude, u[r], not constant, fis, cv, cd, initial_distance,
-                                 max_steps, current, world, rules, alpha)
+                                 max_steps, current, world, rules, alpha, explore, actions,
+                                 keys[min(r, keys.size - 1)], episodes[min(r, episodes.size - 1)])
         if out < 0 and bad < 0:
             bad = r
         outcome[r] = max(out, RUNNING)
@@ -650,28 +775,33 @@ def _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, 
 
 @jit
 def greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
-               initial_distance, max_steps, current, outcome, n_steps, world, tables_t):
+               initial_distance, max_steps, current, outcome, n_steps, world, tables_t, explore,
+               actions, keys, episodes):
     """Greedy episodes, one per row of ``tables (n, rules)`` (step lengths, m) and of
     ``tables_t`` (durations, s), or ``None`` for 1-s steps.
 
     Velocity: ``constant`` -> ``v_const[row]`` m/s throughout; otherwise
     ``v_base + amplitude (2 u - 1)`` redrawn every step from ``u[row, k]`` (column 0: the
     second before the first step). ``world``: the rule switches of :func:`world_flags` (the
-    loop :func:`_greedy_run`, compiled apart for the default world and for 1-s steps). Writes
-    the outcome codes and step counts; returns the first row whose step left [STEP_MIN,
-    STEP_MAX] m or [T_MIN, T_MAX] s (then not simulated further), or -1.
+    loop :func:`_greedy_run`, compiled apart for the default world and for 1-s steps).
+    ``explore``: ``None``, or ``[P_greedy]`` with the candidate ``actions`` (m), the counter
+    keys ``keys`` (uint64, one per row) and the test-episode index of every row ``episodes``
+    (:func:`_greedy_episode`). Writes the outcome codes and step counts; returns the first row
+    whose step left [STEP_MIN, STEP_MAX] m or [T_MIN, T_MAX] s (then not simulated further),
+    or -1.
     """
     if _any_set(world):
         return _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv,
                            cd, initial_distance, max_steps, current, outcome, n_steps, world,
-                           tables_t)
+                           tables_t, explore, actions, keys, episodes)
     return _greedy_run(tables, sizes, base_u, u, constant, v_const, v_base, amplitude, fis, cv, cd,
-                       initial_distance, max_steps, current, outcome, n_steps, None, tables_t)
+                       initial_distance, max_steps, current, outcome, n_steps, None, tables_t,
+                       explore, actions, keys, episodes)
 
 
 @jit
 def _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps, outcome,
-                  n_steps, world, tables_t):
+                  n_steps, world, tables_t, explore, actions, keys):
     """The loop of :func:`greedy_sweep`; ``world``: the switches, or ``None`` (as :func:`_fql_run`)."""
     rules = np.empty(N_FIRE, dtype=np.int64)
     alpha = np.empty(N_FIRE)
@@ -683,7 +813,8 @@ def _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_
             v = velocities[j]  # the velocity of every step, observed before the first
             out, k = _greedy_episode(tables, tables_t, r, sizes[r], v, 0.0 if start_zero else v,
                                      0.0, no_draws, False, fis, cv, cd, initial_distance,
-                                     max_steps, False, world, rules, alpha)
+                                     max_steps, False, world, rules, alpha, explore, actions,
+                                     keys[min(r, keys.size - 1)], j)
             if out < 0:
                 return r * m + j
             outcome[r, j] = out
@@ -693,18 +824,21 @@ def _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_
 
 @jit
 def greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps, outcome,
-                 n_steps, world, tables_t):
+                 n_steps, world, tables_t, explore, actions, keys):
     """:func:`greedy_run` of every table ``tables[i]`` (and ``tables_t[i]``; obstacle
     ``sizes[i]``) at every constant velocity ``velocities[j]`` (m/s), into ``outcome`` and
     ``n_steps`` ``(n, m)``, without repeating the tables per velocity; ``world`` and
     ``tables_t`` as there (the loop :func:`_greedy_sweep`, compiled apart for the default
-    world and for 1-s steps). Returns the first bad row ``i * m + j``, or -1."""
+    world and for 1-s steps); ``explore``, ``actions`` and ``keys`` (one per table) as there,
+    the test-episode index of velocity ``j`` being ``j``. Returns the first bad row ``i * m +
+    j``, or -1."""
     if _any_set(world):
         return _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance,
-                             max_steps, outcome, n_steps, world, tables_t)
+                             max_steps, outcome, n_steps, world, tables_t, explore, actions, keys)
     return _greedy_sweep(tables, sizes, velocities, fis, cv, cd, initial_distance, max_steps,
-                         outcome, n_steps, None, tables_t)
+                         outcome, n_steps, None, tables_t, explore, actions, keys)
 
 
 __all__ = ["BLOCK_STEPS", "N_FIRE", "draws_per_step", "duration_arrays", "fis_arrays", "fql_run",
-           "greedy_run", "greedy_sweep", "train_compiled", "world_flags"]
+           "greedy_run", "greedy_sweep", "learn_on_test_compiled", "learner_arrays",
+           "train_compiled", "world_flags"]

@@ -27,8 +27,10 @@ from fql.model.env import (
     INITIAL_DISTANCE,
     MAX_OBSTACLE_SIZE,
     MAX_STEPS,
+    REWARD_POINTS,
     STEP_MAX,
     STEP_MIN,
+    TRAIN_SIZES,
     TRAIN_VELOCITIES,
     V_OBS_MODES,
     V_OBS_STARTS,
@@ -42,6 +44,9 @@ MAX_TRAIN_NOISE = 0.4  # m/s, widest training-velocity noise (the width of the v
 EPS_READINGS = ("greedy", "explore")
 DURATION_CHOICES = ("joint", "independent")  # how a rule chooses a length and a duration (§4.2)
 TEST_TIES = ("first", "random")  # ties between best actions at test time (docs/model.md §7.8)
+TEST_POLICIES = ("greedy", "epsilon")  # exploration at test time (docs/model.md §7.21)
+TEST_LEARNINGS = ("off", "on")  # learning during the test (docs/model.md §7.22)
+TEST_ORDERS = ("ascending", "shuffled")  # the order of the test episodes, learning on (§7.22)
 # Bounds on sizes, so that an absurd value is refused at once instead of ending in a
 # MemoryError or a run without end (each bound is far above anything the notebooks use).
 MAX_SETS = 1000  # fuzzy sets per input (q-tables grow as v_sets x d_sets)
@@ -58,7 +63,8 @@ MAX_TEST_VELOCITIES = 10**6  # outcome arrays are sizes x seeds x test velocitie
 # defaults; only the FQL trainers, the greedy runners and the reference implement the others.
 READING_DEFAULTS = {"v_obs_start": "moving", "d_obs_side": "near", "band_at": "after",
                     "d_centres": "even", "set_ends": "shoulders", "test_ties": "first",
-                    "train_velocity": "episode"}
+                    "train_velocity": "episode", "reward_point": "front", "train_sizes": "each",
+                    "test_policy": "greedy", "test_learning": "off", "test_order": "ascending"}
 # The step-duration axis (docs/model.md §1.2, §4.2), at its default: every step lasts 1 s.
 DURATION_DEFAULTS = {"durations": (DT,), "duration_choice": "joint", "band_unit": "nominal"}
 EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lambda": 0.0,
@@ -148,6 +154,28 @@ class FQLConfig:
     ``U[train_v_low, train_v_high]`` m/s, constant during it) or "step" (redrawn from that
     interval every second, the second before the first step included; ``train_noise`` must
     then be 0)."""
+    reward_point: str = "front"
+    """The point of the robot eqs. (8)-(9) read as ``x_rob`` (§1.4, §7.20): "front" (the front
+    foot: the rewards of the outcomes of §1.3), "rear" (the rear foot) or "body" (midway
+    between the feet); a crash earns -2 whatever the point, and the outcomes do not move."""
+    train_sizes: str = "each"
+    """One agent per obstacle size (§5.1, §7.11): "each" (trained on its size) or "all" (one
+    agent per seed, each training episode's size drawn from (0, 0.4] m by the stream
+    ``train_size`` of the seed, :func:`fql.runtime.seeding.episode_sizes`; the one table is
+    tested at every size of ``obstacle_sizes``)."""
+    test_policy: str = "greedy"
+    """Exploration at test time (§4.1, §7.21): "greedy" (none) or "epsilon" (every firing rule
+    takes its test-time best action with probability ``P_greedy``, else a uniform one; the
+    draws from a counter-based stream of each table and protocol, training untouched)."""
+    test_learning: str = "off"
+    """Learning during the test (§7.22): "off" (the table is frozen) or "on" (the training loop
+    goes on through the test episodes, each protocol from the trained table; needs
+    ``test_policy="epsilon"`` and ``test_ties="first"``)."""
+    test_order: str = "ascending"
+    """The order of the test episodes with learning on (§7.22): "ascending" (the sweep from the
+    lowest velocity, the trials in order) or "shuffled" (one permutation per protocol from the
+    stream ``test_order`` of the root seed, the same for every agent); "ascending" with
+    learning off."""
     # --- the step duration (docs/model.md §1.2, §1.4, §4.2) --------------------------------
     durations: tuple[float, ...] = (DT,)
     """s: the candidate durations of every rule's step, increasing, in [0.6, 1.4] (§1.2).
@@ -203,6 +231,18 @@ class FQLConfig:
         if self.v_obs_start == "zero" and self.v_obs_mode == "current":
             checks.fail("v_obs_start", self.v_obs_start, "'moving' with v_obs_mode='current' (the "
                         "first v_obs is then the first step's velocity)")
+        if self.test_order == "shuffled" and self.test_learning == "off":
+            checks.fail("test_order", self.test_order, "'ascending' with test_learning='off' (the "
+                        "order of frozen tests changes nothing)")
+        if self.test_learning == "on" and (self.test_policy, self.test_ties) != ("epsilon", "first"):
+            checks.fail("test_learning", self.test_learning, "'off' unless test_policy='epsilon' and "
+                        "test_ties='first' (learning goes on with the training loop's own "
+                        "exploration and ties)")
+        if self.with_durations and (self.test_policy, self.test_learning) != ("greedy", "off"):
+            checks.fail("test_policy" if self.test_policy != "greedy" else "test_learning",
+                        self.test_policy if self.test_policy != "greedy" else self.test_learning,
+                        "the default with step durations (exploration and learning at test time "
+                        "are implemented for 1-s steps)")
         if self.train_velocity == "step" and self.train_noise > 0:
             checks.fail("train_noise", self.train_noise, "0 with train_velocity='step' (the "
                         "velocity is then redrawn every second from the training range)")
@@ -373,6 +413,11 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "set_ends": lambda v, n: checks.one_of(v, n, SET_ENDS),
     "test_ties": lambda v, n: checks.one_of(v, n, TEST_TIES),
     "train_velocity": lambda v, n: checks.one_of(v, n, TRAIN_VELOCITIES),
+    "reward_point": lambda v, n: checks.one_of(v, n, REWARD_POINTS),
+    "train_sizes": lambda v, n: checks.one_of(v, n, TRAIN_SIZES),
+    "test_policy": lambda v, n: checks.one_of(v, n, TEST_POLICIES),
+    "test_learning": lambda v, n: checks.one_of(v, n, TEST_LEARNINGS),
+    "test_order": lambda v, n: checks.one_of(v, n, TEST_ORDERS),
     "durations": check_duration_set,
     "duration_choice": lambda v, n: checks.one_of(v, n, DURATION_CHOICES),
     "band_unit": lambda v, n: checks.one_of(v, n, BAND_UNITS),

@@ -32,6 +32,8 @@ V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md 
 D_OBS_SIDES = ("near", "far")  # where d_obs is measured to (docs/model.md §2.1, §7.17)
 BAND_ATS = ("after", "before")  # the gap eq. (8) is evaluated on (docs/model.md §1.4, §7.18)
 TRAIN_VELOCITIES = ("episode", "step")  # when the training velocity is drawn (§7.12)
+REWARD_POINTS = ("front", "rear", "body")  # the x_rob of eqs. (8)-(9) (docs/model.md §7.20)
+TRAIN_SIZES = ("each", "all")  # one agent per obstacle size, or one for all (§7.11)
 # The step-duration axis (docs/model.md §1.2): every step may last T instead of DT.
 T_MIN, T_MAX = 0.6, 1.4  # s, shortest and longest step duration
 DURATIONS = (0.6, 0.8, 1.0, 1.2, 1.4)  # s, the candidate durations the notebooks choose from
@@ -63,7 +65,7 @@ def shaping_reward(gap: np.ndarray, v: np.ndarray, dt: Any = DT) -> np.ndarray:
 
 def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, v: np.ndarray,
                  obstacle_size: np.ndarray, band_at: str = "after", duration: Any = DT,
-                 band_unit: str = "nominal"
+                 band_unit: str = "nominal", reward_point: str = "front", x_rear: Any = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Advance one step of ``duration`` seconds (``DT``, or per episode) for arrays of episodes.
 
@@ -75,6 +77,13 @@ def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, 
     §7.18) on the gap ``x_obs - x_rob`` before it, the band in units of ``v * DT``
     (``band_unit="nominal"``) or of ``v T`` (``band_unit="step"``, docs/model.md §1.4). With
     ``duration = DT`` the two units are the same number (``v * 1.0 == v``).
+
+    ``reward_point`` (docs/model.md §7.20): the point of the robot eqs. (8)-(9) read as
+    ``x_rob``: the front foot (the outcome's own reward), the rear foot (after the step: the
+    stance foot ``x_rob``; before it: ``x_rear``, the rear foot before the step) or the body,
+    midway between the feet. A crash earns -2 whatever the point; any other step earns eq. (8)
+    on the gap from the point to the near side if the point is before it, else eq. (9) at the
+    point (-2 over the obstacle, +2 beyond). The outcome does not depend on the point.
     """
     x_rob_new = x_rob + step_length
     x_obs_new = x_obs - v * duration
@@ -86,8 +95,17 @@ def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, 
                        np.where(success, SUCCESS, np.where(landing, CRASH_LANDING, RUNNING)))
     band_gap = x_obs - x_rob if band_at == "before" else x_obs_new - x_rob_new
     band_dt = DT if checks.one_of(band_unit, "band_unit", BAND_UNITS) == "nominal" else duration
-    reward = np.where(success, R_SUCCESS, np.where(stance | landing, R_CRASH,
-                                                   shaping_reward(band_gap, v, band_dt)))
+    if checks.one_of(reward_point, "reward_point", REWARD_POINTS) != "front":
+        rear = np.zeros_like(np.asarray(x_rob, dtype=float)) if x_rear is None else x_rear
+        after = x_rob if reward_point == "rear" else 0.5 * (x_rob + x_rob_new)
+        before = rear if reward_point == "rear" else 0.5 * (rear + x_rob)
+        gap = x_obs - before if band_at == "before" else x_obs_new - after
+        at_point = np.where(after < x_obs_new, shaping_reward(gap, v, band_dt),
+                            np.where(after <= far_side, R_CRASH, R_SUCCESS))
+        reward = np.where(stance | landing, R_CRASH, at_point)
+    else:
+        reward = np.where(success, R_SUCCESS, np.where(stance | landing, R_CRASH,
+                                                       shaping_reward(band_gap, v, band_dt)))
     return x_rob_new, x_obs_new, reward, outcome
 
 
@@ -159,7 +177,8 @@ class BatchStepOverEnv:
     first step (the uniform is still consumed). ``d_obs_side`` "near" (docs/model.md §2.1):
     ``d_obs = x_obs - x_rob``; "far": ``d_obs = (x_obs + L_obs) - x_rob``, to the far side.
     ``band_at`` "after" or "before" and ``band_unit`` "nominal" or "step": the gap eq. (8) is
-    evaluated on and the unit of its band (:func:`step_physics`).
+    evaluated on and the unit of its band; ``reward_point``: the point eqs. (8)-(9) read as
+    ``x_rob`` (:func:`step_physics`; ``x_rear`` holds each episode's rear foot).
     """
 
     def __init__(self, n: int, obstacle_size: float | np.ndarray,
@@ -167,12 +186,13 @@ class BatchStepOverEnv:
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  v_obs_mode: str = "previous", v_obs_start: str = "moving",
                  d_obs_side: str = "near", band_at: str = "after",
-                 band_unit: str = "nominal") -> None:
+                 band_unit: str = "nominal", reward_point: str = "front") -> None:
         self.v_obs_mode = checks.one_of(v_obs_mode, "v_obs_mode", V_OBS_MODES)
         self.v_obs_start = checks.one_of(v_obs_start, "v_obs_start", V_OBS_STARTS)
         self.d_obs_side = checks.one_of(d_obs_side, "d_obs_side", D_OBS_SIDES)
         self.band_at = checks.one_of(band_at, "band_at", BAND_ATS)
         self.band_unit = checks.one_of(band_unit, "band_unit", BAND_UNITS)
+        self.reward_point = checks.one_of(reward_point, "reward_point", REWARD_POINTS)
         n = checks.positive_int(n, "n")
         sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE,
                              low_open=True, unit="m")  # (0, 0.4], as check_obstacle_size says
@@ -187,6 +207,7 @@ class BatchStepOverEnv:
         self.initial_distance = check_initial_distance(initial_distance)
         self.max_steps = checks.positive_int(max_steps, "max_steps")
         self.x_rob = np.zeros(n)
+        self.x_rear = np.zeros(n)  # m, the rear foot (where the last step started)
         self.x_obs = np.full(n, self.initial_distance)
         self.base = np.zeros(n)
         self.v_obs = np.zeros(n)
@@ -201,7 +222,7 @@ class BatchStepOverEnv:
         and band unit) with ``n`` episodes of ``obstacle_size`` (m) and ``velocity``."""
         return cls(n, obstacle_size, velocity, config.initial_distance, config.max_steps,
                    config.v_obs_mode, config.v_obs_start, config.d_obs_side, config.band_at,
-                   config.band_unit)
+                   config.band_unit, config.reward_point)
 
     def observation(self) -> np.ndarray:
         """``(n, 2)`` array of ``(d_obs, v_obs)``: gap to the near side (m), and the velocity
@@ -223,6 +244,7 @@ class BatchStepOverEnv:
         self.v_obs[rows] = 0.0 if self.v_obs_start == "zero" else \
             self.velocity.step_velocity(base, u_pre)
         self.x_rob[rows] = 0.0
+        self.x_rear[rows] = 0.0
         self.x_obs[rows] = self.initial_distance
         self.steps[rows] = 0
         self.time[rows] = 0.0
@@ -240,9 +262,11 @@ class BatchStepOverEnv:
         if rows is None:
             drawn = self.velocity.step_velocity(self.base, u_step)
             v = self.v_obs.copy() if current else drawn
+            front = self.x_rob
             self.x_rob, self.x_obs, reward, outcome = step_physics(
                 self.x_rob, self.x_obs, step_length, v, self.obstacle_size, self.band_at,
-                duration, self.band_unit)
+                duration, self.band_unit, self.reward_point, self.x_rear)
+            self.x_rear = front
             self.v_obs = (d_before - self.d_obs()) / duration if gap else drawn
             self.steps += 1
             self.time += duration
@@ -250,9 +274,11 @@ class BatchStepOverEnv:
         else:
             drawn = self.velocity.step_velocity(self.base[rows], u_step)
             v = self.v_obs[rows] if current else drawn
+            front = self.x_rob[rows]
             self.x_rob[rows], self.x_obs[rows], reward, outcome = step_physics(
                 self.x_rob[rows], self.x_obs[rows], step_length, v, self.obstacle_size[rows],
-                self.band_at, duration, self.band_unit)
+                self.band_at, duration, self.band_unit, self.reward_point, self.x_rear[rows])
+            self.x_rear[rows] = front
             self.v_obs[rows] = (d_before - self.d_obs(rows)) / duration if gap else drawn
             self.steps[rows] += 1
             self.time[rows] += duration

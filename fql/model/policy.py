@@ -10,7 +10,9 @@ step's duration too (docs/model.md §1.2) answers ``(length, duration)``, and ar
 
 At test time there is no exploration: every firing rule takes its best action, the first best
 (shortest step) on ties (docs/model.md §4.1; a random one with ``test_ties="random"``, §7.8),
-and the step is eq. (3) over those (for each output).
+and the step is eq. (3) over those (for each output). With ``test_policy="epsilon"`` (§7.21)
+the greedy runners keep the epsilon-greedy choice of training, drawing from a counter-based
+stream of each table and protocol (:func:`explore_keys`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,9 @@ from fql.model.env import (
     check_step_lengths,
 )
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
+from fql.runtime.seeding import counter_uniforms, stream_key, table_key
+
+SWEEP, TRIALS = 0, 1  # the test protocols' keys: the constant sweep, the random-velocity trials
 
 
 @runtime_checkable
@@ -241,18 +246,65 @@ def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
     return outcome, n_steps
 
 
+def explore_keys(tables: np.ndarray, config: FQLConfig, protocol: int) -> np.ndarray:
+    """The counter keys of exploration at test time (docs/model.md §7.21), one per row of the
+    greedy tables ``tables (n, rules)``: a 64-bit key from the stream ``test_explore`` of the
+    root seed keyed by the table's digest and the ``protocol`` (:data:`SWEEP`,
+    :data:`TRIALS`); rows with the same table share it."""
+    rows = np.ascontiguousarray(np.asarray(tables, dtype=float))
+    known: dict[bytes, np.uint64] = {}
+    out = np.empty(rows.shape[0], dtype=np.uint64)
+    for i, row in enumerate(rows):
+        b = row.tobytes()
+        if b not in known:
+            known[b] = stream_key(config.seed, "test_explore", table_key(row), protocol)
+        out[i] = known[b]
+    return out
+
+
+def _explore_args(lengths: np.ndarray, config: FQLConfig, protocol: int,
+                  episodes: np.ndarray | None) -> tuple:
+    """``(explore, actions, keys, episodes)`` of the compiled greedy runners."""
+    if config.test_policy != "epsilon":
+        return None, np.zeros(1), np.zeros(1, dtype=np.uint64), np.zeros(1, dtype=np.int64)
+    n = lengths.shape[0]
+    ep = np.arange(n, dtype=np.int64) if episodes is None else np.asarray(episodes, dtype=np.int64)
+    return (np.array([config.p_greedy]), np.asarray(config.actions, dtype=float),
+            explore_keys(lengths, config, protocol), ep)
+
+
+def explore_steps(steps: np.ndarray, keys: np.ndarray, episodes: np.ndarray, k: np.ndarray,
+                  config: FQLConfig) -> np.ndarray:
+    """Epsilon-greedy local steps at test time: ``steps (R, n)`` (m) the greedy steps of the
+    firing rules of ``n`` episodes at their step ``k (n,)``; rule ``c`` keeps its step if the
+    counter uniform ``(e (max_steps + 1) + k) 2 R + 2 c`` of its episode's key is below
+    ``P_greedy``, else takes ``actions[floor(u A)]`` with the next counter (the compiled
+    runners' :func:`fql.model.compiled._greedy_episode`)."""
+    n_fire = steps.shape[0]
+    first = (np.asarray(episodes, dtype=np.int64) * (config.max_steps + 1) + k) * 2 * n_fire
+    idx = first[None, :] + 2 * np.arange(n_fire)[:, None]
+    key = np.asarray(keys, dtype=np.uint64)[None, :]
+    keep = counter_uniforms(key, idx) < config.p_greedy
+    acts = np.asarray(config.actions, dtype=float)
+    pick = np.minimum((counter_uniforms(key, idx + 1) * acts.size).astype(np.int64), acts.size - 1)
+    return np.where(keep, steps, acts[pick])
+
+
 def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
-               config: FQLConfig, uniforms: np.ndarray | None = None
+               config: FQLConfig, uniforms: np.ndarray | None = None,
+               episodes: np.ndarray | None = None, protocol: int = TRIALS
                ) -> tuple[np.ndarray, np.ndarray]:
     """Greedy FQL tables ``(n, rules)`` of step lengths (m), or ``(n, rules, 2)`` of (length,
     duration) pairs with durations (:func:`greedy_table`), one episode per row, compiled
     (:func:`fql.model.compiled.greedy_run`) for constant and redrawn velocities; the same
-    outcomes and step counts as :func:`run_greedy_numpy`, which serves the other processes."""
+    outcomes and step counts as :func:`run_greedy_numpy`, which serves the other processes.
+    With ``test_policy="epsilon"``: ``episodes`` (each row's test-episode index, default the
+    row) and ``protocol`` key the exploration draws (:func:`explore_keys`)."""
     tables = np.asarray(tables, dtype=float)
     n = tables.shape[0]
     shape = (n, config.n_rules, 2) if config.with_durations else (n, config.n_rules)
     if not isinstance(velocity, (ConstantVelocity, NoisyVelocity)) or tables.shape != shape:
-        return run_greedy_numpy(tables, sizes, velocity, config, uniforms)
+        return run_greedy_numpy(tables, sizes, velocity, config, uniforms, episodes, protocol)
     u = np.zeros((n, config.max_steps + 1)) if uniforms is None else np.asarray(uniforms, dtype=float)
     if u.ndim != 2 or u.shape[0] != n or u.shape[1] < config.max_steps + 1:
         raise ValueError(f"uniforms has shape {u.shape}: allowed (n={n}, >= max_steps + 1 = "
@@ -267,20 +319,23 @@ def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
     fis, cv, cd = fis_arrays(rule_base_for(config))
     outcome, n_steps = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
     lengths, durations = split_table(tables, config)
+    explore = _explore_args(lengths, config, protocol, episodes)
     bad = greedy_run(lengths, sizes_a, np.ascontiguousarray(u[:, 0]), u, constant, v_const, v_base,
                      amp, fis, cv, cd, float(config.initial_distance), config.max_steps,
                      config.v_obs_mode == "current", outcome, n_steps, world_flags(config),
-                     durations)
+                     durations, *explore)
     if bad >= 0:  # the message of the numpy runner's check
+        ep = None if explore[0] is None else explore[3][bad:bad + 1]
         run_greedy_numpy(tables[bad:bad + 1], sizes_a[bad:bad + 1], velocity if not constant else
-                         ConstantVelocity(v_const[bad]), config, u[bad:bad + 1])
+                         ConstantVelocity(v_const[bad]), config, u[bad:bad + 1], ep, protocol)
         raise ValueError(f"decide(...) of row {bad} is invalid: allowed [{STEP_MIN}, {STEP_MAX}] m"
                          + (f" and [{T_MIN}, {T_MAX}] s" if durations is not None else ""))
     return outcome, n_steps
 
 
 def run_greedy_numpy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
-                     config: FQLConfig, uniforms: np.ndarray | None = None
+                     config: FQLConfig, uniforms: np.ndarray | None = None,
+                     episodes: np.ndarray | None = None, protocol: int = TRIALS
                      ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`run_policy` with greedy FQL tables (as :func:`run_greedy`), one per row."""
     lengths, durations = split_table(tables, config)
@@ -288,11 +343,17 @@ def run_greedy_numpy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityPr
     flat = lengths.reshape(-1)
     flat_t = None if durations is None else durations.reshape(-1)
     offset = np.arange(lengths.shape[0]) * lengths.shape[1]
+    explore, _, keys, ep = _explore_args(lengths, config, protocol, episodes)
+    k_of = np.zeros(lengths.shape[0], dtype=np.int64)  # each row's step, for the draws
 
     def decide(rows: np.ndarray, d: np.ndarray, v: np.ndarray) -> Any:
         rules, alpha = rb.fire_columns(v, d)
         cells = offset[rows] + rules
-        return eq3(alpha, flat[cells], None if flat_t is None else flat_t[cells], config)
+        steps = flat[cells]
+        if explore is not None:
+            k_of[rows] += 1
+            steps = explore_steps(steps, keys[rows], ep[rows], k_of[rows], config)
+        return eq3(alpha, steps, None if flat_t is None else flat_t[cells], config)
 
     return run_policy(decide, lengths.shape[0], sizes, velocity, config, uniforms)
 
@@ -313,16 +374,18 @@ def evaluate_constant(tables: np.ndarray, sizes: np.ndarray, velocities: np.ndar
         outcome, n_steps = np.zeros((n, m), dtype=np.int64), np.zeros((n, m), dtype=np.int64)
         fis, cv, cd = fis_arrays(rule_base_for(config))
         lengths, durations = split_table(tables, config)
+        explore = _explore_args(lengths, config, SWEEP, None)
         bad = greedy_sweep(lengths, sizes_a, velocities, fis, cv, cd,
                            float(config.initial_distance), config.max_steps, outcome, n_steps,
-                           world_flags(config), durations)
+                           world_flags(config), durations, *explore[:3])
         if bad < 0:
             return outcome
         # an invalid step: the compiled runner's error message
         run_greedy(tables[bad // m:bad // m + 1], sizes_a[bad // m:bad // m + 1],
-                   ConstantVelocity(velocities[bad % m]), config)
+                   ConstantVelocity(velocities[bad % m]), config, None,
+                   np.array([bad % m]), SWEEP)
     rows = np.repeat(np.arange(n), m)
     vel = np.tile(velocities, n)
     out, _ = run_greedy(tables[rows], np.asarray(sizes, dtype=float)[rows],
-                        ConstantVelocity(vel), config)
+                        ConstantVelocity(vel), config, None, np.tile(np.arange(m), n), SWEEP)
     return out.reshape(n, m)

@@ -30,6 +30,8 @@ from fql.model.env import (
     step_physics,
 )
 from fql.model.policy import (
+    SWEEP,
+    TRIALS,
     check_q,
     eq3,
     evaluate_constant,
@@ -37,9 +39,9 @@ from fql.model.policy import (
     run_greedy,
     split_table,
 )
-from fql.model.train import train_batch
+from fql.model.train import learn_on_test, train_batch
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
-from fql.runtime.seeding import generator
+from fql.runtime.seeding import generator, table_generator
 
 
 @dataclass
@@ -72,6 +74,16 @@ def train_agents(config: FQLConfig, sizes: tuple[float, ...] | None = None,
         unit="m"))
     seeds_a = checks.seed_indices(range(config.n_seeds) if seeds is None else seeds, "seeds")
     ns, nr = sizes_a.size, seeds_a.size
+    if config.train_sizes == "all":  # one agent per seed, its table tested at every size
+        res = train_batch(config, np.full(nr, sizes_a[0]), seeds_a, snapshot_every, progress,
+                          executor=executor)
+        shape = (ns, nr) + res.q.shape[1:]
+        q = np.broadcast_to(res.q[None], shape).copy()
+        snaps = None if res.snapshots is None else np.broadcast_to(
+            res.snapshots[:, None], (res.snapshots.shape[0],) + shape).copy()
+        td = None if res.td_abs is None else np.broadcast_to(
+            res.td_abs[:, None], (res.td_abs.shape[0], ns, nr)).copy()
+        return TrainedAgents(q, sizes_a, seeds_a, config, snaps, td, snapshot_every)
     res = train_batch(config, np.repeat(sizes_a, nr), np.tile(seeds_a, ns), snapshot_every,
                       progress, executor=executor)
     shape = (ns, nr) + res.q.shape[1:]
@@ -103,6 +115,11 @@ def evaluate_agents(q: np.ndarray, sizes: np.ndarray, config: FQLConfig,
     ns, nr = q.shape[:2]
     if np.size(sizes) != ns:
         raise ValueError(f"sizes has {np.size(sizes)} values: allowed one per row of q ({ns})")
+    if config.test_learning == "on":  # learning goes on through the sweep (docs/model.md §7.22)
+        v = np.repeat(vel[:, None], config.max_steps + 1, axis=1)
+        sz = np.asarray(sizes, dtype=float)
+        return np.array([[learning_outcomes(q[i, j], float(sz[i]), config, v, SWEEP)
+                          for j in range(nr)] for i in range(ns)]).reshape(ns, nr, vel.size)
     tables = greedy_table(q, config)
     tables = tables.reshape(ns * nr, *tables.shape[2:])
     out = evaluate_constant(tables, np.repeat(np.asarray(sizes, dtype=float), nr), vel, config)
@@ -119,7 +136,15 @@ def random_velocity_uniforms(config: FQLConfig, n_trials: int) -> np.ndarray:
     first step, column ``k`` for step ``k``. Shared by every planner tested (common numbers)."""
     check_config(config)
     checks.positive_int(n_trials, "n_trials")
-    return generator(config.seed, "random_velocity").random((n_trials, config.max_steps + 1))
+    key = (config.seed, int(n_trials), config.max_steps)
+    if key not in _TRIALS:  # drawn once per process; each caller gets its own copy
+        _TRIALS.clear()
+        _TRIALS[key] = generator(config.seed, "random_velocity").random(
+            (n_trials, config.max_steps + 1))
+    return _TRIALS[key].copy()
+
+
+_TRIALS: dict[tuple, np.ndarray] = {}
 
 
 def random_velocity_trials(q: np.ndarray, size: float, config: FQLConfig,
@@ -137,10 +162,33 @@ def random_velocity_trials(q: np.ndarray, size: float, config: FQLConfig,
         raise ValueError(f"uniforms has shape {u.shape}: allowed (n_trials={n_trials}, >= "
                          f"max_steps + 1 = {config.max_steps + 1})")
     n = q.shape[0]
+    if config.test_learning == "on":  # learning goes on through the trials (docs/model.md §7.22)
+        v = NoisyVelocity(base, amplitude).step_velocity(np.full(u.shape, float(base)), u)
+        return np.array([learning_outcomes(q[i], size, config, v[:, :config.max_steps + 1],
+                                           TRIALS) for i in range(n)]).reshape(n, n_trials)
     tables = np.repeat(greedy_table(q, config), n_trials, axis=0)
     out, _ = run_greedy(tables, np.full(n * n_trials, size), NoisyVelocity(base, amplitude),
-                        config, np.tile(u, (n, 1)))
+                        config, np.tile(u, (n, 1)), np.tile(np.arange(n_trials), n), TRIALS)
     return out.reshape(n, n_trials)
+
+
+def learning_outcomes(q: np.ndarray, size: float, config: FQLConfig, velocities: np.ndarray,
+                      protocol: int, numpy: bool = False) -> np.ndarray:
+    """One agent's outcome codes over the test episodes whose velocities are the rows of
+    ``velocities (E, max_steps + 1)`` (m/s), learning as it goes (``test_learning = "on"``,
+    docs/model.md §7.22; :func:`fql.model.train.learn_on_test`): in their order, or
+    (``test_order = "shuffled"``) in the order of one permutation drawn from the stream
+    ``test_order`` of the root seed keyed by the ``protocol``; the draws from the stream
+    ``test_learning`` of the table and the protocol. The outcomes in the rows' order."""
+    n_ep = velocities.shape[0]
+    order = np.arange(n_ep)
+    if config.test_order == "shuffled":
+        order = generator(config.seed, "test_order", protocol).permutation(n_ep)
+    g = table_generator(config.seed, q, "test_learning", protocol)
+    _, out = learn_on_test(config, q, size, np.asarray(velocities)[order], g, numpy)
+    res = np.empty(n_ep, dtype=np.int64)
+    res[order] = out
+    return res
 
 
 def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
@@ -170,7 +218,7 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
     q_best = [q[:, lo:lo + n].max(axis=-1) for lo, n in q_columns(config)]
     base = process.episode_base(u[:1], np.array([0]))
     v_obs = 0.0 if config.v_obs_start == "zero" else float(process.step_velocity(base, u[:1])[0])
-    x_rob, x_obs, t = 0.0, config.initial_distance, 0.0
+    x_rob, x_obs, t, x_rear = 0.0, config.initial_distance, 0.0, 0.0
     rows = []
     for k in range(1, config.max_steps + 1):
         d_obs = observed_gap(x_rob, x_obs, size, config.d_obs_side)
@@ -183,8 +231,8 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
         drawn = float(process.step_velocity(base, u[k:k + 1])[0])
         v = v_obs if config.v_obs_mode == "current" else drawn  # velocity during the step
         xr, xo, r, o = step_physics(x_rob, x_obs, y, v, size, config.band_at, dur,
-                                    config.band_unit)
-        x_rob, x_obs = float(xr), float(xo)
+                                    config.band_unit, config.reward_point, x_rear)
+        x_rear, x_rob, x_obs = x_rob, float(xr), float(xo)
         row = {"step": k, "d_obs": d_obs, "v_obs": v_obs, "v": v, "step_length": y}
         if durations is not None:
             row.update({"duration": dur, "t_start": t, "t_end": t + dur})

@@ -9,12 +9,14 @@ order), it must produce the same q-table as :func:`fql.model.train.train_batch`.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from fql.model.config import FQLConfig
 
 N_FIRE = 4  # firing rules of a two-input strong partition
+OUTCOME_CODES = {"running": 0, "success": 1, "crash_stance": 2, "crash_landing": 3}
 
 
 def triangles(x: float, low: float, high: float, n: int) -> list[float]:
@@ -86,22 +88,36 @@ def observed_gap(cfg: FQLConfig, x_rob: float, x_obs: float, size: float) -> flo
 
 
 def outcome(x_rob: float, x_obs: float, s: float, v: float, size: float, before: bool = False,
-            t: float = 1.0, band: str = "nominal") -> tuple[float, float, float, str]:
+            t: float = 1.0, band: str = "nominal", point: str = "front", x_rear: float = 0.0
+            ) -> tuple[float, float, float, str]:
     """One step of length ``s`` (m) and duration ``t`` (s) of the world (docs/model.md
     §1.2-1.4): new positions, reward (eqs. 8-9), outcome; ``before``: eq. (8) on the gap before
     the step (``band_at = "before"``, §7.18); ``band``: its band in units of ``v * 1 s``
-    ("nominal") or ``v t`` ("step")."""
+    ("nominal") or ``v t`` ("step"); ``point``: the x_rob of eqs. (8)-(9) (``reward_point``,
+    §7.20: the front foot, the rear foot, ``x_rear`` before the step, or the body)."""
     x_rob2, x_obs2 = x_rob + s, x_obs - v * t
+    unit = v * t if band == "step" else v * 1.0
+
+    def band_reward(gap: float) -> float:
+        return 0.0 if gap >= 1.2 * unit else (1.0 if gap >= 1.1 * unit else -1.0)
+
     if x_obs2 <= x_rob:
         return x_rob2, x_obs2, -2.0, "crash_stance"
     if x_rob2 > x_obs2 + size:
-        return x_rob2, x_obs2, 2.0, "success"
-    if x_rob2 >= x_obs2:
+        res = "success"
+    elif x_rob2 >= x_obs2:
         return x_rob2, x_obs2, -2.0, "crash_landing"
-    gap = x_obs - x_rob if before else x_obs2 - x_rob2
-    unit = v * t if band == "step" else v * 1.0
-    r = 0.0 if gap >= 1.2 * unit else (1.0 if gap >= 1.1 * unit else -1.0)
-    return x_rob2, x_obs2, r, "running"
+    else:
+        res = "running"
+    if point == "front":
+        if res == "success":
+            return x_rob2, x_obs2, 2.0, res
+        return x_rob2, x_obs2, band_reward(x_obs - x_rob if before else x_obs2 - x_rob2), res
+    after = x_rob if point == "rear" else 0.5 * (x_rob + x_rob2)  # the point after the step
+    prior = x_rear if point == "rear" else 0.5 * (x_rear + x_rob)  # and before it
+    if after < x_obs2:
+        return x_rob2, x_obs2, band_reward(x_obs - prior if before else x_obs2 - after), res
+    return x_rob2, x_obs2, (-2.0 if after <= x_obs2 + size else 2.0), res
 
 
 def velocity_draw(cfg: FQLConfig, base: float, u: float) -> float:
@@ -129,10 +145,18 @@ def choose(row: list[float], u_explore: float, u_action: float, u_tie: float,
     return min(int(u_action * len(row)), len(row) - 1)
 
 
-def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np.ndarray:
+def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator,
+                    sizes: list[float] | None = None, q0: np.ndarray | None = None,
+                    given: np.ndarray | None = None) -> Any:
     """Train one agent for ``cfg.episodes`` episodes, drawing from ``rng`` in the trainer's
     order: its q-table ``(rules, q_width)``: the lengths, the (length, duration) pairs
-    ``i_s * n_T + i_T``, or the length table then the duration table."""
+    ``i_s * n_T + i_T``, or the length table then the duration table.
+
+    ``sizes``: every episode's obstacle size (m; ``train_sizes = "all"``, §7.11) instead of
+    ``size``. ``q0`` and ``given (E, max_steps + 1)`` (m/s): learning during a test instead
+    (§7.22): from the table ``q0``, the ``E`` episodes of the rows' velocities (column 0 the
+    second before the first step), exploration and learning rate at their final values;
+    returns the table and the outcomes ``(E,)`` (codes of :data:`fql.model.env.OUTCOMES`)."""
     lengths, durations = list(cfg.actions), list(cfg.durations)
     two = cfg.duration_choice == "independent" and len(durations) > 1
     # each table: its first column and its (length, duration) per column (None: not its output)
@@ -141,7 +165,10 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
     else:
         tables = [(0, [(s, t) for s in lengths for t in durations])]
     width = sum(len(cols) for _, cols in tables)
-    q = [[cfg.q_init] * width for _ in range(cfg.n_rules)]
+    q = [[cfg.q_init] * width for _ in range(cfg.n_rules)] if q0 is None else \
+        np.asarray(q0, dtype=float).tolist()
+    n_episodes = cfg.episodes if given is None else len(given)
+    outs: list[int] = []
     lam = cfg.trace_lambda
     trace = [[0.0] * width for _ in range(cfg.n_rules)]
     current = cfg.v_obs_mode == "current"
@@ -149,19 +176,26 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
     zero_start = cfg.v_obs_start == "zero"  # v_obs = 0 before the first step
     u0 = rng.random(2)
     base = lo + (hi - lo) * u0[0]
-    v_obs = 0.0 if zero_start else velocity_draw(cfg, base, u0[1])
-    x_rob, x_obs, n_steps, episode = 0.0, cfg.initial_distance, 0, 0
+    v_obs = 0.0 if zero_start else (velocity_draw(cfg, base, u0[1]) if given is None
+                                    else float(given[0][0]))
+    x_rob, x_obs, n_steps, episode, x_rear = 0.0, cfg.initial_distance, 0, 0, 0.0
 
     def value(fire: list[tuple[int, float]]) -> float:  # eq. (6), the mean over two tables
         vals = [sum(a * max(q[k][first:first + len(cols)]) for k, a in fire)
                 for first, cols in tables]
         return vals[0] if len(vals) == 1 else 0.5 * (vals[0] + vals[1])
 
-    while episode < cfg.episodes:
+    while episode < n_episodes:
         u = rng.random(3 * len(tables) * N_FIRE + 3)  # per table: explore, action, tie; then
         # the step's velocity, the next episode's base and the second before it
-        p_greedy = schedule(cfg.p_greedy, cfg.p_greedy_final, episode, cfg.episodes)
-        beta = schedule(cfg.beta, cfg.beta_final, episode, cfg.episodes)
+        if sizes is not None:
+            size = sizes[episode]
+        if given is None:
+            p_greedy = schedule(cfg.p_greedy, cfg.p_greedy_final, episode, cfg.episodes)
+            beta = schedule(cfg.beta, cfg.beta_final, episode, cfg.episodes)
+        else:  # the schedules at their end
+            p_greedy = cfg.p_greedy if cfg.p_greedy_final is None else cfg.p_greedy_final
+            beta = cfg.beta if cfg.beta_final is None else cfg.beta_final
         fire = firing(cfg, observed_gap(cfg, x_rob, x_obs, size), v_obs)
         chosen, y, dt, qs = [], 0.0, 0.0, []
         for j, (first, cols) in enumerate(tables):
@@ -182,11 +216,14 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
         duration = 1.0 + dt
         if cfg.set_ends == "triangles":  # strengths sum to < 1 outside the centres
             y = max(y, 0.1)
-        drawn = velocity_draw(cfg, base, u[-3])
+        drawn = velocity_draw(cfg, base, u[-3]) if given is None else float(
+            given[episode][n_steps + 1])
         v = v_obs if current else drawn  # velocity during this step
         d_before = observed_gap(cfg, x_rob, x_obs, size)
+        front = x_rob
         x_rob, x_obs, r, out = outcome(x_rob, x_obs, y, v, size, cfg.band_at == "before",
-                                       duration, cfg.band_unit)
+                                       duration, cfg.band_unit, cfg.reward_point, x_rear)
+        x_rear = front
         n_steps += 1
         v_obs = drawn
         if cfg.v_obs_mode == "gap":  # the change of d_obs over the step just past, per second
@@ -210,11 +247,18 @@ def train_reference(cfg: FQLConfig, size: float, rng: np.random.Generator) -> np
                 for j in range(width):
                     q[k][j] += dq * trace[k][j]
         if end or truncated:
+            outs.append(OUTCOME_CODES[out])
             episode += 1
             base = lo + (hi - lo) * u[-2]
-            v_obs = 0.0 if zero_start else velocity_draw(cfg, base, u[-1])
-            x_rob, x_obs, n_steps = 0.0, cfg.initial_distance, 0
+            if given is None:
+                v_obs = velocity_draw(cfg, base, u[-1])
+            else:
+                v_obs = float(given[min(episode, len(given) - 1)][0])
+            v_obs = 0.0 if zero_start else v_obs
+            x_rob, x_obs, n_steps, x_rear = 0.0, cfg.initial_distance, 0, 0.0
             trace = [[0.0] * width for _ in range(cfg.n_rules)]
+    if given is not None:
+        return np.array(q), np.array(outs)
     return np.array(q)
 
 
@@ -230,3 +274,30 @@ def test_steps_reference(q: np.ndarray, cfg: FQLConfig, u: list[float] | None = 
 
 
 test_steps_reference.__test__ = False  # not a test
+
+
+def explore_reference(greedy: list[float], cfg: FQLConfig, key: int, episode: int, k: int
+                      ) -> list[float]:
+    """The local steps (m) of the firing rules at step ``k`` of test episode ``episode`` with
+    epsilon-greedy at test time (``test_policy = "epsilon"``, §7.21): rule ``c`` keeps its
+    greedy step ``greedy[c]`` if the SplitMix64 uniform of counter ``(episode (max_steps + 1) +
+    k) 2 R + 2 c`` under ``key`` is below ``P_greedy``, else takes ``actions[floor(u A)]`` with
+    the next counter (the arithmetic written out again, in Python integers modulo 2**64)."""
+    mask = (1 << 64) - 1
+
+    def uniform(index: int) -> float:
+        z = (key + (index + 1) * 0x9E3779B97F4A7C15) & mask
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+        z = z ^ (z >> 31)
+        return (z >> 11) / 2.0 ** 53
+
+    first = (episode * (cfg.max_steps + 1) + k) * 2 * len(greedy)
+    out = []
+    for c, g in enumerate(greedy):
+        if uniform(first + 2 * c) < cfg.p_greedy:
+            out.append(g)
+        else:
+            a = cfg.actions
+            out.append(a[min(int(uniform(first + 2 * c + 1) * len(a)), len(a) - 1)])
+    return out

@@ -37,13 +37,13 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import BatchFQL
-from fql.model.compiled import draws_per_step, train_compiled
+from fql.model.compiled import draws_per_step, learn_on_test_compiled, train_compiled
 from fql.model.config import FQLConfig, check_config
-from fql.model.env import RUNNING, BatchStepOverEnv, check_obstacle_size
-from fql.model.velocity import training_velocity
+from fql.model.env import MAX_OBSTACLE_SIZE, RUNNING, BatchStepOverEnv, check_obstacle_size
+from fql.model.velocity import ReplayVelocity, training_velocity
 from fql.runtime.parallel import chosen_executor, executor_workers, run_chunks, split
 from fql.runtime.progress import reported
-from fql.runtime.seeding import DrawBuffer, agent_generator
+from fql.runtime.seeding import DrawBuffer, agent_generator, episode_sizes
 
 BLOCK = 512  # steps of uniforms drawn per refill (does not change any result)
 
@@ -178,17 +178,39 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
 
 def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
                       snapshot_every: int | None = None, progress: bool | None = None,
-                      generators: list[np.random.Generator] | None = None) -> TrainResult:
-    """:func:`train_batch` on numpy arrays, all agents in lock-step in this process."""
+                      generators: list[np.random.Generator] | None = None,
+                      given: tuple[np.ndarray, np.ndarray] | None = None) -> Any:
+    """:func:`train_batch` on numpy arrays, all agents in lock-step in this process.
+
+    ``given = (q (n, rules, W), velocities (n, E, max_steps + 1))``: learning during a test
+    instead (:func:`learn_on_test`): each agent starts from its table and runs the ``E``
+    episodes of its velocity rows (m/s; column 0 the second before the first step); returns
+    the tables after the test and the outcome codes ``(n, E)``."""
     sizes, seed_indices = check_inputs(config, sizes, seed_indices, snapshot_every, generators)
     n = sizes.size
+    all_sizes = config.train_sizes == "all"
     gens = generators if generators is not None else [
-        agent_generator(config.seed, s, i) for s, i in zip(sizes, seed_indices, strict=True)]
+        agent_generator(config.seed, 0.0 if all_sizes else s, i)
+        for s, i in zip(sizes, seed_indices, strict=True)]
     agent = BatchFQL(config, n)
-    velocity = training_velocity(config.train_v_low, config.train_v_high, config.train_noise,
-                                 config.train_velocity == "step")
-    env = BatchStepOverEnv.for_config(config, n, sizes, velocity)
+    if given is not None:  # learning during a test: the test's velocities (docs/model.md §7.22)
+        q0, given_v = given
+        agent.q[:] = q0
+        velocity = ReplayVelocity()
+        n_episodes = given_v.shape[1]
+        outcomes = np.zeros((n, n_episodes), dtype=np.int64)
+    else:
+        velocity = training_velocity(config.train_v_low, config.train_v_high, config.train_noise,
+                                     config.train_velocity == "step")
+        n_episodes = config.episodes
+    # one agent over all sizes: every episode's obstacle (docs/model.md §7.11)
+    ep_sizes = np.array([episode_sizes(config.seed, int(i), n_episodes, MAX_OBSTACLE_SIZE)
+                         for i in seed_indices]) if all_sizes and given is None else None
+    env = BatchStepOverEnv.for_config(config, n, sizes if ep_sizes is None else ep_sizes[:, 0],
+                                      velocity)
     first = np.array([g.random(2) for g in gens])
+    if given is not None:
+        first[:, 1] = given_v[:, 0, 0]
     env.reset_rows(np.arange(n), first[:, 0], first[:, 1])
 
     every = snapshot_every
@@ -201,15 +223,22 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     active = np.ones(n, dtype=bool)
     rows = np.arange(n)
     draws = DrawBuffer(gens, draws_per_step(config), BLOCK)
-    bar = progress_bar(n * config.episodes, progress, training_text(config))
+    bar = progress_bar(n * n_episodes, progress, training_text(config)) if given is None else None
 
     rules, alpha = agent.observe(env.d_obs(), env.v_obs)
     while active.any():
         u = draws.next()
-        p_now = None if config.p_greedy_final is None else config.p_greedy_at(episodes)
-        beta_now = None if config.beta_final is None else config.beta_at(episodes)
+        if given is None:
+            p_now = None if config.p_greedy_final is None else config.p_greedy_at(episodes)
+            beta_now = None if config.beta_final is None else config.beta_at(episodes)
+        else:  # the schedules at their end
+            p_now, beta_now = config.p_greedy_final, config.beta_final
         local, y, t, q = agent.act(rules, alpha, u, p_now)
-        reward, outcome, truncated, _ = env.advance(y, u[-3], duration=t)
+        if given is not None:  # the velocity of this step of each agent's test episode
+            u_step = given_v[rows, np.minimum(episodes, n_episodes - 1), env.steps + 1]
+        else:
+            u_step = u[-3]
+        reward, outcome, truncated, _ = env.advance(y, u_step, duration=t)
         terminal = outcome != RUNNING
         ended = terminal | truncated
         idx = np.flatnonzero(ended)
@@ -218,7 +247,15 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
         pre = truncated | terminal if config.terminal_bootstrap else truncated
         v_pre = agent.value(*agent.observe(env.d_obs(), env.v_obs)) if pre.any() else None
         if idx.size:
-            env.reset_rows(idx, u[-2, idx], u[-1, idx])
+            u_pre = u[-1, idx]
+            if given is not None:
+                live = idx[active[idx]]
+                outcomes[live, episodes[live]] = outcome[live]
+                u_pre = given_v[idx, np.minimum(episodes[idx] + 1, n_episodes - 1), 0]
+            env.reset_rows(idx, u[-2, idx], u_pre)
+            if ep_sizes is not None:  # the next episode's obstacle
+                env.obstacle_size[idx] = ep_sizes[idx, np.minimum(episodes[idx] + 1,
+                                                                  n_episodes - 1)]
         rules2, alpha2 = agent.observe(env.d_obs(), env.v_obs)
         v_next = agent.value(rules2, alpha2)
         if v_pre is not None:
@@ -238,11 +275,41 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
                 snap = idx[episodes[idx] % every == 0]
                 if snap.size:
                     snaps[episodes[snap] // every - 1, snap] = agent.q[snap]
-            active = episodes < config.episodes
+            active = episodes < n_episodes
             if bar is not None:
                 bar.update(idx.size)
         rules, alpha = rules2, alpha2
     if bar is not None:
         bar.close()
     td_abs = td_sum / np.maximum(td_cnt, 1) if every else None
+    if given is not None:
+        return agent.q, outcomes
     return TrainResult(agent.q, snaps, td_abs, steps, every)
+
+
+def learn_on_test(config: FQLConfig, q: np.ndarray, size: float, velocities: np.ndarray,
+                  generator: np.random.Generator, numpy: bool = False
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Learning during a test (``FQLConfig.test_learning = "on"``, docs/model.md §7.22): the
+    training loop goes on from the table ``q (rules, W)`` over the test episodes whose
+    velocities are the rows of ``velocities (E, max_steps + 1)`` (m/s; column 0 the second
+    before the first step), in that order, drawing from ``generator`` in the training order
+    (the velocity uniforms drawn and unused); exploration and learning rate at their final
+    values. Returns the table after the test and the outcome code of every episode ``(E,)``.
+    Compiled (:func:`fql.model.compiled.learn_on_test_compiled`), or with ``numpy`` the numpy
+    trainer: the same tables and outcomes."""
+    check_config(config)
+    size = check_obstacle_size(size, "size")
+    v = checks.array(velocities, "velocities", (None, None), low=0.0, unit="m/s",
+                     what="a (test episodes, max_steps + 1) array of velocities")
+    if v.shape[1] < config.max_steps + 1 or v.shape[0] < 1:
+        checks.fail("velocities", checks.shaped(v), f"(E >= 1, >= max_steps + 1 = "
+                    f"{config.max_steps + 1})")
+    q = np.asarray(q, dtype=float)
+    if q.shape != (config.n_rules, config.q_width):
+        checks.fail("q", checks.shaped(q), f"shape ({config.n_rules}, {config.q_width})")
+    if numpy:
+        qs, out = train_batch_numpy(config, np.array([size]), np.array([0]), None, False,
+                                    [generator], (q[None], v[None]))
+        return qs[0], out[0]
+    return learn_on_test_compiled(config, q, size, v, generator)

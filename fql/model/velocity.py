@@ -118,8 +118,21 @@ class UniformStepVelocity:
         return self.low + (self.high - self.low) * np.asarray(u, dtype=float)
 
 
+@dataclass(frozen=True)
+class ReplayVelocity:
+    """Velocities given in advance, handed in place of the uniforms (learning during a test,
+    docs/model.md §7.22): ``step_velocity(base, v)`` is ``v`` itself (m/s) and the base is
+    unused."""
+
+    def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(u))
+
+    def step_velocity(self, base: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return np.asarray(u, dtype=float).copy()
+
+
 VelocityProcess = (ConstantVelocity | UniformConstantVelocity | NoisyVelocity | NoisyUniformVelocity
-                   | UniformStepVelocity)
+                   | UniformStepVelocity | ReplayVelocity)
 
 
 def training_velocity(low: float, high: float, noise: float = 0.0, per_step: bool = False
