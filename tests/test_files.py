@@ -33,6 +33,13 @@ def test_write_table_writes_csv_and_markdown(tmp_path):
     assert not list(tmp_path.rglob("*.tmp"))
 
 
+def test_write_table_can_leave_out_the_markdown_of_a_long_table(tmp_path):
+    df = pd.DataFrame({"a": np.arange(3), "b": [0.5, 1.25, 2.0]})
+    assert write_table(df, tmp_path / "long.csv", markdown=False) == ""
+    assert (tmp_path / "long.csv").read_text() == "a,b\n0,0.5\n1,1.25\n2,2\n"
+    assert not (tmp_path / "long.md").exists()
+
+
 def test_save_figure_same_bytes_twice_and_closes(tmp_path):
     def draw(name):
         fig, ax = plt.subplots()

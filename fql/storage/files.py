@@ -19,10 +19,15 @@ def write_text(path: Path, text: str) -> Path:
     return Path(path)
 
 
-def write_table(df: pd.DataFrame, csv_path: Path, float_format: str = "%.6g") -> str:
-    """Write ``df`` as CSV (``csv_path``) and Markdown (same name, ``.md``); return the Markdown."""
+def write_table(df: pd.DataFrame, csv_path: Path, float_format: str = "%.6g",
+                markdown: bool = True) -> str:
+    """Write ``df`` as CSV (``csv_path``) and, unless ``markdown`` is False (a table of
+    thousands of rows, read by programs), Markdown (same name, ``.md``); return the Markdown
+    (empty without it)."""
     csv_path = Path(csv_path)
     write_text(csv_path, df.to_csv(index=False, float_format=float_format, lineterminator="\n"))
+    if not markdown:
+        return ""
     md = markdown_table(df, float_format)
     write_text(csv_path.with_suffix(".md"), md + "\n")
     return md
