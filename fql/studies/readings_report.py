@@ -7,11 +7,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
 import pandas as pd
 
-from fql.model import paper as pp
 from fql.model.config import FQLConfig
 from fql.studies import design, joint, space, threshold
+from fql.studies import paper as pp
 from fql.studies.readings import (
     NUMBER_LABELS,
     NUMBERS,
@@ -252,6 +253,14 @@ def threshold_text(table: pd.DataFrame, signatures: pd.DataFrame, implied: dict[
             f"{r['mechanism']} (v* " + ", ".join(f"{r[f'v* at {s:g} m (m/s)']:.3f}" for s in SIZES)
             + " m/s; agreement " + ", ".join(f"{r[f'agreement at {s:g} m']:.2f}" for s in SIZES)
             + ")" for _, r in falling.iterrows()) + ".")
+    vs = table[[f"v* at {s:g} m (m/s)" for s in SIZES]].to_numpy(dtype=float)
+    rms = np.sqrt(np.mean((vs - np.array([implied[s] for s in SIZES])) ** 2, axis=1))
+    best = table.iloc[int(np.argmin(rms))]
+    lines.append(f"Closest to the thresholds Table 1 implies: {best['mechanism']} (rms "
+                 f"{rms.min():.3f} m/s; v* " + ", ".join(
+                     f"{best[f'v* at {s:g} m (m/s)']:.3f}" for s in SIZES) + " m/s, agreement "
+                 + ", ".join(f"{best[f'agreement at {s:g} m']:.2f}" for s in SIZES)
+                 + f"); the preset: rms {rms[0]:.3f} m/s.")
     n_sig, n_all = int(signatures["shown"].sum()), len(signatures)
     lines.append(f"Readings of the search with the signature: {n_sig} of {n_all}"
                  + (" (" + ", ".join(signatures.loc[signatures["shown"], "reading"].head(8))
@@ -259,17 +268,24 @@ def threshold_text(table: pd.DataFrame, signatures: pd.DataFrame, implied: dict[
     return " ".join(lines)
 
 
+def budget_text(used: dict[str, int], planned: dict[str, int]) -> str:
+    """The agent-episodes trained, by stage, beside the plan's ceiling."""
+    return ("**Budget used** (agent-episodes trained, each agent once whatever the stages that "
+            "test it): " + ", ".join(f"{k} {_m(v)}" for k, v in used.items() if k != "total")
+            + f"; total {_m(used['total'])} of the {_m(planned['total'])} planned at most.")
+
+
 def report_blocks(plan: Sequence[str], space_md: str, stage1_md: str, effects_md: str,
                   stage2_md: str, check_md: str, confirmation_md: str, verdict_md: str,
-                  threshold_md: str, threshold_table_md: str, figures: Sequence[str],
-                  tables: Sequence[str]) -> list[str]:
+                  threshold_md: str, threshold_table_md: str, budget_md: str,
+                  figures: Sequence[str], tables: Sequence[str]) -> list[str]:
     """The report section's blocks, in order."""
     return [*plan, "**The space** (docs/model.md §7):", space_md,
             "**Stage 1: the ten best runs** (one seed; their best test-time combination):",
             stage1_md, effects_md, "**Stage 2: the ten best trials** (three seeds):", stage2_md,
             check_md, "**Confirmation** (fresh seeds; `log10 P` with its 5-95 % bootstrap "
             "interval and rank interval):", confirmation_md, verdict_md, threshold_md,
-            threshold_table_md, *figures,
+            threshold_table_md, budget_md, *figures,
             "Tables: " + ", ".join(f"`tables/{t}.csv`" for t in tables) + "."]
 
 
@@ -303,6 +319,6 @@ def model_numbers_table(model: joint.SeedModel) -> pd.DataFrame:
                          "prior df": model.d0, "test episodes": list(model.counts)})
 
 
-__all__ = ["REPORT_TITLE", "effects_text", "figure_captions", "model_check_text",
+__all__ = ["REPORT_TITLE", "budget_text", "effects_text", "figure_captions", "model_check_text",
            "model_numbers_table", "plan_blocks", "report_blocks", "shown",
            "space_table", "threshold_text", "verdict"]
