@@ -1,100 +1,136 @@
-"""Figure of notebook 13 (which reading of the paper reproduces the paper): the effects of the
-open choices over the screened readings.
+"""Figures of notebook 13 (which reading of the paper reproduces the paper): the search, the
+confirmed readings' prediction intervals and the threshold study.
 
-The function takes the effects table of :func:`fql.studies.readings.effects` (never trains or
+Each function takes the study's tables (:mod:`fql.studies.readings`; it never trains or
 simulates) and returns a matplotlib figure, to be saved with
-:func:`fql.storage.files.save_figure`. Effects in percentage points.
+:func:`fql.storage.files.save_figure`. Success rates in %, velocities in m/s.
 """
 
 from __future__ import annotations
 
-import textwrap
+import math
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from fql.studies.readings import FACTORS, NUMBER_LABELS, NUMBERS, largest_interactions
-from fql.views.style import WIDTH
+from fql.studies.readings import NUMBER_LABELS, NUMBERS, SIZES, TARGETS
+from fql.views.style import PAPER_COLOUR, WIDTH
 
-CLOSER, FARTHER = "#2ca02c", "#9467bd"  # lowers rms (closer to the paper) / raises it
-RMS = ("rms: the root mean square, over the six numbers, of our mean minus the paper's value "
-       "(percentage points)")
-
-
-def _shown(v) -> str:
-    return f"[{v[0]:g}, {v[1]:g}]" if isinstance(v, tuple) else str(v)
+RUN, PREDICTED, TRIAL, BEST, PAPER, LEVEL = ("#1f77b4", "#bbbbbb", "#ff7f0e", "#2ca02c",
+                                             PAPER_COLOUR, "#4d4d4d")
 
 
-def _factor(letter: str):
-    return next(f for f in FACTORS if f.letter == letter)
+def search(stage1: pd.DataFrame, predicted: pd.DataFrame, trials: pd.DataFrame,
+           confirmed: pd.DataFrame, level: float) -> plt.Figure:
+    """Three panels: (a) the stage-1 runs' best ``log10 P`` sorted, with the predicted unrun
+    half; (b) stage 2's trial values and the best so far; (c) the confirmed readings' ``log10 P``
+    on fresh seeds with their 5-95 % bootstrap intervals, against ``log10 level``."""
+    fig, (a, b, c) = plt.subplots(3, 1, figsize=(WIDTH, 14), gridspec_kw={"height_ratios": [1, 1, 1.3]})
+    y1 = np.sort(stage1["log10 P"].to_numpy())[::-1]
+    pred = predicted.groupby("row")["log10 P"].max().sort_values(ascending=False).to_numpy()
+    a.plot(np.arange(1, y1.size + 1) / y1.size, y1, color=RUN, lw=2, label=f"run ({y1.size})")
+    a.plot(np.arange(1, pred.size + 1) / max(pred.size, 1), pred, color=PREDICTED, lw=2, ls="--",
+           label=f"predicted, not run ({pred.size})")
+    a.axhline(math.log10(level), color=LEVEL, ls=":", lw=1.2, label=f"plan's level (P = {level:g})")
+    a.set_xlabel("share of the combinations, best first")
+    a.set_ylabel("log10 P (joint probability of the six numbers)")
+    a.set_title("(a) Stage 1: the factorial, one seed", fontsize=10)
+    a.grid(alpha=0.3)
+    a.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=8, frameon=False, ncol=3)
 
+    t = trials["trial"].to_numpy() + 1
+    b.scatter(t, trials["value"], s=14, color=TRIAL, label="trial (best test-time reading)")
+    b.step(t, trials["best"], where="post", color=BEST, lw=2, label="best so far")
+    b.axhline(math.log10(level), color=LEVEL, ls=":", lw=1.2)
+    b.set_xlabel("trial")
+    b.set_ylabel("log10 P")
+    b.set_title("(b) Stage 2: TPE, three seeds", fontsize=10)
+    b.grid(alpha=0.3)
+    b.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=8, frameon=False, ncol=2)
 
-def _factor_label(letter: str) -> str:
-    """``A v_obs_mode: previous → gap``: the factor, its preset reading and its second one."""
-    f = _factor(letter)
-    return f"{letter} {f.field}: {_shown(f.values[0])} → {_shown(f.values[1])}"
-
-
-def _bars(ax: plt.Axes, values: np.ndarray, labels: list[str], title: str) -> None:
-    y = np.arange(len(values))
-    v = np.nan_to_num(values)
-    ax.barh(y, v, color=[CLOSER if x < 0 else FARTHER for x in v])
-    ax.set_yticks(y, labels, fontsize=8.5)
-    ax.invert_yaxis()
-    ax.axvline(0, color="black", lw=0.8)
-    ax.set_xlabel("effect on rms (percentage points)")
-    ax.set_title(title, fontsize=10)
-    ax.grid(axis="x", alpha=0.3)
-
-
-def effects(eff: pd.DataFrame, n_interactions: int = 10) -> plt.Figure:
-    """Three panels: (a) the main effect of every choice on ``rms`` (the mean at its second
-    reading minus the mean at the preset's; negative = closer to the paper), (b) the
-    ``n_interactions`` largest two-factor interactions on ``rms``, (c) the main effects on each
-    of the six numbers as an annotated heat map; every factor named with its two readings."""
-    main = eff[(eff["response"] == "rms") & (eff["kind"] == "main")].set_index("term")
-    letters = [f.letter for f in FACTORS]
-    fig = plt.figure(figsize=(WIDTH * 1.1, 11.5))
-    grid = fig.add_gridspec(2, 2, height_ratios=[1.0, 1.15], width_ratios=[1.0, 1.0], hspace=0.5,
-                            wspace=1.0)
-    ax1, ax2, ax3 = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, :])
-
-    _bars(ax1, main.reindex(letters)["effect"].to_numpy(dtype=float),
-          [_factor_label(c) for c in letters], "(a) main effect of each choice on rms")
-    top = largest_interactions(eff, "rms", n_interactions)
-    _bars(ax2, top["effect"].to_numpy(dtype=float),
-          [f"{t[0]} {_factor(t[0]).field} ×\n{t[1]} {_factor(t[1]).field}" for t in top["term"]],
-          f"(b) largest {len(top)} interactions on rms")
-    ax2.tick_params(axis="y", labelsize=8)
-
-    m = eff[(eff["kind"] == "main") & (eff["response"].isin(NUMBERS))]
-    grid_v = m.pivot(index="term", columns="response", values="effect").reindex(
-        index=letters, columns=list(NUMBERS)).to_numpy(dtype=float)
-    lim = max(float(np.nanmax(np.abs(grid_v))) if np.isfinite(grid_v).any() else 1.0, 1e-9)
-    im = ax3.imshow(grid_v, cmap="BrBG", vmin=-lim, vmax=lim, aspect="auto")  # not (a)'s colours
-    for i in range(grid_v.shape[0]):
-        for j in range(grid_v.shape[1]):
-            v = grid_v[i, j]
-            ax3.text(j, i, "–" if not np.isfinite(v) else f"{v:+.1f}", ha="center", va="center",
-                     fontsize=8.5, color="white" if np.isfinite(v) and abs(v) > 0.6 * lim else "black")
-    ax3.set_yticks(np.arange(len(letters)), [_factor_label(c) for c in letters], fontsize=8.5)
-    short = []
-    for n in NUMBERS:
-        head, _, size = NUMBER_LABELS[n].replace("success above", "above").rpartition(", L = ")
-        short.append(textwrap.fill(head, 14) + f"\nL = {size}" if head else NUMBER_LABELS[n])
-    ax3.set_xticks(np.arange(len(NUMBERS)), short, fontsize=8)
-    ax3.xaxis.tick_top()
-    ax3.set_title("(c) main effect of each choice on each of the six numbers: the success rate at the "
-                  "second reading\nminus at the preset's (percentage points; teal: higher, brown: lower)",
-                  fontsize=10, pad=58)
-    fig.colorbar(im, ax=ax3, fraction=0.03, pad=0.02, label="effect on the success rate (percentage points)")
-    fig.suptitle("Which reading reproduces the paper: effects of the open choices over the screened "
-                 "readings\n(second reading minus the preset's; green: closer to the paper, purple: "
-                 "farther)\n" + RMS,
-                 fontsize=10.5)
-    fig.subplots_adjust(left=0.3, right=0.93, bottom=0.03, top=0.87)
+    conf = confirmed.sort_values("log10 P", ascending=True)
+    y = np.arange(len(conf))
+    lo = conf["log10 P"] - conf["log10 P 5%"]
+    hi = conf["log10 P 95%"] - conf["log10 P"]
+    c.errorbar(conf["log10 P"], y, xerr=[lo.clip(lower=0), hi.clip(lower=0)], fmt="o", color=BEST,
+               ecolor="#555555", capsize=3)
+    c.axvline(math.log10(level), color=LEVEL, ls=":", lw=1.2, label=f"plan's level (P = {level:g})")
+    c.set_yticks(y, conf["reading"], fontsize=8)
+    c.set_xlabel("log10 P on fresh seeds (5-95 % bootstrap)")
+    c.set_title("(c) Confirmation", fontsize=10)
+    c.grid(axis="x", alpha=0.3)
+    c.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8, frameon=False)
+    fig.suptitle("Which reading reproduces the paper: the joint probability\nof its six published "
+                 "numbers over the search", fontsize=11)
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.06, top=0.92, hspace=0.45)
     return fig
 
 
-__all__ = ["effects"]
+def confirmation(intervals: pd.DataFrame, order: list[str]) -> plt.Figure:
+    """Six panels, one per number: each confirmed reading's mean and 95 % prediction interval
+    for one further seed (``intervals`` of :func:`fql.studies.readings.prediction_intervals`),
+    readings in ``order`` (best first), and the paper's value."""
+    fig, axes = plt.subplots(3, 2, figsize=(WIDTH, 11), sharey=True)
+    y = np.arange(len(order))[::-1]
+    for ax, n in zip(axes.ravel(), NUMBERS, strict=True):
+        g = intervals[intervals["number"] == n].set_index("reading").loc[order]
+        col = np.where(g["inside"], BEST, RUN)
+        ax.hlines(y, g["low"], g["high"], color=col, lw=3, alpha=0.7)
+        ax.scatter(g["mean"], y, color="black", s=12, zorder=3)
+        ax.axvline(TARGETS[n], color=PAPER, ls="--", lw=1.5)
+        ax.set_title(NUMBER_LABELS[n], fontsize=9)
+        ax.set_xlim(-2, 102)
+        ax.set_xlabel("success rate (%)")
+        ax.grid(axis="x", alpha=0.3)
+    for ax in axes[:, 0]:
+        ax.set_yticks(y, order, fontsize=8)
+    handles = [plt.Line2D([], [], color=BEST, lw=3, label="95 % interval holds the paper's value"),
+               plt.Line2D([], [], color=RUN, lw=3, label="does not"),
+               plt.Line2D([], [], color=PAPER, ls="--", label="the paper")]
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    fig.suptitle("Confirmed readings on fresh seeds:\n95 % prediction intervals of one further seed",
+                 fontsize=11)
+    fig.subplots_adjust(left=0.16, right=0.98, bottom=0.08, top=0.9, hspace=0.45, wspace=0.1)
+    return fig
+
+
+GROUP_COLOURS = {"preset": "#000000", "observation": "#1f77b4", "reward band": "#ff7f0e",
+                 "step bounds": "#2ca02c", "training distribution": "#9467bd",
+                 "exploration at test": "#8c564b"}
+STYLES = ("-", "--", ":", "-.")
+
+
+def thresholds(table: pd.DataFrame, implied: dict[float, float]) -> plt.Figure:
+    """The fitted threshold ``v*`` (mean over seeds) against the obstacle size for each
+    mechanism of ``table`` (:func:`fql.studies.threshold.mechanism_table`), coloured by its
+    group with a line style per mechanism of the group, marker area by the step's agreement,
+    beside the thresholds Table 1 implies for clean steps."""
+    fig, ax = plt.subplots(figsize=(WIDTH, 8.5))
+    x = np.array(SIZES)
+    seen: dict[str, int] = {}
+    for i, (_, r) in enumerate(table.iterrows()):
+        g = str(r.get("group", "")) or "preset"
+        k = seen[g] = seen.get(g, -1) + 1
+        colour = GROUP_COLOURS.get(g, "#7f7f7f")
+        v = np.array([r[f"v* at {s:g} m (m/s)"] for s in SIZES])
+        ag = np.array([r[f"agreement at {s:g} m"] for s in SIZES])
+        dx = (i - len(table) / 2) * 0.002
+        ax.plot(x + dx, v, STYLES[k % len(STYLES)], color=colour, lw=1.4,
+                label=f"{g}: {r['mechanism']}" if g != "preset" else "preset")
+        ax.scatter(x + dx, v, s=30 + 200 * np.clip(ag - 0.5, 0, 1), color=colour, zorder=3)
+    ax.plot(x, [implied[s] for s in SIZES], "--", color=PAPER, lw=2.5,
+            label="the paper (Table 1 as clean steps)")
+    ax.set_xlabel("obstacle size L_obs (m)")
+    ax.set_ylabel("fitted threshold v* (m/s)")
+    ax.set_xticks(x)
+    ax.set_ylim(-0.01, 0.42)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8, frameon=False, ncol=2)
+    ax.set_title("The velocity threshold: each mechanism alone\n(marker area: the step's agreement, "
+                 "0.5 to 1)", fontsize=11)
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.36, top=0.92)
+    return fig
+
+
+__all__ = ["confirmation", "search", "thresholds"]
