@@ -9,16 +9,12 @@ import json
 import re
 
 import nbformat
-import pytest
 from nbformat.v4 import new_code_cell, new_notebook, new_output
 
-from fql.pipeline import executed, reproduce
+from fql.pipeline import executed
 from fql.pipeline.report import notebook_link, with_notebook_link
 from fql.storage.paths import NOTEBOOKS, ROOT, Paths
-from tests.test_reproduce import write_notebook
-
-# runs of the runner take the checkout's lock: under pytest-xdist they share one worker
-pytestmark = pytest.mark.xdist_group("checkout_lock")
+from tests.test_reproduce import run_cli, write_notebook
 
 FIGURE_BODY = '''import matplotlib.pyplot as plt
 from IPython.display import Image, display
@@ -28,6 +24,7 @@ from fql.storage.files import save_figure
 from fql.storage.paths import ROOT, Paths
 from fql.storage.store import load_or_train
 paths = Paths(output_dir).make()
+(paths.sections / "00_fig.md").write_text("## Figure")
 for _ in tqdm(range(3), desc="a bar"):  # a widget in a kernel: never saved
     pass
 agents = load_or_train(FQLConfig(episodes=30, n_seeds=2, obstacle_sizes=(0.2,)), paths, progress=progress)
@@ -103,18 +100,16 @@ def test_write_scrubbed_gives_the_same_bytes_whatever_the_times(tmp_path):
     assert fa.read_text().endswith("}\n")
 
 
-def test_a_notebook_run_twice_through_the_runner_gives_byte_identical_executed_copies(tmp_path,
-                                                                                       monkeypatch):
-    monkeypatch.setattr(reproduce, "LOCK", tmp_path / "lock")
+def test_a_notebook_run_twice_through_the_runner_gives_byte_identical_executed_copies(tmp_path):
     nb = write_notebook(tmp_path / "nb" / "00_fig.ipynb",
                         'output_dir = "results"\nquick = False\nprogress = True', FIGURE_BODY)
+    (nb.parent / "outputs.yaml").write_text("00_fig:\n  figures: [tiny]\n")
     paths = Paths(tmp_path / "out")
-    lines = []
     copies = []
     for _ in range(2):
-        reproduce.run([nb], paths, quick=False, force=True, progress=True, report=False,
-                      log=lambda *a, **k: lines.append(" ".join(map(str, a))))
-        copies.append(reproduce.executed_path(paths, nb).read_bytes())
+        r = run_cli(nb, paths.root, "--force")
+        assert r.returncode == 0 and "00_fig ran (" in r.stdout, r.stdout + r.stderr
+        copies.append((paths.notebooks / "00_fig.ipynb").read_bytes())
     assert copies[0] == copies[1]
     text = copies[0].decode()
     assert str(ROOT) not in text and str(tmp_path) not in text.replace(str(tmp_path) + "/out", "")
@@ -127,7 +122,6 @@ def test_a_notebook_run_twice_through_the_runner_gives_byte_identical_executed_c
     images = [o["data"]["image/png"] for c in saved["cells"] for o in c.get("outputs", [])
               if "image/png" in o.get("data", {})]
     assert [base64.b64decode(i) for i in images] == [paths.figure("tiny").read_bytes()]
-    assert any(line.startswith("ran (") or " ran (" in line for line in lines)
 
 
 def test_every_committed_notebook_is_linked_from_the_readme_and_the_report():

@@ -146,3 +146,17 @@ def test_a_built_wheel_installs_and_imports_outside_the_checkout(tmp_path):
                        cwd=outside, env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert Path(r.stdout.strip()).is_relative_to(fresh)  # the installed copy, not the checkout
+
+
+def test_make_passes_lanes_through(tmp_path):
+    folder = scratch(tmp_path)
+
+    def line(*args: str) -> list[str]:
+        r = make(folder, "-n", "reproduce", *args)
+        assert r.returncode == 0, r.stderr
+        (cmd,) = [x for x in r.stdout.splitlines() if "-m fql.pipeline.reproduce" in x]
+        return cmd.split()
+
+    assert "--lanes" not in line()  # the runner's default: every core
+    assert line("LANES=1")[-2:] == ["--lanes", "'1'"]
+    assert line("LANES=2", "QUICK=1")[-3:] == ["--quick", "--lanes", "'2'"]

@@ -10,7 +10,7 @@ import nbformat
 import papermill
 import pytest
 
-from fql.pipeline.reproduce import discover
+from fql.pipeline.rules import discover
 from fql.storage.paths import NOTEBOOKS
 
 BOOKS = discover(NOTEBOOKS)

@@ -1,13 +1,16 @@
-"""The pipeline (fql.pipeline.reproduce): parameter checks, stamps, failures and interruptions.
+"""The pipeline (fql.pipeline.reproduce, the workflow it runs, its jobs): checks before any work,
+reruns, failures, interruptions, runs side by side and a damaged Snakemake state.
 
-Kernels are started only where a test needs one, on tiny notebooks written here.
+The runs use tiny notebooks written here into a temporary folder, with their own outputs.yaml.
 """
 
 from __future__ import annotations
 
-import errno
+import base64
+import itertools
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -15,40 +18,39 @@ import time
 from pathlib import Path
 
 import nbformat
-import numpy as np
 import psutil
 import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
-from fql.pipeline import reproduce
-from fql.pipeline.report import section, write_section
-from fql.storage.paths import NOTEBOOKS, ROOT, Paths
-
-# runs of the runner take the checkout's lock: under pytest-xdist they share one worker
-pytestmark = pytest.mark.xdist_group("checkout_lock")
+from fql.pipeline import reproduce, rules
+from fql.storage.paths import ROOT
 
 ENV = {**os.environ, "MPLBACKEND": "Agg", "RERUN_ANALYTICS": "false", "CI": "1"}
+INTERRUPTED = "interrupted: no partial results kept; rerun to finish\n"
 
-TINY_BODY = '''import pandas as pd
+TINY = '''import pandas as pd
 from fql.storage.files import write_table
 from fql.storage.paths import Paths
 from fql.pipeline.report import section, write_section
 paths = Paths(output_dir).make()
-write_table(pd.DataFrame({"x": [x]}), paths.table(f"tiny_{x}"))
+write_table(pd.DataFrame({"x": [x]}), paths.table("tiny"))
 write_section(paths, "00_tiny", section("Tiny", f"x is {x}"))'''
 
-TRAIN_BODY = '''import os, pathlib
+TRAIN = '''import os, pathlib
 import numpy as np
 import pandas as pd
 from fql.model.config import FQLConfig
 from fql.storage.files import write_table
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train
+from fql.pipeline.report import section, write_section
 paths = Paths(output_dir).make()
+write_table(pd.DataFrame({"early": [1]}), paths.table("early"))  # an output before the training
 cfg = FQLConfig(episodes=episodes, n_seeds=2, obstacle_sizes=(0.2,))
 pathlib.Path(marker).write_text(str(os.getpid()))  # training starts now
 agents = load_or_train(cfg, paths, progress=False)
-write_table(pd.DataFrame({"q": [float(np.abs(agents.q).sum())]}), paths.table("trained"))'''
+write_table(pd.DataFrame({"q": [float(np.abs(agents.q).sum())]}), paths.table("trained"))
+write_section(paths, "00_train", section("Train", "trained"))'''
 
 
 def write_notebook(path: Path, params: str, body: str) -> Path:
@@ -62,294 +64,318 @@ def write_notebook(path: Path, params: str, body: str) -> Path:
     return path
 
 
-def tiny(tmp_path: Path) -> Path:
-    return write_notebook(tmp_path / "nb" / "00_tiny.ipynb",
-                          'output_dir = "results"\nquick = False\nx = 1', TINY_BODY)
+def declare(folder: Path, **tables: list[str]) -> None:
+    (folder / "outputs.yaml").write_text("".join(f"{stem}:\n  tables: {json.dumps(names)}\n"
+                                                 for stem, names in tables.items()))
 
 
-def statuses(outcomes) -> list[str]:
-    return [o.status for o in outcomes]
+def tiny(tmp_path: Path, body: str = TINY) -> Path:
+    nb = write_notebook(tmp_path / "nb" / "00_tiny.ipynb",
+                        'output_dir = "results"\nquick = False\nx = 1', body)
+    declare(nb.parent, **{"00_tiny": ["tiny"]})
+    return nb
 
 
-def run_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "fql.pipeline.reproduce", *args], cwd=ROOT, env=ENV,
-                          capture_output=True, text=True, timeout=timeout)
+def trainer(tmp_path: Path, episodes: int = 2_000_000) -> Path:
+    nb = write_notebook(tmp_path / "nb" / "00_train.ipynb",
+                        f'output_dir = "results"\nquick = False\nepisodes = {episodes}\n'
+                        f'marker = "{tmp_path / "marker"}"', TRAIN)
+    declare(nb.parent, **{"00_train": ["early", "trained"]})
+    return nb
 
 
-# ---- parameters, checked before anything runs --------------------------------------------
+def cli(nb: Path, out: Path, *args: str) -> list[str]:
+    return [sys.executable, "-m", "fql.pipeline.reproduce", "--notebooks", str(nb.parent),
+            "--output", str(out), *args]
 
-def assert_kernel_gone(marker: Path) -> None:
-    """The kernel whose pid ``marker`` holds has exited (or is a zombie) within 5 s."""
-    kernel = int(marker.read_text())
-    for _ in range(50):
-        if not psutil.pid_exists(kernel) or psutil.Process(kernel).status() == psutil.STATUS_ZOMBIE:
-            return
-        time.sleep(0.1)
-    pytest.fail(f"kernel {kernel} still running")
 
-def test_unknown_parameter_stops_the_run_naming_it(tmp_path, capsys):
+def run_cli(nb: Path, out: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run(cli(nb, out, *args), cwd=ROOT, env=ENV, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def dry_run_jobs(text: str) -> list[str]:
+    """The jobs of Snakemake's table ``Job stats`` (``job count`` lines, to ``total``; not the
+    target ``all``, which runs nothing)."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.split()[:2] == ["job", "count"]) + 2
+    return sorted(line.split()[0] for line in itertools.takewhile(
+        lambda line: line.strip() and not line.startswith("total"), lines[start:])
+        if line.split()[0] != "all")
+
+
+def files(out: Path) -> list[str]:
+    """Every file of ``out`` but Snakemake's state and the model store's models."""
+    return sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()
+                  and ".snakemake" not in p.parts and not p.name.endswith(".npz"))
+
+
+# ---- checked before any work ---------------------------------------------------------------
+def test_an_unknown_parameter_stops_the_run_naming_the_closest(tmp_path, capsys):
     out = tmp_path / "out"
-    code = reproduce.main(["--only", "03_table1", "-p", "obstacle_size", "[0.1]",
-                           "--output", str(out)])
+    assert reproduce.main(["--only", "03_table1", "-p", "obstacle_size", "[0.1]",
+                           "--output", str(out)]) == 2
     err = capsys.readouterr().err
-    assert code == 2
-    assert "unknown parameter 'obstacle_size'" in err and "did you mean 'obstacle_sizes'" in err
-    assert not out.exists()  # stopped before any work
+    assert "-p obstacle_size=[0.1] is invalid for notebook 03_table1 (did you mean " \
+           "'obstacle_sizes'?): allowed its parameters " in err
+    assert not out.exists()
 
 
-def test_reserved_and_repeated_parameters_and_bad_only_are_refused(tmp_path, capsys):
-    nb = tiny(tmp_path)
-    with pytest.raises(reproduce.ParameterError, match="output_dir"):
-        reproduce.check_parameters(nb, {"output_dir": "elsewhere"})
-    assert reproduce.main(["--notebooks", str(nb.parent), "-p", "x", "1", "-p", "x", "2",
-                           "--output", str(tmp_path / "o")]) == 2
-    assert "given twice" in capsys.readouterr().err
-    with pytest.raises(reproduce.ParameterError, match="matches 0 notebooks"):
-        reproduce.select([nb], ["99_missing"])
-    assert reproduce.select(reproduce.discover(NOTEBOOKS), ["03"])[0].stem.startswith("03")
+@pytest.mark.parametrize(("args", "message"), [
+    (["-p", "x", "1", "-p", "x", "2"], "-p x is invalid: allowed once"),
+    (["-p", "output_dir", "'o'"], "-p output_dir='o' is invalid for notebook 00_tiny (set by the "
+                                  "pipeline: use --output or --quick)"),
+    (["--only", "99_missing"], "only=99_missing is invalid: allowed one of 00_tiny"),
+    (["--lanes", "0"], "lanes=0 is invalid: allowed an integer >= 1"),
+    (["--lanes", "two"], "lanes=two is invalid: allowed an integer >= 1")])
+def test_bad_arguments_are_refused_before_any_work(tmp_path, capsys, args, message):
+    nb, out = tiny(tmp_path), tmp_path / "out"
+    assert reproduce.main(["--notebooks", str(nb.parent), "--output", str(out), *args]) == 2
+    assert message in capsys.readouterr().err and not out.exists()
 
 
-def test_a_notebook_without_the_contract_parameters_is_refused(tmp_path):
-    nb = write_notebook(tmp_path / "nb" / "00_bad.ipynb", 'output_dir = "results"', "pass")
-    with pytest.raises(reproduce.ParameterError, match="does not declare quick"):
-        reproduce.check_parameters(nb, {})
+def test_bad_notebooks_and_declarations_are_refused_before_any_work(tmp_path, capsys):
+    nb, out = tiny(tmp_path), tmp_path / "out"
+
+    def refused(message: str) -> None:
+        assert reproduce.main(["--notebooks", str(nb.parent), "--output", str(out)]) == 2
+        assert message in capsys.readouterr().err and not out.exists()
+
+    declare(nb.parent, **{"00_tiny": ["tiny"], "01_gone": ["x"]})
+    refused("declares ['00_tiny', '01_gone']: allowed exactly the notebooks 00_tiny")
+    (nb.parent / "outputs.yaml").write_text("00_tiny:\n  tables: [../../escape]\n")
+    refused("00_tiny.tables=['../../escape'] is invalid: allowed tables, figures, recordings")
+    declare(nb.parent, **{"00_tiny": ["tiny"]})
+    write_notebook(nb, 'output_dir = "results"', TINY)
+    refused("notebook 00_tiny does not declare quick in a cell tagged 'parameters'")
+    nb.write_bytes(tiny(tmp_path).read_bytes()[:200])
+    refused(f"notebook file {nb} cannot be read as a notebook")
+    assert reproduce.select(["01_a", "03_table1", "03x"], ["03_table1.ipynb"]) == ["03_table1"]
 
 
 def test_parameter_values_are_json_or_python_literals():
-    assert reproduce.parse_value("[-1]") == [-1]
-    assert reproduce.parse_value("0.2") == 0.2
+    assert reproduce.parse_value("[-1]") == [-1] and reproduce.parse_value("0.2") == 0.2
     assert reproduce.parse_value("(0.1, 0.2)") == (0.1, 0.2)
     assert reproduce.parse_value("True") is True and reproduce.parse_value("null") is None
     assert reproduce.parse_value("greedy") == "greedy"
 
 
-def test_bad_parameter_fails_in_the_first_cell_with_the_configuration_message(tmp_path):
-    out = tmp_path / "out"
-    r = run_cli("--quick", "--only", "03_table1", "-p", "obstacle_sizes", "[-1]",
-                "--output", str(out))
-    assert r.returncode == 1, r.stdout + r.stderr
-    assert "ValueError: obstacle_sizes=-1.0 is invalid: allowed " in r.stderr and "(0, 0.4] m" in r.stderr
-    assert not (out / "notebooks" / "03_table1.ipynb").exists()
-    assert not (out / ".stamps" / "03_table1.json").exists()
-    assert not list((out / "tables").glob("*")) and not (out / "README.md").exists()
-    failed = nbformat.read(out / "notebooks" / "03_table1.failed.ipynb", as_version=4)
-    code = [c for c in failed.cells if c.cell_type == "code"]
-    tags = [c.metadata.get("tags", []) for c in code]
-    first = [i for i, t in enumerate(tags) if "injected-parameters" in t][0] + 1
-    errors = [i for i, c in enumerate(code) if any(o.get("output_type") == "error"
-                                                   for o in c.get("outputs", []))]
-    assert errors == [first]  # the first cell after the parameters, before any work
+def test_the_rules_read_parameters_imports_and_outputs_from_the_notebook(tmp_path):
+    nb = rules.read(write_notebook(tmp_path / "a.ipynb", "output_dir = 'r'\nquick, x = False, 1",
+                                   "%matplotlib inline\nimport fql.views.plot_variants as pv\n"
+                                   "from fql.model import checks\nfrom numpy import array"))
+    assert rules.parameters(nb) == {"output_dir", "quick", "x"}
+    mods = rules.modules(nb)
+    assert {"fql.views.plot_variants", "fql.model.checks", "fql.model", "fql"} <= set(mods)
+    assert "fql.views.plots" not in mods and not [m for m in mods if not m.startswith("fql")]
 
 
-# ---- stamps: rerun only what is out of date ----------------------------------------------
-def test_stamps_skip_up_to_date_notebooks_and_rerun_on_any_change(tmp_path):
-    nb = tiny(tmp_path)
-    paths = Paths(tmp_path / "out")
-
-    def run(**extra):
-        return statuses(reproduce.run([nb], paths, False, extra, log=lambda *a, **k: None))
-
-    assert run() == ["ran"]
-    stamp = json.loads((paths.root / ".stamps" / "00_tiny.json").read_text())
-    assert set(stamp["outputs"]) == {"tables/tiny_1.csv", "tables/tiny_1.md", "sections/00_tiny.md"}
-    assert (paths.notebooks / "00_tiny.ipynb").exists() and paths.report.exists()
-    assert run() == ["up to date"]
-    # a parameter: rerun; the table it no longer writes is removed
-    assert run(x=2) == ["ran"]
-    assert paths.table("tiny_2").exists() and not paths.table("tiny_1").exists()
-    assert run(x=2) == ["up to date"]
-    # a missing output
-    paths.table("tiny_2").unlink()
-    assert run(x=2) == ["ran"] and paths.table("tiny_2").exists()
-    # the notebook's source
+# ---- reruns --------------------------------------------------------------------------------
+def test_a_run_writes_what_it_declares_and_reruns_only_on_a_change(tmp_path):
+    nb, out = tiny(tmp_path), tmp_path / "out"
+    r = run_cli(nb, out)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "00_tiny ran (" in r.stdout and "report ran (" in r.stdout
+    assert files(out) == ["README.md", "notebooks/00_tiny.ipynb", "sections/00_tiny.md",
+                          "tables/tiny.csv", "tables/tiny.md"]
+    saved = json.loads((out / "notebooks" / "00_tiny.ipynb").read_text())
+    assert saved["metadata"]["papermill"] == {"parameters": {"output_dir": str(out), "quick": False}}
+    r = run_cli(nb, out)
+    assert r.returncode == 0 and r.stdout == f"nothing to do: every result in {out} is up to date\n"
+    # a parameter, a missing output, the notebook's source, --force: a rerun each
+    assert "00_tiny ran" in run_cli(nb, out, "-p", "x", "2").stdout
+    assert "x is 2" in (out / "sections" / "00_tiny.md").read_text()
+    (out / "tables" / "tiny.md").unlink()
+    assert "00_tiny ran" in run_cli(nb, out, "-p", "x", "2").stdout
+    assert "00_tiny ran" in run_cli(nb, out).stdout  # x back to its default
     book = nbformat.read(nb, as_version=4)
     book.cells.append(new_markdown_cell("more"))
     nbformat.write(book, nb)
-    assert run(x=2) == ["ran"]
-    assert run(x=2) == ["up to date"]
+    assert dry_run_jobs(run_cli(nb, out, "--dry-run").stdout) == ["00_tiny", "report"]
+    assert "00_tiny ran" in run_cli(nb, out).stdout
+    assert "00_tiny ran" in run_cli(nb, out, "--force").stdout
+    assert "nothing to do" in run_cli(nb, out).stdout
 
 
-def test_stamp_key_covers_package_environment_parameters_but_not_progress(tmp_path):
-    nb = tiny(tmp_path)
-    key = reproduce.stamp_key(nb, {"x": 1}, package="a", environment="e")
-    assert key == reproduce.stamp_key(nb, {"x": 1, "progress": True}, package="a",
-                                      environment="e")
-    assert key != reproduce.stamp_key(nb, {"x": 1}, package="b", environment="e")
-    assert key != reproduce.stamp_key(nb, {"x": 1}, package="a", environment="f")
-    assert key != reproduce.stamp_key(nb, {"x": 2}, package="a", environment="e")
-    assert reproduce.stamp_key(nb, {"x": 1}) != key  # the real package digest
+def test_dry_run_after_a_package_edit_lists_exactly_the_notebooks_that_import_it(tmp_path):
+    """In a copy of the sources (imported first, through PYTHONPATH), three notebooks: one
+    drawing with ``fql.views.plot_variants``, one using ``fql.planners.bound``, one neither; all
+    write with ``fql.storage.files``. A comment edit reruns no notebook (only the report, whose
+    source digest covers every byte); an edit of code reruns exactly the notebooks whose imports
+    reach it."""
+    copy = tmp_path / "checkout"
+    for name in ("fql", "workflow"):
+        shutil.copytree(ROOT / name, copy / name, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("environment.txt", "Makefile", "README.md"):
+        shutil.copy(ROOT / name, copy / name)
+    books = {"00_plots": "import fql.views.plot_variants", "01_bound": "import fql.planners.bound",
+             "02_plain": ""}
+    for stem, line in books.items():
+        write_notebook(copy / "notebooks" / f"{stem}.ipynb", 'output_dir = "results"\nquick = False',
+                       f"{line}\nfrom fql.storage.paths import Paths\n"
+                       f"from fql.storage.files import write_text\n"
+                       f"write_text(Paths(output_dir).make().sections / '{stem}.md', '## {stem}')")
+    (copy / "notebooks" / "outputs.yaml").write_text("".join(f"{s}: {{}}\n" for s in books))
+    env = {**ENV, "PYTHONPATH": str(copy)}
+
+    def reproduce_(*args: str) -> str:
+        r = subprocess.run([sys.executable, "-m", "fql.pipeline.reproduce", "--quick", *args],
+                           cwd=copy, env=env, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stdout + r.stderr
+        return r.stdout
+
+    def edit(module: str, text: str, docstring: str = "") -> list[str]:
+        path = copy / "fql" / f"{module.replace('.', '/')}.py"
+        path.write_text(path.read_text().replace('"""', '"""' + docstring, 1) + text)
+        out = reproduce_("--dry-run")
+        return [] if "Nothing to be done" in out else dry_run_jobs(out)
+
+    reproduce_()
+    assert (copy / "results" / "quick" / "README.md").is_file() and edit("model.checks", "") == []
+    assert edit("views.plot_variants", "# a comment\n", docstring="Edited. ") == ["report"]
+    assert edit("views.plot_variants", "EXTRA = 1\n") == ["00_plots", "report"]
+    assert edit("planners.bound", "EXTRA = 1\n") == ["00_plots", "01_bound", "report"]
+    assert edit("model.checks", "EXTRA = 1\n") == ["00_plots", "01_bound", "02_plain", "report"]
+    reproduce_()
+    assert edit("planners.bound", "EXTRA = 2\n") == ["01_bound", "report"]
 
 
-def test_package_digest_changes_with_any_module(tmp_path):
-    pkg = tmp_path / "fql"
-    pkg.mkdir()
-    (pkg / "a.py").write_text("x = 1\n")
-    before = reproduce.package_digest(pkg)
-    (pkg / "b.py").write_text("")
-    assert reproduce.package_digest(pkg) != before
-
-
-# ---- interruption ------------------------------------------------------------------------
-INTERRUPTED = "interrupted: no partial results kept; rerun to finish\n"
-
-
-@pytest.mark.parametrize(("sig", "group"), [(signal.SIGINT, True), (signal.SIGTERM, False)],
-                         ids=["ctrl-c", "sigterm"])
-def test_interrupted_training_leaves_no_partial_files_and_the_next_run_completes(tmp_path, sig,
-                                                                                 group):
-    """Ctrl-C reaches the whole process group (the kernel too); the run prints one line on
-    stderr, nothing else (no traceback, no kernel-client log), and exits 130."""
-    nb = write_notebook(tmp_path / "nb" / "00_train.ipynb",
-                        f'output_dir = "results"\nquick = False\nepisodes = 2_000_000\n'
-                        f'marker = "{tmp_path / "marker"}"', TRAIN_BODY)
+def test_a_failed_cell_is_named_keeps_its_copy_and_no_output(tmp_path):
+    nb = tiny(tmp_path, "assert x > 0, 'x must be positive'\n" + TINY)
     out = tmp_path / "out"
-    args = [sys.executable, "-m", "fql.pipeline.reproduce", "--notebooks", str(nb.parent),
-            "--output", str(out)]
-    proc = subprocess.Popen(args, cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    r = run_cli(nb, out, "-p", "x", "-1")
+    assert r.returncode == 1
+    assert "error: 00_tiny failed in cell [3]: AssertionError: x must be positive (executed copy: " \
+           f"{out}/.snakemake/failed/00_tiny.ipynb)" in r.stderr
+    assert files(out) == []
+    failed = out / ".snakemake" / "failed" / "00_tiny.ipynb"
+    assert "x must be positive" in failed.read_text()
+    assert run_cli(nb, out).returncode == 0 and not failed.exists()
+
+
+# ---- interruptions -------------------------------------------------------------------------
+def _started(tmp_path: Path, out: Path) -> subprocess.Popen:
+    proc = subprocess.Popen(cli(trainer(tmp_path), out), cwd=ROOT, env=ENV, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     marker = tmp_path / "marker"
     deadline = time.monotonic() + 120
     while not marker.exists() and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
     assert marker.exists(), proc.communicate()
-    time.sleep(0.8)  # inside training (a few seconds with the compiled trainer)
-    if group:
-        os.killpg(proc.pid, sig)
-    else:
-        proc.send_signal(sig)
-    out_text, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert err == INTERRUPTED, err
-    assert out_text == "[1/1] 00_train ... \n"
-    assert_kernel_gone(marker)
-    left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
-    assert left == [], left  # no model, table, executed notebook, temp file
-    marker.unlink()
-    r = subprocess.run(args, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    assert (out / "tables" / "trained.csv").exists() and (out / ".stamps" / "00_train.json").exists()
-    assert len(list((out / "models").glob("*.npz"))) == 1
-    assert (out / "notebooks" / "00_train.ipynb").exists()
-    assert not [p for p in out.rglob("*") if reproduce._is_temp(p)]
+    time.sleep(0.8)  # inside the training
+    return proc
 
 
-# ---- runs side by side, the report, messages ---------------------------------------------
-def quiet(*args, **kwargs):
-    pass
+def _gone(pid: int) -> bool:
+    for _ in range(100):
+        if not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:
+            return True
+        time.sleep(0.1)
+    return False
 
 
-def test_nested_output_folders_keep_their_files_and_share_one_lock(tmp_path, capsys):
-    """A full run (``results``) neither scans nor cleans a quick one nested in it
-    (``results/quick``), and a second run in the same checkout is refused before any work."""
-    nb = tiny(tmp_path)
-    outer, inner = Paths(tmp_path / "out"), Paths(tmp_path / "out" / "quick")
-    assert statuses(reproduce.run([nb], inner, True, log=quiet)) == ["ran"]
-    # a quick run still going on: its temporary files
-    running = [inner.notebooks / ".00_tiny.running.ipynb", inner.tables / ".tiny_1.csv.ab12.tmp"]
-    for f in running:
-        f.write_text("being written")
-    before = sorted(p.relative_to(inner.root) for p in inner.root.rglob("*") if p.is_file())
-    assert statuses(reproduce.run([nb], outer, False, force=True, log=quiet)) == ["ran"]
-    after = sorted(p.relative_to(inner.root) for p in inner.root.rglob("*") if p.is_file())
-    assert after == before and all(f.exists() for f in running)
-    stamp = json.loads((outer.root / ".stamps" / "00_tiny.json").read_text())
-    assert not [rel for rel in stamp["outputs"] if rel.startswith("quick/")]
-    assert "quick/tables/tiny_1.csv" not in reproduce.file_states(outer.root)
-    # one run at a time per checkout, whichever output folder it writes
-    with reproduce.checkout_lock(inner.root):
-        code = reproduce.main(["--notebooks", str(nb.parent), "--output", str(outer.root),
-                               "--force"])
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert "another reproduce run is going on in this checkout" in err
-    assert f"pid {os.getpid()}, writing {inner.root}" in err
-
-
-def test_only_some_notebooks_leaves_the_whole_report_and_tidies_the_output(tmp_path, capsys,
-                                                                           monkeypatch):
-    """With other notebooks' report sections missing (a fresh clone), the report is left
-    whole; a full disk while writing it names the file; stamps and executed copies of a
-    notebook that is gone, and unreachable model files, are deleted."""
-    nb = tiny(tmp_path)
-    write_notebook(nb.parent / "01_other.ipynb", 'output_dir = "results"\nquick = False',
-                   "raise RuntimeError('not run here')")
-    out = Paths(tmp_path / "out").make()
-    out.report.write_text("the whole committed report\n")
-    gone = [out.root / ".stamps" / "05_gone.json", out.notebooks / "05_gone.ipynb",
-            out.notebooks / "05_gone.failed.ipynb"]
-    (out.root / ".stamps").mkdir()
-    for f in gone:
-        f.write_text("{}")
-    unreachable = out.models / "fql-0123456789abcdef.npz"
-    np.savez(unreachable, q=np.zeros(3))  # no stored key: no key reaches it
-    args = ["--notebooks", str(nb.parent), "--output", str(out.root), "--only", "00"]
-    assert reproduce.main(args) == 0
-    printed = capsys.readouterr().out
-    assert out.report.read_text() == "the whole committed report\n"
-    assert "not written (left as it was): no report section yet from 01_other" in printed
-    assert not [f for f in gone if f.exists()] and "05_gone (no such notebook)" in printed
-    assert not unreachable.exists() and "deleted 1 file(s) that no key can reach" in printed
-    # every section present: the report is written; a full disk meanwhile is named
-    write_section(out, "01_other", section("Other", "text"))
-    real = Path.write_text
-
-    def full(self, *a, **k):
-        if self.name.startswith(".README.md."):
-            raise OSError(errno.ENOSPC, "No space left on device")
-        return real(self, *a, **k)
-
-    monkeypatch.setattr(Path, "write_text", full)
-    assert reproduce.main(args) == 1
-    err = capsys.readouterr().err
-    assert err == (f"error: cannot write {out.report}: No space left on device: free disk space, "
-                   "then rerun (results written so far are kept)\n")
-    assert out.report.read_text() == "the whole committed report\n"
-    monkeypatch.undo()
-    assert reproduce.main(args) == 0
-    assert "## Tiny" in out.report.read_text() and "## Other" in out.report.read_text()
-
-
-def test_a_lock_file_that_cannot_be_opened_is_named_with_what_to_do(tmp_path, capsys,
-                                                                   monkeypatch):
-    nb = tiny(tmp_path)
-    lock = tmp_path / "read-only.lock"
-    monkeypatch.setattr(reproduce, "LOCK", lock, raising=False)
-    real = open
-
-    def read_only(path, *a, **k):  # as a read-only file gives to a non-root user
-        if Path(path).name.endswith(".lock"):
-            raise PermissionError(errno.EACCES, "Permission denied", str(path))
-        return real(path, *a, **k)
-
-    monkeypatch.setattr(reproduce, "open", read_only, raising=False)
-    code = reproduce.main(["--notebooks", str(nb.parent), "--output", str(tmp_path / "out")])
-    err = capsys.readouterr().err
-    assert code == 1
-    assert err.startswith(f"error: cannot open the lock file {lock}: Permission denied: make it "
-                          "writable")
-    assert "notebook" not in err
-
-
-def test_a_truncated_notebook_is_named_and_refused_before_any_work(tmp_path, capsys):
-    nb = tiny(tmp_path)
-    nb.write_bytes(nb.read_bytes()[:200])
+@pytest.mark.parametrize("how", ["ctrl-c", "sigterm", "sigkill-runner", "sigkill-kernel"])
+def test_an_interrupted_run_leaves_no_partial_output_and_the_next_run_completes(tmp_path, how):
     out = tmp_path / "out"
-    code = reproduce.main(["--notebooks", str(nb.parent), "--output", str(out)])
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert f"notebook file {nb} cannot be read as a notebook" in err
-    assert "restore it (git checkout --" in err and not out.exists()
+    proc = _started(tmp_path, out)
+    kernel = int((tmp_path / "marker").read_text())
+    if how == "ctrl-c":
+        os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C: the runner's group
+    elif how == "sigterm":
+        proc.terminate()
+    elif how == "sigkill-runner":
+        proc.kill()
+    else:
+        os.kill(kernel, signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert _gone(kernel), f"kernel {kernel} still running"
+    deadline = time.monotonic() + 10
+    while (left := [p.pid for p in psutil.process_iter(["cmdline"])  # Snakemake, its jobs
+                    if str(out) in " ".join(p.info["cmdline"] or [])]) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not left
+    if how in ("ctrl-c", "sigterm"):
+        assert (proc.returncode, stderr) == (130, INTERRUPTED)
+        assert all(line.startswith("  00_train: [") for line in stdout.splitlines()), stdout
+    elif how == "sigkill-kernel":
+        assert proc.returncode == 1 and "error: 00_train its kernel died" in stderr
+    left = [f for f in files(out) if not f.startswith(".")]
+    assert left == [] and not list(out.rglob("*.tmp")), left  # no output, temporary file, lock
+    (tmp_path / "marker").unlink()
+    r = run_cli(tmp_path / "nb" / "00_train.ipynb", out)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "tables/trained.csv" in files(out) and not list(out.rglob("*.tmp"))
+    assert len(list((out / "models").glob("*.npz"))) == 1
 
 
-def test_a_failed_copy_goes_once_the_notebook_succeeds(tmp_path):
-    nb = write_notebook(tmp_path / "nb" / "00_check.ipynb",
-                        'output_dir = "results"\nquick = False\nx = 1',
-                        "assert x > 0, 'x must be positive'\n" + TINY_BODY)
-    paths = Paths(tmp_path / "out")
-    failed = paths.notebooks / "00_check.failed.ipynb"
-    assert statuses(reproduce.run([nb], paths, False, log=quiet)) == ["ran"]
-    with pytest.raises(Exception, match="x must be positive"):
-        reproduce.run([nb], paths, False, {"x": -1}, log=quiet)
-    assert failed.exists()  # the failure came before any output: the last run still stands
-    assert statuses(reproduce.run([nb], paths, False, log=quiet)) == ["up to date"]
-    assert not failed.exists()
+def test_ctrl_c_while_the_runner_starts_prints_the_one_line(tmp_path):
+    nb, out = tiny(tmp_path), tmp_path / "out"
+    proc = subprocess.Popen(cli(nb, out), cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and stderr == INTERRUPTED, stderr
+
+
+# ---- runs side by side, and a damaged state -----------------------------------------------
+def test_a_second_run_into_the_same_folder_is_refused_and_one_into_another_runs(tmp_path):
+    out = tmp_path / "out"
+    first = _started(tmp_path, out)
+    (tmp_path / "marker").unlink()
+    nb = tmp_path / "nb" / "00_train.ipynb"
+    r = run_cli(nb, out)
+    assert r.returncode == 2 and r.stderr == f"error: another reproduce run is writing {out}: " \
+                                             "wait for it to end, then rerun\n"
+    nested = run_cli(nb, out / "quick", "-p", "episodes", "200")  # as results/quick in results
+    assert nested.returncode == 0, nested.stderr
+    stdout, stderr = first.communicate(timeout=300)
+    assert first.returncode == 0, stdout + stderr
+    assert "tables/trained.csv" in files(out) and "quick/tables/trained.csv" in files(out)
+    assert run_cli(nb, out).stdout.startswith("nothing to do")
+
+
+def test_a_crafted_or_damaged_snakemake_state_deletes_nothing_outside_the_results(tmp_path):
+    nb, out = tiny(tmp_path), tmp_path / "out"
+    victim = tmp_path / "keep" / "precious.txt"
+    victim.parent.mkdir()
+    victim.write_text("not a result")
+    assert run_cli(nb, out).returncode == 0
+    state = out / ".snakemake"
+    # records naming a file outside the results: incomplete, with metadata; garbage records
+    for sub in ("incomplete", "metadata"):
+        key = base64.urlsafe_b64encode(str(victim).encode()).decode()
+        (state / sub / key).write_text('{"incomplete": true, "external_jobid": null}')
+        (state / sub / base64.urlsafe_b64encode(b"tables/tiny.csv").decode()).write_text("{not json")
+    (state / "locks").mkdir(exist_ok=True)
+    (state / "locks" / "0.output.lock").write_text(f"{victim}\n{out}/tables/tiny.csv\n")  # stale
+    r = run_cli(nb, out, "--force")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert victim.read_text() == "not a result" and "tables/tiny.csv" in files(out)
+    # a link in the state (its clean-ups would act where it points): refused before any work
+    (state / "locks").mkdir(exist_ok=True)
+    (state / "locks" / "0.input.lock").symlink_to(victim)
+    r = run_cli(nb, out, "--force")
+    assert r.returncode == 2 and f"{state}/locks/0.input.lock is a symbolic link" in r.stderr
+    (state / "locks" / "0.input.lock").unlink()
+    moved = tmp_path / "elsewhere"
+    state.rename(moved)
+    state.symlink_to(moved)
+    assert run_cli(nb, out, "--force").returncode == 2
+    assert victim.read_text() == "not a result" and moved.is_dir()
+
+
+def test_only_some_notebooks_writes_the_report_once_every_other_one_has_run(tmp_path):
+    nb = tiny(tmp_path)
+    write_notebook(nb.parent / "01_other.ipynb", 'output_dir = "results"\nquick = False\nx = 5',
+                   TINY.replace("00_tiny", "01_other").replace('"tiny"', '"other"'))
+    declare(nb.parent, **{"00_tiny": ["tiny"], "01_other": ["other"]})
+    out = tmp_path / "out"
+    r = run_cli(nb, out, "--only", "00")
+    assert r.returncode == 0, r.stderr
+    assert "01_other" not in r.stdout and not (out / "README.md").exists()
+    assert run_cli(nb, out, "--only", "01").returncode == 0
+    assert "## Tiny" in (out / "README.md").read_text()
+    r = run_cli(nb, out, "--only", "00", "-p", "x", "3")
+    assert "00_tiny ran" in r.stdout and "report ran" in r.stdout and "01_other" not in r.stdout
+    assert "x is 3" in (out / "README.md").read_text()

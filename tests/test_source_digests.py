@@ -1,6 +1,6 @@
 """An edit anywhere in the layered package invalidates what it should, shown on a scratch copy:
-the stamps' package digest and the report's source digest change with any module; the key of
-stored models changes with a training module and not with a view."""
+the report's source digest changes with any module; the key of stored models changes with a
+training module and not with a view."""
 
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ PROBE = """
 import json
 from fql.model.config import PAPER
 from fql.pipeline import report
-from fql.storage import digest, store
-print(json.dumps({"package": digest.package_digest(), "source": report.source_digest(),
+from fql.storage import store
+print(json.dumps({"source": report.source_digest(),
                   "model_key": store.model_key(PAPER, (0.2,), (0,), None)}))
 """
 
@@ -50,12 +50,10 @@ def test_an_edit_in_a_subpackage_changes_the_digests_it_should(tmp_path):
 
     append_comment(root / "fql" / "views" / "plots.py")  # a view: not part of training
     after_view = digests(root)
-    assert after_view["package"] != before["package"]
     assert after_view["source"] != before["source"]
     assert after_view["model_key"] == before["model_key"]
 
     append_comment(root / "fql" / "model" / "env.py")  # the world: stored models are stale
     after_world = digests(root)
-    assert after_world["package"] != after_view["package"]
     assert after_world["source"] != after_view["source"]
     assert after_world["model_key"] != after_view["model_key"]

@@ -27,13 +27,12 @@ import numpy as np
 import pandas as pd
 
 from fql.model.config import FQLConfig
-from fql.storage.digest import files_digest
+from fql.storage.digest import SOURCE_GLOBS, files_digest, source_files
 from fql.storage.files import markdown_table, write_text
 from fql.storage.paths import ROOT, Paths
 from fql.storage.store import experiment_config
 from fql.studies.variants import FINAL_CONSTANT, FINAL_RANDOM, RANDOM, get
 
-SOURCE_GLOBS = ("fql/**/*.py", "notebooks/*.ipynb", "environment.txt", "Makefile")
 PACKAGES = ("numpy", "pandas", "matplotlib", "papermill", "nbclient", "nbformat", "ipykernel",
             "rerun-sdk", "tqdm", "pytest", "hypothesis")
 DASH = "–"
@@ -103,13 +102,6 @@ def write_section(paths: Paths, stem: str, text: str) -> Path:
 
 
 # ---- provenance ------------------------------------------------------------------------------
-def source_files(root: Path = ROOT) -> list[Path]:
-    files: set[Path] = set()
-    for pattern in SOURCE_GLOBS:
-        files |= {p for p in root.glob(pattern) if p.is_file()}
-    return sorted(files)
-
-
 def source_digest(root: Path = ROOT) -> str:
     """sha256 over the sources the results are made from (:data:`SOURCE_GLOBS`): each file's
     path relative to ``root`` and contents, in sorted order (the stamps' digest)."""
@@ -156,7 +148,7 @@ def header(quick: bool) -> str:
 {what}
 
 Every figure and table of Sabourin, Madani, Yu and Yan (ICINCO 2008) is rebuilt here by the
-notebooks in `notebooks/` (run in name order by papermill: `python -m fql.pipeline.reproduce`), each set
+notebooks in `notebooks/` (each run by papermill, in the workflow `workflow/Snakefile` that Snakemake runs: `make reproduce`), each set
 against the paper's own number. The paper reports one run per number; here every learned number
 is given over independent seeds: mean, standard deviation, a 95% confidence interval for the
 mean (Student t, clipped to the range the quantity can take: [0, 100] % for a success rate),

@@ -1,7 +1,7 @@
-"""Content digests: of one file, of a set of files, of the package's sources, and of the code a
-computation runs.
+"""Content digests: of one file, of a set of files, of the sources the results are made from, and
+of the code a computation runs.
 
-One way to hash, used by the stamps of :mod:`fql.pipeline.reproduce`, the keys of stored models
+One way to hash, used by the workflow's rules (:mod:`fql.pipeline.rules`), the keys of stored models
 (:mod:`fql.storage.store`) and the report's source digest. Every file digest covers the files'
 paths relative to a root as well as their bytes, so a moved module changes it too.
 :func:`code_digest` covers what a set of modules executes: the modules they import, found by
@@ -12,6 +12,7 @@ and docstrings.
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,6 +20,8 @@ from pathlib import Path
 from fql.storage.paths import ROOT
 
 PACKAGE = Path(__file__).resolve().parents[1]  # the fql package, in a checkout or installed
+SOURCE_GLOBS = ("fql/**/*.py", "notebooks/*.ipynb", "notebooks/outputs.yaml", "workflow/Snakefile",
+                "environment.txt", "Makefile")  # what the results are made from (under the checkout)
 
 
 def sha256_file(path: Path) -> str:
@@ -39,14 +42,10 @@ def files_digest(files: Sequence[Path], root: Path = ROOT) -> str:
     return h.hexdigest()
 
 
-def package_sources(package: Path = PACKAGE) -> list[Path]:
-    """Every ``.py`` file of the package, its subpackages included."""
-    return sorted(p for p in Path(package).rglob("*.py") if "__pycache__" not in p.parts)
-
-
-def package_digest(package: Path = PACKAGE) -> str:
-    """:func:`files_digest` of :func:`package_sources`, paths relative to the package's parent."""
-    return files_digest(package_sources(package), Path(package).parent)
+def source_files(root: Path = ROOT) -> list[Path]:
+    """The files of :data:`SOURCE_GLOBS` under ``root`` (sorted): the report's source digest, and
+    the inputs of the workflow's rule ``report``."""
+    return sorted({p for pattern in SOURCE_GLOBS for p in Path(root).glob(pattern) if p.is_file()})
 
 
 # -- the code a computation runs: derived from the imports, blind to comments and docstrings -----
@@ -78,12 +77,24 @@ def imported_modules(module: str, package: Path = PACKAGE) -> set[str]:
     if path is None:
         raise ValueError(f"module={module!r} is invalid: allowed a module of the {package.name} "
                          "package")
-    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     here = module if path.name == "__init__.py" else module.rpartition(".")[0]
     found: set[str] = set()
-    for node in ast.walk(tree):
+    for name in _import_names(path.read_text(encoding="utf-8"), str(path), here):
+        if module_path(name, package) is not None:
+            found.add(name)
+            found.update(_parents(name))
+    found.discard(module)
+    return found
+
+
+@functools.lru_cache(maxsize=1024)
+def _import_names(source: str, filename: str, here: str) -> tuple[str, ...]:
+    """Every name ``source`` (a module of package ``here``) imports, or imports from: each
+    source is parsed once per process, however many closures it is part of."""
+    names: list[str] = []
+    for node in ast.walk(ast.parse(source, filename=filename)):
         if isinstance(node, ast.Import):
-            names = [alias.name for alias in node.names]
+            names += [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
             if node.level:  # relative: from the package of this module, up level - 1
                 up = here.split(".")[: len(here.split(".")) - (node.level - 1)]
@@ -91,15 +102,8 @@ def imported_modules(module: str, package: Path = PACKAGE) -> set[str]:
             else:
                 origin = node.module or ""
             # "from fql.model import checks" imports a module; "from fql.model.env import DT" a name
-            names = [origin] + [f"{origin}.{alias.name}" for alias in node.names]
-        else:
-            continue
-        for name in names:
-            if module_path(name, package) is not None:
-                found.add(name)
-                found.update(_parents(name))
-    found.discard(module)
-    return found
+            names += [origin] + [f"{origin}.{alias.name}" for alias in node.names]
+    return tuple(names)
 
 
 def module_closure(modules: Sequence[str], package: Path = PACKAGE) -> list[str]:

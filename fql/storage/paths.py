@@ -24,7 +24,6 @@ def _checkout() -> Path:
 ROOT = _checkout()
 NOTEBOOKS = ROOT / "notebooks"
 RESULTS = ROOT / "results"
-LOCK = ROOT / ".reproduce.lock"  # one reproduce run at a time per checkout
 
 
 @dataclass(frozen=True)
