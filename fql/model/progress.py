@@ -1,10 +1,11 @@
-"""Training progress for a watcher in another process (the notebook runner's terminal line).
+"""Training progress for a watcher in another process (the live lines of `make reproduce`).
 
 When the environment variable :data:`ENV` names a file, a training run writes its progress there
 as one line of JSON, replaced atomically at most every :data:`INTERVAL` seconds and once at the
 end: ``{"desc": str, "n": done, "total": int, "unit": str, "elapsed": seconds, "done": bool}``
-(``n`` and ``total`` count agent-episodes). Without the variable nothing is written. The report
-never changes a result, and a file that cannot be written is skipped silently.
+(``n`` and ``total`` count agent-episodes); :func:`describe` says it in one line. Without the
+variable nothing is written. The report never changes a result, and a file that cannot be written
+is skipped silently.
 """
 
 from __future__ import annotations
@@ -80,3 +81,27 @@ def read(path: str | Path) -> dict | None:
     except (OSError, ValueError):
         return None
     return state if isinstance(state, dict) and {"n", "total", "elapsed"} <= set(state) else None
+
+
+def _count(x: float) -> str:
+    return next((f"{x / size:.1f}{s}" for size, s in ((1e9, "G"), (1e6, "M"), (1e3, "k"))
+                 if abs(x) >= size), f"{x:.0f}")
+
+
+def duration(seconds: float) -> str:
+    """``42 s``, or ``1:05`` (minutes:seconds) from a minute on."""
+    s = max(int(round(seconds)), 0)
+    return f"{s // 60}:{s % 60:02d}" if s >= 60 else f"{s} s"
+
+
+def describe(state: dict | None) -> str:
+    """``training 45% 1.2M/2.7M agent-episodes, 150.0k/s, ETA 10 s`` from a report of
+    :func:`read` (``""`` when there is none or the training it reports has ended)."""
+    if not state or state.get("done") or not state.get("total"):
+        return ""
+    n, total, elapsed = float(state["n"]), float(state["total"]), float(state["elapsed"])
+    text = (f"{state.get('desc', 'training')} {100 * n / total:.0f}% {_count(n)}/{_count(total)} "
+            f"{state.get('unit', 'agent-episode')}s")
+    if n > 0 and elapsed > 0:
+        text += f", {_count(n / elapsed)}/s, ETA {duration((total - n) * elapsed / n)}"
+    return text

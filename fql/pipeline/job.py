@@ -3,12 +3,11 @@
     python -m fql.pipeline.job NOTEBOOK PARAMETERS_JSON OUTPUT ...  # a notebook, by papermill
     python -m fql.pipeline.job --report QUICK STEMS_JSON README.md  # the report; the store pruned
 
-With ``$FQL_STATUS_DIR`` set, the job writes its state to ``<name>.json`` there and names
-``<name>.training`` to its trainer (:mod:`fql.pipeline.live` reads both). However it ends
-otherwise (Ctrl-C, SIGTERM, its parent gone, its kernel dead, a failed cell) it leaves no partial
-result: it kills what it started, by id, and deletes the outputs its rule declares, their
-temporary files and the key locks of the model store that no process holds (a killed training's).
-Exit codes: 0, 1 failed, 130 interrupted.
+It says what it does on stdout (:class:`Live`), and its outcome. However it ends but well
+(Ctrl-C, SIGTERM, its parent gone, its kernel dead, a failed cell) it leaves no partial result:
+it kills what it started, by id, and deletes its rule's outputs, their temporary files and the
+model-store key locks no process holds (a killed training's); a failed notebook's executed copy
+goes to :data:`FAILED`. Exit codes: 0, 1 failed, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -21,43 +20,48 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
+from fql.model import progress
 from fql.storage.paths import ROOT
 
-STATUS_ENV = "FQL_STATUS_DIR"
+STARTED_ENV = "FQL_STARTED_DIR"  # a folder where each job that starts leaves a file of its name
 FAILED = Path(".snakemake/failed")  # executed copies of failed runs, in the output folder
+TRAINING = Path(".snakemake/fql-training")  # each job's training progress (fql.model.progress)
+INTERVAL = 10.0  # s between two lines of a running job
 stopping = threading.Event()
 
 
-class Status:
-    """The job's state, ``$FQL_STATUS_DIR/<name>.json`` (nothing without the variable)."""
+class Live:
+    """Every :data:`INTERVAL` s, what job ``name`` does: ``[0:42] cell 5/22, training 45% 1.2M/2.7M
+    agent-episodes, 150k/s, ETA 10 s: agents = paper_agents(...)`` (the training from ``training``)."""
 
-    def __init__(self, name: str) -> None:
-        folder = os.environ.get(STATUS_ENV)
-        self.path = Path(folder) / f"{name}.json" if folder else None
-        self.state = {"name": name, "state": "running", "started": time.time()}
-        self.write()
-
-    def write(self, **fields) -> None:
-        self.state.update(fields)
-        if self.path is not None:
-            with contextlib.suppress(OSError):
-                tmp = self.path.with_name(f".{self.path.name}.tmp")
-                tmp.write_text(json.dumps(self.state), encoding="utf-8")
-                os.replace(tmp, self.path)
+    def __init__(self, name: str, training: Path, clock: Callable[[], float] = time.monotonic):
+        self.name, self.training, self.clock, self.start = name, training, clock, clock()
+        self.cell, self.cells, self.source = 0, 0, ""
 
     def on_cell_start(self, cell, cell_index: int, **_) -> None:
-        """nbclient's hook: the code cell that starts (its first line), or the stop."""
+        """nbclient's hook: a code cell starts (or the job stops)."""
         if stopping.is_set():
             raise KeyboardInterrupt
         lines = [ln.strip() for ln in str(cell.get("source", "")).splitlines() if ln.strip()]
         if cell.get("cell_type") == "code" and lines:
-            self.write(cell=cell_index + 1, source=next((ln for ln in lines if ln[0] != "#"), lines[0]))
+            self.cell, self.source = cell_index + 1, next((ln for ln in lines if ln[0] != "#"), lines[0])
+
+    def text(self) -> str:
+        train = progress.describe(progress.read(self.training))
+        return (f"[{progress.duration(self.clock() - self.start)}]"
+                + (f" cell {self.cell}/{self.cells}" if self.cell else "")
+                + (f", {train}" if train else "") + (f": {self.source}" if self.source else ""))
+
+    def loop(self, done: threading.Event) -> None:
+        while not done.wait(INTERVAL):
+            print(f"  {self.name}: {self.text()}", flush=True)
 
 
 def _stop(signum, frame) -> None:
-    """Ctrl-C, SIGTERM: kill the kernel and its workers, then unwind."""
+    """Ctrl-C, SIGTERM: kill the kernel and its workers (by id), then unwind."""
     import logging
 
     import psutil
@@ -81,8 +85,7 @@ def _watch(parent: int) -> None:
 
 
 def clean(outputs: list[str], models: Path = Path("models")) -> None:
-    """Delete ``outputs`` with their temporary files, and every key lock of ``models`` that no
-    process holds with its model's temporary files."""
+    """Delete ``outputs``, their temporary files, and the key locks of ``models`` no process holds."""
     for out in map(Path, outputs):
         for f in [out, *out.parent.glob(f".{out.name}.*.tmp"), out.parent / f".{out.stem}.running.ipynb"]:
             f.unlink(missing_ok=True)
@@ -93,23 +96,21 @@ def clean(outputs: list[str], models: Path = Path("models")) -> None:
                 f.unlink()
 
 
-def run_notebook(notebook: Path, params: dict, status: Status) -> None:
+def run_notebook(notebook: Path, params: dict, live: Live) -> None:
     sys.modules.setdefault("rfc3987_syntax", None)  # nbformat's optional IRI checker: 1 s, unused
     import papermill
 
-    from fql.model.progress import ENV
     from fql.pipeline.executed import write_scrubbed
 
-    if status.path is not None:
-        os.environ[ENV] = str(status.path.with_suffix(".training"))  # inherited by the kernel
-    status.write(cells=len(json.loads(notebook.read_text(encoding="utf-8"))["cells"]) + 1)
+    os.environ[progress.ENV] = str(live.training)  # the kernel's trainer reports there
+    live.cells = len(json.loads(notebook.read_text(encoding="utf-8"))["cells"]) + 1
     tmp, failed = Path(f"notebooks/.{notebook.stem}.running.ipynb"), FAILED / f"{notebook.stem}.ipynb"
     tmp.parent.mkdir(parents=True, exist_ok=True)
     try:
         papermill.execute_notebook(str(notebook), str(tmp), parameters=params, kernel_name="python3",
                                    progress_bar=False, log_output=False, cwd=str(ROOT),
                                    start_timeout=120, extra_arguments=["--log-level=CRITICAL"],
-                                   on_cell_start=status.on_cell_start)
+                                   on_cell_start=live.on_cell_start)
     except papermill.PapermillExecutionError:
         if not stopping.is_set():
             failed.parent.mkdir(parents=True, exist_ok=True)
@@ -120,14 +121,6 @@ def run_notebook(notebook: Path, params: dict, status: Status) -> None:
     failed.unlink(missing_ok=True)
 
 
-def failure(exc: BaseException) -> str:
-    ename, evalue = getattr(exc, "ename", type(exc).__name__), getattr(exc, "evalue", str(exc))
-    if ename == "DeadKernelError":
-        return f"its kernel died ({evalue}): rerun; if it dies again, run it alone and check its memory use"
-    cell = getattr(exc, "exec_count", None)
-    return f"failed{f' in cell [{cell}]' if cell is not None else ''}: {ename}: {evalue}"
-
-
 def main(argv: list[str]) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _stop)
@@ -136,7 +129,11 @@ def main(argv: list[str]) -> int:
     threading.Thread(target=_watch, args=(os.getppid(),), daemon=True).start()
     report = argv[0] == "--report"
     name, outputs = ("report", argv[3:]) if report else (Path(argv[0]).stem, argv[2:])
-    status, t0, message = Status(name), time.perf_counter(), ""
+    if os.environ.get(STARTED_ENV):
+        Path(os.environ[STARTED_ENV], name).touch()
+    done, message, live = threading.Event(), "", Live(name, TRAINING / f"{name}.json")
+    TRAINING.mkdir(parents=True, exist_ok=True)
+    threading.Thread(target=live.loop, args=(done,), daemon=True).start()
     try:
         if report:
             from fql.pipeline.report import write_report
@@ -144,21 +141,27 @@ def main(argv: list[str]) -> int:
             from fql.storage.store import prune_models
 
             write_report(Paths(Path.cwd()), json.loads(argv[2]), argv[1] == "True")
-            pruned = prune_models(Paths(Path.cwd()))
-            message = f"deleted {len(pruned)} model file(s) no key can reach" if pruned else ""
+            if pruned := prune_models(Paths(Path.cwd())):
+                message = f": deleted {len(pruned)} model file(s) no key can reach"
         else:
-            run_notebook(Path(argv[0]), json.loads(argv[1]), status)
+            run_notebook(Path(argv[0]), json.loads(argv[1]), live)
     except BaseException as exc:  # noqa: BLE001 (every way out leaves no partial result)
+        done.set()
         interrupted = stopping.is_set() or isinstance(exc, KeyboardInterrupt)
         with contextlib.suppress(KeyboardInterrupt):
             _stop(0, None)  # the kernel and its workers go, if they have not
         clean(outputs)
-        status.write(state="interrupted" if interrupted else "failed", message=failure(exc),
-                     seconds=time.perf_counter() - t0)
+        ename, evalue = getattr(exc, "ename", type(exc).__name__), getattr(exc, "evalue", str(exc))
+        cell, copy = getattr(exc, "exec_count", None), Path.cwd() / FAILED / f"{name}.ipynb"
         if not interrupted:
-            print(f"error: {name} {failure(exc)}", file=sys.stderr, flush=True)
+            print(f"{name} FAILED ({live.clock() - live.start:.1f} s)", flush=True)
+            print(f"error: {name} " + ("its kernel died: rerun; if it dies again, run it alone and "
+                                       "check its memory use" if ename == "DeadKernelError" else
+                                       f"failed{f' in cell [{cell}]' if cell else ''}: {ename}: {evalue}")
+                  + (f" (executed copy: {copy})" if copy.exists() else ""), file=sys.stderr, flush=True)
         os._exit(130 if interrupted else 1)  # not the killed kernel's client's clean-up: it talks
-    status.write(state="ran", seconds=time.perf_counter() - t0, message=message)
+    done.set()
+    print(f"{name} ran ({live.clock() - live.start:.1f} s){message}", flush=True)
     return 0
 
 

@@ -148,8 +148,8 @@ def header(quick: bool) -> str:
 {what}
 
 Every figure and table of Sabourin, Madani, Yu and Yan (ICINCO 2008) is rebuilt here by the
-notebooks in `notebooks/` (each run by papermill, in the workflow `workflow/Snakefile` that Snakemake runs: `make reproduce`), each set
-against the paper's own number. The paper reports one run per number; here every learned number
+notebooks in `notebooks/` (run by papermill in the workflow `workflow/Snakefile`: `make reproduce`),
+each set against the paper's own number. The paper reports one run per number; here every learned number
 is given over independent seeds: mean, standard deviation, a 95% confidence interval for the
 mean (Student t, clipped to the range the quantity can take: [0, 100] % for a success rate),
 min and max, and where the paper's value falls among the seeds (its percentile). Figures are

@@ -1,27 +1,20 @@
-"""``make reproduce``: Snakemake runs ``workflow/Snakefile`` in the output folder, after the checks
-below, with the live status of :mod:`fql.pipeline.live` and one closing message.
+"""``make reproduce``: Snakemake runs ``workflow/Snakefile`` in the output folder, after checks,
+its jobs saying what they do (:mod:`fql.pipeline.job`), with one closing message (docs/workflow.md).
 
     python -m fql.pipeline.reproduce [--quick] [--only NAME ...] [-p NAME VALUE ...] [--force]
                                      [--lanes N] [--dry-run] [--output DIR] [--notebooks DIR]
 
-Checked before any work: ``--only`` (stems, file names or unique prefixes), ``-p`` (VALUE read
-as JSON or a Python literal, else a string; the name must be declared by every notebook chosen:
-papermill only warns), ``--lanes`` (the cores Snakemake gets: notebooks at once), the notebooks,
-their declared outputs and Snakemake's state (no symbolic link). One run at a time per output
-folder: Snakemake's lock, and ``<output>/.snakemake/fql-run.lock`` held by this runner, so that a
-Snakemake lock no runner holds (a killed run's) is cleared. Ctrl-C or SIGTERM reach Snakemake and
-its jobs as Ctrl-C (:mod:`fql.pipeline.job` leaves no partial result); if this runner is killed,
-Snakemake dies with it. docs/workflow.md tells the whole story.
-
-Exit codes: 0 success, 1 a notebook or Snakemake failed, 2 bad command line, parameters or
-notebooks, or another run in the output folder, 130 interrupted.
+Checked before any work: the notebooks and their outputs, ``--only`` (stems or unique prefixes),
+``-p`` (VALUE as JSON or a Python literal, else a string; each name declared by every notebook
+chosen: papermill only warns), ``--lanes`` (the cores Snakemake gets), Snakemake's state (no
+link). Exit codes: 0, 1 a job or Snakemake failed, 2 bad arguments or notebooks or another run in
+the output folder, 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
 import ast
-import collections
 import contextlib
 import difflib
 import fcntl
@@ -32,7 +25,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -41,7 +33,7 @@ if __name__ == "__main__":  # Ctrl-C while the runner starts: nothing is written
     for _sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(_sig, lambda *_: (print(INTERRUPTED, file=sys.stderr), os._exit(130)))
 
-from fql.pipeline.job import STATUS_ENV  # noqa: E402
+from fql.pipeline.job import STARTED_ENV  # noqa: E402
 from fql.storage.paths import ROOT  # noqa: E402
 
 SNAKEFILE = ROOT / "workflow" / "Snakefile"
@@ -49,7 +41,7 @@ RESERVED = ("output_dir", "quick")  # given by the pipeline to every notebook
 
 
 class UsageError(ValueError):
-    """Bad command line, parameters or notebooks, or a busy output folder: exit 2."""
+    """Bad arguments or notebooks, or a busy output folder: exit 2."""
 
 
 def parse_value(text: str):
@@ -88,23 +80,16 @@ def check_parameters(stem: str, declared: set[str], extra: dict) -> None:
                              f"its parameters {', '.join(sorted(set(declared) - set(RESERVED)))}")
 
 
-def check_lanes(value) -> int:
-    lanes = int(value) if str(value).strip().isdigit() else 0
-    if lanes < 1:
-        raise UsageError(f"lanes={value} is invalid: allowed an integer >= 1 (the cores Snakemake "
-                         "uses: notebooks at once; 1: one after another)")
-    return lanes
-
-
 def shown(path: Path) -> str:
     return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
 
 @contextlib.contextmanager
 def exclusive(out: Path):
-    """Hold ``<out>/.snakemake/fql-run.lock``; clear the Snakemake lock no run holds any more."""
+    """Hold ``<out>/.snakemake/fql-run.lock`` (``flock``: the system lets it go when this process
+    dies), first clearing the Snakemake lock that it shows no run holds (a killed run's)."""
     state = out / ".snakemake"
-    for folder, dirs, files in os.walk(state):  # a link would let Snakemake delete through it
+    for folder, dirs, files in os.walk(state):  # Snakemake's clean-ups would act through a link
         for p in [Path(folder), *(Path(folder, n) for n in dirs + files)]:
             if p.is_symlink():
                 raise UsageError(f"{shown(p)} is a symbolic link: Snakemake's state holds plain files"
@@ -123,23 +108,8 @@ def exclusive(out: Path):
         os.close(fd)
 
 
-def environment(status: str | None = None) -> dict[str, str]:
-    """Snakemake's: this Python first on ``PATH`` (the jobs run ``python``), the status folder."""
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
-    return {**env, STATUS_ENV: status} if status else env
-
-
-def _die_with_parent() -> None:
-    """In Snakemake's process: be killed when the runner dies (Linux ``PR_SET_PDEATHSIG``)."""
-    with contextlib.suppress(Exception):
-        import ctypes
-
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)
-
-
 def snakemake_command(args, out: Path, config: Path) -> list[str]:
-    """The Snakemake command line (its configuration written to ``config``), once every
-    argument, notebook and declaration is checked."""
+    """The Snakemake command line (its configuration in ``config``), once everything is checked."""
     from fql.pipeline import rules
 
     folder = Path(args.notebooks).resolve()
@@ -150,34 +120,40 @@ def snakemake_command(args, out: Path, config: Path) -> list[str]:
         raise UsageError(str(exc)) from None
     if not books:
         raise UsageError(f"notebooks={args.notebooks} is invalid: allowed a folder of notebooks")
-    chosen = select(list(books), args.only)
-    extra = {}
+    chosen, extra = select(list(books), args.only), {}
     for name, value in args.parameter:
         if name in extra:
             raise UsageError(f"-p {name} is invalid: allowed once (it is given twice)")
         extra[name] = parse_value(value)
     for stem in chosen:
         check_parameters(stem, rules.parameters(books[stem]), extra)
-    cores = len(os.sched_getaffinity(0)) if args.lanes is None else check_lanes(args.lanes)
-    config.write_text(json.dumps({"quick": args.quick, "notebooks": str(folder),
-                                  "parameters": {s: extra for s in chosen}}), encoding="utf-8")
+    cores = len(os.sched_getaffinity(0)) if args.lanes is None else args.lanes.strip()
+    if not str(cores).isdigit() or int(cores) < 1:
+        raise UsageError(f"lanes={args.lanes} is invalid: allowed an integer >= 1 (the cores "
+                         "Snakemake uses: notebooks at once; 1: one after another)")
+    config.write_text(json.dumps({"quick": args.quick, "notebooks": str(folder), "python":
+                                  sys.executable, "parameters": {s: extra for s in chosen}}))
     cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory",
            str(out), "--cores", str(cores), "--configfile", str(config), "--rerun-incomplete",
            "--scheduler", "greedy", "--quiet", *(["rules", "host"] if args.dry_run else [])]
     targets = ["all"]  # every output (a missing one is made again) and the report
-    if args.only:  # the report too when every other notebook's outputs are there
-        others = [f for s, files in outputs.items() if s not in chosen for f in files]
-        report = ["report"] if all((out / f).is_file() for f in others) else []
-        cmd += ["--allowed-rules", *chosen, *report]
+    if args.only:  # and the report when every other notebook's outputs are there
+        report = all((out / f).is_file() for s in outputs if s not in chosen for f in outputs[s])
+        cmd += ["--allowed-rules", *chosen, *(["report"] if report else [])]
         targets = [f for s in chosen for f in outputs[s]] + (["README.md"] if report else [])
     cmd += ["--forcerun", *chosen] if args.force else []
     return [*cmd, *(["--dry-run"] if args.dry_run else []), "--nocolor", *targets]
 
 
-def run(cmd: list[str], out: Path, progress: bool) -> int:
-    """Snakemake under :class:`fql.pipeline.live.Live`; Ctrl-C and SIGTERM passed on."""
-    from fql.pipeline.live import Live
+def _die_with_parent() -> None:
+    """In Snakemake's process: be killed when the runner dies (Linux ``PR_SET_PDEATHSIG``)."""
+    with contextlib.suppress(Exception):
+        __import__("ctypes").CDLL(None).prctl(1, signal.SIGKILL)
 
+
+def run(cmd: list[str], out: Path) -> int:
+    """Snakemake, its jobs telling what they do on stdout; Ctrl-C and SIGTERM reach them all as
+    Ctrl-C (each job leaves no partial result: :mod:`fql.pipeline.job`)."""
     t0, procs, stop = time.perf_counter(), [], []
 
     def forward(signum, frame) -> None:
@@ -190,33 +166,23 @@ def run(cmd: list[str], out: Path, progress: bool) -> int:
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, forward)
-    with tempfile.TemporaryDirectory(prefix="fql-status-") as status, exclusive(out):
-        procs.append(subprocess.Popen(
-            cmd, cwd=ROOT, env=environment(status), stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT, text=True, start_new_session=True, preexec_fn=_die_with_parent))
-        said = collections.deque(maxlen=200)
-        reader = threading.Thread(target=lambda: said.extend(procs[0].stdout), daemon=True)
-        reader.start()
-        live = Live(Path(status), print, progress)
-        with live.ticking():
-            code = procs[0].wait()
-        reader.join(5)
+    with tempfile.TemporaryDirectory(prefix="fql-started-") as started, exclusive(out):
+        procs.append(subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, STARTED_ENV: started}, text=True,
+                                      stderr=subprocess.PIPE, start_new_session=True,
+                                      preexec_fn=_die_with_parent))
+        said = [line.rstrip() for line in procs[0].stderr if line.strip()]  # Snakemake's log
+        code, ran = procs[0].wait(), any(Path(started).iterdir())
     if stop:
         print(INTERRUPTED, file=sys.stderr, flush=True)
         return 130
-    failed = [s for s in live.ended if s["state"] == "failed"]
-    for s in failed:
-        copy = out / ".snakemake" / "failed" / f"{s['name']}.ipynb"
-        print(f"error: {s['name']} {s['message']}" + (f" (executed copy: {shown(copy)})"
-                                                      if copy.exists() else ""), file=sys.stderr)
-    if code and not failed:
-        lines = [ln.rstrip() for ln in said if ln.strip()]
-        first = next((i for i, ln in enumerate(lines) if "Error" in ln or "Exception" in ln), 0)
-        print("error: Snakemake stopped:\n" + "\n".join(lines[first:][-40:]), file=sys.stderr)
-    elif not code:
-        print(f"done in {time.perf_counter() - t0:.1f} s" if live.ended else
-              f"nothing to do: every result in {shown(out)} is up to date", flush=True)
-    return 1 if code else 0
+    if code:  # the jobs' own errors, else Snakemake's from its first
+        first = next((i for i, ln in enumerate(said) if "Error" in ln or "Exception" in ln), 0)
+        print("\n".join(ln for ln in said if ln.startswith("error: ")) or "error: Snakemake "
+              "stopped:\n" + "\n".join(said[first:][-40:]), file=sys.stderr)
+        return 1
+    print(f"done in {time.perf_counter() - t0:.1f} s" if ran else
+          f"nothing to do: every result in {shown(out)} is up to date", flush=True)
+    return 0
 
 
 def main(argv=None) -> int:
@@ -233,20 +199,14 @@ def main(argv=None) -> int:
     ap.add_argument("--output", help="output folder (default results, or results/quick)")
     ap.add_argument("--notebooks", default=str(ROOT / "notebooks"), help="folder of the notebooks")
     ap.add_argument("--lanes", metavar="N", help="cores given to Snakemake (default: every core)")
-    ap.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                    help="status redrawn in place (default: on a terminal unless CI is set)")
     args = ap.parse_args(argv)
     for k, v in (("MPLBACKEND", "Agg"), ("RERUN_ANALYTICS", "false"), ("PYTHONHASHSEED", "0")):
         os.environ.setdefault(k, v)
-    out = Path(args.output or ("results/quick" if args.quick else "results"))
-    out = out if out.is_absolute() else ROOT / out
-    tty = sys.stdout.isatty() and not os.environ.get("CI") if args.progress is None else args.progress
+    out = ROOT / (args.output or ("results/quick" if args.quick else "results"))
     try:
         with tempfile.TemporaryDirectory(prefix="fql-config-") as tmp:
             cmd = snakemake_command(args, out, Path(tmp) / "config.json")
-            if args.dry_run:
-                return subprocess.run(cmd, cwd=ROOT, env=environment()).returncode
-            return run(cmd, out, tty)
+            return subprocess.run(cmd, cwd=ROOT).returncode if args.dry_run else run(cmd, out)
     except UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

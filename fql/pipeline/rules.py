@@ -1,21 +1,17 @@
-"""What ``workflow/Snakefile`` knows of a notebook: its parameters (the names its cell tagged
-``parameters`` assigns), the package modules it runs (those its code imports, with all they
-import: :func:`fql.storage.digest.module_closure`) and the files it writes (``outputs.yaml``
-beside the notebooks, :data:`KINDS`, with its executed copy and report section).
-docs/workflow.md says how the rules use them.
+"""What ``workflow/Snakefile`` reads from a notebook: its parameters (the names its cell tagged
+``parameters`` assigns), the package modules it runs (:func:`fql.storage.digest.source_modules`
+of its code) and what it writes (``outputs.yaml`` beside the notebooks, :data:`KINDS`, with its
+executed copy and report section). docs/workflow.md says how the rules use them.
 """
 
 from __future__ import annotations
 
 import ast
-import functools
-import hashlib
 import json
-import os
 import re
 from pathlib import Path
 
-from fql.storage.digest import PACKAGE, module_closure, module_path, normalised_source
+from fql.storage.digest import source_modules
 
 KINDS = {"tables": ("tables", (".csv", ".md")), "figures": ("figures", (".png", ".svg")),
          "recordings": ("rerun", (".rrd",))}  # kind: (folder, the files one name stands for)
@@ -42,49 +38,22 @@ def read(notebook: Path) -> dict:
     return nb
 
 
-def _trees(nb: dict, tag: str | None = None) -> list[ast.Module]:
-    """The code cells (those tagged ``tag``) parsed, IPython's ``%`` and ``!`` lines left out."""
-    return [ast.parse("\n".join("" if ln.lstrip().startswith(("%", "!")) else ln
-                                for ln in "".join(c.get("source", "")).splitlines()))
-            for c in nb["cells"] if c.get("cell_type") == "code"
+def code(nb: dict, tag: str | None = None) -> list[str]:
+    """The sources of the code cells (those tagged ``tag``)."""
+    return ["".join(c.get("source", "")) for c in nb["cells"] if c.get("cell_type") == "code"
             and (tag is None or tag in c.get("metadata", {}).get("tags", []))]
 
 
 def parameters(nb: dict) -> set[str]:
     """The names the (first) cell tagged ``parameters`` assigns."""
-    return {n.id for tree in _trees(nb, "parameters")[:1] for node in tree.body
+    return {n.id for cell in code(nb, "parameters")[:1] for node in ast.parse(cell).body
             if isinstance(node, ast.Assign) for t in node.targets for n in ast.walk(t)
             if isinstance(n, ast.Name)}
 
 
 def modules(nb: dict) -> list[str]:
     """The package modules the notebook's code imports, with all they import (sorted)."""
-    found = set()
-    for node in (n for tree in _trees(nb) for n in ast.walk(tree)):
-        if isinstance(node, ast.Import):
-            found.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
-            found.update([node.module, *(f"{node.module}.{a.name}" for a in node.names)])
-    return module_closure(sorted(m for m in found if m.split(".")[0] == PACKAGE.name
-                                 and module_path(m) is not None))
-
-
-@functools.cache
-def _digest(module: str) -> str:
-    return hashlib.sha256(normalised_source(module_path(module)).encode()).hexdigest() + "\n"
-
-
-def code_files(names: list[str], folder: Path) -> list[str]:
-    """A file per module in ``folder`` holding the digest of its code without comments and
-    docstrings, rewritten only when that changes: its time is that of the last change of code."""
-    for name in names:
-        f = Path(folder) / f"{name}.sha256"
-        if not f.is_file() or f.read_text(encoding="utf-8") != _digest(name):
-            f.parent.mkdir(parents=True, exist_ok=True)
-            tmp = f.with_name(f".{f.name}.{os.getpid()}.tmp")
-            tmp.write_text(_digest(name), encoding="utf-8")
-            os.replace(tmp, f)
-    return [str(Path(folder) / f"{name}.sha256") for name in names]
+    return source_modules(code(nb))
 
 
 def declarations(folder: Path, stems: list[str]) -> dict[str, list[str]]:

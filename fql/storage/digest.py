@@ -14,6 +14,7 @@ from __future__ import annotations
 import ast
 import functools
 import hashlib
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -153,3 +154,29 @@ def code_digest(modules: Sequence[str], package: Path = PACKAGE) -> str:
         h.update(name.encode() + b"\0" + normalised_source(module_path(name, package)).encode()
                  + b"\n")
     return h.hexdigest()
+
+
+def source_modules(sources: Sequence[str], package: Path = PACKAGE) -> list[str]:
+    """The package's modules that the Python ``sources`` (a notebook's code cells; IPython's
+    ``%`` and ``!`` lines left out) import, with all those import: :func:`module_closure`."""
+    names = {name for source in sources for name in _import_names("\n".join(
+        "" if ln.lstrip().startswith(("%", "!")) else ln for ln in source.splitlines()), "<cell>", "")}
+    return module_closure(sorted(n for n in names if module_path(n, package) is not None), package)
+
+
+def code_files(modules: Sequence[str], folder: Path, package: Path = PACKAGE) -> list[Path]:
+    """A file ``<module>.sha256`` per module in ``folder``, holding the sha256 of its
+    :func:`normalised_source` and rewritten only when that changes: its time is that of the
+    module's last change of code, which an edit of a comment or a docstring does not touch."""
+    files = []
+    for name in modules:
+        f = Path(folder) / f"{name}.sha256"
+        digest = hashlib.sha256(normalised_source(module_path(name, package)).encode()).hexdigest()
+        if not f.is_file() or f.read_text(encoding="utf-8") != digest:
+            f.parent.mkdir(parents=True, exist_ok=True)
+            tmp = f.with_name(f".{f.name}.{os.getpid()}.tmp")
+            tmp.write_text(digest, encoding="utf-8")
+            os.replace(tmp, f)
+        files.append(f)
+    return files
+
