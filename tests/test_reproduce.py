@@ -309,13 +309,21 @@ def test_an_interrupted_run_leaves_no_partial_output_and_the_next_run_completes(
 
 
 def test_ctrl_c_while_the_runner_starts_prints_the_one_line(tmp_path):
+    """The runner catches SIGINT and SIGTERM from its first lines on: a Ctrl-C during its
+    imports gives the one line and 130, not a traceback."""
     nb, out = tiny(tmp_path), tmp_path / "out"
     proc = subprocess.Popen(cli(nb, out), cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    time.sleep(0.3)
+    status, deadline = Path(f"/proc/{proc.pid}/status"), time.monotonic() + 30
+    while time.monotonic() < deadline and proc.poll() is None:
+        caught = [ln for ln in status.read_text().splitlines() if ln.startswith("SigCgt:")]
+        if caught and int(caught[0].split()[1], 16) & (1 << (signal.SIGTERM - 1)):
+            break
+        time.sleep(0.002)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and stderr == INTERRUPTED, stderr
+    assert (proc.returncode, stderr, stdout) == (130, INTERRUPTED, "")
+    assert not out.exists()
 
 
 # ---- runs side by side, and a damaged state -----------------------------------------------
