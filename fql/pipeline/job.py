@@ -55,7 +55,7 @@ class Live:
                 + (f" cell {self.cell}/{self.cells}" if self.cell else "")
                 + (f", {train}" if train else "") + (f": {self.source}" if self.source else ""))
 
-    def loop(self, done: threading.Event) -> None:
+    def loop(self, done: threading.Event) -> None:  # until ``done``
         while not done.wait(INTERVAL):
             print(f"  {self.name}: {self.text()}", flush=True)
 
@@ -77,8 +77,7 @@ def _stop(signum, frame) -> None:
         raise KeyboardInterrupt
 
 
-def _watch(parent: int) -> None:
-    """SIGTERM to this job once its parent (Snakemake) is gone."""
+def _watch(parent: int) -> None:  # SIGTERM to this job once its parent (Snakemake) is gone
     while os.getppid() == parent:
         time.sleep(0.5)
     os.kill(os.getpid(), signal.SIGTERM)
@@ -97,7 +96,8 @@ def clean(outputs: list[str], models: Path = Path("models")) -> None:
 
 
 def run_notebook(notebook: Path, params: dict, live: Live) -> None:
-    sys.modules.setdefault("rfc3987_syntax", None)  # nbformat's optional IRI checker: 1 s, unused
+    for unused in ("rfc3987_syntax", "pyarrow"):  # optional: nbformat's IRI checks, papermill's HDFS
+        sys.modules.setdefault(unused, None)  # 1 s and 0.5 s of the job's start, not needed here
     import papermill
 
     from fql.pipeline.executed import write_scrubbed
