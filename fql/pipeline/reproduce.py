@@ -4,11 +4,11 @@ its jobs saying what they do (:mod:`fql.pipeline.job`), with one closing message
     python -m fql.pipeline.reproduce [--quick] [--only NAME ...] [-p NAME VALUE ...] [--force]
                                      [--lanes N] [--dry-run] [--output DIR] [--notebooks DIR]
 
-Checked before any work: the notebooks and their outputs, ``--only`` (stems or unique prefixes),
-``-p`` (VALUE as JSON or a Python literal, else a string; each name declared by every notebook
-chosen: papermill only warns), ``--lanes`` (the cores Snakemake gets), Snakemake's state (no
-link). Exit codes: 0, 1 a job or Snakemake failed, 2 bad arguments or notebooks or another run in
-the output folder, 130 interrupted.
+Checked before any work: the settings (:func:`fql.model.settings.check_settings`), notebooks and
+their outputs, ``--only`` (stems or unique prefixes), ``-p`` (VALUE as JSON or a Python literal,
+else a string; declared by every notebook chosen: papermill only warns), ``--lanes`` (the cores
+Snakemake gets), Snakemake's state (no link). Exit codes: 0, 1 a job or Snakemake failed, 2 bad
+arguments or notebooks or another run in the output folder, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -110,13 +110,15 @@ def exclusive(out: Path):
 
 def snakemake_command(args, out: Path, config: Path) -> list[str]:
     """The Snakemake command line (its configuration in ``config``), once everything is checked."""
+    from fql.model.settings import check_settings
     from fql.pipeline import rules
 
     folder = Path(args.notebooks).resolve()
-    try:
+    try:  # the environment's settings (FQL_WORKERS ...), the notebooks, their outputs
+        check_settings()
         books = {p.stem: rules.read(p) for p in rules.discover(folder)}
         outputs = rules.declarations(folder, list(books)) if books else {}
-    except rules.NotebookError as exc:
+    except ValueError as exc:
         raise UsageError(str(exc)) from None
     if not books:
         raise UsageError(f"notebooks={args.notebooks} is invalid: allowed a folder of notebooks")
