@@ -246,9 +246,9 @@ def test_a_failed_cell_is_named_keeps_its_copy_and_no_output(tmp_path):
     r = run_cli(nb, out, "-p", "x", "-1")
     assert r.returncode == 1
     assert "error: 00_tiny failed in cell [3]: AssertionError: x must be positive (executed copy: " \
-           f"{out}/.snakemake/failed/00_tiny.ipynb)" in r.stderr
+           f"{out}/.snakemake/fql/00_tiny.ipynb)" in r.stderr
     assert files(out) == []
-    failed = out / ".snakemake" / "failed" / "00_tiny.ipynb"
+    failed = out / ".snakemake" / "fql" / "00_tiny.ipynb"
     assert "x must be positive" in failed.read_text()
     assert run_cli(nb, out).returncode == 0 and not failed.exists()
 

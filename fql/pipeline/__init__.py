@@ -1,1 +1,1 @@
-"""The pipeline, the top layer: ``make reproduce`` (papermill, stamps, locks) and the report."""
+"""The pipeline, the top layer: ``make reproduce`` (Snakemake runs the notebooks) and the report."""

@@ -7,7 +7,7 @@ It says what it does on stdout (:class:`Live`), and its outcome. However it ends
 (Ctrl-C, SIGTERM, its parent gone, its kernel dead, a failed cell) it leaves no partial result:
 it kills what it started, by id, and deletes its rule's outputs, their temporary files and the
 model-store key locks no process holds (a killed training's); a failed notebook's executed copy
-goes to :data:`FAILED`. Exit codes: 0, 1 failed, 130 interrupted.
+goes to :data:`STATE`. Exit codes: 0, 1 failed, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ from fql.model import progress
 from fql.storage.paths import ROOT
 
 STARTED_ENV = "FQL_STARTED_DIR"  # a folder where each job that starts leaves a file of its name
-FAILED = Path(".snakemake/failed")  # executed copies of failed runs, in the output folder
-TRAINING = Path(".snakemake/fql-training")  # each job's training progress (fql.model.progress)
+STATE = Path(".snakemake/fql")  # in the output folder: <name>.json, a job's training progress;
+# <name>.ipynb, the executed copy of a notebook's failed run
 INTERVAL = 10.0  # s between two lines of a running job
 stopping = threading.Event()
 
@@ -104,7 +104,7 @@ def run_notebook(notebook: Path, params: dict, live: Live) -> None:
 
     os.environ[progress.ENV] = str(live.training)  # the kernel's trainer reports there
     live.cells = len(json.loads(notebook.read_text(encoding="utf-8"))["cells"]) + 1
-    tmp, failed = Path(f"notebooks/.{notebook.stem}.running.ipynb"), FAILED / f"{notebook.stem}.ipynb"
+    tmp, failed = Path(f"notebooks/.{notebook.stem}.running.ipynb"), STATE / f"{notebook.stem}.ipynb"
     tmp.parent.mkdir(parents=True, exist_ok=True)
     try:
         papermill.execute_notebook(str(notebook), str(tmp), parameters=params, kernel_name="python3",
@@ -113,7 +113,6 @@ def run_notebook(notebook: Path, params: dict, live: Live) -> None:
                                    on_cell_start=live.on_cell_start)
     except papermill.PapermillExecutionError:
         if not stopping.is_set():
-            failed.parent.mkdir(parents=True, exist_ok=True)
             os.replace(tmp, failed)
         raise
     write_scrubbed(tmp)
@@ -131,8 +130,8 @@ def main(argv: list[str]) -> int:
     name, outputs = ("report", argv[3:]) if report else (Path(argv[0]).stem, argv[2:])
     if os.environ.get(STARTED_ENV):
         Path(os.environ[STARTED_ENV], name).touch()
-    done, message, live = threading.Event(), "", Live(name, TRAINING / f"{name}.json")
-    TRAINING.mkdir(parents=True, exist_ok=True)
+    done, message, live = threading.Event(), "", Live(name, STATE / f"{name}.json")
+    STATE.mkdir(parents=True, exist_ok=True)
     threading.Thread(target=live.loop, args=(done,), daemon=True).start()
     try:
         if report:
@@ -152,7 +151,7 @@ def main(argv: list[str]) -> int:
             _stop(0, None)  # the kernel and its workers go, if they have not
         clean(outputs)
         ename, evalue = getattr(exc, "ename", type(exc).__name__), getattr(exc, "evalue", str(exc))
-        cell, copy = getattr(exc, "exec_count", None), Path.cwd() / FAILED / f"{name}.ipynb"
+        cell, copy = getattr(exc, "exec_count", None), Path.cwd() / STATE / f"{name}.ipynb"
         if not interrupted:
             print(f"{name} FAILED ({live.clock() - live.start:.1f} s)", flush=True)
             print(f"error: {name} " + ("its kernel died: rerun; if it dies again, run it alone and "

@@ -104,7 +104,7 @@ def write_section(paths: Paths, stem: str, text: str) -> Path:
 # ---- provenance ------------------------------------------------------------------------------
 def source_digest(root: Path = ROOT) -> str:
     """sha256 over the sources the results are made from (:data:`SOURCE_GLOBS`): each file's
-    path relative to ``root`` and contents, in sorted order (the stamps' digest)."""
+    path relative to ``root`` and contents, in sorted order."""
     return files_digest(source_files(root), root)
 
 

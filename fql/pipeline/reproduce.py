@@ -147,10 +147,9 @@ def snakemake_command(args, out: Path, config: Path) -> list[str]:
     return [*cmd, *(["--dry-run"] if args.dry_run else []), "--nocolor", *targets]
 
 
-def _die_with_parent() -> None:
-    """In Snakemake's process: be killed when the runner dies (Linux ``PR_SET_PDEATHSIG``)."""
+def _die_with_parent() -> None:  # in Snakemake's process: killed when the runner dies (Linux)
     with contextlib.suppress(Exception):
-        __import__("ctypes").CDLL(None).prctl(1, signal.SIGKILL)
+        __import__("ctypes").CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
 def run(cmd: list[str], out: Path) -> int:

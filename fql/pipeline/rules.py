@@ -83,7 +83,6 @@ def declarations(folder: Path, stems: list[str]) -> dict[str, list[str]]:
 
 
 def priority(nb: dict) -> int:
-    """The notebook's estimate of its run, ``metadata.fql.expected_seconds`` (s; 0 if none):
-    Snakemake starts the jobs of higher priority first."""
+    """``metadata.fql.expected_seconds`` (s; 0 if none): Snakemake starts the longest first."""
     seconds = (nb.get("metadata", {}).get("fql") or {}).get("expected_seconds", 0)
     return int(seconds) if isinstance(seconds, int | float) and seconds > 0 else 0
