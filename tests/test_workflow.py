@@ -9,6 +9,7 @@ from fql.pipeline import rules
 from fql.storage.paths import NOTEBOOKS, Paths
 from tests.test_reproduce import files, run_cli
 
+pytestmark = pytest.mark.xdist_group("quick_run")  # one worker runs the quick run, once
 BOOKS = rules.discover(NOTEBOOKS)
 DECLARED = rules.declarations(NOTEBOOKS, [p.stem for p in BOOKS])
 

@@ -102,7 +102,7 @@ def run_notebook(notebook: Path, params: dict, live: Live) -> None:
 
     from fql.pipeline.executed import write_scrubbed
 
-    os.environ[progress.ENV] = str(live.training)  # the kernel's trainer reports there
+    os.environ[progress.ENV] = str(live.training.absolute())  # the kernel (elsewhere) reports there
     live.cells = len(json.loads(notebook.read_text(encoding="utf-8"))["cells"]) + 1
     tmp, failed = Path(f"notebooks/.{notebook.stem}.running.ipynb"), STATE / f"{notebook.stem}.ipynb"
     tmp.parent.mkdir(parents=True, exist_ok=True)
