@@ -387,3 +387,16 @@ def test_only_some_notebooks_writes_the_report_once_every_other_one_has_run(tmp_
     r = run_cli(nb, out, "--only", "00", "-p", "x", "3")
     assert "00_tiny ran" in r.stdout and "report ran" in r.stdout and "01_other" not in r.stdout
     assert "x is 3" in (out / "README.md").read_text()
+
+
+def test_a_notebook_run_by_hand_writes_into_the_scratch_folder_outside_the_runs_outputs():
+    """The notebooks' default output folder is the scratch folder: git ignores it, its models
+    are the full run's (no retraining by hand), and no rule declares an output inside it."""
+    from fql.storage.paths import NOTEBOOKS, RESULTS, SCRATCH, Paths
+
+    assert SCRATCH.parent == RESULTS and Paths(SCRATCH).models == Paths().models
+    assert Paths("results/quick").models == RESULTS / "quick" / "models"
+    declared = rules.declarations(NOTEBOOKS, [p.stem for p in rules.discover(NOTEBOOKS)])
+    assert not [f for files in declared.values() for f in files if f.startswith("scratch/")]
+    ignored = subprocess.run(["git", "check-ignore", "-q", str(SCRATCH / "figures" / "a.png")], cwd=ROOT)
+    assert ignored.returncode == 0, "results/scratch/ must be ignored by git"

@@ -24,7 +24,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 from fql.model import progress
-from fql.storage.paths import ROOT
 
 STARTED_ENV = "FQL_STARTED_DIR"  # a folder where each job that starts leaves a file of its name
 STATE = Path(".snakemake/fql")  # in the output folder: <name>.json, a job's training progress;
@@ -108,7 +107,7 @@ def run_notebook(notebook: Path, params: dict, live: Live) -> None:
     tmp.parent.mkdir(parents=True, exist_ok=True)
     try:
         papermill.execute_notebook(str(notebook), str(tmp), parameters=params, kernel_name="python3",
-                                   progress_bar=False, log_output=False, cwd=str(ROOT),
+                                   progress_bar=False, log_output=False, cwd=str(tmp.parent.absolute()),
                                    start_timeout=120, extra_arguments=["--log-level=CRITICAL"],
                                    on_cell_start=live.on_cell_start)
     except papermill.PapermillExecutionError:
