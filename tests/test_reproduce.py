@@ -290,8 +290,9 @@ def test_an_interrupted_run_leaves_no_partial_output_and_the_next_run_completes(
     stdout, stderr = proc.communicate(timeout=60)
     assert _gone(kernel), f"kernel {kernel} still running"
     deadline = time.monotonic() + 10
-    while (left := [p.pid for p in psutil.process_iter(["cmdline"])  # Snakemake, its jobs
-                    if str(out) in " ".join(p.info["cmdline"] or [])]) and time.monotonic() < deadline:
+    while (left := [p.pid for p in psutil.process_iter(["cmdline", "cwd"])  # Snakemake, its jobs,
+                    if str(out) in " ".join(p.info["cmdline"] or [])  # the kernel's workers
+                    or str(p.info["cwd"] or "").startswith(str(out))]) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not left
     if how in ("ctrl-c", "sigterm"):
