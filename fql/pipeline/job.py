@@ -3,11 +3,9 @@
     python -m fql.pipeline.job NOTEBOOK PARAMETERS_JSON OUTPUT ...  # a notebook, by papermill
     python -m fql.pipeline.job --report QUICK STEMS_JSON README.md  # the report; the store pruned
 
-It says what it does on stdout (:class:`Live`), and its outcome. However it ends but well
-(Ctrl-C, SIGTERM, its parent gone, its kernel dead, a failed cell) it leaves no partial result:
-it kills what it started, by id, and deletes its rule's outputs, their temporary files and the
-model-store key locks no process holds (a killed training's); a failed notebook's executed copy
-goes to :data:`STATE`. Exit codes: 0, 1 failed, 130 interrupted.
+It says what it does on stdout (:class:`Live`). Ended otherwise than well (a signal, its parent
+or kernel gone, a failed cell), it kills what it started, by id, and deletes its rule's outputs,
+their temporary files and the store's key locks no process holds. Exit codes: 0, 1, 130.
 """
 
 from __future__ import annotations
@@ -15,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
+import logging
 import os
 import signal
 import sys
@@ -22,6 +21,8 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+
+import psutil
 
 from fql.model import progress
 
@@ -61,10 +62,6 @@ class Live:
 
 def _stop(signum, frame) -> None:
     """Ctrl-C, SIGTERM: kill the kernel and its workers (by id), then unwind."""
-    import logging
-
-    import psutil
-
     if not stopping.is_set():
         stopping.set()
         logging.disable(logging.CRITICAL)  # the kernel's client, seeing it die, says nothing

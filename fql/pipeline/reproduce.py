@@ -4,11 +4,10 @@ its jobs saying what they do (:mod:`fql.pipeline.job`), with one closing message
     python -m fql.pipeline.reproduce [--quick] [--only NAME ...] [-p NAME VALUE ...] [--force]
                                      [--lanes N] [--dry-run] [--output DIR] [--notebooks DIR]
 
-Checked before any work: the settings (:func:`fql.model.settings.check_settings`), notebooks and
-their outputs, ``--only`` (stems or unique prefixes), ``-p`` (VALUE as JSON or a Python literal,
-else a string; declared by every notebook chosen: papermill only warns), ``--lanes`` (the cores
-Snakemake gets), Snakemake's state (no link). Exit codes: 0, 1 a job or Snakemake failed, 2 bad
-arguments or notebooks or another run in the output folder, 130 interrupted.
+Checked before any work: settings, notebooks and outputs, ``--only``, ``-p`` (VALUE as JSON or a
+Python literal, else a string; declared by every notebook chosen: papermill only warns),
+``--lanes``, Snakemake's state. Exit codes: 0, 1 failed, 2 bad arguments or a busy output folder,
+130 interrupted.
 """
 
 from __future__ import annotations

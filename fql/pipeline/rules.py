@@ -1,8 +1,6 @@
-"""What ``workflow/Snakefile`` reads from a notebook: its parameters (the names its cell tagged
-``parameters`` assigns), the package modules it runs (:func:`fql.storage.digest.source_modules`
-of its code) and what it writes (``outputs.yaml`` beside the notebooks, :data:`KINDS`, with its
-executed copy and report section). docs/workflow.md says how the rules use them.
-"""
+"""What ``workflow/Snakefile`` reads from a notebook: its parameters, the package modules it
+runs (:func:`fql.storage.digest.source_modules`) and what it writes (``outputs.yaml`` beside the
+notebooks, :data:`KINDS`). docs/workflow.md says how the rules use them."""
 
 from __future__ import annotations
 
