@@ -1,4 +1,4 @@
-"""The process pool's workers (fql.model.parallel): they end with the process that started them,
+"""The process pool's workers (fql.runtime.parallel): they end with the process that started them,
 whatever ends it (SIGKILL included, prctl or not, forked from a thread that has ended since);
 idle ones are released; a worker killed under a run is named with its signal and what to lower."""
 
@@ -16,10 +16,10 @@ import numpy as np
 import psutil
 import pytest
 
-from fql.model import parallel
 from fql.model import train as train_module
 from fql.model.config import PAPER
 from fql.model.train import train_batch
+from fql.runtime import parallel
 
 CFG = PAPER.replace(episodes=60)
 SIZES = np.repeat([0.1, 0.2, 0.3, 0.4], 2)
@@ -28,7 +28,7 @@ DEADLINE = 20.0  # s: a fail-safe for the polls below, not a measure (they end a
 
 OWNER = """
 import json, sys, threading, time
-from fql.model import parallel
+from fql.runtime import parallel
 if "--no-prctl" in sys.argv:  # as on a system without prctl: the watchdog thread alone
     parallel._set_parent_death_signal = lambda: False
 pools = []

@@ -1,4 +1,4 @@
-"""The environment settings the package reads (fql.model.settings) are checked before any work,
+"""The environment settings the package reads (fql.runtime.settings) are checked before any work,
 small jobs too, naming the variable and what is allowed; an unreachable scheduler is named with
 its address at once (a short connect time-out), not after dask's 30 s."""
 
@@ -9,9 +9,9 @@ import socket
 import numpy as np
 import pytest
 
-from fql.model import parallel, settings
 from fql.model.config import PAPER
 from fql.model.train import train_batch
+from fql.runtime import parallel, settings
 
 SMALL = PAPER.replace(episodes=5)  # two agents, ten agent-episodes: run in this process
 
@@ -97,14 +97,8 @@ def test_the_other_settings_are_checked_too(monkeypatch, tmp_path):
                                          r"folder"):
         settings.check_settings()
     monkeypatch.setenv(settings.ROOT_ENV, str(tmp_path))
-    monkeypatch.setenv(settings.PROGRESS_ENV, str(tmp_path / "nowhere" / "progress.json"))
-    with pytest.raises(ValueError, match=r"^FQL_PROGRESS_FILE='.*progress.json' is invalid: "
-                                         r"allowed a file in an existing folder"):
-        settings.check_settings()
-    monkeypatch.setenv(settings.PROGRESS_ENV, str(tmp_path / "progress.json"))
     monkeypatch.setenv(settings.WORKERS_ENV, "2")
-    assert settings.check_settings() == {settings.WORKERS_ENV: "2", settings.ROOT_ENV: str(tmp_path),
-                                         settings.PROGRESS_ENV: str(tmp_path / "progress.json")}
+    assert settings.check_settings() == {settings.WORKERS_ENV: "2", settings.ROOT_ENV: str(tmp_path)}
 
 
 def test_empty_settings_mean_unset(monkeypatch):

@@ -65,10 +65,10 @@ def test_an_edit_in_a_subpackage_changes_the_digests_it_should(tmp_path):
 KEYS = """
 import json
 from fql.model.config import PAPER
-from fql.model.timed_agent import FIXED
 from fql.storage import store
+two = PAPER.replace(durations=(0.6, 1.0, 1.4))
 print(json.dumps({"one": store.model_key(PAPER, (0.2,), (0,), None),
-                  "two": store._name(store.TIMED_PREFIX, store.timed_key_fields(PAPER, FIXED, None))}))
+                  "two": store.model_key(two, (0.2,), (0,), None)}))
 """
 
 
@@ -90,24 +90,23 @@ def test_a_comment_or_docstring_edit_of_the_training_code_keeps_the_model_keys(t
     before = keys(root)
     model = root / "fql" / "model"
     edit(model / "protocols.py", '"""The paper\'s experiment protocols', '"""The experiment protocols')
-    edit(model / "parallel.py", "import math\n", "import math  # ceil\n")
+    edit(root / "fql" / "runtime" / "parallel.py", "import math\n", "import math  # ceil\n")
     append_comment(model / "checks.py")
-    append_comment(model / "timed_agent.py")
+    append_comment(model / "agent.py")
     assert keys(root) == before
 
 
 def test_an_edit_of_protocols_checks_or_parallel_changes_the_keys_of_the_learners_running_them(
         tmp_path):
     root = scratch_copy(tmp_path)
-    model = root / "fql" / "model"
     seen = [keys(root)]
-    for name in ("protocols.py", "checks.py", "parallel.py"):
-        (model / name).write_text((model / name).read_text(encoding="utf-8") + "\nEDITED = 1\n",
-                                  encoding="utf-8")
+    for path in (root / "fql" / "model" / "protocols.py", root / "fql" / "model" / "checks.py",
+                 root / "fql" / "runtime" / "parallel.py"):
+        path.write_text(path.read_text(encoding="utf-8") + "\nEDITED = 1\n", encoding="utf-8")
         seen.append(keys(root))
-    assert len({k["one"] for k in seen}) == 4  # train_agents runs all three
-    # the two-output trainer runs the checks and the executors, not the protocols module
-    assert seen[1]["two"] == seen[0]["two"] and len({k["two"] for k in seen}) == 3
+    # train_agents runs all three, with or without durations (one trainer, one key scheme)
+    assert len({k["one"] for k in seen}) == 4 and len({k["two"] for k in seen}) == 4
+    assert all(k["one"] != k["two"] for k in seen)
 
 
 TRAIN_TWICE = """

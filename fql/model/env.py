@@ -1,25 +1,20 @@
 """The sagittal-plane step-over world of docs/model.md §1-2 (metres, seconds).
 
 ``step_physics`` is the one place where the collision rules and the reward (eqs. 8-9) live;
-:class:`StepOverEnv` (one episode, a ``gymnasium.Env``) and :class:`BatchStepOverEnv` (many
-independent episodes on numpy arrays) both call it.
+:class:`BatchStepOverEnv` (many independent episodes on numpy arrays) calls it, and the
+Gymnasium environments of :mod:`fql.model.gym_env` run on it.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import gymnasium
 import numpy as np
 import pandas as pd
 
 from fql.model import checks
 from fql.model.velocity import (
-    ConstantVelocity,
-    NoisyUniformVelocity,
-    NoisyVelocity,
     UniformConstantVelocity,
-    UniformStepVelocity,
     VelocityProcess,
 )
 
@@ -37,10 +32,10 @@ V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md 
 D_OBS_SIDES = ("near", "far")  # where d_obs is measured to (docs/model.md §2.1, §7.17)
 BAND_ATS = ("after", "before")  # the gap eq. (8) is evaluated on (docs/model.md §1.4, §7.18)
 TRAIN_VELOCITIES = ("episode", "step")  # when the training velocity is drawn (§7.12)
-# The step-duration axis (docs/model.md §9): every step may last T instead of DT.
+# The step-duration axis (docs/model.md §1.2): every step may last T instead of DT.
 T_MIN, T_MAX = 0.6, 1.4  # s, shortest and longest step duration
-DURATIONS = (0.6, 0.8, 1.0, 1.2, 1.4)  # s, the candidate durations of the duration-choosing planners
-BAND_UNITS = ("nominal", "step")  # eq. (8)'s band in units of v * DT, or of v * T (§9.3)
+DURATIONS = (0.6, 0.8, 1.0, 1.2, 1.4)  # s, the candidate durations the notebooks choose from
+BAND_UNITS = ("nominal", "step")  # eq. (8)'s band in units of v * DT, or of v * T (§1.4)
 DURATION_SLACK = 1e-12  # s, rounding of eq. (3) for the duration tolerated at both ends
 
 # outcome codes of a step
@@ -58,7 +53,7 @@ def shaping_reward(gap: np.ndarray, v: np.ndarray, dt: Any = DT) -> np.ndarray:
 
     ``gap = x_obs' - x_rob'`` (m) after the step, ``v`` (m/s) the velocity during it, ``dt``
     (s) the band's unit of time (the paper's ``DT``, or the step's duration, docs/model.md
-    §9.3): 0 if ``gap >= 1.2 v dt``, +1 if ``1.1 v dt <= gap < 1.2 v dt``, -1 if
+    §1.4): 0 if ``gap >= 1.2 v dt``, +1 if ``1.1 v dt <= gap < 1.2 v dt``, -1 if
     ``gap < 1.1 v dt``.
     """
     gap = np.asarray(gap, dtype=float)
@@ -78,7 +73,7 @@ def step_physics(x_rob: np.ndarray, x_obs: np.ndarray, step_length: np.ndarray, 
     if ``x_obs' <= x_rob' <= x_obs' + L``; success if ``x_rob' > x_obs' + L``; otherwise eq. (8)
     on the gap ``x_obs' - x_rob'`` after the step, or (``band_at="before"``, docs/model.md
     §7.18) on the gap ``x_obs - x_rob`` before it, the band in units of ``v * DT``
-    (``band_unit="nominal"``) or of ``v T`` (``band_unit="step"``, docs/model.md §9.3). With
+    (``band_unit="nominal"``) or of ``v T`` (``band_unit="step"``, docs/model.md §1.4). With
     ``duration = DT`` the two units are the same number (``v * 1.0 == v``).
     """
     x_rob_new = x_rob + step_length
@@ -143,35 +138,41 @@ def check_initial_distance(distance: Any, name: str = "initial_distance") -> flo
 class BatchStepOverEnv:
     """``n`` independent step-over episodes advanced together on numpy arrays.
 
-    Same model as :class:`StepOverEnv`; ``obstacle_size`` may be one size or one per episode.
-    ``reset``/``step`` draw from the environment's own generator. The trainer uses
-    ``reset_rows``/``advance`` instead, with uniforms from each agent's own stream.
+    Same model as :class:`fql.model.gym_env.StepOverEnv`; ``obstacle_size`` may be one size or
+    one per episode. Every step lasts ``DT`` unless ``advance``/``step`` give it a duration
+    (docs/model.md §1.2); ``time`` (s) is the time elapsed in each episode. ``reset``/``step``
+    draw from the environment's own generator. The trainer uses ``reset_rows``/``advance``
+    instead, with uniforms from each agent's own stream.
 
-    ``v_obs_mode`` "previous" (docs/model.md §2.2): ``v_obs`` is the velocity of the second just past;
-    "current" (a named variant): ``v_obs`` is the velocity during the coming step, drawn one
-    step ahead (the reset's second uniform gives the first step's velocity, each step's uniform
-    the next step's), so the draws are the same in number and order in both modes.
+    ``v_obs_mode`` "previous" (docs/model.md §2.2): ``v_obs`` is the velocity of the step just
+    past (of the second before the first step); "current" (a named variant): ``v_obs`` is the
+    velocity during the coming step, drawn one step ahead (the reset's second uniform gives the
+    first step's velocity, each step's uniform the next step's), so the draws are the same in
+    number and order in both modes.
 
     "gap" (a named reading, docs/model.md §7.5): after every step ``v_obs`` is the change of the
-    observed ``d_obs`` over it divided by ``DT`` (the robot's step included), and before the
-    first step the velocity of the second before it (the robot standing).
+    observed ``d_obs`` over it divided by its duration (the robot's step included), and before
+    the first step the velocity of the second before it (the robot standing).
 
     ``v_obs_start`` "moving" (docs/model.md §2.3): the reset's second uniform gives the velocity
     of the second before the first step, the first ``v_obs``; "zero": ``v_obs = 0`` before the
     first step (the uniform is still consumed). ``d_obs_side`` "near" (docs/model.md §2.1):
     ``d_obs = x_obs - x_rob``; "far": ``d_obs = (x_obs + L_obs) - x_rob``, to the far side.
-    ``band_at`` "after" or "before": the gap eq. (8) is evaluated on (:func:`step_physics`).
+    ``band_at`` "after" or "before" and ``band_unit`` "nominal" or "step": the gap eq. (8) is
+    evaluated on and the unit of its band (:func:`step_physics`).
     """
 
     def __init__(self, n: int, obstacle_size: float | np.ndarray,
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  v_obs_mode: str = "previous", v_obs_start: str = "moving",
-                 d_obs_side: str = "near", band_at: str = "after") -> None:
+                 d_obs_side: str = "near", band_at: str = "after",
+                 band_unit: str = "nominal") -> None:
         self.v_obs_mode = checks.one_of(v_obs_mode, "v_obs_mode", V_OBS_MODES)
         self.v_obs_start = checks.one_of(v_obs_start, "v_obs_start", V_OBS_STARTS)
         self.d_obs_side = checks.one_of(d_obs_side, "d_obs_side", D_OBS_SIDES)
         self.band_at = checks.one_of(band_at, "band_at", BAND_ATS)
+        self.band_unit = checks.one_of(band_unit, "band_unit", BAND_UNITS)
         n = checks.positive_int(n, "n")
         sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE,
                              low_open=True, unit="m")  # (0, 0.4], as check_obstacle_size says
@@ -190,15 +191,17 @@ class BatchStepOverEnv:
         self.base = np.zeros(n)
         self.v_obs = np.zeros(n)
         self.steps = np.zeros(n, dtype=np.int64)
+        self.time = np.zeros(n)  # s, the time elapsed in each episode (the sum of its durations)
         self.np_random = np.random.default_rng()
 
     @classmethod
     def for_config(cls, config: Any, n: int, obstacle_size: float | np.ndarray,
                    velocity: VelocityProcess | None) -> BatchStepOverEnv:
-        """The world of a learner configuration (``FQLConfig``: its start, cap and rule
-        switches) with ``n`` episodes of ``obstacle_size`` (m) and ``velocity``."""
+        """The world of a learner configuration (``FQLConfig``: its start, cap, rule switches
+        and band unit) with ``n`` episodes of ``obstacle_size`` (m) and ``velocity``."""
         return cls(n, obstacle_size, velocity, config.initial_distance, config.max_steps,
-                   config.v_obs_mode, config.v_obs_start, config.d_obs_side, config.band_at)
+                   config.v_obs_mode, config.v_obs_start, config.d_obs_side, config.band_at,
+                   config.band_unit)
 
     def observation(self) -> np.ndarray:
         """``(n, 2)`` array of ``(d_obs, v_obs)``: gap to the near side (m), and the velocity
@@ -222,10 +225,12 @@ class BatchStepOverEnv:
         self.x_rob[rows] = 0.0
         self.x_obs[rows] = self.initial_distance
         self.steps[rows] = 0
+        self.time[rows] = 0.0
 
-    def advance(self, step_length: np.ndarray, u_step: np.ndarray, rows: np.ndarray | None = None
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """One step of every episode, or of ``rows`` only (indices; the others stay put).
+    def advance(self, step_length: np.ndarray, u_step: np.ndarray, rows: np.ndarray | None = None,
+                duration: Any = DT) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One step of every episode, or of ``rows`` only (indices; the others stay put),
+        lasting ``duration`` (s; one number, or one per row stepped; docs/model.md §1.2).
 
         Returns ``(reward, outcome, truncated, v)`` for the rows stepped. No reset.
         """
@@ -236,18 +241,21 @@ class BatchStepOverEnv:
             drawn = self.velocity.step_velocity(self.base, u_step)
             v = self.v_obs.copy() if current else drawn
             self.x_rob, self.x_obs, reward, outcome = step_physics(
-                self.x_rob, self.x_obs, step_length, v, self.obstacle_size, self.band_at)
-            self.v_obs = (d_before - self.d_obs()) / DT if gap else drawn
+                self.x_rob, self.x_obs, step_length, v, self.obstacle_size, self.band_at,
+                duration, self.band_unit)
+            self.v_obs = (d_before - self.d_obs()) / duration if gap else drawn
             self.steps += 1
+            self.time += duration
             steps = self.steps
         else:
             drawn = self.velocity.step_velocity(self.base[rows], u_step)
             v = self.v_obs[rows] if current else drawn
             self.x_rob[rows], self.x_obs[rows], reward, outcome = step_physics(
                 self.x_rob[rows], self.x_obs[rows], step_length, v, self.obstacle_size[rows],
-                self.band_at)
-            self.v_obs[rows] = (d_before - self.d_obs(rows)) / DT if gap else drawn
+                self.band_at, duration, self.band_unit)
+            self.v_obs[rows] = (d_before - self.d_obs(rows)) / duration if gap else drawn
             self.steps[rows] += 1
+            self.time[rows] += duration
             steps = self.steps[rows]
         truncated = (outcome == RUNNING) & (steps >= self.max_steps)
         return reward, outcome, truncated, v
@@ -260,164 +268,30 @@ class BatchStepOverEnv:
                         self.np_random.random(self.n))
         return self.observation(), {}
 
-    def step(self, step_length: np.ndarray
+    def step(self, step_length: np.ndarray, duration: Any = DT
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """One step of every episode: lengths (m) and durations (s; one, or one per episode);
+        ``info`` holds the outcome codes, the velocity during the step and the time elapsed."""
         s = np.broadcast_to(check_step_lengths(step_length), (self.n,))
-        reward, outcome, truncated, v = self.advance(s, self.np_random.random(self.n))
-        info = {"outcome": outcome, "v": v}
+        t = np.broadcast_to(check_durations(duration), (self.n,))
+        reward, outcome, truncated, v = self.advance(s, self.np_random.random(self.n), None, t)
+        info = {"outcome": outcome, "v": v, "time": self.time.copy()}
         return self.observation(), reward, outcome != RUNNING, truncated, info
 
 
-def velocity_bound(velocity: VelocityProcess) -> float:
-    """The highest velocity (m/s) ``velocity`` can produce: the top of its range."""
-    if isinstance(velocity, ConstantVelocity):
-        return float(np.max(velocity.velocity))
-    if isinstance(velocity, NoisyVelocity):
-        return float(velocity.base + velocity.amplitude)
-    if isinstance(velocity, NoisyUniformVelocity):
-        return float(velocity.high + velocity.amplitude)
-    if isinstance(velocity, UniformStepVelocity):
-        return float(velocity.high)
-    return float(velocity.high)
-
-
-class StepOverEnv(gymnasium.Env):
-    """One biped stepping over one flat obstacle that comes towards it (docs/model.md §1-2).
-
-    A ``gymnasium.Env``, registered as ``"fql/StepOver-v0"`` when :mod:`fql` is imported:
-    ``gymnasium.make("fql/StepOver-v0", obstacle_size=0.2)``.
-
-    ## Observation
-    ``np.array([d_obs, v_obs])`` (float64): ``d_obs`` (m) the gap between the front foot and the
-    obstacle's near side, ``v_obs`` (m/s) the distance the obstacle covered in the previous
-    second. ``observation_space`` is ``Box([-(v_max dt + 0.5), 0], [initial_distance,
-    v_max])``: the gap only shrinks, and is negative only after the step that ends the episode
-    (by at most one second of obstacle motion and one longest step).
-
-    ## Action
-    ``step_length`` (m), a real number in [0.1, 0.5]: the swing foot lands at
-    ``x_rob + step_length`` after one second of single support. ``action_space`` is
-    ``Box(0.1, 0.5, (1,), float64)``; a plain float is accepted too.
-
-    ## Reward
-    +2 on success, -2 on either crash (eq. 9); otherwise eq. (8) on the gap after the step:
-    0 (far), +1 (ready to step over), -1 (too close).
-
-    ## Start
-    Both feet at ``x = 0``, the near side at ``initial_distance`` (2.5 m). The velocity process
-    draws the episode's base velocity and the velocity of the second before the first step,
-    which is the first ``v_obs``. ``reset(seed=s)`` seeds the environment's generator (the
-    only source of randomness); ``options={"velocity": v}`` fixes a constant velocity (m/s,
-    in [0, v_max]) and ``options={"obstacle_size": L}`` an obstacle size (m, in (0, 0.4]),
-    for that episode only.
-
-    ## Episode end
-    Terminated with ``info["outcome"]`` ``"success"`` (the swing foot lands beyond the far
-    side), ``"crash_stance"`` (the obstacle reaches the stance foot) or ``"crash_landing"``
-    (the swing foot lands on the obstacle). Truncated after ``max_steps`` steps.
-
-    ## Arguments
-    ``obstacle_size`` (m, (0, 0.4]), ``velocity`` (a process of :mod:`fql.model.velocity`;
-    default U[0, 0.4] m/s per episode), ``initial_distance`` (m, > 0), ``max_steps`` (>= 1),
-    ``v_obs_mode`` ("previous" or "current", as :class:`BatchStepOverEnv`), ``v_max`` (m/s, the
-    observation space's top velocity; default the process's top and at least 0.4),
-    ``render_mode`` (None or "ansi": ``render()`` returns one line of text).
-    """
-
-    metadata = {"render_modes": ["ansi"], "render_fps": 1}  # one step per second (DT)
-
-    def __init__(self, obstacle_size: float = 0.2, velocity: VelocityProcess | None = None,
-                 initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
-                 v_obs_mode: str = "previous", v_max: float | None = None,
-                 render_mode: str | None = None) -> None:
-        self._batch = BatchStepOverEnv(1, obstacle_size, velocity, initial_distance, max_steps,
-                                       v_obs_mode)
-        self.velocity = self._batch.velocity  # the process used when reset() gets no velocity
-        self.obstacle_size = float(self._batch.obstacle_size[0])
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode={render_mode!r} is invalid: allowed None or "
-                             f"one of {self.metadata['render_modes']}")
-        self.render_mode = render_mode
-        top = max(velocity_bound(self.velocity), MAX_VELOCITY)
-        if v_max is None:
-            v_max = top
-        elif not (np.isfinite(v_max) and v_max >= velocity_bound(self.velocity) and v_max > 0):
-            raise ValueError(f"v_max={v_max!r} is invalid: allowed a finite velocity > 0 m/s and "
-                             f">= the velocity process's top {velocity_bound(self.velocity)} m/s")
-        self.v_max = float(v_max)
-        d_low = -(self.v_max * DT + STEP_MAX) - 1e-9  # 1e-9 m of slack for rounding
-        self.observation_space = gymnasium.spaces.Box(
-            low=np.array([d_low, 0.0]), high=np.array([self._batch.initial_distance, self.v_max]),
-            dtype=np.float64)
-        self.action_space = gymnasium.spaces.Box(STEP_MIN, STEP_MAX, (1,), np.float64)
-        self._done = True
-
-    @property
-    def x_rob(self) -> float:
-        return float(self._batch.x_rob[0])
-
-    @property
-    def x_obs(self) -> float:
-        return float(self._batch.x_obs[0])
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None
-              ) -> tuple[np.ndarray, dict]:
-        """Start an episode; ``options`` (``"velocity"`` m/s, ``"obstacle_size"`` m) apply to this
-        episode only (later resets without them use the constructor's values again)."""
-        options = dict(options or {})
-        unknown = sorted(set(options) - {"velocity", "obstacle_size"})
-        if unknown:
-            raise ValueError(f"options={unknown} is invalid: allowed keys 'velocity', "
-                             "'obstacle_size'")
-        velocity = self.velocity
-        if "velocity" in options:
-            v = float(options["velocity"])
-            if not 0.0 <= v <= self.v_max:
-                raise ValueError(f"options['velocity']={v!r} is invalid: allowed [0, "
-                                 f"{self.v_max}] m/s (v_max)")
-            velocity = ConstantVelocity(v)
-        size = check_obstacle_size(float(options.get("obstacle_size", self.obstacle_size)),
-                                   "options['obstacle_size']")
-        super().reset(seed=int(seed) if isinstance(seed, np.integer) else seed)
-        self._batch.velocity = velocity
-        self._batch.obstacle_size[:] = size
-        self._batch.np_random = self.np_random  # one generator: the one gymnasium seeds
-        obs, _ = self._batch.reset()
-        self._done = False
-        return obs[0].copy(), {"v_obs": float(obs[0, 1])}
-
-    def step(self, step_length: float | np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        if self._done:
-            raise RuntimeError("step() called on a finished episode: call reset() first")
-        a = np.asarray(check_step_lengths(step_length))
-        if a.shape not in ((), (1,)):  # (1, 1) too: the action space's shape is (1,)
-            checks.fail("step_length", checks.shaped(a), "a number or an array of shape (1,)")
-        s = float(a.reshape(-1)[0])
-        obs, reward, term, trunc, info = self._batch.step(np.array([s]))
-        self._done = bool(term[0] or trunc[0])
-        out = {"outcome": OUTCOMES[int(info["outcome"][0])], "v": float(info["v"][0]),
-               "x_rob": self.x_rob, "x_obs": self.x_obs}
-        return obs[0].copy(), float(reward[0]), bool(term[0]), bool(trunc[0]), out
-
-    def render(self) -> str | None:
-        """``"ansi"``: the feet, the obstacle and the gap as one line of text (m)."""
-        if self.render_mode is None:
-            return None
-        b = self._batch
-        return (f"step {int(b.steps[0])}: front foot {self.x_rob:.3f} m, obstacle "
-                f"[{self.x_obs:.3f}, {self.x_obs + float(b.obstacle_size[0]):.3f}] m, gap "
-                f"{self.x_obs - self.x_rob:.3f} m, v_obs {float(b.v_obs[0]):.3f} m/s")
-
-
 def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
-                      initial_distance: float = INITIAL_DISTANCE) -> pd.DataFrame:
+                      initial_distance: float = INITIAL_DISTANCE, durations: Any = None,
+                      band_unit: str = "nominal") -> pd.DataFrame:
     """Replay a given sequence of steps; one row per step actually taken.
 
     ``velocities`` (m/s) is one constant or one value per step (the velocity during that
     step). Columns: ``step`` (1-based), ``v`` (m/s), ``step_length`` (m), ``d_before`` (gap
     before the step, m), ``x_rob``, ``x_obs``, ``d_obs`` (positions and gap after it, m),
-    ``reward``, ``outcome``. Stops at the step that ends the episode. An empty sequence is
-    refused (an episode has at least one step).
+    ``reward``, ``outcome``. With ``durations`` (s: one for every step, or one per step;
+    docs/model.md §1.2) the steps last them, eq. (8)'s band is in ``band_unit``, and the columns
+    ``duration``, ``t_start`` and ``t_end`` (s: lift-off and landing of the swing foot) follow
+    ``step_length``. Stops at the step that ends the episode. An empty sequence is refused (an
+    episode has at least one step).
     """
     steps = np.atleast_1d(check_step_lengths(step_lengths, "step_lengths"))
     if steps.ndim != 1 or steps.size == 0:
@@ -429,15 +303,26 @@ def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
     if vel.shape != steps.shape:
         checks.fail("velocities", checks.shaped(vel), f"one velocity (m/s), or one per step "
                     f"(shape ({steps.size},))")
+    with_durations = durations is not None
+    times = check_durations(DT if durations is None else durations, "durations")
+    times = np.full(len(steps), float(times)) if times.ndim == 0 else times
+    if times.shape != steps.shape:
+        checks.fail("durations", checks.shaped(times), f"one duration (s), or one per step "
+                    f"(shape ({steps.size},))")
+    checks.one_of(band_unit, "band_unit", BAND_UNITS)
     rows = []
-    x_rob, x_obs = 0.0, float(initial_distance)
-    for k, (s, v) in enumerate(zip(steps, vel, strict=True), start=1):
+    x_rob, x_obs, t = 0.0, float(initial_distance), 0.0
+    for k, (s, v, dur) in enumerate(zip(steps, vel, times, strict=True), start=1):
         d_before = x_obs - x_rob
         x_rob, x_obs, r, o = (float(a) for a in step_physics(
-            np.float64(x_rob), np.float64(x_obs), s, v, size))
-        rows.append({"step": k, "v": float(v), "step_length": float(s), "d_before": d_before,
-                     "x_rob": x_rob, "x_obs": x_obs, "d_obs": x_obs - x_rob, "reward": r,
-                     "outcome": OUTCOMES[int(o)]})
+            np.float64(x_rob), np.float64(x_obs), s, v, size, duration=dur, band_unit=band_unit))
+        row = {"step": k, "v": float(v), "step_length": float(s)}
+        if with_durations:
+            row.update({"duration": float(dur), "t_start": t, "t_end": t + float(dur)})
+        row.update({"d_before": d_before, "x_rob": x_rob, "x_obs": x_obs, "d_obs": x_obs - x_rob,
+                    "reward": r, "outcome": OUTCOMES[int(o)]})
+        rows.append(row)
+        t += float(dur)
         if o != RUNNING:
             break
     return pd.DataFrame(rows)

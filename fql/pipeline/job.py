@@ -24,7 +24,7 @@ from pathlib import Path
 
 import psutil
 
-from fql.model import progress
+from fql.runtime import progress
 
 STARTED_ENV = "FQL_STARTED_DIR"  # a folder where each job that starts leaves a file of its name
 STATE = Path(".snakemake/fql")  # in the output folder: <name>.json, a job's training progress;
@@ -98,14 +98,16 @@ def run_notebook(notebook: Path, params: dict, live: Live) -> None:
 
     from fql.pipeline.executed import write_scrubbed
 
-    os.environ[progress.ENV] = str(live.training.absolute())  # the kernel (elsewhere) reports there
+    report = (f"(lambda p: p.register(p.file_reporter({str(live.training.absolute())!r})) and None)"
+              "(__import__('fql.runtime.progress', fromlist=['register']))")  # in the kernel, no name
     live.cells = len(json.loads(notebook.read_text(encoding="utf-8"))["cells"]) + 1
     tmp, failed = Path(f"notebooks/.{notebook.stem}.running.ipynb"), STATE / f"{notebook.stem}.ipynb"
     tmp.parent.mkdir(parents=True, exist_ok=True)
     try:
         papermill.execute_notebook(str(notebook), str(tmp), parameters=params, kernel_name="python3",
                                    progress_bar=False, log_output=False, cwd=str(tmp.parent.absolute()),
-                                   start_timeout=120, extra_arguments=["--log-level=CRITICAL"],
+                                   start_timeout=120, extra_arguments=[
+                                       "--log-level=CRITICAL", f"--IPKernelApp.exec_lines={report}"],
                                    on_cell_start=live.on_cell_start)
     except papermill.PapermillExecutionError:
         if not stopping.is_set():

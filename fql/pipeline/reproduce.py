@@ -109,8 +109,8 @@ def exclusive(out: Path):
 
 def snakemake_command(args, out: Path, config: Path) -> list[str]:
     """The Snakemake command line (its configuration in ``config``), once everything is checked."""
-    from fql.model.settings import check_settings
     from fql.pipeline import rules
+    from fql.runtime.settings import check_settings
 
     folder = Path(args.notebooks).resolve()
     try:  # the environment's settings (FQL_WORKERS ...), the notebooks, their outputs

@@ -1,4 +1,4 @@
-"""Notebook 12's figures (docs/model.md §9): what choosing the duration buys, step sequences
+"""Notebook 12's figures (docs/model.md §5.6): what choosing the duration buys, step sequences
 on a time axis, the learned policy's map ``d_obs -> (s, T)``, and a rerun recording of an
 episode on the ``time`` timeline with the real step durations."""
 
@@ -15,8 +15,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from fql.model.config import FQLConfig, check_obstacle_size
-from fql.model.env import MAX_OBSTACLE_SIZE, STEP_MAX
-from fql.model.timed import T_MAX, T_MIN
+from fql.model.env import MAX_OBSTACLE_SIZE, STEP_MAX, T_MAX, T_MIN
 from fql.views.recording import (
     APP_EPISODES,
     COLORS,

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from fql.model import paper as pp
+from fql.studies import paper as pp
 from fql.studies.variants import RANDOM
 from fql.views.style import PAPER_COLOUR, PAPER_STAR, WIDTH, legend_below, planner_colour, size_colour
 
