@@ -158,24 +158,22 @@ def test_a_fragment_is_shown_with_links_relative_to_the_notebooks_folder(tmp_pat
     assert relinked(text, paths.root, paths.root) == text
 
 
-@pytest.mark.xdist_group("checkout_lock")  # runs of the runner share one pytest-xdist worker
-def test_a_notebook_run_by_the_runner_shows_links_that_resolve_beside_its_executed_copy(
-        tmp_path, monkeypatch):
-    from fql.pipeline import reproduce
-    from tests.test_reproduce import write_notebook
+def test_a_notebook_run_by_the_runner_shows_links_that_resolve_beside_its_executed_copy(tmp_path):
+    from tests.test_reproduce import run_cli, write_notebook
 
-    monkeypatch.setattr(reproduce, "LOCK", tmp_path / "lock")
     body = ('import matplotlib.pyplot as plt\nfrom IPython.display import display\n'
             'from fql.storage.files import save_figure\nfrom fql.storage.paths import Paths\n'
-            'from fql.pipeline.report import figure, section, shown_section\n'
+            'from fql.pipeline.report import figure, section, shown_section, write_section\n'
             'paths = Paths(output_dir).make()\nfig, ax = plt.subplots(figsize=(2, 1))\n'
             'save_figure(fig, paths.figure("00_tiny"))\n'
-            'display(shown_section(section("Tiny", figure("00_tiny", "a tiny figure")), paths))')
+            'text = section("Tiny", figure("00_tiny", "a tiny figure"))\n'
+            'write_section(paths, "00_tiny", text)\ndisplay(shown_section(text, paths))')
     nb = write_notebook(tmp_path / "nb" / "00_tiny.ipynb", 'output_dir = "results"\nquick = False', body)
+    (nb.parent / "outputs.yaml").write_text("00_tiny:\n  figures: [00_tiny]\n")
     paths = Paths(tmp_path / "out")
-    reproduce.run([nb], paths, quick=False, force=True, progress=False, report=False,
-                  log=lambda *a, **k: None)
-    copy = reproduce.executed_path(paths, nb)
+    r = run_cli(nb, paths.root)
+    assert r.returncode == 0, r.stdout + r.stderr
+    copy = paths.notebooks / "00_tiny.ipynb"
     saved = nbformat.read(copy, as_version=4)
     shown = [_joined(o["data"]["text/markdown"]) for c in saved.cells for o in c.get("outputs", [])
              if "text/markdown" in o.get("data", {})]

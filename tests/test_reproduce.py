@@ -23,6 +23,7 @@ import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
 from fql.pipeline import reproduce, rules
+from fql.runtime import progress
 from fql.storage.paths import ROOT
 
 ENV = {**os.environ, "MPLBACKEND": "Agg", "RERUN_ANALYTICS": "false", "CI": "1"}
@@ -307,6 +308,8 @@ def test_an_interrupted_run_leaves_no_partial_output_and_the_next_run_completes(
     assert r.returncode == 0, r.stdout + r.stderr
     assert "tables/trained.csv" in files(out) and not list(out.rglob("*.tmp"))
     assert len(list((out / "models").glob("*.npz"))) == 1
+    reported = progress.read(out / ".snakemake" / "fql" / "00_train.json")  # by the kernel's trainer
+    assert reported["done"] and reported["n"] == reported["total"] == 2 * 2_000_000
 
 
 def test_ctrl_c_while_the_runner_starts_prints_the_one_line(tmp_path):
