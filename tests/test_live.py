@@ -1,16 +1,19 @@
-"""The runner's live status (fql.pipeline.live) and the trainer's progress file
-(fql.runtime.progress): line rate off a terminal, redraw in place on one, the training text."""
+"""What a running job says (fql.pipeline.job.Live: its cell, its time, its training) and the
+trainer's progress file it reads (fql.runtime.progress): the text, a line per interval, the file's
+rate of writes, results unchanged by it."""
 
 from __future__ import annotations
 
 import json
+import threading
+import time
 
 import numpy as np
 import pytest
 
 from fql.model.config import FQLConfig
 from fql.model.train import train_batch
-from fql.pipeline.live import PLAIN_INTERVAL, Live, training_text
+from fql.pipeline import job
 from fql.runtime import progress
 
 
@@ -22,94 +25,47 @@ class Clock:
         return self.t
 
 
-class Written:
-    """A ``print``-like log that keeps what it was given, as one string."""
-
-    def __init__(self) -> None:
-        self.text = ""
-
-    def __call__(self, *args, end: str = "\n", flush: bool = False) -> None:
-        self.text += " ".join(map(str, args)) + end
-
-
-def code_cell(source: str) -> dict:
-    return {"cell_type": "code", "source": source}
-
-
-def test_off_a_terminal_a_plain_line_at_most_every_ten_seconds(tmp_path):
-    clock, out = Clock(), Written()
-    live = Live(out, tty=False, progress_file=tmp_path / "p.json", clock=clock)
-    live.start("[2/3] 02_train", "02_train", 5)
-    live.on_cell_start(code_cell("# train\nagents = train(cfg)\nmore"), 3)
-    for _ in range(1000):  # 100 s, ticked every 0.1 s
-        clock.t += 0.1
-        live.tick()
-    live.finish("ran (100.0 s)")
-    lines = out.text.splitlines()
-    assert "\r" not in out.text
-    status = [line for line in lines if line.startswith("  02_train: ")]
-    assert 9 <= len(status) <= 100 / PLAIN_INTERVAL
-    assert status[0] == "  02_train: [10 s] cell 4/5: agents = train(cfg)"  # first code line
-    assert lines[0].rstrip() == "[2/3] 02_train ..." and lines[-1] == "[2/3] 02_train ran (100.0 s)"
-
-
-def test_a_short_notebook_off_a_terminal_prints_one_line(tmp_path):
-    clock, out = Clock(), Written()
-    live = Live(out, tty=False, progress_file=tmp_path / "p.json", clock=clock)
-    live.start("[1/3] 01_a", "01_a", 4)
-    clock.t += 9.0
-    live.tick()
-    live.finish("ran (9.0 s)")
-    assert out.text == "[1/3] 01_a ... ran (9.0 s)\n"
-
-
-def test_on_a_terminal_the_line_is_redrawn_in_place_every_second(tmp_path):
-    clock, out = Clock(), Written()
-    live = Live(out, tty=True, progress_file=tmp_path / "p.json", clock=clock, width=200)
-    live.start("[2/3] 02_train", "02_train", 5)
-    live.on_cell_start({"cell_type": "markdown", "source": "# title"}, 0)  # not shown
-    live.on_cell_start(code_cell("x = 1"), 1)
-    for _ in range(50):
-        clock.t += 0.1
-        live.tick()
-    assert "\n" not in out.text  # one line, redrawn
-    redraws = out.text.split("\r")[1:]
-    assert 4 <= len(redraws) <= 5
-    assert redraws[-1] == "[2/3] 02_train ... [5 s] cell 2/5: x = 1\x1b[K"
-    live.finish("ran (5.0 s)")
-    assert out.text.endswith("\r[2/3] 02_train ... ran (5.0 s)\x1b[K\n")
-
-
-def test_a_long_line_is_cut_to_the_terminal_width(tmp_path):
-    clock, out = Clock(), Written()
-    live = Live(out, tty=True, clock=clock, width=40)
-    live.start("[1/1] 01_a", "01_a", 2)
-    live.on_cell_start(code_cell("y = " + "x" * 200), 1)
-    clock.t += 2
-    live.tick()
-    assert len(out.text.split("\r")[-1].removesuffix("\x1b[K")) < 40
-
-
-def test_the_status_shows_the_training_progress_the_trainer_writes(tmp_path, monkeypatch):
-    clock, out = Clock(), Written()
-    target = tmp_path / "p.json"
-    live = Live(out, tty=False, progress_file=target, clock=clock)
-    live.start("[1/1] 02_train", "02_train", 3)
+def test_a_running_job_says_its_cell_its_time_and_its_training(tmp_path):
+    clock = Clock()
+    live = job.Live("02_train", tmp_path / "t.json", clock=clock)
+    live.cells = 5
+    clock.t += 9.6
+    assert live.text() == "[10 s]"
+    live.on_cell_start({"cell_type": "markdown", "source": "# a title"}, 1)
+    live.on_cell_start({"cell_type": "code", "source": "# train\nagents = train(cfg)\nmore"}, 3)
     fake = Clock()
-    bar = progress.FileProgress(target, total=1_200_000, clock=fake)
+    bar = progress.FileProgress(tmp_path / "t.json", total=1_200_000, clock=fake)
     fake.t += 4.0
     bar.update(300_000)  # 75k agent-episodes/s: 12 s to go
-    clock.t += PLAIN_INTERVAL
-    live.tick()
-    assert out.text.splitlines()[-1] == ("  02_train: [10 s], training 25% 300.0k/1.2M agent-episodes, "
-                                         "75.0k/s, ETA 12 s")
-    live.on_cell_start(code_cell("agents = train(cfg)"), 1)
-    clock.t += PLAIN_INTERVAL
-    live.tick()
-    assert out.text.splitlines()[-1] == ("  02_train: [20 s] cell 2/3, training 25% 300.0k/1.2M "
-                                         "agent-episodes, 75.0k/s, ETA 12 s: agents = train(cfg)")
+    clock.t += 70
+    assert live.text() == ("[1:20] cell 4/5, training 25% 300.0k/1.2M agent-episodes, 75.0k/s, "
+                           "ETA 12 s: agents = train(cfg)")  # the cell's first line of code last
     bar.close()
-    assert training_text(progress.read(target)) == ""  # the training has ended
+    assert live.text() == "[1:20] cell 4/5: agents = train(cfg)"  # the training has ended
+    assert progress.describe({"n": 0, "total": 10, "elapsed": 0.0}) == "training 0% 0/10 agent-episodes"
+
+
+def test_a_running_job_writes_a_line_every_interval_and_none_once_done(tmp_path, capsys,
+                                                                       monkeypatch):
+    monkeypatch.setattr(job, "INTERVAL", 0.05)
+    live, done = job.Live("01_a", tmp_path / "none.json"), threading.Event()
+    thread = threading.Thread(target=live.loop, args=(done,))
+    thread.start()
+    time.sleep(0.4)
+    done.set()
+    thread.join()
+    lines = capsys.readouterr().out.splitlines()
+    assert 3 <= len(lines) <= 8 and all(line == "  01_a: [0 s]" for line in lines)
+    time.sleep(0.1)
+    assert capsys.readouterr().out == ""
+
+
+def test_a_stopping_job_starts_no_further_cell(tmp_path, monkeypatch):
+    monkeypatch.setattr(job, "stopping", threading.Event())
+    live = job.Live("01_a", tmp_path / "t.json")
+    job.stopping.set()
+    with pytest.raises(KeyboardInterrupt):
+        live.on_cell_start({"cell_type": "code", "source": "x = 1"}, 0)
 
 
 def test_a_progress_report_is_written_at_most_every_half_second(tmp_path):

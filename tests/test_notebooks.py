@@ -15,7 +15,7 @@ import pytest
 from ipykernel.ipkernel import IPythonKernel
 
 from fql.pipeline.executed import kernel_spec
-from fql.pipeline.reproduce import discover
+from fql.pipeline.rules import discover
 from fql.storage.paths import NOTEBOOKS, ROOT, SCRATCH, Paths
 
 BOOKS = discover(NOTEBOOKS)

@@ -29,7 +29,6 @@ ROOT = _checkout()
 NOTEBOOKS = ROOT / "notebooks"
 RESULTS = ROOT / "results"
 SCRATCH = RESULTS / "scratch"  # a notebook run by hand writes here unless told otherwise (git-ignored)
-LOCK = ROOT / ".reproduce.lock"  # one reproduce run at a time per checkout
 
 
 @dataclass(frozen=True)
