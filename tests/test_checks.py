@@ -1,6 +1,7 @@
 """Input checks: the shared module, and every public entry point refusing bad input clearly
 (``name=value is invalid: allowed ...``) before any work starts."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -102,7 +103,7 @@ def test_unknown_field_is_a_value_error_listing_the_fields():
                                          r"v_sets, v_range, .*seed$"):
         FQLConfig(foo=1)
     with pytest.raises(ValueError, match="allowed fields"):
-        FQLConfig(*range(40))
+        FQLConfig(*range(len(dataclasses.fields(FQLConfig)) + 1))
 
 
 def test_negative_zero_is_the_same_configuration():

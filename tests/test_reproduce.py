@@ -145,7 +145,7 @@ def test_bad_notebooks_and_declarations_are_refused_before_any_work(tmp_path, ca
     declare(nb.parent, **{"00_tiny": ["tiny"], "01_gone": ["x"]})
     refused("declares ['00_tiny', '01_gone']: allowed exactly the notebooks 00_tiny")
     (nb.parent / "outputs.yaml").write_text("00_tiny:\n  tables: [../../escape]\n")
-    refused("00_tiny.tables=['../../escape'] is invalid: allowed tables, figures, recordings")
+    refused("00_tiny.tables=['../../escape'] is invalid: allowed tables, csv_tables, figures, recordings")
     declare(nb.parent, **{"00_tiny": ["tiny"]})
     write_notebook(nb, 'output_dir = "results"', TINY)
     refused("notebook 00_tiny does not declare quick in a cell tagged 'parameters'")
