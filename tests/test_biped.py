@@ -4,6 +4,7 @@ unreachable steps reported, and the new recording entities read back."""
 import os
 
 import numpy as np
+import pandas as pd
 import pytest
 
 os.environ["RERUN_ANALYTICS"] = "false"
@@ -65,6 +66,28 @@ def test_every_walk_puts_the_feet_where_the_trace_does_and_ik_reproduces_them(wa
         lo = np.minimum(m["x_left"], m["x_right"])
         hi = np.maximum(m["x_left"], m["x_right"])
         assert np.all((m["hip_x"] >= lo - 0.2) & (m["hip_x"] <= hi + 0.2)), name
+
+
+def test_steps_of_1_s_walk_as_the_paper_steps_and_durations_set_the_time_and_the_obstacle(walks):
+    cfg, w = walks
+    tr, size, m = w["table 2"]
+    ones = biped.walk(tr.assign(duration=1.0), cfg.initial_distance, size)
+    pd.testing.assert_frame_equal(ones, m)  # the duration axis' default: bit for bit
+    durations = np.linspace(0.6, 1.4, len(tr))
+    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    np.testing.assert_array_equal(biped.step_times(tr.assign(duration=durations))[0], starts)
+    paced = simulate_sequence(tr["step_length"], tr["v"], size, cfg.initial_distance, durations=durations)
+    d = biped.walk(paced, cfg.initial_distance, size)
+    j = d["j"].to_numpy() / biped.SUBSTEPS
+    k = d["step"].to_numpy()
+    expect = np.where(k > 0, starts[k - 1] + j * durations[k - 1], 0.0)
+    np.testing.assert_allclose(d["t"], expect, rtol=0, atol=1e-9)
+    # within each step the obstacle moves v T over the step, to where the model puts it
+    ends = d[d["j"] == biped.SUBSTEPS]
+    np.testing.assert_array_equal(ends["x_obs"], paced["x_obs"])
+    mid = d[d["j"] == biped.SUBSTEPS // 2]
+    before = np.concatenate([[cfg.initial_distance], paced["x_obs"].to_numpy()[:-1]])
+    np.testing.assert_allclose(mid["x_obs"], before - paced["v"] * durations[:len(paced)] / 2, atol=1e-12)
 
 
 def test_joint_angles_stay_within_the_stated_limits_in_every_recorded_episode(walks):

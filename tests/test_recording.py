@@ -1,5 +1,8 @@
-"""Rerun recordings: read back with the pinned rerun-sdk and compared with the simulator."""
+"""Rerun recordings: read back with the pinned rerun-sdk and compared with the simulator. Every
+episode test runs twice: on the paper's steps of 1 s and on steps of chosen durations
+(docs/model.md §1.2), whose recordings run on the real time and plot the duration."""
 
+import functools
 import os
 import subprocess
 import sys
@@ -15,7 +18,7 @@ os.environ["RERUN_ANALYTICS"] = "false"
 from rerun.chunk import RrdReader  # noqa: E402
 
 from fql.model.config import FQLConfig  # noqa: E402
-from fql.model.env import SUCCESS, simulate_sequence  # noqa: E402
+from fql.model.env import DURATIONS, SUCCESS, simulate_sequence  # noqa: E402
 from fql.model.protocols import (  # noqa: E402
     evaluate_agents,
     random_velocity_uniforms,
@@ -26,23 +29,50 @@ from fql.model.protocols import (  # noqa: E402
 from fql.model.protocols import test_velocities as sweep_velocities  # noqa: E402
 from fql.model.velocity import NoisyVelocity  # noqa: E402
 from fql.views import recording as rec  # noqa: E402
-from fql.views.plot_durations import SAMPLES_PER_STEP, record_timed_episode  # noqa: E402
 
 RERUN = Path(sys.executable).with_name("rerun")
+WORLDS = {"steps of 1 s": (1.0,), "chosen durations": DURATIONS}  # id -> the learners' durations
 
 
-@pytest.fixture(scope="module")
-def small():
-    """A few small agents (2 sizes x 2 seeds, 300 episodes, snapshots every 100)."""
-    cfg = FQLConfig(episodes=300, n_seeds=2, n_test_velocities=60, obstacle_sizes=(0.1, 0.2))
+@functools.cache
+def trained(durations: tuple[float, ...]):
+    """A few small agents (2 sizes x 2 seeds, 300 episodes, snapshots every 100) choosing their
+    step durations among ``durations`` (s)."""
+    cfg = FQLConfig(episodes=300, n_seeds=2, n_test_velocities=60, obstacle_sizes=(0.1, 0.2),
+                    durations=durations)
     return cfg, train_agents(cfg, snapshot_every=100)
 
 
 @pytest.fixture(scope="module")
-def episodes(small, tmp_path_factory):
+def small():
+    """The small agents with steps of 1 s (the paper's)."""
+    return trained((1.0,))
+
+
+@pytest.fixture(scope="module", params=list(WORLDS.values()), ids=list(WORLDS))
+def world(request):
+    """The small agents of each world: steps of 1 s, and durations chosen."""
+    return trained(request.param)
+
+
+def entities(cfg: FQLConfig) -> set[str]:
+    """Every entity of an episode recording of ``cfg``'s learners."""
+    return set(rec.EPISODE_ENTITIES) | ({f"/{e}" for e in rec.DURATION} if cfg.with_durations else set())
+
+
+def step_starts_and_ends(tr: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """When each step starts and ends (s): the trace's own times with durations, else k - 1, k."""
+    if "duration" in tr:
+        return tr["t_start"].to_numpy(), tr["t_end"].to_numpy()
+    k = tr["step"].to_numpy(dtype=float)
+    return k - 1.0, k
+
+
+@pytest.fixture(scope="module")
+def episodes(world, tmp_path_factory):
     """Traces and their recordings: constant v = 0.1 (L = 0.2), random velocity (L = 0.1), and
     the first success and first failure of the seed-0 agents in the test sweep."""
-    cfg, agents = small
+    cfg, agents = world
     out = tmp_path_factory.mktemp("rerun")
     traces = {"constant": (trace_episode(agents.q[1, 0], 0.2, cfg, 0.1), 0.2),
               "random": (trace_episode(agents.q[0, 0], 0.1, cfg, NoisyVelocity(0.1, 0.1),
@@ -63,9 +93,13 @@ def compare(a: Path, b: Path) -> int:
                           capture_output=True, timeout=120).returncode
 
 
-def end_of_steps(df: pd.DataFrame) -> pd.DataFrame:
-    """Rows logged at the double support that ends each step (time == step seconds)."""
-    return df[(df["step"] >= 1) & np.isclose(df["time"], df["step"].astype(float))]
+def end_of_steps(df: pd.DataFrame, tr: pd.DataFrame) -> pd.DataFrame:
+    """Rows logged at the double support that ends each step of ``tr``."""
+    _, ends = step_starts_and_ends(tr)
+    k = df["step"].to_numpy()
+    at_end = np.zeros(len(df), bool)
+    at_end[k >= 1] = np.isclose(df["time"].to_numpy()[k >= 1], ends[k[k >= 1] - 1], rtol=0, atol=1e-9)
+    return df[at_end]
 
 
 def test_both_outcomes_are_covered(episodes):
@@ -75,10 +109,10 @@ def test_both_outcomes_are_covered(episodes):
 
 
 def test_every_entity_is_there_with_both_timelines(episodes):
-    _, _, files = episodes
+    cfg, _, files = episodes
     for path in files.values():
         data = rec.read_recording(path)
-        assert set(data) == set(rec.EPISODE_ENTITIES), path.name
+        assert set(data) == entities(cfg), path.name
         for ent, df in data.items():
             temporal = df[~df["static"]]
             if ent in (rec.PROPERTIES, "/description", "/world", "/world/ground", "/world/scale",
@@ -90,31 +124,35 @@ def test_every_entity_is_there_with_both_timelines(episodes):
 
 
 def test_no_wall_clock_timelines_fixed_id_and_a_blueprint(episodes):
-    _, _, files = episodes
+    cfg, _, files = episodes
     for name, path in files.items():
         reader = RrdReader(str(path))
         (store,) = reader.recordings()
         assert store.recording_id == rec.recording_id(name)
-        assert store.application_id == rec.APP_EPISODES
+        # one application id per blueprint (the viewer keeps one per id)
+        app = rec.APP_EPISODES_DURATIONS if cfg.with_durations else rec.APP_EPISODES
+        assert store.application_id == app
         assert len(reader.blueprints()) == 1
         for chunk in reader.store().stream():
             assert set(chunk.timeline_names) <= {"step", "time"}, chunk.timeline_names
 
 
 def test_planner_scalars_equal_the_trace(episodes):
-    _, traces, files = episodes
+    cfg, traces, files = episodes
+    series = [("step_length", "step_length"), ("d_obs", "d_obs"), ("v_obs", "v_obs"),
+              ("q", "q_value"), ("reward", "reward")]
     for name, (tr, _) in traces.items():
         data = rec.read_recording(files[name])
-        for ent, col in (("step_length", "step_length"), ("d_obs", "d_obs"), ("v_obs", "v_obs"),
-                         ("q", "q_value"), ("reward", "reward")):
+        starts, ends = step_starts_and_ends(tr)
+        for ent, col in series + ([("duration", "duration")] if cfg.with_durations else []):
             df = data[f"/planner/{ent}"]
             df = df[~df["static"]]
             assert df["step"].tolist() == tr["step"].tolist()
             got = np.array([v[0] for v in df["Scalars:scalars"]])
             np.testing.assert_array_equal(got, tr[col].to_numpy(), err_msg=f"{name} {ent}")
-            # decisions at the double support before the step, rewards at its end
-            expect_t = tr["step"] - (0 if ent == "reward" else 1)
-            np.testing.assert_allclose(df["time"], expect_t, atol=1e-9)
+            # decisions at the double support before the step, rewards at its end (with
+            # durations on the real time, not the step number)
+            np.testing.assert_allclose(df["time"], ends if ent == "reward" else starts, rtol=0, atol=1e-9)
 
 
 def test_step_lengths_replayed_through_the_simulator_give_the_logged_outcome(episodes):
@@ -122,7 +160,10 @@ def test_step_lengths_replayed_through_the_simulator_give_the_logged_outcome(epi
     for name, (tr, size) in traces.items():
         data = rec.read_recording(files[name])
         steps = [v[0] for v in data["/planner/step_length"].query("~static")["Scalars:scalars"]]
-        replay = simulate_sequence(steps, tr["v"].to_numpy(), size)
+        durations = [v[0] for v in data["/planner/duration"].query("~static")["Scalars:scalars"]] \
+            if "/planner/duration" in data else None
+        replay = simulate_sequence(steps, tr["v"].to_numpy(), size, durations=durations,
+                                   band_unit=episodes[0].band_unit)
         (text,) = data["/events/outcome"]["TextLog:text"].iloc[0]
         assert text.split(":")[0] == replay["outcome"].iloc[-1] == tr["outcome"].iloc[-1]
         assert len(replay) == len(tr)
@@ -134,7 +175,7 @@ def test_feet_and_obstacle_at_each_double_support_equal_the_trace(episodes):
     for name, (tr, size) in traces.items():
         data = rec.read_recording(files[name])
         x_rob = np.concatenate([[0.0, 0.0], tr["x_rob"].to_numpy()])  # x_rob[k + 1] after step k
-        feet = {f: end_of_steps(data[f"/world/feet/{f}"]) for f in ("left", "right")}
+        feet = {f: end_of_steps(data[f"/world/feet/{f}"], tr) for f in ("left", "right")}
         for f, df in feet.items():
             assert df["step"].tolist() == tr["step"].tolist(), (name, f)
             for k, pos in zip(df["step"], df["Points2D:positions"], strict=True):
@@ -144,7 +185,7 @@ def test_feet_and_obstacle_at_each_double_support_equal_the_trace(episodes):
                 on_top = swing and tr["outcome"].iloc[k - 1] == "crash_landing"
                 assert pos[0][0] == f32(expect), (name, f, k)
                 assert pos[0][1] == f32(rec.OBSTACLE_HEIGHT if on_top else 0.0), (name, f, k)
-        box = end_of_steps(data["/world/obstacle"])
+        box = end_of_steps(data["/world/obstacle"], tr)
         near = [c[0][0] - h[0][0] for c, h in zip(box["Boxes2D:centers"], box["Boxes2D:half_sizes"],
                                                    strict=True)]
         np.testing.assert_allclose(near, tr["x_obs"], atol=1e-6)
@@ -158,7 +199,13 @@ def test_motion_is_sampled_within_each_step(episodes):
     left, right = data["/world/feet/left"], data["/world/feet/right"]
     n = len(tr)
     assert len(left) == len(right) == 1 + n * rec.SUBSTEPS
-    np.testing.assert_allclose(np.diff(left["time"]), rec.SAMPLE_DT, atol=1e-9)
+    # SUBSTEPS samples per step, SAMPLE_DT s apart in steps of 1 s, T / SUBSTEPS with durations
+    starts, ends = step_starts_and_ends(tr)
+    j = np.arange(1, rec.SUBSTEPS + 1) / rec.SUBSTEPS
+    expect = np.concatenate([[0.0], *(a + (b - a) * j for a, b in zip(starts, ends, strict=True))])
+    np.testing.assert_allclose(left["time"], expect, rtol=0, atol=1e-9)
+    if "duration" not in tr:
+        np.testing.assert_allclose(np.diff(left["time"]), rec.SAMPLE_DT, atol=1e-9)
     step1 = right[right["step"] == 1]  # the right foot swings first, along an arc
     heights = np.array([p[0][1] for p in step1["Points2D:positions"]])
     assert heights.max() == pytest.approx(rec.SWING_HEIGHT, rel=0.02) and heights[-1] == 0.0
@@ -191,6 +238,14 @@ def test_rule_strengths_and_local_actions_equal_the_trace(episodes, small):
             np.testing.assert_array_equal(acts[r.rules], r.local_steps)
             # eq. (3): the logged step is the strength-weighted sum of the logged local actions
             assert float(np.sum(grid * acts)) == pytest.approx(r.step_length, abs=1e-12)
+    firing = rec.read_recording(files["constant"])["/planner/firing_rules"]
+    texts = [t[0] for t in firing["TextDocument:text"]]
+    tr = traces["constant"][0]
+    for r, text in zip(tr.itertuples(), texts, strict=True):
+        assert f"Y = sum alpha * local step = {r.step_length:.4f} m (eq. 3)" in text
+        if "duration" in tr:  # eq. (3) for the duration, over the rules' local durations
+            assert f"T = sum alpha * local T = {r.duration:.4f} s (eq. 3)" in text
+            assert np.sum(np.asarray(r.alpha) * r.local_durations) == pytest.approx(r.duration, abs=1e-12)
 
 
 def test_outcome_and_crash_kind_events(episodes):
@@ -203,10 +258,12 @@ def test_outcome_and_crash_kind_events(episodes):
         assert ev["TextLog:level"].iloc[0][0] == ("INFO" if out == "success" else
                                                  "ERROR" if out.startswith("crash") else "WARN")
         assert ev["step"].iloc[0] == len(tr)
+        starts, ends = step_starts_and_ends(tr)
         if out == "crash_stance":  # logged when the near side reaches the stance foot
             last = tr.iloc[-1]
-            assert ev["time"].iloc[0] == pytest.approx(len(tr) - 1 + last["d_obs"] / last["v"],
-                                                       abs=1e-9)
+            assert ev["time"].iloc[0] == pytest.approx(starts[-1] + last["d_obs"] / last["v"], abs=1e-9)
+        else:
+            assert ev["time"].iloc[0] == pytest.approx(ends[-1], abs=1e-9)
 
 
 def test_two_writes_compare_identical_and_a_change_is_detected(episodes, tmp_path):
@@ -226,8 +283,8 @@ def test_recordings_stay_below_the_size_limit(episodes):
         assert 0 < path.stat().st_size <= rec.MAX_BYTES
 
 
-def test_episode_samples_end_each_step_on_the_trace(small):
-    cfg, agents = small
+def test_episode_samples_end_each_step_on_the_trace(world):
+    cfg, agents = world
     tr = trace_episode(agents.q[1, 0], 0.2, cfg, 0.05)
     s = rec.episode_samples(tr, cfg)
     ends = s[s["j"] == rec.SUBSTEPS]
@@ -235,6 +292,7 @@ def test_episode_samples_end_each_step_on_the_trace(small):
     np.testing.assert_array_equal(front, tr["x_rob"].to_numpy())
     np.testing.assert_array_equal(ends["x_obs"].to_numpy(), tr["x_obs"].to_numpy())
     assert (ends[["y_left", "y_right"]].to_numpy() == 0).all()
+    np.testing.assert_allclose(ends["t"], step_starts_and_ends(tr)[1], rtol=0, atol=1e-9)
 
 
 def test_sweep_examples_are_the_first_success_and_failure(small):
@@ -289,6 +347,8 @@ def test_bad_input_is_rejected(small, tmp_path):
         rec.record_episode(tmp_path / "x.rrd", tr.drop(columns=["alpha"]), cfg, 0.2)
     with pytest.raises(ValueError, match="size"):
         rec.record_episode(tmp_path / "x.rrd", tr, cfg, 0.5)
+    with pytest.raises(ValueError, match=r"trace\['duration'\]=.* is invalid"):
+        rec.record_episode(tmp_path / "x.rrd", tr.assign(duration=2.0), cfg, 0.2)
     with pytest.raises(ValueError, match="seed"):
         rec.sweep_examples(agents, cfg, seed=7)
     with pytest.raises(ValueError, match="curves"):
@@ -297,7 +357,7 @@ def test_bad_input_is_rejected(small, tmp_path):
 
 
 def test_default_blueprint_shows_world_series_and_rule_strengths_side_by_side(episodes):
-    _, _, files = episodes
+    cfg, _, files = episodes
     bp = rec.read_blueprint(files["constant"])
     entities = set(rec.read_recording(files["constant"]))
     views = {p: c for p, c in bp.items() if p.startswith("/view/") and
@@ -306,12 +366,15 @@ def test_default_blueprint_shows_world_series_and_rule_strengths_side_by_side(ep
     for p, c in views.items():
         kinds.setdefault(c["ViewBlueprint:class_identifier"][0], []).append(
             (c["ViewBlueprint:space_origin"][0], bp[f"{p}/ViewContents"]["ViewContents:query"]))
-    # at the root, showing /world (whose transform turns heights upwards on screen)
+    # at the root, showing /world (whose transform turns heights upwards on screen), framed
     assert [(o, q) for o, q in kinds["2D"]] == [("/", ["/world/**"])]
+    (world,) = [p for p, c in views.items() if c["ViewBlueprint:class_identifier"] == ["2D"]]
+    assert any(p.startswith(world) and "VisualBounds2D" in str(c) for p, c in bp.items())
     assert sorted(o for o, _ in kinds["Tensor"]) == ["planner/colour_scale", "planner/local_actions",
                                                     "planner/rule_strengths"]
     plotted = {q for _, qs in kinds["TimeSeries"] for q in qs}
-    assert plotted == {f"/{e}" for e in rec.SCALARS | rec.JOINTS}  # the joints beside
+    series = rec.SCALARS | rec.JOINTS | (rec.DURATION if cfg.with_durations else {})
+    assert plotted == {f"/{e}" for e in series}  # the joints beside, the duration with durations
     assert plotted <= entities
     for origin, _ in kinds["Tensor"] + kinds.get("TextLog", []):
         assert any(e == f"/{origin}" or e.startswith(f"/{origin}/") for e in entities), origin
@@ -343,11 +406,11 @@ def test_the_series_views_keep_the_legend_above_the_data_and_the_last_point_in_v
     """Every time series view: a y range with headroom over everything it plots in every
     recording (the legend sits there, top right) and an x axis that ends past the time cursor
     (the last point logged is not on the edge)."""
-    _, _, files = episodes
+    cfg, _, files = episodes
     bp = rec.read_blueprint(files["constant"])
     views = [p for p, c in bp.items() if p.startswith("/view/")
              and c.get("ViewBlueprint:class_identifier") == ["TimeSeries"]]
-    assert len(views) == 4
+    assert len(views) == (5 if cfg.with_durations else 4)
     for view in views:
         (lo, hi), = bp[f"{view}/ScalarAxis"]["ScalarAxis:range"]
         assert bp[f"{view}/PlotLegend"]["PlotLegend:corner"] == [2]  # RightTop
@@ -373,63 +436,3 @@ def test_the_world_has_a_scale_in_metres_and_the_hip_label_off_the_joint(episode
     for points, names in zip(hip["Points2D:positions"], hip["Points2D:labels"], strict=True):
         assert list(names) == ["", "hip"]  # the joint unlabelled, the label 0.13 m above it
         assert np.isclose(points[1][1] - points[0][1], 0.13) and points[1][0] == points[0][0]
-
-
-# ---- episodes with step durations (notebook 12), on the time timeline -----------------------
-PLANNER_WITH_DURATIONS = {"/planner/step_length", "/planner/d_obs", "/planner/duration", "/planner/v_obs",
-           "/planner/reward"}
-
-
-@pytest.fixture(scope="module")
-def recorded_with_durations(tmp_path_factory):
-    """Six steps of unequal durations over a 0.2 m obstacle at 0.1 m/s, as the study traces
-    them (``d_obs`` the gap before the step, ``v_obs`` the velocity seen before it)."""
-    cfg = FQLConfig()
-    tr = simulate_sequence([0.5, 0.26, 0.37, 0.24, 0.38, 0.49], 0.1, 0.2,
-                           durations=[1.0, 0.92, 1.26, 1.05, 0.93, 0.68])
-    tr = tr.drop(columns="d_obs").rename(columns={"d_before": "d_obs"})
-    tr.insert(3, "v_obs", 0.1)
-    path = record_timed_episode(tmp_path_factory.mktemp("rerun") / "timed.rrd", tr, cfg, 0.2,
-                                "timed example")
-    return tr, path
-
-
-def test_a_sequence_with_durations_is_a_success_with_real_step_times(recorded_with_durations):
-    tr, _ = recorded_with_durations
-    assert tr["outcome"].iloc[-1] == "success" and (tr["outcome"].iloc[:-1] == "running").all()
-    np.testing.assert_allclose(tr["t_end"].iloc[-1], 1.0 + 0.92 + 1.26 + 1.05 + 0.93 + 0.68, atol=1e-12)
-
-
-def test_each_step_with_a_duration_is_logged_when_it_starts_on_the_time_timeline(recorded_with_durations):
-    tr, path = recorded_with_durations
-    data = rec.read_recording(path)
-    assert PLANNER_WITH_DURATIONS <= set(data)
-    for ent, col in (("step_length", "step_length"), ("duration", "duration"), ("d_obs", "d_obs")):
-        df = data[f"/planner/{ent}"]
-        df = df[~df["static"]]
-        np.testing.assert_array_equal([v[0] for v in df["Scalars:scalars"]], tr[col].to_numpy())
-        np.testing.assert_allclose(df["time"], tr["t_start"], atol=1e-9)  # not the step number
-    steps = data["/events/steps"]
-    assert steps["step"].tolist() == tr["step"].tolist()
-    # the obstacle is sampled within each step and ends it where the replay puts it
-    obstacle = data["/world/obstacle"]
-    assert len(obstacle) == len(tr) * (SAMPLES_PER_STEP + 1)
-    ends = obstacle.groupby("step").tail(1)
-    np.testing.assert_allclose(ends["time"], tr["t_end"], atol=1e-9)
-
-
-def test_the_blueprint_with_durations_frames_the_walk_and_plots_every_planner_series(recorded_with_durations):
-    _, path = recorded_with_durations
-    bp = rec.read_blueprint(path)
-    views = {p: c for p, c in bp.items() if p.startswith("/view/")
-             and "ViewBlueprint:class_identifier" in c}
-    kinds = {}
-    for p, c in views.items():
-        kinds.setdefault(c["ViewBlueprint:class_identifier"][0], []).append(
-            (p, c["ViewBlueprint:space_origin"][0], bp[f"{p}/ViewContents"]["ViewContents:query"]))
-    ((world, origin, query),) = kinds["2D"]
-    assert (origin, query) == ("/", ["/world/**"])
-    bounds = [c for p, c in bp.items() if p.startswith(world) and "VisualBounds2D" in str(c)]
-    assert bounds, "the side view has visual bounds (framed on the walk, not auto-fitted)"
-    assert {q for _, _, qs in kinds["TimeSeries"] for q in qs} == PLANNER_WITH_DURATIONS
-    assert bp["/time_panel"]["TimePanelBlueprint:timeline"] == ["time"]

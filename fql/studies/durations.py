@@ -405,34 +405,36 @@ def band_difference(runs: Sequence[FQLRun], per_seed: dict, sizes: Sequence[floa
     return pd.DataFrame(rows)
 
 
-def example_trace(q: np.ndarray, cfg: FQLConfig, size: float, velocity,
-                  uniforms: np.ndarray | None = None) -> pd.DataFrame:
-    """One greedy episode of one agent ``q (rules, q_width)`` (:func:`fql.model.protocols.
-    trace_episode`), one row per step: ``step``, ``v`` (m/s), ``step_length`` (m), ``v_obs``
-    (m/s), ``duration``, ``t_start``/``t_end`` (s), ``d_obs`` (m, before the step),
-    ``x_rob``/``x_obs``/``d_obs`` (m, after it), ``reward``, ``outcome``."""
-    tr = trace_episode(q, size, cfg, velocity, uniforms)
-    cols = ["step", "v", "step_length", "v_obs", "duration", "t_start", "t_end", "d_obs", "x_rob",
-            "x_obs", "d_after", "reward", "outcome"]
-    return tr[cols].rename(columns={"d_after": "d_obs"})
+EXAMPLE_COLUMNS = ["step", "v", "step_length", "v_obs", "duration", "t_start", "t_end", "d_obs",
+                   "x_rob", "x_obs", "d_after", "reward", "outcome"]  # of the table, d_after as d_obs
 
 
 def examples(runs: Sequence[FQLRun], agents: Sequence[TrainedAgents], cfg: FQLConfig, pl: Plan,
              uniforms: np.ndarray, size: float = 0.2, velocity: float = 0.1
-             ) -> tuple[float, list[tuple[pd.DataFrame, str]]]:
+             ) -> tuple[float, list[tuple[pd.DataFrame, str]], list[FQLConfig]]:
     """The two example episodes of seed 0 at ``size`` (m; the first size if it is not one of
     ``cfg``'s): the improved learner choosing its durations jointly at the constant
     ``velocity`` (m/s), and the goal run (:func:`goal_run`) on random-velocity trial 0. Returns
-    the size shown and ``(trace, title)`` per episode (:func:`example_trace`)."""
+    the size shown, ``(trace, title)`` per episode (:func:`fql.model.protocols.trace_episode`,
+    with step durations) and the configuration of each episode's learner."""
     sizes = list(cfg.obstacle_sizes)
     i = sizes.index(size) if size in sizes else 0
     c, g = find_run(runs, "improved"), goal_run(runs)
-    traces = [(example_trace(agents[c].q[i, 0], runs[c].config, sizes[i], velocity),
+    traces = [(trace_episode(agents[c].q[i, 0], sizes[i], runs[c].config, velocity),
                f"{runs[c].name}, seed 0, v = {velocity:g} m/s"),
-              (example_trace(agents[g].q[i, 0], runs[g].config, sizes[i],
+              (trace_episode(agents[g].q[i, 0], sizes[i], runs[g].config,
                              NoisyVelocity(pl.base, pl.amplitude), uniforms[0]),
                f"{runs[g].name}, seed 0, random-velocity trial 0")]
-    return float(sizes[i]), traces
+    return float(sizes[i]), traces, [runs[c].config, runs[g].config]
+
+
+def example_steps(traces: Sequence[tuple[pd.DataFrame, str]]) -> pd.DataFrame:
+    """The steps of the two example episodes (:func:`examples`), one row per step: ``step``,
+    ``v`` (m/s), ``step_length`` (m), ``v_obs`` (m/s), ``duration``, ``t_start``/``t_end`` (s),
+    ``d_obs`` (m, before the step), ``x_rob``/``x_obs``/``d_obs`` (m, after it), ``reward``,
+    ``outcome``, ``episode`` ("constant", "random")."""
+    return pd.concat([tr[EXAMPLE_COLUMNS].rename(columns={"d_after": "d_obs"}).assign(episode=kind)
+                      for (tr, _), kind in zip(traces, ("constant", "random"), strict=True)])
 
 
 def policy_curves(run: FQLRun, agents: TrainedAgents, dps: Mapping[tuple[str, float], DPPolicy],
@@ -628,7 +630,7 @@ def report_blocks(cfg: FQLConfig, pl: Plan, run: FQLRun, short: pd.DataFrame,
 __all__ = ["CANDIDATES", "CONSTANT", "FIGURES", "NO", "ONE_SECOND", "QUICK_PLAN", "RANDOM",
            "REPORT_TABLES", "REPORT_TITLE", "YES", "FQLRun", "Plan", "band_difference",
            "bound_rows", "closing_table", "curve_targets", "dp_gain", "dp_rows", "dp_study",
-           "durations_text", "example_trace", "examples", "find_run", "fql_rows", "fql_runs",
+           "durations_text", "example_steps", "examples", "find_run", "fql_rows", "fql_runs",
            "goal_run", "goal_verdict", "learners", "learning_curve", "plan", "policy_curves",
            "protocol_texts", "report_blocks", "search_rows", "shortfall", "solve_dps",
            "tabular_rows", "train_runs"]

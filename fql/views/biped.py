@@ -105,12 +105,24 @@ def _check_trace(trace: pd.DataFrame) -> None:
                          "allowed a non-empty DataFrame from trace_episode or simulate_sequence")
 
 
+def step_times(trace: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """When each step of ``trace`` starts (s, lift-off of the swing foot) and how long it lasts
+    (s): from its ``duration`` column (docs/model.md §1.2; each step starts where the ones
+    before it end), else ``k - 1`` and 1 s (the paper's steps)."""
+    if "duration" not in trace.columns:
+        return np.arange(len(trace), dtype=float), np.ones(len(trace))
+    durations = trace["duration"].to_numpy(dtype=float)
+    return np.concatenate([[0.0], np.cumsum(durations)[:-1]]), durations
+
+
 def walk(trace: pd.DataFrame, initial_distance: float, size: float | None,
          legs: Legs | None = Legs()) -> pd.DataFrame:
     """The biped walking the footsteps of ``trace`` (one row per step: ``step``, ``v`` (m/s),
-    ``x_rob``, ``x_obs`` (m, after the step), ``outcome``), obstacle ``size`` m (None: no
-    obstacle to clear), one row per sample: step 0 at ``t = 0``, then :data:`SUBSTEPS`
-    samples per step ``k`` at ``t = k - 1 + j * SAMPLE_DT`` (``j = 1..``).
+    ``x_rob``, ``x_obs`` (m, after the step), ``outcome``, and optionally ``duration`` (s,
+    docs/model.md §1.2)), obstacle ``size`` m (None: no obstacle to clear), one row per sample:
+    step 0 at ``t = 0``, then :data:`SUBSTEPS` samples per step ``k`` at ``t = k - 1 + j *
+    SAMPLE_DT`` (``j = 1..``), or with durations at ``t = t_k + j * T_k / SUBSTEPS``
+    (:func:`step_times`; the obstacle moves ``v T_k`` over the step).
 
     Columns: ``step``, ``j``, ``t`` (s), ``t_ns``, ``x_obs`` (near side, m), ``swing`` (the foot
     in the air, or ``""``), ``swing_from``, ``swing_to`` (m), ``over_obstacle`` (the swing
@@ -125,9 +137,11 @@ def walk(trace: pd.DataFrame, initial_distance: float, size: float | None,
     rows = [{"step": 0, "j": 0, "t_ns": 0, "x_obs": x_obs, "swing": "", "swing_from": 0.0,
              "swing_to": 0.0, "over_obstacle": False, "x_left": 0.0, "y_left": 0.0,
              "x_right": 0.0, "y_right": 0.0}]
-    for r in trace.itertuples(index=False):
+    starts, durations = step_times(trace)
+    with_durations = "duration" in trace.columns
+    for r, t0, dur in zip(trace.itertuples(index=False), starts, durations, strict=True):
         k, foot = int(r.step), swing_foot(int(r.step))
-        start, end, v = feet[foot], float(r.x_rob), float(r.v)
+        start, end, v = feet[foot], float(r.x_rob), float(r.v) * dur  # v: m per step
         landed_on = size is not None and str(r.outcome) == "crash_landing"  # on its top
         for j in range(1, SUBSTEPS + 1):
             s = j / SUBSTEPS  # phase of the step, 0..1
@@ -142,7 +156,9 @@ def walk(trace: pd.DataFrame, initial_distance: float, size: float | None,
                 y = max(y, OBSTACLE_HEIGHT + CLEARANCE)
             pos, height = dict(feet), {LEFT: 0.0, RIGHT: 0.0}
             pos[foot], height[foot] = x, y
-            rows.append({"step": k, "j": j, "t_ns": (k - 1) * NS + j * (NS // SUBSTEPS),
+            t_ns = int(round((t0 + s * dur) * NS)) if with_durations \
+                else (k - 1) * NS + j * (NS // SUBSTEPS)
+            rows.append({"step": k, "j": j, "t_ns": t_ns,
                          "x_obs": xo, "swing": foot, "swing_from": start, "swing_to": end,
                          "over_obstacle": bool(over), "x_left": pos[LEFT], "y_left": height[LEFT],
                          "x_right": pos[RIGHT], "y_right": height[RIGHT]})

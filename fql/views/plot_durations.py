@@ -1,34 +1,17 @@
 """Notebook 12's figures (docs/model.md §5.6): what choosing the duration buys, step sequences
-on a time axis, the learned policy's map ``d_obs -> (s, T)``, and a rerun recording of an
-episode on the ``time`` timeline with the real step durations."""
+on a time axis and the learned policy's map ``d_obs -> (s, T)`` (its rerun recordings are
+:func:`fql.views.recording.record_episode`'s, traces with step durations)."""
 
 from __future__ import annotations
 
 import re
 import textwrap
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-import rerun as rr
-import rerun.blueprint as rrb
 
-from fql.model.config import FQLConfig, check_obstacle_size
-from fql.model.env import MAX_OBSTACLE_SIZE, STEP_MAX, T_MAX, T_MIN
-from fql.views.recording import (
-    APP_EPISODES,
-    COLORS,
-    LEFT,
-    NS,
-    OBSTACLE_HEIGHT,
-    RIGHT,
-    SCALARS,
-    log_ground,
-    series_view,
-    swing_foot,
-    write_rrd,
-)
+from fql.views.recording import COLORS, LEFT, RIGHT, swing_foot
 from fql.views.style import WIDTH, legend_below, planner_colour, size_colour
 
 
@@ -198,99 +181,4 @@ def learning_curve(curve: pd.DataFrame, targets: dict[float, float], learner: st
     return fig
 
 
-# ---- rerun --------------------------------------------------------------------------------------
-SAMPLES_PER_STEP = 20  # samples of the motion within one step, whatever its duration
-TIMED_SERIES = {**{e: SCALARS[e] for e in ("planner/step_length", "planner/d_obs", "planner/v_obs",
-                                          "planner/reward")},
-                "planner/duration": ("step duration (s)", (23, 190, 207))}  # entity -> (name, colour)
-
-
-def timed_blueprint(config: FQLConfig) -> rrb.Blueprint:
-    """The side view framed on the walk (m; heights drawn downwards, flipped as in
-    :func:`fql.views.recording.episode_blueprint`), the events and description, and the
-    planner's series (length and gap, duration, v_obs, reward); time panel on ``time``."""
-    x_max = float(config.initial_distance) + MAX_OBSTACLE_SIZE + STEP_MAX + 0.1
-    world = rrb.Spatial2DView(origin="/", contents=["/world/**"],
-                              name="world, side view (m; blue: left foot, orange: right foot)",
-                              visual_bounds=rrb.VisualBounds2D(x_range=(-0.25, x_max),
-                                                               y_range=(-0.5, 0.4)))
-    series = rrb.Vertical(
-        series_view("step length and d_obs (m)", ["/planner/step_length", "/planner/d_obs"],
-                    (0.0, float(config.initial_distance) * 1.5)),
-        series_view("step duration (s)", ["/planner/duration"], (T_MIN - 0.1, T_MAX + 0.5)),
-        series_view("v_obs (m/s)", ["/planner/v_obs"], (-0.05, float(config.v_range[1]) * 1.7)),
-        series_view("reward", ["/planner/reward"], (-2.4, 3.6)))
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(world, rrb.Tabs(rrb.TextLogView(origin="events", name="events"),
-                                         rrb.TextDocumentView(origin="description",
-                                                              name="description")),
-                         row_shares=[3, 2]),
-            series, column_shares=[3, 2]),
-        rrb.TimePanel(timeline="time", expanded=True),
-        rrb.SelectionPanel(state="collapsed"),
-        collapse_panels=False)
-
-
-def record_timed_episode(path: Path, trace: pd.DataFrame, config: FQLConfig, size: float,
-                         name: str, notes: str = "") -> Path:
-    """Write one traced episode with durations (:func:`fql.studies.durations.example_trace`)
-    to ``path`` (``.rrd``): timelines ``step`` and ``time`` (the real time, s: step ``k`` runs
-    from ``t_start`` to ``t_end``); entities ``world/obstacle``, ``world/feet/left|right``,
-    ``world/footprints``, scalars ``planner/step_length`` (m), ``planner/duration`` (s),
-    ``planner/d_obs`` (m), ``planner/v_obs`` (m/s), ``planner/reward``, and ``events/steps``."""
-    size = check_obstacle_size(size, "size")
-
-    def fill(rec: rr.RecordingStream) -> None:
-        def at(step: int, seconds: float) -> None:
-            rec.set_time("step", sequence=step)
-            rec.set_time("time", duration=np.timedelta64(int(round(seconds * NS)), "ns"))
-
-        rec.log("description", rr.TextDocument(
-            f"# {name}\n\nObstacle {size:.2f} m; outcome **{trace['outcome'].iloc[-1]}** after "
-            f"{len(trace)} steps and {trace['t_end'].iloc[-1]:.2f} s. {notes}\n",
-            media_type=rr.MediaType.MARKDOWN), static=True)
-        rec.send_recording_name(name)
-        # drawn in root coordinates (heights at -h), up to the view's right edge
-        log_ground(rec, float(config.initial_distance) + MAX_OBSTACLE_SIZE + STEP_MAX, up=-1.0)
-        for ent, (label, colour) in TIMED_SERIES.items():
-            rec.log(ent, rr.SeriesLines(names=label, colors=colour, widths=2.0), static=True)
-            rec.log(ent, rr.SeriesPoints(names=label, colors=colour, marker_sizes=4.0), static=True)
-        feet = {LEFT: 0.0, RIGHT: 0.0}
-        landed = [[0.0, 0.0]]
-        x_obs = float(config.initial_distance)
-        at(0, 0.0)
-        rec.log("world/footprints", rr.Points2D(landed, colors=COLORS["footprint"], radii=0.012))
-        for r in trace.itertuples(index=False):
-            k, foot = int(r.step), swing_foot(int(r.step))
-            at(k, float(r.t_start))
-            for ent, val in (("planner/step_length", r.step_length), ("planner/duration", r.duration),
-                             ("planner/d_obs", r.d_obs), ("planner/v_obs", r.v_obs)):
-                rec.log(ent, rr.Scalars(float(val)))
-            rec.log("events/steps", rr.TextLog(
-                f"step {k}: d_obs {r.d_obs:.3f} m, v_obs {r.v_obs:.3f} m/s -> {r.step_length:.3f} m "
-                f"in {r.duration:.2f} s with the {foot} foot"))
-            start, end = feet[foot], float(r.x_rob)
-            for j in range(SAMPLES_PER_STEP + 1):
-                phase = j / SAMPLES_PER_STEP
-                at(k, float(r.t_start) + phase * float(r.duration))
-                xo = float(r.x_obs) if j == SAMPLES_PER_STEP else x_obs - r.v * r.duration * phase
-                rec.log("world/obstacle", rr.Boxes2D(mins=[[xo, -OBSTACLE_HEIGHT]],
-                                                     sizes=[[size, OBSTACLE_HEIGHT]],
-                                                     colors=COLORS["obstacle"]))
-                pos = dict(feet)
-                pos[foot] = start + (end - start) * phase
-                for f in (LEFT, RIGHT):
-                    y = 0.1 * np.sin(np.pi * phase) if f == foot and j < SAMPLES_PER_STEP else 0.0
-                    rec.log(f"world/feet/{f}", rr.Points2D([[pos[f], -y]], colors=COLORS[f], radii=0.03))
-            feet[foot], x_obs = end, float(r.x_obs)
-            landed.append([end, 0.0])
-            rec.log("world/footprints", rr.Points2D(landed, colors=COLORS["footprint"], radii=0.012))
-            rec.log("planner/reward", rr.Scalars(float(r.reward)))
-            if r.outcome != "running":
-                rec.log("events/outcome", rr.TextLog(f"{r.outcome} at {r.t_end:.2f} s (step {k})"))
-
-    return write_rrd(path, name, APP_EPISODES + "-timed", timed_blueprint(config), fill)
-
-
-__all__ = ["gains", "learning_curve", "policy_map", "record_timed_episode", "step_sequences"]
+__all__ = ["gains", "learning_curve", "policy_map", "step_sequences"]

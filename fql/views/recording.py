@@ -5,7 +5,12 @@ step) and has two timelines: ``step`` (sequence; 0 is the start, ``k`` the step 
 during ``(k-1, k]`` s and the double support that ends it) and ``time`` (duration, s). Within
 every step the swing foot's arc and the obstacle are sampled every :data:`SAMPLE_DT` s, so
 playback shows motion; the planner's decision for step ``k`` is logged at ``time = k - 1``
-(the double support where it is taken), its reward at ``time = k``.
+(the double support where it is taken), its reward at ``time = k``. A trace with step durations
+(a ``duration`` column, docs/model.md §1.2) runs on its real time instead: step ``k`` from
+``t_k`` (the sum of the durations before it) to ``t_k + T_k``, sampled :data:`SUBSTEPS` times
+whatever its duration; the decision is logged at ``t_k``, the reward at ``t_k + T_k``, and the
+duration as one more series, ``planner/duration`` (:data:`DURATION`), with its own view in the
+blueprint (:func:`episode_blueprint`) and its own application id.
 
 Entities (:data:`EPISODE_ENTITIES`):
 
@@ -26,7 +31,8 @@ Entities (:data:`EPISODE_ENTITIES`):
   (static ``Tensor``, one row from 0 to 1: the colours of both grids, whose value ranges are
   [0, 1] and [0, largest step] m), ``planner/firing_rules``
   (``TextDocument``), and ``Scalars`` ``planner/step_length`` (eq. 3), ``planner/reward``
-  (eqs. 8-9), ``planner/q`` (eq. 4), ``planner/d_obs``, ``planner/v_obs``.
+  (eqs. 8-9), ``planner/q`` (eq. 4), ``planner/d_obs``, ``planner/v_obs``, and with durations
+  ``planner/duration`` (s).
 - ``events/steps`` and ``events/outcome`` (``TextLog``; the outcome event's text starts with the
   outcome name, e.g. ``crash_landing:``), ``description`` (static ``TextDocument``).
 
@@ -55,7 +61,17 @@ import rerun as rr  # noqa: E402
 import rerun.blueprint as rrb  # noqa: E402
 
 from fql.model.config import FQLConfig  # noqa: E402
-from fql.model.env import DT, MAX_OBSTACLE_SIZE, OUTCOMES, STEP_MAX, SUCCESS, check_obstacle_size  # noqa: E402  # noqa: E402
+from fql.model.env import (  # noqa: E402
+    DT,
+    MAX_OBSTACLE_SIZE,
+    OUTCOMES,
+    STEP_MAX,
+    SUCCESS,
+    T_MAX,
+    T_MIN,
+    check_durations,
+    check_obstacle_size,
+)
 from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities  # noqa: E402
 from fql.storage.model_files import atomic_write  # noqa: E402
 from fql.studies.experiments import learning_curve  # noqa: E402
@@ -65,12 +81,14 @@ from fql.views.biped import (  # noqa: E402
     SUBSTEPS,
     SWING_HEIGHT,  # noqa: F401 (the drawing's constants, also read here)
     UnreachableStep,
+    step_times,
     swing_foot,
     walk,
 )
 from fql.views.style import SIZE_COLOURS, rgb  # noqa: E402
 
 APP_EPISODES = "fql-episodes"  # one application id per blueprint: the viewer keeps one
+APP_EPISODES_DURATIONS = "fql-episodes-durations"  # episodes with step durations (their view)
 APP_TRAINING = "fql-training"  # default blueprint per application id
 MAX_BYTES = 5 * 1024 * 1024  # every .rrd must stay below 5 MB
 NS = 1_000_000_000  # nanoseconds per second
@@ -86,6 +104,7 @@ SCALARS = {  # entity -> (legend name, colour)
     "planner/reward": ("reward", (214, 39, 40)),
     "planner/q": ("Q of the greedy choice (eq. 4)", (255, 127, 14)),
 }
+DURATION = {"planner/duration": ("step duration (s)", (23, 190, 207))}  # with durations only
 JOINTS = {  # entity -> (legend name, colour): joint angles in degrees (fql.views.biped); the
     # left leg blue, the right orange, as the legs in the world view; the knees lighter
     "joints/hip_left": ("left hip (deg)", (31, 119, 180)),
@@ -133,6 +152,8 @@ def _check_trace(trace: pd.DataFrame) -> None:
                          "allowed a non-empty DataFrame from fql.model.protocols.trace_episode")
     if list(trace["step"]) != list(range(1, len(trace) + 1)):
         raise ValueError(f"trace['step']={list(trace['step'])} is invalid: allowed 1, 2, ...")
+    if "duration" in trace.columns:
+        check_durations(trace["duration"].to_numpy(dtype=float), "trace['duration']")
 
 
 # -- the episode's motion, sampled (pure: tests compare it with the trace) ---------------------
@@ -235,9 +256,10 @@ def series_view(name: str, contents: list[str], y_range: tuple[float, float],
             end=rrb.TimeRangeBoundary.cursor_relative(seconds=margin))))
 
 
-def episode_blueprint(config: FQLConfig) -> rrb.Blueprint:
+def episode_blueprint(config: FQLConfig, durations: bool = False) -> rrb.Blueprint:
     """The 2-D world, the time series and the rule strengths side by side; time panel on
-    ``time``. The same for every episode (the viewer keeps one per application id)."""
+    ``time``. The same for every episode (the viewer keeps one per application id), with
+    ``durations`` one more series view under the first: the step duration (s)."""
     x_max = float(config.initial_distance) + MAX_OBSTACLE_SIZE + STEP_MAX + 0.1
     # the view sits at the root so that the flip on /world turns heights upwards on screen
     # (its y range is in root coordinates: height h is drawn at -h)
@@ -248,6 +270,8 @@ def episode_blueprint(config: FQLConfig) -> rrb.Blueprint:
     series = rrb.Vertical(
         series_view("step length and d_obs (m)", ["/planner/step_length", "/planner/d_obs"],
                     (0.0, float(config.initial_distance) * 1.5)),
+        *([series_view("step duration (s)", [f"/{e}" for e in DURATION], (T_MIN - 0.1, T_MAX + 0.5))]
+          if durations else []),
         series_view("v_obs (m/s)", ["/planner/v_obs"], (-0.05, float(config.v_range[1]) * 1.7)),
         series_view("reward and Q", ["/planner/reward", "/planner/q"], (-2.4, 4.2)),
         series_view("joint angles (deg): hip from the vertical, knee flexion",
@@ -272,26 +296,34 @@ def episode_blueprint(config: FQLConfig) -> rrb.Blueprint:
 
 
 def _describe(name: str, title: str, trace: pd.DataFrame, size: float, notes: str) -> str:
-    last = trace.iloc[-1]
+    last, with_durations = trace.iloc[-1], "duration" in trace.columns
+    starts, durations = step_times(trace)
+    steps = f"{len(trace)} steps" + (f" and {starts[-1] + durations[-1]:.2f} s" if with_durations else "")
     lines = [f"# {title or name}", "", f"Obstacle {size:.2f} m; outcome **{last['outcome']}** "
-             f"after {len(trace)} steps ({OUTCOME_TEXT[str(last['outcome'])]}).", ""]
+             f"after {steps} ({OUTCOME_TEXT[str(last['outcome'])]}).", ""]
     if notes:
         lines += [notes, ""]
-    lines += ["| step | d_obs (m) | v_obs (m/s) | v (m/s) | L_step (m) | reward | Q |",
-              "|---|---|---|---|---|---|---|"]
-    for r in trace.itertuples(index=False):
+    lines += ["| step | d_obs (m) | v_obs (m/s) | v (m/s) | L_step (m) | "
+              + ("T (s) | " if with_durations else "") + "reward | Q |",
+              "|---|---|---|---|---|---|" + ("---|" if with_durations else "") + "---|"]
+    for r, dur in zip(trace.itertuples(index=False), durations, strict=True):
         lines.append(f"| {r.step} | {r.d_obs:.3f} | {r.v_obs:.3f} | {r.v:.3f} | "
-                     f"{r.step_length:.3f} | {r.reward:+.0f} | {r.q_value:.4f} |")
+                     f"{r.step_length:.3f} | " + (f"{dur:.2f} | " if with_durations else "")
+                     + f"{r.reward:+.0f} | {r.q_value:.4f} |")
     return "\n".join(lines) + "\n"
 
 
 def _firing_text(r, config: FQLConfig) -> str:
+    local_t = getattr(r, "local_durations", None)  # with durations: each rule's local duration
     lines = [f"Step {r.step}: d_obs = {r.d_obs:.3f} m, v_obs = {r.v_obs:.3f} m/s", "",
-             "| rule | v set | d set | alpha | local step (m) |", "|---|---|---|---|---|"]
-    for k, a, s in zip(r.rules, r.alpha, r.local_steps, strict=True):
-        lines.append(f"| {k} | {k // config.d_sets} | {k % config.d_sets} | {a:.4f} | {s:.1f} |")
+             "| rule | v set | d set | alpha | local step (m) |" + (" local T (s) |" if local_t else ""),
+             "|---|---|---|---|---|" + ("---|" if local_t else "")]
+    for i, (k, a, s) in enumerate(zip(r.rules, r.alpha, r.local_steps, strict=True)):
+        lines.append(f"| {k} | {k // config.d_sets} | {k % config.d_sets} | {a:.4f} | {s:.1f} |"
+                     + (f" {local_t[i]:.1f} |" if local_t else ""))
     lines += ["", f"Y = sum alpha * local step = {r.step_length:.4f} m (eq. 3); "
-              f"Q = {r.q_value:.4f} (eq. 4)"]
+              + (f"T = sum alpha * local T = {r.duration:.4f} s (eq. 3); " if local_t else "")
+              + f"Q = {r.q_value:.4f} (eq. 4)"]
     return "\n".join(lines) + "\n"
 
 
@@ -305,19 +337,21 @@ def _reward_event(r) -> tuple[str, str]:
     return f"step {r.step}: still far (reward 0, eq. 8)", rr.TextLogLevel.DEBUG
 
 
-def _outcome_event(r) -> tuple[float, str, str]:
-    """Time (s), text and level of the outcome event of the trace's last row ``r``."""
+def _outcome_event(r, start: float, duration: float) -> tuple[float, str, str]:
+    """Time (s), text and level of the outcome event of the trace's last row ``r``, the step
+    that runs from ``start`` for ``duration`` s."""
     k, out = int(r.step), str(r.outcome)
     text = f"{out}: {OUTCOME_TEXT[out]} (step {k}, obstacle near side at {r.x_obs:.3f} m, " \
            f"front foot at {r.x_rob:.3f} m)"
+    end = start + duration
     if out == "success":
-        return float(k), text, rr.TextLogLevel.INFO
+        return end, text, rr.TextLogLevel.INFO
     if out == "crash_stance":  # contact when the near side reaches the stance foot
-        t = (k - 1) + min(max(float(r.d_obs) / float(r.v), 0.0), DT) if r.v > 0 else float(k)
+        t = start + min(max(float(r.d_obs) / float(r.v), 0.0), duration) if r.v > 0 else end
         return t, text, rr.TextLogLevel.ERROR
     if out == "crash_landing":
-        return float(k), text, rr.TextLogLevel.ERROR
-    return float(k), text, rr.TextLogLevel.WARN
+        return end, text, rr.TextLogLevel.ERROR
+    return end, text, rr.TextLogLevel.WARN
 
 
 def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig, size: float,
@@ -344,9 +378,12 @@ def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig,
     rec.log("planner/colour_scale", rr.Tensor(np.linspace(0.0, 1.0, SCALE_LEVELS)[None, :],
                                               dim_names=["", "scale"],
                                               value_range=(0.0, 1.0)), static=True)
-    for ent, (label, color) in (SCALARS | JOINTS).items():
+    starts, durations = step_times(trace)
+    with_durations = "duration" in trace.columns
+    series = SCALARS | DURATION if with_durations else SCALARS
+    for ent, (label, color) in (series | JOINTS).items():
         rec.log(ent, rr.SeriesLines(names=label, colors=color, widths=2.0), static=True)
-    for ent, (label, color) in SCALARS.items():
+    for ent, (label, color) in series.items():
         rec.log(ent, rr.SeriesPoints(names=label, colors=color, marker_sizes=4.0), static=True)
 
     # the world, sample by sample: labels only where they cannot overlap (the obstacle's above
@@ -394,9 +431,9 @@ def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig,
     rec.log("events/steps", rr.TextLog(
         f"start: obstacle {size:.2f} m, near side at {config.initial_distance:.2f} m, "
         f"first v_obs {float(trace['v_obs'].iloc[0]):.3f} m/s", level=rr.TextLogLevel.INFO))
-    for r in trace.itertuples(index=False):
+    for r, start, dur in zip(trace.itertuples(index=False), starts, durations, strict=True):
         k = int(r.step)
-        at(k, float(k - 1))
+        at(k, float(start))
         rec.log("planner/rule_strengths", rr.Tensor(rule_grid(r.rules, r.alpha, config),
                                                     dim_names=["v_obs set", "d_obs set"],
                                                     value_range=(0.0, 1.0)))
@@ -409,27 +446,33 @@ def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig,
         rec.log("planner/q", rr.Scalars(float(r.q_value)))
         rec.log("planner/d_obs", rr.Scalars(float(r.d_obs)))
         rec.log("planner/v_obs", rr.Scalars(float(r.v_obs)))
+        if with_durations:
+            rec.log("planner/duration", rr.Scalars(float(dur)))
         rec.log("events/steps", rr.TextLog(
             f"step {k}: d_obs {r.d_obs:.3f} m, v_obs {r.v_obs:.3f} m/s -> step "
-            f"{r.step_length:.3f} m with the {swing_foot(k)} foot", level=rr.TextLogLevel.DEBUG))
-        at(k, float(k))
+            f"{r.step_length:.3f} m" + (f" in {dur:.2f} s" if with_durations else "")
+            + f" with the {swing_foot(k)} foot", level=rr.TextLogLevel.DEBUG))
+        at(k, float(start + dur))
         rec.log("planner/reward", rr.Scalars(float(r.reward)))
         text, level = _reward_event(r)
         rec.log("events/steps", rr.TextLog(text, level=level))
     last = trace.iloc[-1]
-    t, text, level = _outcome_event(last)
+    t, text, level = _outcome_event(last, float(starts[-1]), float(durations[-1]))
     at(int(last["step"]), t)
     rec.log("events/outcome", rr.TextLog(text, level=level))
 
 
 def record_episode(path: Path, trace: pd.DataFrame, config: FQLConfig, size: float,
                    name: str | None = None, title: str = "", notes: str = "") -> Path:
-    """Write the episode ``trace`` (obstacle ``size`` m) to ``path`` (``.rrd``) with its
-    default blueprint; the recording is named after the file unless ``name`` is given."""
+    """Write the episode ``trace`` (obstacle ``size`` m; with or without step durations) to
+    ``path`` (``.rrd``) with its default blueprint; the recording is named after the file
+    unless ``name`` is given."""
     _check_trace(trace)
     size = check_obstacle_size(size, "size")
     name = name or Path(path).stem
-    return write_rrd(path, name, APP_EPISODES, episode_blueprint(config),
+    durations = "duration" in trace.columns
+    return write_rrd(path, name, APP_EPISODES_DURATIONS if durations else APP_EPISODES,
+                     episode_blueprint(config, durations),
                      lambda rec: log_episode(rec, trace, config, size, name, title, notes))
 
 
