@@ -275,7 +275,9 @@ def episode_blueprint(config: FQLConfig, durations: bool = False) -> rrb.Bluepri
         series_view("v_obs (m/s)", ["/planner/v_obs"], (-0.05, float(config.v_range[1]) * 1.7)),
         series_view("reward and Q", ["/planner/reward", "/planner/q"], (-2.4, 4.2)),
         series_view("joint angles (deg): hip from the vertical, knee flexion",
-                    [f"/{e}" for e in JOINTS], (-50.0, 215.0)))
+                    [f"/{e}" for e in JOINTS], (-50.0, 215.0)),
+        # five views: the reward's view keeps room for its last point under the legend
+        **({"row_shares": [1, 0.8, 0.8, 1.6, 1.2]} if durations else {}))
     rules = rrb.Vertical(
         rrb.TensorView(origin="planner/rule_strengths", name="rule strengths (v_obs x d_obs sets)"),
         rrb.TensorView(origin="planner/local_actions", name="local action of each firing rule (m)"),
