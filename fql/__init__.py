@@ -5,8 +5,10 @@ fuzzy Q-learning agent and trainer (:mod:`fql.model.agent`, :mod:`fql.model.trai
 (:mod:`fql.model.policy`) and the paper's protocols (:mod:`fql.model.protocols`).
 
 The names below load with the module that defines them, on first use (``fql.FQLConfig``, ``from
-fql import train_agents``): ``import fql`` itself imports only gymnasium, to register
-``"fql/StepOver-v0"``, and not numba, pandas, matplotlib, rerun or dask.
+fql import train_agents``): ``import fql`` itself imports only gymnasium and the world's modules
+(numpy), to register the Gymnasium environments (``"fql/StepOver-v0"``,
+``"fql/StepOverDiscrete-v0"``: :func:`fql.model.gym_env.register_envs`), and not numba, pandas,
+matplotlib, rerun or dask.
 """
 
 from __future__ import annotations
@@ -52,14 +54,10 @@ def __dir__() -> list[str]:
 
 
 def _register_envs() -> None:
-    """``gymnasium.make("fql/StepOver-v0", ...)`` after ``import fql``: the registration of
-    :func:`fql.model.gym_env.register_envs`, by entry-point names (the simulator loads when
-    gymnasium builds an environment)."""
-    import gymnasium
+    """``gymnasium.make("fql/StepOver-v0", ...)`` after ``import fql``."""
+    from fql.model.gym_env import register_envs
 
-    if "fql/StepOver-v0" not in gymnasium.registry:
-        gymnasium.register("fql/StepOver-v0", entry_point="fql.model.gym_env:StepOverEnv",
-                           vector_entry_point="fql.model.gym_env:StepOverVectorEnv")
+    register_envs()
 
 
 _register_envs()

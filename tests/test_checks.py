@@ -250,6 +250,9 @@ def test_step_lengths_refuse_strings_and_complex(bad):
         check_step_lengths(bad)
     env = StepOverEnv(0.2)
     env.reset(seed=0)
+    if bad == 0.05:  # a Box action out of range is clipped to the Box (Gymnasium's convention)
+        assert env.step(bad)[4]["x_rob"] == 0.1
+        return
     with pytest.raises(ValueError, match=r"is invalid: allowed"):
         env.step(bad)
 

@@ -185,11 +185,20 @@ def test_env_truncates_at_max_steps():
         env.step(0.1)
 
 
-@pytest.mark.parametrize("bad", [0.05, 0.6, float("nan"), -0.2])
-def test_env_rejects_step_length_outside_range(bad):
+@pytest.mark.parametrize("outside, inside", [(0.05, 0.1), (0.6, 0.5), (-0.2, 0.1), (7.0, 0.5)])
+def test_env_clips_a_step_length_outside_the_range_to_it(outside, inside):
+    a, b = StepOverEnv(0.2, ConstantVelocity(0.1)), StepOverEnv(0.2, ConstantVelocity(0.1))
+    a.reset(seed=0), b.reset(seed=0)
+    out_a, out_b = a.step(outside), b.step(inside)
+    assert out_a[0].tolist() == out_b[0].tolist() and out_a[1:4] == out_b[1:4]
+    assert a.x_rob == inside
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_env_refuses_a_step_length_that_is_not_finite(bad):
     env = StepOverEnv(0.2)
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="step_length"):
+    with pytest.raises(ValueError, match=r"^step_length=.* is invalid: allowed finite values"):
         env.step(bad)
 
 

@@ -11,17 +11,21 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import fql
 from fql.model.config import FQLConfig
-from fql.model.env import OUTCOMES, SUCCESS
+from fql.model.env import MAX_STEPS, OUTCOMES, SUCCESS
 from fql.model.gym_env import (
+    DISCRETE_ID,
     ENV_ID,
+    VARIANTS,
+    ActionForm,
     PlannerPolicy,
+    PolicyPlanner,
     StepOverEnv,
     StepOverVectorEnv,
     drive_episode,
     drive_episodes,
 )
 from fql.model.policy import GreedyPlanner, greedy_table, run_greedy, run_policy
-from fql.model.protocols import evaluate_agents, train_agents
+from fql.model.protocols import evaluate_agents, random_velocity_uniforms, train_agents
 from fql.model.protocols import test_velocities as sweep_velocities
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, UniformConstantVelocity
 from fql.planners.dp import solve_dp
@@ -130,8 +134,8 @@ def test_step_takes_a_float_or_a_one_element_array():
     assert a.step(0.3)[0].tolist() == b.step(np.array([0.3]))[0].tolist()
     with pytest.raises(ValueError, match="step_length"):
         a.step(np.array([0.3, 0.3]))
-    with pytest.raises(ValueError, match="step_length"):
-        a.step(np.array([0.7]))
+    with pytest.raises(ValueError, match=r"^step_length=\[nan\] is invalid: allowed finite values"):
+        a.step(np.array([np.nan]))
 
 
 @pytest.mark.parametrize("action", [np.array([[0.3]]), np.array([[[0.3]]]), [[0.3]]])
@@ -250,8 +254,9 @@ def test_vector_env_options_and_validation():
             env.reset(options=bad)
     env.reset(seed=0)
     with pytest.raises(ValueError, match="actions"):
-        env.step(np.array([0.3, 0.3, 0.6]))
-    with pytest.raises(ValueError, match="actions"):
+        env.step(np.array([0.3, 0.3, np.nan]))
+    with pytest.raises(ValueError, match=r"^actions=array of shape \(2,\) is invalid: allowed "
+                                         r"\(3,\) or \(3, 1\)"):
         env.step(np.array([0.3, 0.3]))
     with pytest.raises(RuntimeError):
         StepOverVectorEnv(2).step(np.array([0.3, 0.3]))
@@ -354,8 +359,8 @@ def test_with_durations_the_action_is_the_length_and_the_duration():
         obs, r, term, _, info = env.step(np.array([0.5, t]))
         assert term and info["outcome"] == outcome and info["time"] == t
     env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"step_length duration=\[1.5\] is invalid"):
-        env.step(np.array([0.5, 1.5]))
+    with pytest.raises(ValueError, match=r"^step_length=\[nan\] is invalid: allowed finite"):
+        env.step(np.array([0.5, np.nan]))
     with pytest.raises(ValueError, match="step_length=.* is invalid: allowed .step_length m, duration s"):
         env.step(0.5)
     # one candidate: the action is the length, and every step lasts the candidate
@@ -379,7 +384,8 @@ def test_vector_env_with_durations_equals_sync_vector_env():
         assert data_equivalence(a, b, exact=True), (a, b)
         ends += int(np.sum(a[2] | a[3]))
     assert ends > n
-    with pytest.raises(ValueError, match=r"allowed \(5, 2\)"):
+    with pytest.raises(ValueError, match=r"^actions=array of shape \(5,\) is invalid: allowed "
+                                         r"rows \(step_length m, duration s\), shape \(5, 2\)"):
         ours.step(np.full(n, 0.3))
 
 
@@ -396,3 +402,190 @@ def test_a_planner_of_pairs_drives_both_environments():
     policy = PlannerPolicy(planner)
     assert policy(np.array([1.0, 0.1])).shape == (2,)
     assert policy(np.array([[1.0, 0.1], [0.5, 0.2]])).shape == (2, 2)
+
+
+# ---- the forms of the action, the registered variants, what RL libraries read -------------
+# Every registered variant, and the action forms as options of the one class: (id, keywords).
+MADE = [(env_id, {}) for env_id in VARIANTS] + [
+    (ENV_ID, {"action": "normalised"}), (ENV_ID, {"action": "normalised", **DURATIONS_ENV}),
+    (DISCRETE_ID, DURATIONS_ENV), (DISCRETE_ID, {"steps": (0.1, 0.3, 0.5), "obstacle_size": 0.4})]
+
+
+@pytest.mark.parametrize("env_id, kw", MADE)
+def test_gymnasium_check_env_passes_on_every_variant(env_id, kw):
+    env = gymnasium.make(env_id, **kw)
+    messages = checked(env.unwrapped)
+    physical = env.unwrapped.action_form.action == "physical"  # the metres Box: only the advice
+    assert messages == [] if not physical else (len(messages) == 1
+                                                and ACTION_SPACE_ADVICE in messages[0]), messages
+    assert env.spec.max_episode_steps == MAX_STEPS == env.unwrapped._batch.max_steps
+
+
+def test_registered_variants_and_their_spaces():
+    assert set(VARIANTS) == {ENV_ID, DISCRETE_ID} and all(i in gymnasium.registry for i in VARIANTS)
+    assert gymnasium.spec(DISCRETE_ID).kwargs == {"action": "discrete"}
+    assert gymnasium.make(DISCRETE_ID).action_space == gymnasium.spaces.Discrete(5)
+    box = gymnasium.make(ENV_ID, action="normalised").action_space
+    assert box == gymnasium.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    assert gymnasium.make(DISCRETE_ID, **DURATIONS_ENV).action_space.n == 5 * len(DURATIONS_ENV["durations"])
+    for bad, match in (({"action": "metres"}, r"^action='metres' is invalid: allowed one of"),
+                       ({"steps": (0.1, 0.6)}, r"^steps=.* is invalid"),
+                       ({"steps": ()}, r"^steps=.* is invalid")):
+        with pytest.raises(ValueError, match=match):
+            StepOverEnv(0.2, **bad)
+
+
+def episode(env, actions, velocity=0.1):
+    """Observations, rewards, flags and outcomes of one episode at a constant velocity."""
+    out = [env.reset(seed=0, options={"velocity": velocity})[0].tolist()]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append((obs.tolist(), r, term, trunc, info["outcome"]))
+        if term or trunc:
+            break
+    return out
+
+
+def test_discrete_actions_are_the_candidate_steps():
+    steps = (0.1, 0.2, 0.3, 0.4, 0.5)
+    idx = [4, 4, 3, 1, 0, 4, 2, 2]
+    discrete, physical = StepOverEnv(0.2, action="discrete"), StepOverEnv(0.2)
+    assert episode(discrete, [np.int64(i) for i in idx]) == episode(physical, [steps[i] for i in idx])
+    pairs = StepOverEnv(0.2, action="discrete", durations=(0.6, 1.4))  # length-major
+    timed = StepOverEnv(0.2, durations=(0.6, 1.4))
+    assert episode(pairs, [9, 8, 3]) == episode(timed, [[0.5, 1.4], [0.5, 0.6], [0.2, 1.4]])
+    discrete.reset(seed=0)
+    for bad in (5, -1, 2.0, True, np.array([1, 2]), "1"):
+        with pytest.raises(ValueError, match=r"^step_length=.* is invalid: allowed "):
+            discrete.step(bad)
+    assert discrete.step(np.array([4]))[4]["x_rob"] == 0.5  # shape (1,), as a sampled Box
+
+
+def test_normalised_actions_map_linearly_and_out_of_range_ones_are_clipped():
+    form = ActionForm(action="normalised")
+    s, t = form.decode(form.rows(np.array([-1.0, 0.0, 1.0, 0.5, -7.0, 3.0], np.float32), 6))
+    assert s.tolist() == pytest.approx([0.1, 0.3, 0.5, 0.4, 0.1, 0.5], abs=1e-15)
+    assert s.min() >= 0.1 and s.max() <= 0.5 and t.tolist() == [1.0] * 6
+    timed = ActionForm((0.6, 1.0, 1.4), "normalised")
+    s, t = timed.decode(timed.rows(np.array([[-1.0, 1.0], [1.0, 0.0], [0.0, -2.0]]), 3))
+    assert s.tolist() == pytest.approx([0.1, 0.5, 0.3]) and t.tolist() == pytest.approx([1.4, 1.0, 0.6])
+    normalised, physical = StepOverEnv(0.2, action="normalised"), StepOverEnv(0.2)
+    assert episode(normalised, [np.array([1.0], np.float32), np.array([2.5], np.float32)]) == \
+        episode(physical, [0.5, 0.5])
+    physical_timed = StepOverEnv(0.2, **DURATIONS_ENV)  # the physical Box clips both components
+    assert episode(physical_timed, [[0.9, 2.0]]) == episode(StepOverEnv(0.2, **DURATIONS_ENV), [[0.5, 1.4]])
+    normalised.reset(seed=0)
+    for bad in (np.array([np.nan], np.float32), np.array([np.inf]), -np.inf):
+        with pytest.raises(ValueError, match=r"^step_length=.* is invalid: allowed finite values"):
+            normalised.step(bad)
+
+
+def test_is_success_closes_every_episode_and_only_the_last_step():
+    env = gymnasium.make(DISCRETE_ID, obstacle_size=0.2)
+    rng = np.random.default_rng(0)
+    seen = {True: 0, False: 0}
+    env.reset(seed=1)
+    for _ in range(2000):
+        _, _, term, trunc, info = env.step(rng.integers(5))
+        if term or trunc:
+            assert info["is_success"] == (info["outcome"] == "success")
+            seen[info["is_success"]] += 1
+            env.reset()
+        else:
+            assert "is_success" not in info
+    assert min(seen.values()) > 20  # both answers occur
+    # a truncated episode is no success
+    short = StepOverEnv(0.2, ConstantVelocity(0.0), max_steps=2)
+    short.reset(seed=0)
+    short.step(0.1)
+    _, _, term, trunc, info = short.step(0.1)
+    assert trunc and not term and info["is_success"] is False
+
+
+def test_the_spec_time_limit_is_the_environments_own():
+    still = {"velocity": ConstantVelocity(0.0), "initial_distance": 20.0}  # 100 short steps: 10 m
+    made = gymnasium.make(ENV_ID, **still)
+    made.reset(seed=0)
+    flags = [made.step(np.array([0.1]))[2:4] for _ in range(MAX_STEPS)]
+    assert flags[-1] == (False, True) and not any(t for f in flags[:-1] for t in f)
+    limited = gymnasium.make(ENV_ID, max_episode_steps=3, **still)
+    limited.reset(seed=0)
+    assert [limited.step(np.array([0.1]))[3] for _ in range(3)] == [False, False, True]
+    vec = gymnasium.make_vec(ENV_ID, num_envs=2, max_episode_steps=3, **still)
+    vec.reset(seed=0)
+    assert [vec.step(np.full(2, 0.1))[3].tolist() for _ in range(3)][-1] == [True, True]
+    assert StepOverVectorEnv(2, max_steps=5, max_episode_steps=50)._batch.max_steps == 5
+    with pytest.raises(ValueError, match=r"^max_episode_steps=0 is invalid"):
+        StepOverVectorEnv(2, max_episode_steps=0)
+
+
+@pytest.mark.parametrize("env_id, kw", MADE)
+def test_make_vec_of_every_variant_equals_gymnasium_sync_vectorisation(env_id, kw):
+    # Gymnasium's own reference: its SyncVectorEnv over gymnasium.make (TimeLimit, checker);
+    # out-of-range Box actions too (both clip them), and make_vec warns of nothing
+    n = 4
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ours = gymnasium.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+    assert [str(w.message) for w in caught] == []
+    sync = gymnasium.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kw)
+    assert isinstance(ours.unwrapped, StepOverVectorEnv) and ours.action_space == sync.action_space
+    assert data_equivalence(ours.reset(seed=5), sync.reset(seed=5), exact=True)
+    space = ours.unwrapped.single_action_space
+    rng = np.random.default_rng(2)
+    ends = successes = 0
+    for _ in range(150):
+        if isinstance(space, gymnasium.spaces.Discrete):
+            act = rng.integers(space.n, size=n)
+        else:
+            act = rng.uniform(space.low - 0.2, space.high + 0.2, (n, *space.shape)).astype(space.dtype)
+        a, b = ours.step(act), sync.step(act)
+        assert data_equivalence(a, b, exact=True), (a, b)
+        ends += int(np.sum(a[2] | a[3]))
+        successes += int(np.sum(a[4].get("is_success", [])))
+    assert ends > n and successes > 0
+
+
+def test_a_policy_as_a_planner_gives_what_playing_the_environment_gives():
+    # a deterministic policy of the observation, in each action form: the suite's runner
+    # through PolicyPlanner gives the outcomes and step counts of playing the environment
+    def index(obs):
+        return (np.floor(5 * np.abs(np.sin(3.0 * obs[..., 0] + 7.0 * obs[..., 1]))) % 5).astype(np.int64)
+
+    steps = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
+    forms = {"discrete": index, "physical": lambda obs: steps[index(obs)][..., None],
+             "normalised": lambda obs: (index(obs)[..., None] / 2.0 - 1.0).astype(np.float32)}
+    cfg = FQLConfig()
+    vel = sweep_velocities(cfg)[::20]
+    results = []
+    for action, policy in forms.items():
+        env = gymnasium.make(ENV_ID, obstacle_size=0.2, action=action)
+        planner = PolicyPlanner(policy, env)
+        suite = run_policy(planner, vel.size, 0.2, ConstantVelocity(vel), cfg)
+        played = []
+        for v in vel:
+            obs, _ = env.reset(seed=0, options={"velocity": float(v)})
+            k = 0
+            while True:
+                obs, _, term, trunc, info = env.step(policy(obs))
+                k += 1
+                if term or trunc:
+                    played.append((OUTCOMES.index(info["outcome"]), k))
+                    break
+        assert [tuple(x) for x in zip(*suite, strict=True)] == played, action
+        results.append(suite[0].tolist())
+    assert results[0] == results[1] == results[2]  # the same steps in three forms
+    assert 0 < np.sum(np.array(results[0]) == SUCCESS) < vel.size
+    # the random-velocity trials of Table 3 run through it too (common random numbers)
+    u = random_velocity_uniforms(cfg, 50)
+    out, _ = run_policy(PolicyPlanner(index, gymnasium.make(DISCRETE_ID)), 50, 0.2,
+                        NoisyVelocity(0.1, 0.1), cfg, u)
+    assert out.shape == (50,)
+    assert PolicyPlanner(index, gymnasium.make(DISCRETE_ID)).decide(2.5, 0.1) in (0.1, 0.2, 0.3, 0.4, 0.5)
+    timed = PolicyPlanner(lambda obs: np.full(len(obs), 9), gymnasium.make(DISCRETE_ID, durations=(0.6, 1.4)))
+    assert timed.decide(2.5, 0.1) == (0.5, 1.4)
+    with pytest.raises(ValueError, match=r"^env=.* is invalid: allowed a StepOverEnv"):
+        PolicyPlanner(index, gymnasium.make("CartPole-v1"))
+    with pytest.raises(ValueError, match=r"^policy\(obs\)=.* is invalid: allowed integers in \[0, 4\]"):
+        PolicyPlanner(lambda obs: np.full(len(obs), 7), gymnasium.make(DISCRETE_ID)).decide(2.5, 0.1)
+

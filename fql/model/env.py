@@ -7,16 +7,18 @@ Gymnasium environments of :mod:`fql.model.gym_env` run on it.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from fql.model import checks
 from fql.model.velocity import (
     UniformConstantVelocity,
     VelocityProcess,
 )
+
+if TYPE_CHECKING:  # simulate_sequence's table: pandas loads when it is called, not on import
+    import pandas as pd
 
 # The world's limits (docs/model.md §1), owned here; the configuration imports them.
 DT = 1.0  # s, duration of one step (single support + instantaneous double support)
@@ -325,4 +327,6 @@ def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
         t += float(dur)
         if o != RUNNING:
             break
+    import pandas as pd
+
     return pd.DataFrame(rows)

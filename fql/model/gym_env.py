@@ -2,17 +2,23 @@
 any planner as a policy.
 
 - :class:`StepOverEnv`: one biped stepping over one obstacle, a ``gymnasium.Env`` registered as
-  ``"fql/StepOver-v0"`` when :mod:`fql` is imported (:func:`register_envs`);
+  ``"fql/StepOver-v0"`` and, with the paper's five discrete steps, ``"fql/StepOverDiscrete-v0"``
+  when :mod:`fql` is imported (:func:`register_envs`, :data:`VARIANTS`);
+- :class:`ActionForm`: how an action reads as a step length and a duration: in the world's units,
+  normalised to [-1, 1], or an index of discrete candidates (the ``action`` option);
 - :class:`StepOverVectorEnv`: ``num_envs`` episodes together on the arrays of one
   :class:`fql.model.env.BatchStepOverEnv`, with Gymnasium's next-step autoreset
   (``gymnasium.make_vec("fql/StepOver-v0", num_envs=8)``);
 - :class:`PlannerPolicy`: any planner (``decide(d_obs, v_obs) -> step length``, the interface
   :class:`fql.model.policy.Planner`) as a Gymnasium policy, observations to actions, and
-  :func:`drive_episodes`, one episode per velocity with it.
+  :func:`drive_episodes`, one episode per velocity with it; :class:`PolicyPlanner` the other
+  way round: a Gymnasium policy (a deep-RL agent's ``predict``) as a planner of the suite, for
+  its runner and protocols.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import gymnasium
@@ -22,9 +28,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from fql.model import checks
+from fql.model.config import FIELD_CHECKS, PAPER
 from fql.model.env import (
     DT,
-    DURATION_SLACK,
     INITIAL_DISTANCE,
     MAX_STEPS,
     MAX_VELOCITY,
@@ -32,10 +38,10 @@ from fql.model.env import (
     RUNNING,
     STEP_MAX,
     STEP_MIN,
+    SUCCESS,
     BatchStepOverEnv,
     check_duration_set,
     check_obstacle_size,
-    check_step_lengths,
 )
 from fql.model.velocity import (
     ConstantVelocity,
@@ -77,13 +83,29 @@ class StepOverEnv(gymnasium.Env):
     motion and one longest step).
 
     ## Action
-    With one candidate duration (the default, the paper's 1 s): ``step_length`` (m), a real
-    number in [0.1, 0.5]: the swing foot lands at ``x_rob + step_length`` after one step of
-    single support. ``action_space`` is ``Box(0.1, 0.5, (1,), float64)``; a plain float is
-    accepted too. With several candidate ``durations`` (as LunarLander's ``continuous``
-    changes its action): ``[step_length, duration]`` (m, s), the duration a real number
-    between the shortest and the longest candidate; ``action_space`` is ``Box([0.1, T_min],
-    [0.5, T_max], (2,), float64)`` (docs/model.md §1.2).
+    ``action="physical"`` (the default; ``"fql/StepOver-v0"``), in the world's units. With one
+    candidate duration (the default, the paper's 1 s): ``step_length`` (m), a real number in
+    [0.1, 0.5]: the swing foot lands at ``x_rob + step_length`` after one step of single support.
+    ``action_space`` is ``Box(0.1, 0.5, (1,), float64)``; a plain float is accepted too. With
+    several candidate ``durations`` (as LunarLander's ``continuous`` changes its action):
+    ``[step_length, duration]`` (m, s), the duration a real number between the shortest and the
+    longest candidate; ``action_space`` is ``Box([0.1, T_min], [0.5, T_max], (2,), float64)``
+    (docs/model.md §1.2).
+
+    ``action="normalised"``: the same action mapped linearly onto ``[-1, 1]``, each component on
+    its own (-1 the shortest step or duration, +1 the longest); ``action_space`` is ``Box(-1, 1,
+    (1,) or (2,), float32)``, the form deep-RL libraries ask for.
+
+    ``action="discrete"`` (``"fql/StepOverDiscrete-v0"``): an integer index of the candidate
+    step lengths ``steps`` (m; default the paper's five, 0.1, 0.2, 0.3, 0.4 and 0.5 m,
+    ``FQLConfig.actions``), ``action_space`` ``Discrete(len(steps))``; with several candidate
+    durations an index of the (length, duration) pairs, the length's index times
+    ``len(durations)`` plus the duration's, ``Discrete(len(steps) * len(durations))``.
+
+    Out-of-range actions of the two Box forms are clipped to the Box, as Gymnasium's
+    continuous-control environments do (LunarLander, Pendulum, MountainCarContinuous); NaN and
+    infinite components are refused with ``ValueError``, and so is an index outside the
+    Discrete space.
 
     ## Reward
     +2 on success, -2 on either crash (eq. 9); otherwise eq. (8) on the gap after the step:
@@ -101,7 +123,12 @@ class StepOverEnv(gymnasium.Env):
     ## Episode end
     Terminated with ``info["outcome"]`` ``"success"`` (the swing foot lands beyond the far
     side), ``"crash_stance"`` (the obstacle reaches the stance foot) or ``"crash_landing"``
-    (the swing foot lands on the obstacle). Truncated after ``max_steps`` steps.
+    (the swing foot lands on the obstacle). Truncated after ``max_steps`` steps (100, never
+    reached in the paper's settings); the registered ids say it as their
+    ``spec.max_episode_steps``, so that ``gymnasium.make`` adds a ``TimeLimit`` at the same step
+    (``gymnasium.make(..., max_episode_steps=N)`` truncates at ``min(N, max_steps)``). The last
+    step's ``info["is_success"]`` is whether the episode ended in success (what
+    stable-baselines3's ``Monitor`` and success-rate logging read).
 
     ## Arguments
     ``obstacle_size`` (m, (0, 0.4]), ``velocity`` (a process of :mod:`fql.model.velocity`;
@@ -110,8 +137,10 @@ class StepOverEnv(gymnasium.Env):
     observation space's top velocity; default the process's top and at least 0.4),
     ``render_mode`` (None or "ansi": ``render()`` returns one line of text), ``durations`` (s,
     the candidate durations, increasing, in [0.6, 1.4]; default ``(1.0,)``; one candidate: every
-    step lasts it), ``band_unit`` ("nominal" or "step"). With durations ``info`` also holds
-    ``time`` (s), the time elapsed in the episode.
+    step lasts it), ``band_unit`` ("nominal" or "step"), ``action`` ("physical", "normalised"
+    or "discrete", see Action) and ``steps`` (m, the discrete action's candidate lengths: 1 to
+    1000 distinct lengths in [0.1, 0.5]). With durations ``info`` also holds ``time`` (s), the
+    time elapsed in the episode.
     """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 1}  # one step per second (DT)
@@ -120,10 +149,12 @@ class StepOverEnv(gymnasium.Env):
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  v_obs_mode: str = "previous", v_max: float | None = None,
                  render_mode: str | None = None, durations: tuple[float, ...] = (DT,),
-                 band_unit: str = "nominal") -> None:
+                 band_unit: str = "nominal", action: str = "physical",
+                 steps: tuple[float, ...] = PAPER.actions) -> None:
         self._batch = BatchStepOverEnv(1, obstacle_size, velocity, initial_distance, max_steps,
                                        v_obs_mode, band_unit=band_unit)
-        self.durations = check_duration_set(durations)
+        self.action_form = ActionForm(durations, action, steps)
+        self.durations = self.action_form.durations
         self.velocity = self._batch.velocity  # the process used when reset() gets no velocity
         self.obstacle_size = float(self._batch.obstacle_size[0])
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -141,7 +172,7 @@ class StepOverEnv(gymnasium.Env):
         self.observation_space = gymnasium.spaces.Box(
             low=np.array([d_low, 0.0]), high=np.array([self._batch.initial_distance, self.v_max]),
             dtype=np.float64)
-        self.action_space = action_space(self.durations)
+        self.action_space = self.action_form.space
         self._done = True
 
     @property
@@ -178,18 +209,21 @@ class StepOverEnv(gymnasium.Env):
         self._done = False
         return obs[0].copy(), {"v_obs": float(obs[0, 1])}
 
-    def step(self, action: float | np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         """One step: ``action`` the step length (m), or ``[step_length, duration]`` (m, s)
-        with several candidate durations (see Action)."""
+        with several candidate durations, in the form ``action`` chose (see Action)."""
         if self._done:
             raise RuntimeError("step() called on a finished episode: call reset() first")
-        s, t = split_actions(action, 1, self.durations, "step_length", single=True)
+        s, t = self.action_form.decode(self.action_form.rows(action, 1, "step_length", single=True),
+                                       "step_length")
         obs, reward, term, trunc, info = self._batch.step(s, t)
         self._done = bool(term[0] or trunc[0])
         out = {"outcome": OUTCOMES[int(info["outcome"][0])], "v": float(info["v"][0]),
                "x_rob": self.x_rob, "x_obs": self.x_obs}
         if self.durations != (DT,):
             out["time"] = float(info["time"][0])
+        if self._done:
+            out["is_success"] = bool(info["outcome"][0] == SUCCESS)
         return obs[0].copy(), float(reward[0]), bool(term[0]), bool(trunc[0]), out
 
     def render(self) -> str | None:
@@ -203,40 +237,85 @@ class StepOverEnv(gymnasium.Env):
 
 
 
-def action_space(durations: tuple[float, ...]) -> gymnasium.spaces.Box:
-    """The action space of one episode: ``Box(0.1, 0.5, (1,))`` (the step length, m) with one
-    candidate duration, ``Box([0.1, T_min], [0.5, T_max], (2,))`` (length m, duration s) with
-    several."""
-    if len(durations) == 1:
-        return gymnasium.spaces.Box(STEP_MIN, STEP_MAX, (1,), np.float64)
-    return gymnasium.spaces.Box(np.array([STEP_MIN, durations[0]]),
-                                np.array([STEP_MAX, durations[-1]]), (2,), np.float64)
+ACTIONS = ("physical", "normalised", "discrete")  # the forms of StepOverEnv's action (Action)
 
 
-def split_actions(actions: Any, n: int, durations: tuple[float, ...], name: str = "actions",
-                  single: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` actions as step lengths (m) and durations (s), each ``(n,)``, or ``ValueError``
-    naming ``name``: with one candidate duration ``n`` lengths in [0.1, 0.5] m (shape ``(n,)``;
-    one episode's, ``single``: a number or shape ``(1,)``), every step lasting the candidate;
-    with several, ``(n, 2)`` rows of (length, duration) (one episode's: shape ``(2,)``), each
-    duration within the candidates'."""
-    if len(durations) == 1:
-        a = np.asarray(check_step_lengths(actions, name))
-        if a.shape not in (((), (1,)) if single else ((n,),)):  # (1, 1) too: the space is (1,)
-            checks.fail(name, checks.shaped(a), "a number or an array of shape (1,)" if single
-                        else f"an array of shape ({n},)")
-        return a.reshape(n), np.full(n, durations[0])
-    a = checks.array(actions, name, unit="m, s")
-    if a.shape != ((2,) if single else (n, 2)):
-        checks.fail(name, checks.shaped(a), "[step_length m, duration s], shape (2,)" if single
-                    else f"rows (step_length m, duration s), shape ({n}, 2)")
-    a = a.reshape(n, 2)
-    t = checks.array(a[:, 1], f"{name} duration", low=durations[0], high=durations[-1],
-                     unit="s", slack=DURATION_SLACK)
-    return check_step_lengths(a[:, 0], f"{name} step length"), t
+class ActionForm:
+    """How an action of :class:`StepOverEnv` reads as a step length (m) and a duration (s).
+
+    ``durations`` (s): the candidate durations (one: every step lasts it, and the action is the
+    length alone); ``action``: "physical" (the world's units, ``Box`` float64 over [0.1, 0.5] m
+    and the durations' range), "normalised" (``Box(-1, 1)`` float32, mapped linearly onto those
+    ranges) or "discrete" (``Discrete``: an index of ``steps``, or of the (length, duration)
+    pairs, length-major); ``steps`` (m): the discrete candidates. ``space`` is the action space
+    of one episode. :meth:`rows` checks the shape of one action or of ``n``, :meth:`decode`
+    their values and turns them into lengths and durations, Box actions clipped to the Box.
+    """
+
+    def __init__(self, durations: tuple[float, ...] = (DT,), action: str = "physical",
+                 steps: tuple[float, ...] = PAPER.actions) -> None:
+        self.durations = check_duration_set(durations)
+        self.action = checks.one_of(action, "action", ACTIONS)
+        self.steps = FIELD_CHECKS["actions"](steps, "steps")
+        self.width = 1 if len(self.durations) == 1 else 2  # a length, or (length, duration)
+        self.low = np.array([STEP_MIN, self.durations[0]][:self.width])
+        self.high = np.array([STEP_MAX, self.durations[-1]][:self.width])
+        t = self.durations if self.width == 2 else self.durations[:1]
+        self.pairs = np.array([(x, y) for x in self.steps for y in t])  # the discrete actions
+        if self.action == "discrete":
+            self.space: gymnasium.spaces.Space = gymnasium.spaces.Discrete(len(self.pairs))
+        elif self.action == "normalised":
+            self.space = gymnasium.spaces.Box(-1.0, 1.0, (self.width,), np.float32)
+        elif self.width == 1:
+            self.space = gymnasium.spaces.Box(STEP_MIN, STEP_MAX, (1,), np.float64)
+        else:
+            self.space = gymnasium.spaces.Box(self.low, self.high, (2,), np.float64)
+
+    def _shape_text(self, n: int, single: bool) -> str:
+        if self.action == "discrete":
+            return "an integer or an array of shape (1,)" if single else f"an array of shape ({n},)"
+        if self.width == 1:
+            return "a number or an array of shape (1,)" if single else f"({n},) or ({n}, 1)"
+        return "[step_length m, duration s], shape (2,)" if single else \
+            f"rows (step_length m, duration s), shape ({n}, 2)"
+
+    def rows(self, actions: Any, n: int, name: str = "actions", single: bool = False) -> np.ndarray:
+        """``n`` actions (one episode's with ``single``) as an array of ``n`` rows, ``(n,)`` for
+        discrete actions and ``(n, width)`` for Box ones, or ``ValueError`` naming ``name``
+        unless they are real numbers of the expected shape."""
+        a = np.asarray(actions)
+        if a.dtype.kind not in "iuf":
+            checks.fail(name, checks.short(actions), "real numbers, " + self._shape_text(n, single))
+        if self.action == "discrete" or self.width == 1:
+            shapes = ((), (1,)) if single else ((n,), (n, 1)) if self.action != "discrete" else ((n,),)
+        else:
+            shapes = ((2,),) if single else ((n, 2),)
+        if a.shape not in shapes:
+            checks.fail(name, checks.shaped(a), self._shape_text(n, single))
+        return a.reshape(n) if self.action == "discrete" else a.astype(float).reshape(n, self.width)
+
+    def decode(self, rows: np.ndarray, name: str = "actions") -> tuple[np.ndarray, np.ndarray]:
+        """Step lengths (m) and durations (s), each ``(n,)``, of ``rows`` (:meth:`rows`), or
+        ``ValueError`` naming ``name``: discrete indices must be integers in the space, Box
+        components finite (NaN and infinities refused); Box actions are clipped to the Box."""
+        if self.action == "discrete":
+            k = len(self.pairs)
+            if rows.dtype.kind not in "iu" or np.any((rows < 0) | (rows >= k)):
+                checks.fail(name, checks.short(rows.tolist()), f"integers in [0, {k - 1}] "
+                            f"(Discrete({k}): indices of the candidate steps)")
+            pair = self.pairs[rows.astype(np.int64)]
+            return pair[:, 0], pair[:, 1]
+        a = checks.array(rows, name, unit="m" if self.width == 1 else "m, s")  # finite
+        if self.action == "normalised":
+            a = self.low + (np.clip(a, -1.0, 1.0) + 1.0) / 2.0 * (self.high - self.low)
+        a = np.clip(a, self.low, self.high)
+        n = a.shape[0]
+        return a[:, 0], (a[:, 1] if self.width == 2 else np.full(n, self.durations[0]))
 
 
-ENV_ID = "fql/StepOver-v0"
+ENV_ID = "fql/StepOver-v0"  # the action in the world's units
+DISCRETE_ID = "fql/StepOverDiscrete-v0"  # the paper's five discrete steps, Discrete(5)
+VARIANTS = {ENV_ID: {}, DISCRETE_ID: {"action": "discrete"}}  # registered id: StepOverEnv keywords
 
 
 class StepOverVectorEnv(VectorEnv):
@@ -253,7 +332,9 @@ class StepOverVectorEnv(VectorEnv):
 
     ## Action
     ``(num_envs,)`` or ``(num_envs, 1)`` step lengths (m) in [0.1, 0.5]; with several candidate
-    ``durations``, ``(num_envs, 2)`` rows of (step length m, duration s).
+    ``durations``, ``(num_envs, 2)`` rows of (step length m, duration s); in the form ``action``
+    chooses, as for :class:`StepOverEnv` (normalised rows, or ``(num_envs,)`` discrete indices),
+    Box actions clipped to the Box.
 
     ## Autoreset
     ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP``: the step after a
@@ -263,13 +344,17 @@ class StepOverVectorEnv(VectorEnv):
     ## Info
     As ``SyncVectorEnv`` gathers the single environments' infos: arrays ``outcome`` (str),
     ``v``, ``x_rob``, ``x_obs`` (and ``time`` with durations; stepped sub-environments) and
-    ``v_obs`` (reset ones), each with its boolean mask ``_outcome``, ``_v`` ...
+    ``v_obs`` (reset ones), each with its boolean mask ``_outcome``, ``_v`` ...; ``is_success``
+    for the sub-environments whose episode ended at that step.
 
     ## Arguments
     ``num_envs`` (>= 1), ``obstacle_size`` (m, one or one per sub-environment), ``velocity``
     (a process; ``ConstantVelocity`` may hold one velocity per sub-environment), and
     ``initial_distance``, ``max_steps``, ``v_obs_mode``, ``v_max``, ``durations``,
-    ``band_unit`` as for ``StepOverEnv``.
+    ``band_unit``, ``action``, ``steps`` as for ``StepOverEnv``. ``max_episode_steps``: the time
+    limit ``gymnasium.make_vec`` passes from the registered spec (Gymnasium has no vector
+    ``TimeLimit``); episodes truncate after ``min(max_steps, max_episode_steps)`` steps, as
+    ``gymnasium.make`` gives a single environment.
     ``reset(options={"velocity": v, "obstacle_size": L})``: one value or one per
     sub-environment, for the episodes that reset starts.
     """
@@ -280,7 +365,12 @@ class StepOverVectorEnv(VectorEnv):
                  velocity: VelocityProcess | None = None,
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  v_obs_mode: str = "previous", v_max: float | None = None,
-                 durations: tuple[float, ...] = (DT,), band_unit: str = "nominal") -> None:
+                 durations: tuple[float, ...] = (DT,), band_unit: str = "nominal",
+                 action: str = "physical", steps: tuple[float, ...] = PAPER.actions,
+                 max_episode_steps: int | None = None) -> None:
+        if max_episode_steps is not None:
+            max_steps = min(checks.positive_int(max_steps, "max_steps"),
+                            checks.positive_int(max_episode_steps, "max_episode_steps"))
         self._batch = BatchStepOverEnv(num_envs, obstacle_size, velocity, initial_distance,
                                        max_steps, v_obs_mode, band_unit=band_unit)
         self.num_envs = self._batch.n
@@ -288,7 +378,8 @@ class StepOverVectorEnv(VectorEnv):
         self.obstacle_size = self._batch.obstacle_size.copy()  # m, per sub-environment
         single = StepOverEnv(float(self.obstacle_size[0]), self.velocity, initial_distance,
                              max_steps, v_obs_mode, v_max, durations=durations,
-                             band_unit=band_unit)  # the spaces, and their checks
+                             band_unit=band_unit, action=action, steps=steps)  # the spaces
+        self.action_form = single.action_form
         self.durations = single.durations
         self.v_max = single.v_max
         self.single_observation_space = single.observation_space
@@ -364,13 +455,7 @@ class StepOverVectorEnv(VectorEnv):
                                                  np.ndarray, dict]:
         if not self._started:
             raise RuntimeError("step() called before reset()")
-        width = 1 if len(self.durations) == 1 else 2  # a length, or (length, duration)
-        a = np.asarray(actions, dtype=float)
-        if a.size != self.num_envs * width:
-            raise ValueError(f"actions has shape {a.shape}: allowed ({self.num_envs},) or "
-                             f"({self.num_envs}, 1)" if width == 1 else
-                             f"actions has shape {a.shape}: allowed ({self.num_envs}, 2)")
-        a = a.reshape(self.num_envs, width)
+        a = self.action_form.rows(actions, self.num_envs)
         restart = np.flatnonzero(self._autoreset)
         live = np.flatnonzero(~self._autoreset)
         b = self._batch
@@ -378,7 +463,7 @@ class StepOverVectorEnv(VectorEnv):
         reward, term, trunc = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
         outcome, v = np.full(n, None, dtype=object), np.zeros(n)
         if live.size:
-            s, t = split_actions(a[live, 0] if width == 1 else a[live], live.size, self.durations)
+            s, t = self.action_form.decode(a[live])
             u = self._draw(live)
             fixed = ~np.isnan(self._fixed[live])
             for part, process in ((~fixed, self.velocity),
@@ -406,6 +491,10 @@ class StepOverVectorEnv(VectorEnv):
                 items.append(("time", np.where(stepped, b.time, 0.0)))
             for key, val in items:
                 info[key], info[f"_{key}"] = val, stepped.copy()
+            ended = stepped & (term | trunc)
+            if ended.any():
+                info["is_success"] = ended & (outcome == OUTCOMES[SUCCESS])
+                info["_is_success"] = ended
         if restart.size:
             info["v_obs"] = np.where(stepped, 0.0, obs[:, 1])
             info["_v_obs"] = ~stepped
@@ -413,10 +502,13 @@ class StepOverVectorEnv(VectorEnv):
 
 
 def register_envs() -> None:
-    """Register ``"fql/StepOver-v0"`` (single and vector entry points) once."""
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(ENV_ID, entry_point="fql.model.gym_env:StepOverEnv",
-                           vector_entry_point="fql.model.gym_env:StepOverVectorEnv")
+    """Register every variant of :data:`VARIANTS` once (single and vector entry points), each
+    with ``spec.max_episode_steps`` the environments' own truncation, ``MAX_STEPS``."""
+    for env_id, kwargs in VARIANTS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(env_id, entry_point="fql.model.gym_env:StepOverEnv",
+                               vector_entry_point="fql.model.gym_env:StepOverVectorEnv",
+                               max_episode_steps=MAX_STEPS, kwargs=dict(kwargs))
 
 
 class PlannerPolicy:
@@ -467,3 +559,45 @@ def drive_episodes(env: gymnasium.Env, planner: Planner, velocities: np.ndarray
     res = [drive_episode(env, planner, options={"velocity": float(v)}) for v in vel]
     return (np.array([r[0] for r in res], dtype=np.int64),
             np.array([r[1] for r in res], dtype=np.int64))
+
+
+class PolicyPlanner:
+    """A Gymnasium policy as a planner of the suite (:class:`fql.model.policy.Planner`), so that
+    the suite's runner and protocols test it as they test every planner.
+
+    ``policy(obs) -> actions`` maps observations ``(n, 2)`` rows of ``(d_obs m, v_obs m/s)``
+    to ``n`` actions of ``env``'s action space (a trained deep-RL agent: ``lambda obs:
+    model.predict(obs, deterministic=True)[0]``); ``env`` is the :class:`StepOverEnv` (or a
+    wrapper of it) the policy acts in, whose :class:`ActionForm` turns the actions into step
+    lengths (m), or (lengths, durations) (m, s) with several candidate durations.
+    """
+
+    def __init__(self, policy: Callable[[np.ndarray], Any], env: gymnasium.Env) -> None:
+        if not callable(policy):
+            checks.fail("policy", policy, "a function of observations (n, 2) to n actions")
+        form = getattr(getattr(env, "unwrapped", None), "action_form", None)
+        if not isinstance(form, ActionForm):
+            checks.fail("env", env, "a StepOverEnv or a wrapper of one")
+        self.policy, self.action_form = policy, form
+
+    def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray) -> Any:
+        """Step lengths (m) for arrays of observations of one shape (the same shape out), or
+        (lengths, durations) (m, s) with several candidate durations."""
+        d = checks.array(d_obs, "d_obs", unit="m")
+        v = checks.array(v_obs, "v_obs", unit="m/s")
+        if d.shape != v.shape:
+            checks.fail("v_obs", checks.shaped(v), f"the shape of d_obs, {d.shape}")
+        n = d.size
+        obs = np.stack([d.reshape(n), v.reshape(n)], axis=1)
+        s, t = self.action_form.decode(self.action_form.rows(np.asarray(self.policy(obs)), n,
+                                                             "policy(obs)"), "policy(obs)")
+        if self.action_form.width == 1:
+            return s.reshape(d.shape)
+        return s.reshape(d.shape), t.reshape(d.shape)
+
+    def decide(self, d_obs: float, v_obs: float) -> Any:
+        """The step length (m) for one observation, or (length, duration) (m, s)."""
+        out = self.decide_batch(np.array([d_obs], dtype=float), np.array([v_obs], dtype=float))
+        if self.action_form.width == 1:
+            return float(out[0])
+        return float(out[0][0]), float(out[1][0])
