@@ -307,7 +307,8 @@ def dp_value(policies: list) -> plt.Figure:
         label = f"$L_{{obs}}$ = {p.size:g} m (from the start: V({p.initial_distance:g} m) = " \
                 f"{p.success_probability:.4f})"
         ax1.plot(p.d_grid, p.value, lw=1.6, color=col, label=label)
-        ax2.plot(p.d_grid, p.step_for(p.d_grid), lw=1.1, color=col)
+        steps = p.action_for(p.d_grid)  # lengths, or (lengths, durations) with durations
+        ax2.plot(p.d_grid, steps[0] if isinstance(steps, tuple) else steps, lw=1.1, color=col)
     p0 = policies[0]
     ax1.set_ylabel("success probability V(d)")
     ax1.set_ylim(-0.02, 1.02)
