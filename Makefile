@@ -60,7 +60,7 @@ test: venv lint
 	$(MAKE) reproduce QUICK=1
 
 lint: venv
-	$(VENV)/bin/ruff check fql tests bench
+	$(VENV)/bin/ruff check fql tests bench examples
 
 ## make bench: throughput and latency figures (not a test).
 bench: venv

@@ -34,6 +34,7 @@ from fql.storage.digest import files_digest
 from fql.storage.files import markdown_table, write_text
 from fql.storage.paths import ROOT, Paths
 from fql.storage.store import experiment_config
+from fql.studies.comparison import deep_rl_table
 from fql.studies.variants import FINAL_CONSTANT, FINAL_RANDOM, RANDOM, get
 
 SOURCE_GLOBS = ("fql/**/*.py", "notebooks/*.ipynb", "environment.txt", "Makefile")
@@ -514,8 +515,21 @@ def readme_beyond(paths: Paths) -> str:
     return "".join(f"- {b}\n" for b in bullets)
 
 
+# ---- the deep-RL example (examples/sb3_baselines.py) beside the suite's planners -------------
+DEEP_RL = ROOT / "examples" / "sb3_baselines.csv"  # the example's rows, one per trained agent
+
+
+def readme_deep_rl(paths: Paths, example: Path = DEEP_RL) -> str:
+    """README block ``deep-rl``: the deep-RL example's committed rows beside the suite's
+    planners (:func:`fql.studies.comparison.deep_rl_table`)."""
+    if not Path(example).exists():
+        raise FileNotFoundError(f"{example} is missing: run examples/sb3_baselines.py (README)")
+    return markdown_table(deep_rl_table(pd.read_csv(example), _table(paths, "08_baselines_constant"),
+                                        _table(paths, "08_baselines_random")))
+
+
 README_BLOCKS = {"at-a-glance": readme_glance, "open-choices": readme_open_choices,
-                 "beyond-the-paper": readme_beyond}
+                 "beyond-the-paper": readme_beyond, "deep-rl": readme_deep_rl}
 
 
 def render_readme(text: str, paths: Paths) -> str:

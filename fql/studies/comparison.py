@@ -245,3 +245,44 @@ def report_section(*paragraphs: str) -> str:
 
 __all__ = ["HEADING", "baselines_text", "bound_text", "dp_text", "planner_rows", "protocol_labels",
            "rate_row", "report_section", "tabular_rows", "wide_table"]
+
+
+# ---- the deep-RL example (examples/sb3_baselines.py) beside these planners -------------------
+DEEP_RL_BEST = "best possible (the bound; the DP policy)"
+
+
+def _rate_text(x: Any) -> str:
+    """A success rate (%) with one decimal, a whole number without it; text cells as they are."""
+    return f"{float(x):.1f}".removesuffix(".0") if isinstance(x, (int, float, np.number)) else str(x)
+
+
+def _spread(rates: pd.Series) -> str:
+    """Success rates (%) over seeds as ``mean (min-max)``, or the one rate of one seed."""
+    if len(rates) == 1:
+        return _rate_text(rates.iloc[0])
+    return f"{_rate_text(rates.mean())} ({_rate_text(rates.min())}-{_rate_text(rates.max())})"
+
+
+def deep_rl_table(rows: pd.DataFrame, constant: pd.DataFrame, random: pd.DataFrame) -> pd.DataFrame:
+    """Per protocol and obstacle size, each learner of the deep-RL example's ``rows`` (columns
+    ``learner``, ``L_obs (m)``, ``seed``, ``steps``, ``constant velocity (%)`` and ``random
+    velocity (%)``) as mean (range) over its seeds, beside the FQL and tabular Q columns of
+    notebook 08's tables ``constant`` and ``random`` (:func:`wide_table`) and the best possible
+    rate: the discrete bound at constant velocity, the DP policy at random velocity."""
+    protocols = (("constant (Table 1's velocities)", "constant velocity (%)", constant,
+                  "bound, discrete steps"),
+                 ("random (Table 3's trials)", "random velocity (%)", random, "DP policy"))
+    out = []
+    for label, rate, suite, best in protocols:
+        suite = suite.set_index(suite["L_obs (m)"].round(6))
+        fixed = [(c, c) for c in suite.columns if c.startswith(("FQL", "tabular Q"))]
+        for size in sorted(rows["L_obs (m)"].unique()):
+            row = {"protocol": label, "L_obs (m)": f"{size:g}"}
+            for learner, agents in rows[np.isclose(rows["L_obs (m)"], size)].groupby("learner"):
+                steps = " / ".join(f"{s:,}" for s in sorted(agents["steps"].unique()))
+                n = agents["seed"].nunique()
+                row[f"{learner} ({n} seed{'s' * (n > 1)}, {steps} steps)"] = _spread(agents[rate])
+            for col, name in [*fixed, (best, DEEP_RL_BEST)]:
+                row[name] = _rate_text(suite[col].get(round(float(size), 6), "–"))
+            out.append(row)
+    return pd.DataFrame(out).fillna("–")
