@@ -4,6 +4,7 @@ its address at once (a short connect time-out), not after dask's 30 s."""
 
 from __future__ import annotations
 
+import contextlib
 import socket
 
 import numpy as np
@@ -80,15 +81,58 @@ def test_a_scheduler_that_does_not_answer_is_given_the_short_connect_time_out(mo
     assert settings.CONNECT_TIMEOUT <= 5
 
 
+def listening(greeting: bytes | None):
+    """A server on a free local port that sends ``greeting`` to whoever connects (a dask
+    scheduler sends its handshake), or nothing (an HTTP server waits for a request)."""
+    import threading
+
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(4)
+
+    def serve() -> None:
+        held = []  # open until the listener closes
+        with contextlib.suppress(OSError):
+            while True:
+                conn, _ = listener.accept()
+                held.append(conn)
+                if greeting is not None:
+                    conn.sendall(greeting)
+        for conn in held:
+            conn.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    return listener
+
+
 def test_a_reachable_address_is_accepted_and_looked_at_once(monkeypatch):
     pytest.importorskip("distributed")
-    with socket.socket() as listener:
-        listener.bind(("127.0.0.1", 0))
-        listener.listen(4)
+    with listening(b"\x01handshake") as listener:
         address = f"tcp://127.0.0.1:{listener.getsockname()[1]}"
         monkeypatch.setenv(settings.SCHEDULER_ENV, address)
         assert settings.check_settings()[settings.SCHEDULER_ENV] == address
     settings.check_settings()  # closed since, but looked at already in this process
+
+
+def test_a_server_that_is_not_a_dask_scheduler_is_refused_instead_of_waited_for(monkeypatch):
+    # a dashboard's or web server's port: dask's client waited for its handshake for ever
+    pytest.importorskip("distributed")
+    with listening(None) as listener:
+        port = listener.getsockname()[1]
+        monkeypatch.setenv(settings.SCHEDULER_ENV, f"tcp://127.0.0.1:{port}")
+        with pytest.raises(ValueError, match=rf"^FQL_SCHEDULER='tcp://127.0.0.1:{port}' is "
+                                             rf"invalid: allowed the address of a dask scheduler "
+                                             rf"\(127.0.0.1:{port} accepts connections but sent "
+                                             r"no dask handshake"):
+            train_small()
+
+
+def test_a_host_name_the_resolver_cannot_encode_is_refused_naming_the_variable(monkeypatch):
+    pytest.importorskip("distributed")
+    monkeypatch.setenv(settings.SCHEDULER_ENV, "tcp://a..b:8786")  # an empty label: UnicodeError
+    with pytest.raises(ValueError, match=r"^FQL_SCHEDULER='tcp://a\.\.b:8786' is invalid: allowed "
+                                         r"the address of a reachable dask scheduler"):
+        settings.check_settings()
 
 
 def test_the_other_settings_are_checked_too(monkeypatch, tmp_path):
@@ -119,3 +163,18 @@ def test_every_setting_the_package_reads_is_checked():
             continue
         named |= set(re.findall(r"""["'](FQL_[A-Z_]+)["']""", path.read_text(encoding="utf-8")))
     assert named == set(settings.SETTINGS)
+
+
+def test_a_root_that_is_not_there_is_refused_at_import_and_never_made(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    missing = tmp_path / "typo" / "checkout"
+    code = "from fql.storage.paths import Paths; Paths('results').make()"
+    r = subprocess.run([sys.executable, "-c", code], env={**os.environ, settings.ROOT_ENV:
+                                                          str(missing)},
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0
+    assert f"FQL_ROOT={str(missing)!r} is invalid: allowed an existing folder" in r.stderr
+    assert not (tmp_path / "typo").exists()

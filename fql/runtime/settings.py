@@ -5,7 +5,7 @@ them all before any work.
   [1, :data:`WORKERS_PER_CORE` per core]; default one per core; 1: no pool.
 - ``FQL_SCHEDULER``: a dask.distributed scheduler to send the work to instead,
   ``protocol://host:port`` (tcp, tls, ws, wss, ucx), which must accept a connection within
-  :data:`CONNECT_TIMEOUT` seconds.
+  :data:`CONNECT_TIMEOUT` seconds (over plain tcp, and send dask's handshake within as many).
 - ``FQL_ROOT``: the checkout the notebooks and results live in (:mod:`fql.storage.paths`), an
   existing folder.
 
@@ -77,14 +77,34 @@ def scheduler() -> str | None:
     if raw not in _REACHED and m["protocol"] != "ucx":  # ucx does not speak plain TCP
         host, port = m["host"].strip("[]"), int(m["port"])
         try:
-            socket.create_connection((host, port), timeout=CONNECT_TIMEOUT).close()
-        except OSError as exc:  # refused, unknown host, or no answer (TimeoutError)
+            conn = socket.create_connection((host, port), timeout=CONNECT_TIMEOUT)
+        except (OSError, UnicodeError) as exc:  # refused, unknown host, no answer (TimeoutError),
+            # or a host name the IDNA codec cannot encode (an empty or overlong label: a..b)
             why = f"within {CONNECT_TIMEOUT:g} s" if isinstance(exc, TimeoutError) else f"({exc})"
             _fail(SCHEDULER_ENV, raw, f"the address of a reachable dask scheduler (no answer "
                                       f"from {host}:{port} {why}; is it running, and is the "
                                       "address right?)")
+        with conn:
+            silent = m["protocol"] == "tcp" and not _speaks_first(conn)
+        if silent:  # dask's client would wait for its handshake for ever
+            _fail(SCHEDULER_ENV, raw, f"the address of a dask scheduler ({host}:{port} accepts "
+                                      f"connections but sent no dask handshake within "
+                                      f"{CONNECT_TIMEOUT:g} s: a dashboard (8787) or another "
+                                      "server's port? a dask scheduler listens on 8786 by "
+                                      "default)")
         _REACHED.add(raw)
     return raw
+
+
+def _speaks_first(conn: socket.socket) -> bool:
+    """Whether the server of ``conn`` sends something within :data:`CONNECT_TIMEOUT` s unasked,
+    as a dask scheduler sends its handshake over plain TCP (an HTTP server waits for a
+    request)."""
+    conn.settimeout(CONNECT_TIMEOUT)
+    try:
+        return bool(conn.recv(1))
+    except OSError:  # TimeoutError included
+        return False
 
 
 def root() -> str | None:

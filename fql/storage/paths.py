@@ -8,19 +8,21 @@ reproduce`` passes ``results`` or ``results/quick``) and ask this module for eve
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from fql.runtime.settings import ROOT_ENV
+from fql.runtime.settings import root
 
 
 def _checkout() -> Path:
-    """The checkout the notebooks and results live in: ``$FQL_ROOT`` if set, else the folder
-    holding the package when it has ``notebooks/`` (a checkout or an editable install), else the
-    current directory (an installed package: importable anywhere, runs need a checkout)."""
-    if os.environ.get(ROOT_ENV):
-        return Path(os.environ[ROOT_ENV]).resolve()
+    """The checkout the notebooks and results live in: ``$FQL_ROOT`` if set (checked here, at
+    import, before anything is written under it: a folder that is not there is refused, not
+    made), else the folder holding the package when it has ``notebooks/`` (a checkout or an
+    editable install), else the current directory (an installed package: importable anywhere,
+    runs need a checkout)."""
+    chosen = root()
+    if chosen is not None:
+        return Path(chosen).resolve()
     here = Path(__file__).resolve().parents[2]
     return here if (here / "notebooks").is_dir() else Path.cwd().resolve()
 
