@@ -42,8 +42,8 @@ print(scratch_jit.twice(21))
 """
 
 
-def run(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+def run(tmp_path: Path, *args: str, cache: Path | None = None) -> subprocess.CompletedProcess:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache or tmp_path / "cache"),
            "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
     return subprocess.run([sys.executable, "-c", RUN, *args], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=300)
@@ -99,3 +99,27 @@ def test_a_cache_that_cannot_be_written_is_said_once_and_the_code_runs_uncached(
     assert r.stderr.count(f"numba's compile cache {cache} cannot be written") == 1
     assert "No space left on device" in r.stderr
     assert not list(cache.rglob("scratch_jit.twice-*"))
+
+
+def test_an_empty_numba_cache_dir_is_the_default_folder_not_the_working_directory(tmp_path):
+    code = "from fql.model import compile_cache; print(compile_cache.cache_folder())"
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
+                       env={**os.environ, "NUMBA_CACHE_DIR": ""}, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == str(ROOT / ".cache" / "numba")
+
+
+def test_a_damaged_entry_where_numba_fell_back_is_named_by_that_folder(tmp_path):
+    # NUMBA_CACHE_DIR a file: numba caches beside the source (__pycache__) instead; the message
+    # names that folder, never the file (nor, with the fix, would it say rm -rf of it)
+    (tmp_path / "scratch_jit.py").write_text(MODULE)
+    unusable = tmp_path / "a-file"
+    unusable.write_text("")
+    assert run(tmp_path, cache=unusable).returncode == 0
+    fallback = tmp_path / "__pycache__"
+    (index,) = fallback.glob("scratch_jit.twice-*.nbi")
+    index.write_bytes(b"")
+    r = run(tmp_path, "--cannot-drop", cache=unusable)
+    assert r.returncode != 0
+    assert f"numba's compile cache {fallback} holds a damaged entry" in r.stderr
+    assert f"delete the folder {fallback}" in r.stderr and str(unusable) not in r.stderr

@@ -1,8 +1,9 @@
 """numba's compile cache: where it is, and what a damaged entry does.
 
-Compiled code is cached on disk in ``NUMBA_CACHE_DIR``, by default ``.cache/numba`` at the top of
-the repository (git-ignored), so that only the first run pays the compilation. Import this
-module before numba (:mod:`fql.model.compiled` does), so that the default is in force.
+Compiled code is cached on disk in ``NUMBA_CACHE_DIR``, by default (unset or empty)
+``.cache/numba`` at the top of the repository (git-ignored), so that only the first run pays the
+compilation. Import this module before numba (:mod:`fql.model.compiled` does), so that the
+default is in force.
 
 A cache entry numba cannot read (a truncated or emptied index ``.nbi`` or data file ``.nbc``:
 ``UnpicklingError: pickle data was truncated``, ``EOFError: Ran out of input``) would make every
@@ -19,16 +20,24 @@ import os
 import sys
 from pathlib import Path
 
-os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(__file__).resolve().parents[2] / ".cache" / "numba"))
+if not os.environ.get("NUMBA_CACHE_DIR"):  # unset or empty (numba's "beside the source")
+    os.environ["NUMBA_CACHE_DIR"] = str(Path(__file__).resolve().parents[2] / ".cache" / "numba")
 
 from numba.core import caching  # noqa: E402  (after NUMBA_CACHE_DIR is set)
 
 _LOAD = getattr(caching.Cache.load_overload, "__wrapped_load__", caching.Cache.load_overload)
 
 
-def cache_folder() -> Path:
-    """The folder numba caches compiled code in (``NUMBA_CACHE_DIR``)."""
-    return Path(os.environ["NUMBA_CACHE_DIR"])
+def cache_folder(cache: caching.Cache | None = None) -> Path:
+    """The folder numba caches compiled code in (``NUMBA_CACHE_DIR``); for the entry of
+    ``cache``, the folder numba put it in when that is elsewhere (numba falls back to a
+    ``__pycache__`` beside the source, or a folder of the user's, when ``NUMBA_CACHE_DIR``
+    cannot be used: a file, a read-only folder)."""
+    configured = Path(os.environ["NUMBA_CACHE_DIR"])
+    if cache is None:
+        return configured
+    own = Path(cache._cache_file._index_path).parent
+    return configured if own.is_relative_to(configured) else own
 
 
 def _drop_files(paths: list[Path]) -> None:
@@ -52,7 +61,7 @@ def _load_or_drop(self: caching.Cache, sig, target_context):
     try:
         return _LOAD(self, sig, target_context)
     except Exception as exc:  # noqa: BLE001 (any entry numba cannot read or rebuild)
-        folder = cache_folder()
+        folder = cache_folder(self)
         files = entry_files(self)
         func = f"{self._py_func.__module__}.{self._py_func.__qualname__}"
         what = (f"numba's compile cache {folder} holds a damaged entry for {func} "
@@ -75,7 +84,7 @@ def _save_or_say(self: caching.Cache, sig, data) -> None:
     try:
         _SAVE(self, sig, data)
     except OSError as exc:
-        folder = cache_folder()
+        folder = cache_folder(self)
         if folder not in _UNWRITABLE:
             _UNWRITABLE.add(folder)
             print(f"numba's compile cache {folder} cannot be written ({exc}): the compiled code "
