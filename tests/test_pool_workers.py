@@ -145,3 +145,43 @@ def test_a_worker_killed_under_a_run_is_named_with_its_signal_and_what_to_lower(
     # the broken workers are replaced: the next run has workers anew
     assert parallel.run_chunks(abs, [range(1)] * 2, lambda c: (-1,), pool) == [1, 1]
     parallel.release_pools()
+
+
+INTERRUPTED = """
+import json, os, signal, threading, time
+from fql.runtime import parallel
+pool = parallel.process_pool(2)
+assert pool.submit(abs, -1).result() == 1
+print(json.dumps(sorted(pool._processes)), flush=True)
+threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT)).start()  # Ctrl-C under the run
+try:
+    parallel.run_chunks(time.sleep, [range(1)] * 4, lambda c: (120,), pool)
+except KeyboardInterrupt:
+    print(json.dumps(sorted(pool._processes)), flush=True)  # none: ended with the interrupt
+input()  # the test has looked at the workers
+print(parallel.run_chunks(abs, [range(1)] * 2, lambda c: (-3,), pool), flush=True)
+"""
+
+
+def test_an_interrupted_run_ends_its_workers_at_once_and_the_pool_serves_the_next_run():
+    # without that, the workers compute their chunks (two minutes here) for nothing, and the
+    # interrupted process waits for them before it can exit
+    env = {**os.environ, parallel.WORKERS_ENV: "2"}
+    env.pop(parallel.SCHEDULER_ENV, None)
+    owner = subprocess.Popen([sys.executable, "-c", INTERRUPTED], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True, env=env)
+    workers: list[int] = []
+    try:
+        workers = json.loads(owner.stdout.readline())
+        assert len(workers) == 2
+        assert json.loads(owner.stdout.readline()) == []
+        assert wait_until(lambda: all(gone(w) for w in workers)), \
+            [w for w in workers if not gone(w)]
+        out, _ = owner.communicate("\n", timeout=60)
+        assert owner.returncode == 0 and out.strip() == "[3, 3]"
+    finally:
+        owner.kill()
+        owner.wait(timeout=30)
+        for w in workers:
+            if not gone(w):
+                os.kill(w, signal.SIGKILL)

@@ -21,6 +21,7 @@ a thread. A worker killed under a run is named in the error, with its signal and
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import ctypes
 import math
 import multiprocessing
@@ -121,13 +122,21 @@ class _Workers:
         finally:
             self._done.set()
 
+    def terminate(self) -> None:
+        """End the workers now (SIGTERM), the work they run abandoned, then shut down."""
+        for process in list((self.executor._processes or {}).values()):
+            with contextlib.suppress(OSError, ValueError):  # ended already, or closed
+                process.terminate()
+        self.shutdown()
+
 
 class LocalPool(cf.Executor):
     """A pool of ``workers`` processes that forks its workers when work comes and shuts them down
     after :data:`IDLE_SECONDS` without any (no future pending), so that an idle process (a
     notebook's kernel) holds none; the next ``submit`` forks them anew, and a pool broken by a
-    dead worker is replaced at the next ``submit``. ``shutdown`` ends the workers now; the pool
-    stays usable. Which workers run the work never changes a result."""
+    dead worker is replaced at the next ``submit``. ``shutdown`` ends the workers once their
+    running work is done, ``terminate`` at once (an interrupted run); the pool stays usable.
+    Which workers run the work never changes a result."""
 
     def __init__(self, workers: int) -> None:
         self._max_workers = workers
@@ -189,13 +198,25 @@ class LocalPool(cf.Executor):
         workers.shutdown()
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        """End the workers now (the next ``submit`` forks them anew)."""
+        """End the workers once their running work is done (the next ``submit`` forks them
+        anew)."""
+        workers = self._take()
+        if workers is not None:
+            workers.shutdown()
+
+    def terminate(self) -> None:
+        """End the workers now, abandoning the work they run (an interrupted run: Ctrl-C); the
+        next ``submit`` forks them anew."""
+        workers = self._take()
+        if workers is not None:
+            workers.terminate()
+
+    def _take(self) -> _Workers | None:
         with self._lock:
             if self._timer is not None:
                 self._timer.cancel()
             workers, self._workers = self._workers, None
-        if workers is not None:
-            workers.shutdown()
+        return workers
 
 
 def release_pools() -> None:
@@ -288,7 +309,9 @@ def run_chunks(fn: Callable[..., Any], chunks: Sequence[range], args_of: Callabl
 
     ``done(chunk)`` is called in this process as each chunk finishes (progress bars). A worker
     that dies under the run raises ``BrokenProcessPool`` naming it, its signal and what to lower
-    (a :class:`LocalPool` forks a pool anew for the next run).
+    (a :class:`LocalPool` forks a pool anew for the next run). An interrupt (``KeyboardInterrupt``)
+    ends a :class:`LocalPool`'s workers at once, so that it returns without waiting for the
+    chunks they run.
     """
     if executor is None:
         out = []
@@ -308,9 +331,14 @@ def run_chunks(fn: Callable[..., Any], chunks: Sequence[range], args_of: Callabl
                 done(chunks[i])
     except cf.process.BrokenProcessPool as exc:
         raise cf.process.BrokenProcessPool(_broken_message(processes, executor)) from exc
-    except BaseException:
+    except BaseException as exc:
         for f in futures:
             f.cancel()
+        if not isinstance(exc, Exception) and isinstance(executor, LocalPool):
+            # an interrupt (Ctrl-C, a kernel's interrupt): the running and queued chunks are
+            # abandoned with their workers, instead of being waited for at exit or computed
+            # in the background for nothing
+            executor.terminate()
         raise
     return results
 
