@@ -98,6 +98,11 @@ ON_MOUNT = textwrap.dedent("""
                                          snapshots=np.zeros((40, *q.shape)),
                                          td_abs=np.zeros((40, 1, 1)), snapshot_every=1)
         attempt("model", lambda: model_files.save_models(mnt / "models" / "fql-big.npz", models))
+        from fql.model.protocols import trace_episode
+        from fql.views.recording import record_episode  # rerun's file writer hung on a full disk
+
+        trace = trace_episode(np.zeros((cfg.n_rules, len(cfg.actions))), 0.2, cfg, 0.1)
+        attempt("recording", lambda: record_episode(mnt / "rerun" / "ep.rrd", trace, cfg, 0.2))
     else:
         attempt("text", lambda: files.write_text(mnt / "tables" / "t.csv", "x"))
         attempt("stored", lambda: store.load_or_train(cfg, Paths(mnt), progress=False))
@@ -124,8 +129,9 @@ def on_mount(tmp_path: Path, mount: str, what: str) -> dict:
 def test_a_full_tmpfs_names_the_target_and_leaves_no_temporary_file(tmp_path):
     mnt = tmp_path / "mnt"
     out = on_mount(tmp_path, f"mount -t tmpfs -o size=64k tmpfs {mnt} && mkdir {mnt}/tables "
-                             f"{mnt}/models", "full")
-    for name, target in (("text", mnt / "tables" / "big.csv"), ("model", mnt / "models" / "fql-big.npz")):
+                             f"{mnt}/models {mnt}/rerun", "full")
+    for name, target in (("text", mnt / "tables" / "big.csv"), ("model", mnt / "models" / "fql-big.npz"),
+                         ("recording", mnt / "rerun" / "ep.rrd")):
         code, filename, text = out[name]
         assert code == errno.ENOSPC and filename == str(target), out
         assert "no space left on the disk holding" in text and "free space" in text

@@ -197,8 +197,9 @@ def _stable_ids(blueprint: rrb.Blueprint, key: str) -> rrb.Blueprint:
 def write_rrd(path: Path, name: str, application_id: str, blueprint: rrb.Blueprint | None,
               fill: Callable[[rr.RecordingStream], None]) -> Path:
     """Write recording ``name`` to ``path`` atomically: ``fill(rec)`` logs into a fresh stream
-    with a fixed id, no wall-clock timelines and no properties. Raises if the file exceeds
-    :data:`MAX_BYTES`."""
+    with a fixed id, no wall-clock timelines and no properties, kept in memory and written by
+    :func:`fql.storage.model_files.atomic_write` (a full disk is named as every writer names it).
+    Raises if the recording exceeds :data:`MAX_BYTES`."""
     path = Path(path)
     if blueprint is not None:
         blueprint = _stable_ids(blueprint, application_id)
@@ -208,14 +209,18 @@ def write_rrd(path: Path, name: str, application_id: str, blueprint: rrb.Bluepri
                                  send_properties=False, batcher_config=_batch_all())
         rec.set_log_time_enabled(False)
         rec.set_log_tick_enabled(False)
-        rec.save(tmp, default_blueprint=blueprint)
+        # into memory, then written here: rerun's own file writer, on a full disk, hangs in its
+        # flush or at exit (or says only "File-writer thread shut down prematurely")
+        stream = rec.binary_stream()
+        if blueprint is not None:
+            rec.send_blueprint(blueprint, make_active=False, make_default=True)
         fill(rec)
-        rec.flush()
+        data = stream.read(flush=True) or b""
         rec.disconnect()
-        os.chmod(tmp, 0o644)  # readable like the other results (mkstemp makes it private)
-        size = tmp.stat().st_size
-        if size > MAX_BYTES:
-            raise RuntimeError(f"recording {name!r} is {size} bytes: allowed <= {MAX_BYTES}")
+        data += stream.read(flush=True) or b""
+        if len(data) > MAX_BYTES:
+            raise RuntimeError(f"recording {name!r} is {len(data)} bytes: allowed <= {MAX_BYTES}")
+        tmp.write_bytes(data)  # a full disk: OSError, named by atomic_write
 
     atomic_write(path, write)
     return path
