@@ -54,9 +54,16 @@ reproduce: venv
 ## make test [TEST_WORKERS=N]: lint, the whole test suite (on one pytest-xdist worker per core;
 ## the runs of the runner, which take the checkout's lock, on one of them), then the quick
 ## reproduction.
+# TEST_WORKERS: a whole number (0: no workers, every test in one process), auto or logical (one
+# per core), empty: logical; else an error, before any work.
 TEST_WORKERS ?= logical
+TEST_WORKERS_BAD = $(error TEST_WORKERS=$(TEST_WORKERS) is invalid: allowed a whole number of pytest-xdist workers (0: none, every test in one process), auto or logical (one per core), or empty (logical))
+NOT_DIGITS = $(subst 9,,$(subst 8,,$(subst 7,,$(subst 6,,$(subst 5,,$(subst 4,,$(subst 3,,$(subst 2,,$(subst 1,,$(subst 0,,$(1)))))))))))
+TEST_N := $(strip $(if $(word 2,$(TEST_WORKERS)),$(TEST_WORKERS_BAD),\
+  $(if $(strip $(TEST_WORKERS)),$(if $(filter auto logical,$(TEST_WORKERS)),$(TEST_WORKERS),\
+    $(if $(call NOT_DIGITS,$(TEST_WORKERS)),$(TEST_WORKERS_BAD),$(TEST_WORKERS))),logical)))
 test: venv lint
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
+	$(PY) -m pytest -q -n $(TEST_N) --dist loadgroup
 	$(MAKE) reproduce QUICK=1
 
 lint: venv

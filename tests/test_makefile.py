@@ -50,6 +50,26 @@ def test_quick_refuses_anything_else_before_running(tmp_path, value):
     assert "fql.pipeline.reproduce" not in r.stdout
 
 
+# ---- TEST_WORKERS ---------------------------------------------------------------------------
+@pytest.mark.parametrize(("value", "n"), [("", "logical"), ("logical", "logical"), ("auto", "auto"),
+                                          ("0", "0"), ("3", "3")])
+def test_test_workers_accepts_a_whole_number_auto_or_logical(tmp_path, value, n):
+    r = make(scratch(tmp_path), "-n", "test", f"TEST_WORKERS={value}")
+    assert r.returncode == 0, r.stderr
+    (line,) = [x for x in r.stdout.splitlines() if "-m pytest" in x]
+    assert f" -n {n} " in line
+
+
+@pytest.mark.parametrize("value", ["abc", "-1", "2 3", "1.5", "all"])
+def test_test_workers_refuses_anything_else_before_any_work(tmp_path, value):
+    # pytest-xdist refused them after the lint had run, in its own words ("2 3" made "3" a test)
+    r = make(scratch(tmp_path), "-n", "test", f"TEST_WORKERS={value}")
+    assert r.returncode != 0
+    assert f"TEST_WORKERS={value} is invalid: allowed a whole number of pytest-xdist workers" \
+        in r.stderr
+    assert "ruff" not in r.stdout and "pytest" not in r.stdout
+
+
 # ---- the environment -----------------------------------------------------------------------
 FAKE_PYTHON = """#!/bin/sh
 # stands in for python: "-c CODE" prints $FAKE_PYTHON_VERSION (the version check);
