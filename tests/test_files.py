@@ -75,3 +75,36 @@ def test_a_write_error_without_a_file_name_names_the_target(tmp_path, monkeypatc
         write_text(tmp_path / "README.md", "text\n")
     assert err.value.filename == str(tmp_path / "README.md") and err.value.errno == errno.ENOSPC
     assert not list(tmp_path.iterdir())  # no temporary file left
+
+
+def _full_disk(*args, **kwargs):
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+def test_a_figure_whose_svg_cannot_be_written_keeps_its_old_png(tmp_path, monkeypatch):
+    # the PNG was renamed into place before the SVG failed: a new PNG beside an old SVG
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    png, svg = save_figure(fig, tmp_path / "f.png")
+    old = png.read_bytes(), svg.read_bytes()
+    fig, ax = plt.subplots()
+    ax.plot([1, 0], [0, 1])
+    real = type(fig).savefig
+    monkeypatch.setattr(type(fig), "savefig", lambda self, tmp, format, **kw: _full_disk()
+                        if format == "svg" else real(self, tmp, format=format, **kw))
+    with pytest.raises(OSError, match="f.svg"):
+        save_figure(fig, tmp_path / "f.png")
+    assert (png.read_bytes(), svg.read_bytes()) == old
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png", "f.svg"]
+
+
+def test_a_table_whose_markdown_cannot_be_written_keeps_its_old_csv(tmp_path, monkeypatch):
+    csv = tmp_path / "t.csv"
+    write_table(pd.DataFrame({"x": [1]}), csv)
+    real = Path.write_text
+    monkeypatch.setattr(Path, "write_text", lambda self, *a, **kw: _full_disk()
+                        if self.name.startswith(".t.md.") else real(self, *a, **kw))
+    with pytest.raises(OSError, match="t.md"):
+        write_table(pd.DataFrame({"x": [2]}), csv)
+    assert csv.read_text() == "x\n1\n" and csv.with_suffix(".md").read_text().endswith("| 1 |\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv", "t.md"]

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from fql.storage.model_files import atomic_write
+from fql.storage.model_files import atomic_write, atomic_writes
 
 
 def write_text(path: Path, text: str) -> Path:
@@ -20,11 +20,14 @@ def write_text(path: Path, text: str) -> Path:
 
 
 def write_table(df: pd.DataFrame, csv_path: Path, float_format: str = "%.6g") -> str:
-    """Write ``df`` as CSV (``csv_path``) and Markdown (same name, ``.md``); return the Markdown."""
+    """Write ``df`` as CSV (``csv_path``) and Markdown (same name, ``.md``), both or neither
+    replaced; return the Markdown."""
     csv_path = Path(csv_path)
-    write_text(csv_path, df.to_csv(index=False, float_format=float_format, lineterminator="\n"))
+    csv = df.to_csv(index=False, float_format=float_format, lineterminator="\n")
     md = markdown_table(df, float_format)
-    write_text(csv_path.with_suffix(".md"), md + "\n")
+    atomic_writes([(csv_path, lambda tmp: tmp.write_text(csv, encoding="utf-8")),
+                   (csv_path.with_suffix(".md"), lambda tmp: tmp.write_text(md + "\n",
+                                                                            encoding="utf-8"))])
     return md
 
 
@@ -42,16 +45,18 @@ def markdown_table(df: pd.DataFrame, float_format: str = "%.6g") -> str:
 
 
 def save_figure(fig, path_png: Path) -> tuple[Path, Path]:
-    """Save ``fig`` as PNG and SVG (same stem), deterministically and atomically; close it."""
+    """Save ``fig`` as PNG and SVG (same stem), deterministically and atomically (both or
+    neither replaced); close it."""
     import matplotlib
     import matplotlib.pyplot as plt
 
     path_png = Path(path_png)
     path_svg = path_png.with_suffix(".svg")
     with matplotlib.rc_context({"svg.hashsalt": "fql", "svg.fonttype": "path"}):
-        atomic_write(path_png, lambda tmp: fig.savefig(tmp, format="png", dpi=120,
-                                                        metadata={"Software": None}))
-        atomic_write(path_svg, lambda tmp: fig.savefig(tmp, format="svg",
-                                                        metadata={"Date": None, "Creator": None}))
+        atomic_writes([(path_png, lambda tmp: fig.savefig(tmp, format="png", dpi=120,
+                                                          metadata={"Software": None})),
+                       (path_svg, lambda tmp: fig.savefig(tmp, format="svg",
+                                                          metadata={"Date": None,
+                                                                    "Creator": None}))])
     plt.close(fig)
     return path_png, path_svg

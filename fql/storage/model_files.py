@@ -76,19 +76,29 @@ def atomic_write(path: Path, write) -> None:
 
     Any ``OSError`` on the way (a full disk, a read-only folder) is raised as
     :func:`write_error`: naming ``path``, with what to do; the temporary file is removed."""
-    path = Path(path)
-    tmp = None
+    atomic_writes([(path, write)])
+
+
+def atomic_writes(items) -> None:
+    """:func:`atomic_write` of several files that belong together (a figure's PNG and SVG):
+    every ``write(tmp_path)`` first, then the renames, so that a write that fails (a full
+    disk) replaces none of them."""
+    done: list[tuple[Path, Path]] = []
+    path = None
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = _new_temporary(path)
-        write(tmp)
-        os.replace(tmp, path)
-    except OSError as exc:  # making the folder, the temporary file, writing it, renaming it
+        for path, write in ((Path(p), w) for p, w in items):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            done.append((path, _new_temporary(path)))
+            write(done[-1][1])
+        for path, tmp in done:
+            os.replace(tmp, path)
+    except OSError as exc:  # making a folder, a temporary file, writing it, renaming it
         raise write_error(path, exc) from exc
     finally:
-        if tmp is not None and os.path.exists(tmp):
-            with contextlib.suppress(OSError):
-                os.remove(tmp)
+        for _, tmp in done:
+            if os.path.exists(tmp):
+                with contextlib.suppress(OSError):
+                    os.remove(tmp)
 
 
 def save_models(path: Path, models: SavedModels) -> None:
