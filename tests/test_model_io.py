@@ -153,6 +153,13 @@ def damage(tmp_path, how):
     elif how == "zip_without_npy":
         with zipfile.ZipFile(path, "w") as zf:
             zf.writestr("readme.txt", "hello")
+    elif how in FOREIGN:  # arrays numpy reads that no fql model holds
+        name, kind = FOREIGN[how]
+        a[name] = a[name].astype(kind)
+        write_npz(path, a)
+    elif how == "sizes_2d":
+        a["sizes"] = a["sizes"].reshape(1, -1)
+        write_npz(path, a)
     elif how == "one_array_npy":  # np.save's format, not a zip archive of arrays
         with open(path, "wb") as fh:
             np.save(fh, a["q"])
@@ -161,7 +168,10 @@ def damage(tmp_path, how):
     return path
 
 
-DAMAGES = ["truncated", "few_bytes", "empty", "random_bytes", "text", "missing_format",
+FOREIGN = {"q_strings": ("q", str), "q_complex": ("q", complex), "q_bool": ("q", bool),
+           "sizes_strings": ("sizes", str), "seeds_floats": ("seeds", float),
+           "snapshots_complex": ("snapshots", complex)}
+DAMAGES = [*FOREIGN, "sizes_2d", "truncated", "few_bytes", "empty", "random_bytes", "text", "missing_format",
            "missing_config", "missing_q", "missing_sizes", "missing_seeds", "missing_snapshot_every",
            "missing_snapshots", "missing_td_abs", "nan", "nan_snapshot", "nan_td", "inf",
            "wrong_shape", "wrong_sizes",

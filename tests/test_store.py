@@ -165,3 +165,19 @@ def test_two_output_agents_are_stored_under_the_one_key_scheme(tmp_path, monkeyp
         load_or_train(changed, paths, snapshot_every=10, progress=False)  # another key: trained
     assert len(calls) == 3
     assert store.prune_models(paths) == []
+
+
+def test_a_file_of_another_configuration_under_a_key_s_name_is_retrained_not_refused(tmp_path,
+                                                                                     monkeypatch):
+    """A model file of another learner copied under this key's name (a foreign file) is another
+    key's model: trained anew and replaced, as any file with other fields is, not a dead end."""
+    paths = Paths(tmp_path).make()
+    cfg = CFG.replace(obstacle_sizes=(0.2,))
+    other = cfg.replace(gamma=0.5)
+    load_or_train(other, paths, progress=False)
+    (made,) = paths.models.glob("*.npz")
+    made.rename(paths.model(model_key(cfg, (0.2,), (0, 1), None)))
+    calls = _trained_again(monkeypatch)
+    got = load_or_train(cfg, paths, progress=False)
+    assert len(calls) == 1 and got.config == cfg
+    assert load_or_train(cfg, paths, progress=False).config == cfg and len(calls) == 1

@@ -140,6 +140,19 @@ def damaged(path: Path, what: str) -> ValueError:
     return ValueError(f"model file {path} {what}: {DELETE_HINT}")
 
 
+def _check_kinds(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """:func:`damaged` unless every array of ``arrays`` holds what :func:`save_models` writes:
+    integer ``seeds``, floats otherwise, ``sizes`` and ``seeds`` in 1-D (a file of strings or
+    complex numbers is not a model, though numpy reads it)."""
+    for name, a in arrays.items():
+        integers = name == "seeds"
+        if a.dtype.kind not in ("iu" if integers else "f") \
+                or (name in ("sizes", "seeds") and a.ndim != 1):
+            raise damaged(path, f"is damaged: {name} holds {a.dtype} of shape {a.shape}, expected "
+                                f"{'integers' if integers else 'floats'}"
+                                + (" in a 1-D array" if name in ("sizes", "seeds") else ""))
+
+
 def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
     """Load a file written by :func:`save_models`; ``expected`` must match its configuration.
     A file that is not one (not a zip archive of arrays, missing or damaged arrays) raises
@@ -161,6 +174,9 @@ def load_models(path: Path, expected: FQLConfig | None = None) -> SavedModels:
         raise damaged(path, f"is damaged or not an fql model ({type(exc).__name__}: {exc})") from exc
     if fmt != FORMAT:
         raise damaged(path, f"has format {fmt!r}: allowed {FORMAT!r}")
+    arrays = {"q": q, "sizes": sizes, "seeds": seeds, **({"snapshots": snaps, "td_abs": td}
+                                                          if every else {})}
+    _check_kinds(path, arrays)
     try:
         cfg = FQLConfig.from_dict(json.loads(cfg_json))
     except (ValueError, TypeError) as exc:

@@ -77,8 +77,10 @@ def load_or_train(config: FQLConfig, paths: Paths, sizes: tuple[float, ...] | No
     path = paths.model(model_key(config, sizes, seeds, snapshot_every))
     with key_lock(path):  # another process training this key: wait, then load its file
         if path.exists():
-            m = load_models(path, expected=config)
-            if m.key == fields:  # every field of the key, as stored in the file
+            m = load_models(path)
+            if m.key == fields and m.config.learner_dict() == config.learner_dict() \
+                    and np.array_equal(m.sizes, sizes) and np.array_equal(m.seeds, seeds):
+                # every field of the key, as stored in the file, and the arrays it keys
                 return TrainedAgents(m.q, m.sizes, m.seeds, config, m.snapshots, m.td_abs,
                                      m.snapshot_every or None)
         t = train_agents(config, sizes, seeds, snapshot_every, progress, executor=executor)
