@@ -48,6 +48,13 @@ def test_dict_round_trip_and_hash():
         FQLConfig.from_dict({**d, "colour": "red"})
 
 
+@pytest.mark.parametrize("d", [None, [("gamma", 0.5)], "gamma=0.5"])
+def test_from_dict_refuses_what_is_not_a_dict(d):
+    # None raised "'NoneType' object is not iterable"; a list of pairs named its items as fields
+    with pytest.raises(ValueError, match=r"^d=.* is invalid: allowed a dict of configuration"):
+        FQLConfig.from_dict(d)
+
+
 def test_numbers_given_as_int_or_float_are_the_same_configuration():
     a, b = PAPER.replace(gamma=1, beta=1, p_eps=0), PAPER.replace(gamma=1.0, beta=1.0, p_eps=0.0)
     assert a == b and a.learner_hash() == b.learner_hash()

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -264,6 +264,8 @@ class FQLConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> FQLConfig:
         """The configuration of :meth:`to_dict`; unknown keys raise ``ValueError``."""
+        if not isinstance(d, Mapping):
+            checks.fail("d", d, "a dict of configuration fields (FQLConfig.to_dict())")
         _refuse_unknown(d)
         return cls(**d)
 
