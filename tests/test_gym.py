@@ -1,6 +1,7 @@
 """The step-over world as Gymnasium environments: the checker, the spaces, the vector
 environment against SyncVectorEnv and single episodes, and planners driving them."""
 
+import re
 import warnings
 
 import gymnasium
@@ -122,6 +123,78 @@ def test_reset_options_apply_to_one_episode_and_are_checked():
         StepOverEnv(0.2, NoisyVelocity(0.3, 0.2), v_max=0.4)
     with pytest.raises(ValueError, match="render_mode"):
         StepOverEnv(0.2, render_mode="human")
+
+
+@pytest.mark.parametrize(("kwargs", "says"), [
+    ({"v_max": "0.8"}, "v_max='0.8' is invalid: allowed a finite velocity"),
+    ({"v_max": [0.8]}, "v_max=[0.8] is invalid: allowed a finite velocity"),
+    ({"v_max": True}, "v_max=True is invalid: allowed a finite velocity"),
+    ({"velocity": 0.2}, "velocity=0.2 is invalid: allowed a velocity process of fql.model.velocity"
+                        ", e.g. ConstantVelocity(0.2)"),
+    ({"velocity": "uniform"}, "velocity='uniform' is invalid: allowed a velocity process"),
+])
+def test_make_refuses_bad_arguments_in_the_package_s_form(kwargs, says):
+    # v_max='x' or [1]: a TypeError; True: taken as 1; velocity=0.2: an AttributeError
+    with pytest.raises(ValueError) as err:
+        gymnasium.make(ENV_ID, **kwargs)
+    assert says in str(err.value)
+    with pytest.raises(ValueError, match="is invalid: allowed"):
+        StepOverVectorEnv(2, **kwargs)
+
+
+BAD_OPTIONS = [({"velocity": "0.2"}, "options['velocity']='0.2' is invalid: allowed a finite"),
+               ({"velocity": "fast"}, "options['velocity']='fast' is invalid"),
+               ({"velocity": None}, "options['velocity']=None is invalid"),
+               ({"velocity": True}, "options['velocity']=True is invalid"),
+               ({"velocity": 1j}, "options['velocity']=1j is invalid"),
+               ({"obstacle_size": "0.3"}, "options['obstacle_size']='0.3' is invalid: allowed"),
+               ({"obstacle_size": None}, "options['obstacle_size']=None is invalid"),
+               ("velocity=0.1", "options='velocity=0.1' is invalid: allowed None or a dict"),
+               ([("velocity", 0.1)], "options=[('velocity', 0.1)] is invalid: allowed None or")]
+
+
+@pytest.mark.parametrize(("options", "says"), BAD_OPTIONS)
+def test_reset_options_of_the_wrong_kind_are_refused_naming_the_option(options, says):
+    # float() took strings (and True), and raised its own TypeError for None or a list
+    with pytest.raises(ValueError) as err:
+        StepOverEnv(0.2).reset(seed=0, options=options)
+    assert says in str(err.value)
+    named = says.partition(" is invalid")[0]  # one value, or one per sub-environment
+    with pytest.raises(ValueError, match=re.escape(named) + " is invalid: allowed"):
+        StepOverVectorEnv(2, 0.2).reset(seed=0, options=options)
+
+
+@pytest.mark.parametrize("seed", [[1.5, 2, 3], "abc", True, -5, [0, -1, 2], 2.0])
+def test_seeds_that_are_not_whole_numbers_are_refused(seed):
+    # [1.5, 2, 3] was seeded as [1, 2, 3], True as 1, "abc" raised int()'s own error, -5
+    # gymnasium's
+    with pytest.raises(ValueError, match=r"^seed=.* is invalid: allowed an integer >= 0"):
+        StepOverVectorEnv(3).reset(seed=seed)
+    if not isinstance(seed, (list, str)):
+        with pytest.raises(ValueError, match=r"^seed=.* is invalid: allowed an integer >= 0"):
+            StepOverEnv(0.2).reset(seed=seed)
+
+
+@pytest.mark.parametrize("actions", ["x", ["a", "b", "c"], np.array([True, False, True]),
+                                     np.full((1, 3), 0.3)])
+def test_vector_env_step_refuses_actions_that_are_not_step_lengths(actions):
+    # a string raised float()'s error; shape (1, 3) was taken for (3,)
+    env = StepOverVectorEnv(3)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"^actions"):
+        env.step(actions)
+
+
+@pytest.mark.parametrize("num_envs", [10**9, 0, "2", True])
+def test_a_number_of_sub_environments_out_of_bounds_is_refused_before_any_allocation(num_envs):
+    # 10**9 allocated arrays of a billion floats until the out-of-memory killer came
+    from fql.model.env import MAX_BATCH
+
+    with pytest.raises(ValueError, match=rf"^num_envs={num_envs!r} is invalid: allowed an integer "
+                                         rf"in \[1, {MAX_BATCH}\]"):
+        StepOverVectorEnv(num_envs)
+    with pytest.raises(ValueError, match=rf"^num_envs={num_envs!r} is invalid"):
+        gymnasium.make_vec(ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point")
 
 
 def test_step_takes_a_float_or_a_one_element_array():

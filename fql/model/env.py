@@ -16,6 +16,7 @@ from fql.model import checks
 from fql.model.velocity import (
     UniformConstantVelocity,
     VelocityProcess,
+    check_velocity,
 )
 
 # The world's limits (docs/model.md §1), owned here; the configuration imports them.
@@ -27,6 +28,7 @@ MAX_OBSTACLE_SIZE = 0.4  # m, longest obstacle (the shortest is any length > 0)
 MAX_VELOCITY = 0.4  # m/s, top of the paper's obstacle velocity range [0, 0.4] (docs/model.md §1.1)
 INITIAL_DISTANCE = 2.5  # m, front foot to the near side at the start (docs/model.md §1.1)
 MAX_STEPS = 100  # steps before truncation (never reached in the paper's settings, §1.5)
+MAX_BATCH = 10**7  # episodes a batch world advances together (far above any protocol's; 1 GB)
 V_OBS_MODES = ("previous", "current", "gap")  # what v_obs measures (docs/model.md §2.2, §7.5)
 V_OBS_STARTS = ("moving", "zero")  # v_obs before the first step (docs/model.md §2.3, §7.5)
 D_OBS_SIDES = ("near", "far")  # where d_obs is measured to (docs/model.md §2.1, §7.17)
@@ -125,6 +127,13 @@ def check_duration_set(durations: Any, name: str = "durations") -> tuple[float, 
     return t
 
 
+def check_batch(n: Any, name: str = "n") -> int:
+    """The number of episodes of a batch world as an ``int``, or ``ValueError`` unless it is an
+    integer in [1, :data:`MAX_BATCH`] (each episode lives in several float arrays: 10**9 of them
+    ran out of memory instead of being refused)."""
+    return checks.positive_int(n, name, MAX_BATCH, "episodes advanced together")
+
+
 def check_obstacle_size(size: Any, name: str = "obstacle_size") -> float:
     """``size`` (m) as a float, or ``ValueError`` unless it is a finite number in (0, 0.4]."""
     return checks.number(size, name, 0.0, MAX_OBSTACLE_SIZE, low_open=True, unit="m")
@@ -173,7 +182,7 @@ class BatchStepOverEnv:
         self.d_obs_side = checks.one_of(d_obs_side, "d_obs_side", D_OBS_SIDES)
         self.band_at = checks.one_of(band_at, "band_at", BAND_ATS)
         self.band_unit = checks.one_of(band_unit, "band_unit", BAND_UNITS)
-        n = checks.positive_int(n, "n")
+        n = check_batch(n)
         sizes = checks.array(obstacle_size, "obstacle_size", low=0.0, high=MAX_OBSTACLE_SIZE,
                              low_open=True, unit="m")  # (0, 0.4], as check_obstacle_size says
         if sizes.ndim > 1 or sizes.ndim == 1 and sizes.size != n:
@@ -183,7 +192,8 @@ class BatchStepOverEnv:
             check_obstacle_size(float(s))
         self.n = n
         self.obstacle_size = sizes
-        self.velocity = velocity if velocity is not None else UniformConstantVelocity()
+        self.velocity = check_velocity(velocity) if velocity is not None else \
+            UniformConstantVelocity()
         self.initial_distance = check_initial_distance(initial_distance)
         self.max_steps = checks.positive_int(max_steps, "max_steps")
         self.x_rob = np.zeros(n)

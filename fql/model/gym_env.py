@@ -13,6 +13,7 @@ any planner as a policy.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import gymnasium
@@ -26,6 +27,7 @@ from fql.model.env import (
     DT,
     DURATION_SLACK,
     INITIAL_DISTANCE,
+    MAX_OBSTACLE_SIZE,
     MAX_STEPS,
     MAX_VELOCITY,
     OUTCOMES,
@@ -33,6 +35,7 @@ from fql.model.env import (
     STEP_MAX,
     STEP_MIN,
     BatchStepOverEnv,
+    check_batch,
     check_duration_set,
     check_obstacle_size,
     check_step_lengths,
@@ -133,7 +136,8 @@ class StepOverEnv(gymnasium.Env):
         top = max(velocity_bound(self.velocity), MAX_VELOCITY)
         if v_max is None:
             v_max = top
-        elif not (np.isfinite(v_max) and v_max >= velocity_bound(self.velocity) and v_max > 0):
+        elif not (checks.is_real(v_max) and np.isfinite(v_max)
+                  and v_max >= velocity_bound(self.velocity) and v_max > 0):
             raise ValueError(f"v_max={v_max!r} is invalid: allowed a finite velocity > 0 m/s and "
                              f">= the velocity process's top {velocity_bound(self.velocity)} m/s")
         self.v_max = float(v_max)
@@ -156,21 +160,15 @@ class StepOverEnv(gymnasium.Env):
               ) -> tuple[np.ndarray, dict]:
         """Start an episode; ``options`` (``"velocity"`` m/s, ``"obstacle_size"`` m) apply to this
         episode only (later resets without them use the constructor's values again)."""
-        options = dict(options or {})
-        unknown = sorted(set(options) - {"velocity", "obstacle_size"})
-        if unknown:
-            raise ValueError(f"options={unknown} is invalid: allowed keys 'velocity', "
-                             "'obstacle_size'")
+        options = check_options(options)
         velocity = self.velocity
         if "velocity" in options:
-            v = float(options["velocity"])
-            if not 0.0 <= v <= self.v_max:
-                raise ValueError(f"options['velocity']={v!r} is invalid: allowed [0, "
-                                 f"{self.v_max}] m/s (v_max)")
-            velocity = ConstantVelocity(v)
-        size = check_obstacle_size(float(options.get("obstacle_size", self.obstacle_size)),
+            velocity = ConstantVelocity(checks.number(
+                options["velocity"], "options['velocity']", 0.0, self.v_max, unit="m/s",
+                why="v_max"))
+        size = check_obstacle_size(options.get("obstacle_size", self.obstacle_size),
                                    "options['obstacle_size']")
-        super().reset(seed=int(seed) if isinstance(seed, np.integer) else seed)
+        super().reset(seed=None if seed is None else checks.nonnegative_int(seed, "seed"))
         self._batch.velocity = velocity
         self._batch.obstacle_size[:] = size
         self._batch.np_random = self.np_random  # one generator: the one gymnasium seeds
@@ -201,6 +199,23 @@ class StepOverEnv(gymnasium.Env):
                 f"[{self.x_obs:.3f}, {self.x_obs + float(b.obstacle_size[0]):.3f}] m, gap "
                 f"{self.x_obs - self.x_rob:.3f} m, v_obs {float(b.v_obs[0]):.3f} m/s")
 
+
+
+RESET_OPTIONS = ("velocity", "obstacle_size")  # what reset(options=...) may fix for an episode
+
+
+def check_options(options: Any) -> dict:
+    """``reset``'s ``options`` as a dict: None, or a mapping with keys of
+    :data:`RESET_OPTIONS` only."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        checks.fail("options", options, "None or a dict with keys 'velocity', 'obstacle_size'")
+    unknown = sorted(map(str, set(options) - set(RESET_OPTIONS)))
+    if unknown:
+        raise ValueError(f"options={unknown} is invalid: allowed keys 'velocity', "
+                         "'obstacle_size'")
+    return dict(options)
 
 
 def action_space(durations: tuple[float, ...]) -> gymnasium.spaces.Box:
@@ -281,8 +296,9 @@ class StepOverVectorEnv(VectorEnv):
                  initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
                  v_obs_mode: str = "previous", v_max: float | None = None,
                  durations: tuple[float, ...] = (DT,), band_unit: str = "nominal") -> None:
-        self._batch = BatchStepOverEnv(num_envs, obstacle_size, velocity, initial_distance,
-                                       max_steps, v_obs_mode, band_unit=band_unit)
+        self._batch = BatchStepOverEnv(check_batch(num_envs, "num_envs"), obstacle_size, velocity,
+                                       initial_distance, max_steps, v_obs_mode,
+                                       band_unit=band_unit)
         self.num_envs = self._batch.n
         self.velocity = self._batch.velocity
         self.obstacle_size = self._batch.obstacle_size.copy()  # m, per sub-environment
@@ -307,8 +323,8 @@ class StepOverVectorEnv(VectorEnv):
                 self._gens[i] = seeding.np_random()[0]
         return np.array([self._gens[i].random() for i in rows])
 
-    def _per_env(self, value: Any, name: str) -> np.ndarray:
-        a = np.asarray(value, dtype=float)
+    def _per_env(self, value: Any, name: str, **bounds: Any) -> np.ndarray:
+        a = checks.array(value, f"options[{name!r}]", **bounds)
         if a.ndim > 1 or (a.ndim == 1 and a.size != self.num_envs):
             raise ValueError(f"options[{name!r}] has shape {a.shape}: allowed one value or "
                              f"{self.num_envs}")
@@ -329,24 +345,25 @@ class StepOverVectorEnv(VectorEnv):
               ) -> tuple[np.ndarray, dict]:
         """Start every sub-environment's episode; ``seed`` an int (``seed + i`` for
         sub-environment ``i``) or one seed per sub-environment."""
-        options = dict(options or {})
-        unknown = sorted(set(options) - {"velocity", "obstacle_size"})
-        if unknown:
-            raise ValueError(f"options={unknown} is invalid: allowed keys 'velocity', "
-                             "'obstacle_size'")
+        options = check_options(options)
         fixed = np.full(self.num_envs, np.nan)
         if "velocity" in options:
-            fixed = self._per_env(options["velocity"], "velocity")
-            if not np.all((fixed >= 0) & (fixed <= self.v_max)):
-                raise ValueError(f"options['velocity']={fixed.tolist()[:5]} is invalid: allowed "
-                                 f"[0, {self.v_max}] m/s (v_max)")
+            fixed = self._per_env(options["velocity"], "velocity", low=0.0, high=self.v_max,
+                                  unit="m/s")
         sizes = self.obstacle_size.copy()
         if "obstacle_size" in options:
-            sizes = self._per_env(options["obstacle_size"], "obstacle_size")
-            BatchStepOverEnv(self.num_envs, sizes)  # validates every size
+            sizes = self._per_env(options["obstacle_size"], "obstacle_size", low=0.0,
+                                  high=MAX_OBSTACLE_SIZE, low_open=True, unit="m")
         if seed is not None:
-            seeds = ([int(seed) + i for i in range(self.num_envs)]
-                     if isinstance(seed, (int, np.integer)) else [int(s) for s in seed])
+            allowed = f"an integer >= 0, or a sequence of {self.num_envs} of them"
+            if checks.is_integer(seed):
+                seeds = [checks.nonnegative_int(seed, "seed") + i for i in range(self.num_envs)]
+            elif isinstance(seed, (Sequence, np.ndarray)) and not isinstance(seed, (str, bytes)):
+                if any(not checks.is_integer(s) or s < 0 for s in seed):  # 1.5 was taken as 1
+                    checks.fail("seed", seed, allowed)
+                seeds = [int(s) for s in seed]
+            else:
+                checks.fail("seed", seed, allowed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed has {len(seeds)} values: allowed an int or "
                                  f"{self.num_envs} seeds")
@@ -365,16 +382,19 @@ class StepOverVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("step() called before reset()")
         width = 1 if len(self.durations) == 1 else 2  # a length, or (length, duration)
-        a = np.asarray(actions, dtype=float)
-        if a.size != self.num_envs * width:
-            raise ValueError(f"actions has shape {a.shape}: allowed ({self.num_envs},) or "
-                             f"({self.num_envs}, 1)" if width == 1 else
-                             f"actions has shape {a.shape}: allowed ({self.num_envs}, 2)")
-        a = a.reshape(self.num_envs, width)
+        n = self.num_envs
+        shapes = ((n,), (n, 1)) if width == 1 else ((n, 2),)
+        a = np.asarray(actions)
+        if a.dtype.kind not in "iuf":  # strings, booleans, objects (autoresetting rows' too)
+            checks.fail("actions", checks.short(a), "real numbers (m, s), shape "
+                        + " or ".join(map(str, shapes)))
+        if a.shape not in shapes:  # (1, n) was taken for (n,)
+            raise ValueError(f"actions has shape {a.shape}: allowed ({n},) or ({n}, 1)"
+                             if width == 1 else f"actions has shape {a.shape}: allowed ({n}, 2)")
+        a = a.astype(float).reshape(n, width)
         restart = np.flatnonzero(self._autoreset)
         live = np.flatnonzero(~self._autoreset)
         b = self._batch
-        n = self.num_envs
         reward, term, trunc = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
         outcome, v = np.full(n, None, dtype=object), np.zeros(n)
         if live.size:

@@ -13,6 +13,7 @@ feeds every agent's uniforms from that agent's own stream). Two calls make an ep
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -120,6 +121,17 @@ class UniformStepVelocity:
 
 VelocityProcess = (ConstantVelocity | UniformConstantVelocity | NoisyVelocity | NoisyUniformVelocity
                    | UniformStepVelocity)
+
+
+def check_velocity(velocity: Any, name: str = "velocity") -> VelocityProcess:
+    """``velocity`` if it is a velocity process (``episode_base`` and ``step_velocity``, as the
+    classes above have), else ``ValueError`` (a number is not one: ``ConstantVelocity(v)``)."""
+    if not (callable(getattr(velocity, "episode_base", None))
+            and callable(getattr(velocity, "step_velocity", None))):
+        checks.fail(name, velocity, "a velocity process of fql.model.velocity, e.g. "
+                    "ConstantVelocity(0.2) for a constant 0.2 m/s, or UniformConstantVelocity(0.0, "
+                    "0.4)")
+    return velocity
 
 
 def training_velocity(low: float, high: float, noise: float = 0.0, per_step: bool = False
