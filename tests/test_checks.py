@@ -309,3 +309,60 @@ def test_config_none_is_a_clear_error(call):
 def test_train_agents_refuses_duplicate_sizes():
     with pytest.raises(ValueError, match=r"^sizes=.* without duplicates"):
         train_agents(TINY, sizes=(0.2, 0.2))
+
+
+@pytest.mark.parametrize("every", [1.5, True, "10", 0, 6])
+def test_train_agents_refuses_a_snapshot_interval_that_is_not_a_whole_number_of_episodes(every):
+    # 1.5 and True trained, "10" raised a TypeError of the comparison
+    with pytest.raises(ValueError, match=rf"^snapshot_every={every!r} is invalid: allowed an "
+                                         r"integer in \[1, 5\]"):
+        train_agents(TINY, snapshot_every=every)
+
+
+@pytest.mark.parametrize("executor", [5, object(), 1.0])
+def test_an_executor_that_cannot_take_work_is_refused_before_any(executor):
+    # an AttributeError ("'int' object has no attribute 'submit'") in the run
+    with pytest.raises(ValueError, match=r"^executor=.* is invalid: allowed an Executor, None or "
+                                         r"'default'$"):
+        train_agents(TINY, executor=executor)
+
+
+@pytest.mark.parametrize(("sizes", "says"), [(["a"], r"sizes=\['a'\] is invalid: allowed real"),
+                                             ([[0.2]], r"sizes=array of shape \(1, 1\)"),
+                                             (0.2, r"sizes=array of shape \(\) is invalid"),
+                                             ([0.5], r"sizes=\[0.5\] is invalid: allowed finite")])
+def test_evaluate_agents_refuses_sizes_that_are_not_one_size_per_row(sizes, says):
+    # strings: float()'s own message; [[0.2]] and 0.2 were taken
+    with pytest.raises(ValueError, match="^" + says + r".* one size per row of q"):
+        evaluate_agents(np.zeros((1, 1, 66, 5)), sizes, PAPER)
+
+
+def test_evaluate_agents_refuses_no_velocities():
+    with pytest.raises(ValueError, match=r"^velocities=.* is invalid: allowed a 1-D array of one "
+                                         r"or more velocities"):
+        evaluate_agents(np.zeros((1, 1, 66, 5)), [0.2], PAPER, np.array([]))
+
+
+@pytest.mark.parametrize("velocity", [None, "fast", [0.1, 0.2]])
+def test_trace_episode_refuses_a_velocity_that_is_neither_a_number_nor_a_process(velocity):
+    # None: an AttributeError of the missing episode_base
+    with pytest.raises(ValueError, match=r"^velocity=.* is invalid: allowed (a velocity process|"
+                                         r"a finite number)"):
+        trace_episode(np.zeros((66, 5)), 0.2, PAPER, velocity)
+
+
+@pytest.mark.parametrize("bad", [np.nan, 1.5, -0.1])
+def test_uniforms_outside_the_unit_interval_are_refused_before_any_episode(bad):
+    # NaN gave an IndexError deep in the rule base, 1.5 a velocity outside the process's range
+    cfg = PAPER.replace(max_steps=20)
+    noisy = fql.NoisyVelocity(0.1, 0.1)
+    u = np.full((2, cfg.max_steps + 1), 0.5)
+    u[1, 3] = bad
+    q = np.zeros((2, 66, 5))
+    calls = [lambda: trace_episode(q[0], 0.2, cfg, noisy, u[1]),
+             lambda: run_policy(GreedyPlanner(q[0], cfg), 2, 0.2, noisy, cfg, u),
+             lambda: random_velocity_trials(q, 0.2, cfg, n_trials=2, uniforms=u)]
+    for call in calls:
+        with pytest.raises(ValueError, match=r"^uniforms=.* is invalid: allowed finite values in "
+                                             r"\[0, 1\]"):
+            call()

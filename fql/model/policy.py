@@ -36,7 +36,7 @@ from fql.model.env import (
     check_obstacle_size,
     check_step_lengths,
 )
-from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
+from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess, check_uniforms
 
 
 @runtime_checkable
@@ -213,12 +213,8 @@ def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
                     "decide_batch(d_obs, v_obs) (fql.model.policy.Planner), or a function "
                     "decide(rows, d_obs, v_obs)")
     n = checks.positive_int(n, "n")
-    if uniforms is None:
-        uniforms = np.zeros((n, config.max_steps + 1))
-    uniforms = np.asarray(uniforms, dtype=float)
-    if uniforms.ndim != 2 or uniforms.shape[0] != n or uniforms.shape[1] < config.max_steps + 1:
-        raise ValueError(f"uniforms has shape {uniforms.shape}: allowed (n={n}, >= max_steps + 1 = "
-                         f"{config.max_steps + 1})")
+    uniforms = np.zeros((n, config.max_steps + 1)) if uniforms is None else \
+        check_uniforms(uniforms, n, config.max_steps)
     env = BatchStepOverEnv.for_config(config, n, sizes, velocity)
     env.reset_rows(np.arange(n), uniforms[:, 0], uniforms[:, 0])
     outcome = np.zeros(n, dtype=np.int64)
@@ -253,10 +249,8 @@ def run_greedy(tables: np.ndarray, sizes: np.ndarray, velocity: VelocityProcess,
     shape = (n, config.n_rules, 2) if config.with_durations else (n, config.n_rules)
     if not isinstance(velocity, (ConstantVelocity, NoisyVelocity)) or tables.shape != shape:
         return run_greedy_numpy(tables, sizes, velocity, config, uniforms)
-    u = np.zeros((n, config.max_steps + 1)) if uniforms is None else np.asarray(uniforms, dtype=float)
-    if u.ndim != 2 or u.shape[0] != n or u.shape[1] < config.max_steps + 1:
-        raise ValueError(f"uniforms has shape {u.shape}: allowed (n={n}, >= max_steps + 1 = "
-                         f"{config.max_steps + 1})")
+    u = np.zeros((n, config.max_steps + 1)) if uniforms is None else \
+        check_uniforms(uniforms, n, config.max_steps)
     sizes_a = np.broadcast_to(np.asarray(sizes, dtype=float), (n,)).copy()
     for s in np.unique(sizes_a):
         check_obstacle_size(float(s))

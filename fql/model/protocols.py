@@ -38,7 +38,13 @@ from fql.model.policy import (
     split_table,
 )
 from fql.model.train import train_batch
-from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
+from fql.model.velocity import (
+    ConstantVelocity,
+    NoisyVelocity,
+    VelocityProcess,
+    check_uniforms,
+    check_velocity,
+)
 from fql.runtime.seeding import generator
 
 
@@ -99,13 +105,16 @@ def evaluate_agents(q: np.ndarray, sizes: np.ndarray, config: FQLConfig,
     """
     q = check_q(q, check_config(config), leading=2)
     vel = test_velocities(config) if velocities is None else checks.array(
-        velocities, "velocities", (None,), low=0.0, unit="m/s", what="a 1-D array of velocities")
+        velocities, "velocities", (None,), low=0.0, unit="m/s",
+        what="a 1-D array of one or more velocities")
+    if vel.size == 0:
+        checks.fail("velocities", velocities, "a 1-D array of one or more velocities")
     ns, nr = q.shape[:2]
-    if np.size(sizes) != ns:
-        raise ValueError(f"sizes has {np.size(sizes)} values: allowed one per row of q ({ns})")
+    sizes = checks.array(sizes, "sizes", (ns,), 0.0, MAX_OBSTACLE_SIZE, low_open=True, unit="m",
+                         what=f"one size per row of q, shape ({ns},)")
     tables = greedy_table(q, config)
     tables = tables.reshape(ns * nr, *tables.shape[2:])
-    out = evaluate_constant(tables, np.repeat(np.asarray(sizes, dtype=float), nr), vel, config)
+    out = evaluate_constant(tables, np.repeat(sizes, nr), vel, config)
     return out.reshape(ns, nr, vel.size)
 
 
@@ -131,11 +140,8 @@ def random_velocity_trials(q: np.ndarray, size: float, config: FQLConfig,
     >= max_steps + 1)``)."""
     size = check_obstacle_size(size, "size")
     q = check_q(q, check_config(config), leading=1)
-    u = random_velocity_uniforms(config, n_trials) if uniforms is None else np.asarray(uniforms,
-                                                                                       dtype=float)
-    if u.ndim != 2 or u.shape[0] != n_trials or u.shape[1] < config.max_steps + 1:
-        raise ValueError(f"uniforms has shape {u.shape}: allowed (n_trials={n_trials}, >= "
-                         f"max_steps + 1 = {config.max_steps + 1})")
+    u = random_velocity_uniforms(config, n_trials) if uniforms is None else \
+        check_uniforms(uniforms, n_trials, config.max_steps, "n_trials")
     n = q.shape[0]
     tables = np.repeat(greedy_table(q, config), n_trials, axis=0)
     out, _ = run_greedy(tables, np.full(n * n_trials, size), NoisyVelocity(base, amplitude),
@@ -159,11 +165,12 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
     check_config(config)
     size = check_obstacle_size(size, "size")
     process = ConstantVelocity(checks.number(velocity, "velocity", 0.0, unit="m/s")) \
-        if np.isscalar(velocity) else velocity
+        if np.isscalar(velocity) else check_velocity(velocity)
     u = np.zeros(config.max_steps + 1) if uniforms is None else np.asarray(uniforms, dtype=float)
     if u.ndim != 1 or u.size < config.max_steps + 1:
         raise ValueError(f"uniforms has shape {u.shape}: allowed one row of >= max_steps + 1 = "
                          f"{config.max_steps + 1} values")
+    check_uniforms(u[None, :], 1, config.max_steps)
     q = check_q(q, config, leading=0)
     rb = rule_base_for(config)
     steps, durations = split_table(greedy_table(q, config), config)

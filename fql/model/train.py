@@ -114,9 +114,9 @@ def check_inputs(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     one stream per agent): the agents' sizes and seed indices."""
     check_config(config)
     sizes, seed_indices = agent_rows(sizes, seed_indices)
-    if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
-        raise ValueError(f"snapshot_every={snapshot_every!r} is invalid: allowed "
-                         f"[1, episodes={config.episodes}]")
+    if snapshot_every is not None:
+        checks.integer(snapshot_every, "snapshot_every", 1, config.episodes,
+                       f"episodes between two snapshots: at most episodes={config.episodes}")
     if generators is not None and len(generators) != sizes.size:
         raise ValueError(f"generators has {len(generators)} streams: allowed one per agent "
                          f"({sizes.size})")

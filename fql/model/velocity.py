@@ -134,6 +134,19 @@ def check_velocity(velocity: Any, name: str = "velocity") -> VelocityProcess:
     return velocity
 
 
+def check_uniforms(uniforms: Any, n: int, max_steps: int, rows: str = "n") -> np.ndarray:
+    """The uniforms of ``n`` episodes as a float array ``(n, >= max_steps + 1)`` (column 0 for
+    the episode's base and the second before the first step, column ``k`` for step ``k``), or
+    ``ValueError`` unless it has that shape and every value is in [0, 1] (``rows`` names ``n`` in
+    the message)."""
+    u = np.asarray(uniforms)
+    if u.ndim != 2 or u.shape[0] != n or u.shape[1] < max_steps + 1:
+        raise ValueError(f"uniforms has shape {u.shape}: allowed ({rows}={n}, >= max_steps + 1 = "
+                         f"{max_steps + 1})")
+    return checks.array(u, "uniforms", low=0.0, high=1.0,
+                        what=f"uniforms, shape ({rows}={n}, >= {max_steps + 1})")
+
+
 def training_velocity(low: float, high: float, noise: float = 0.0, per_step: bool = False
                       ) -> VelocityProcess:
     """The training process of a configuration: U[low, high] m/s drawn once per episode

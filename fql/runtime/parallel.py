@@ -276,12 +276,12 @@ def chosen_executor(executor: cf.Executor | None | str, small: bool) -> cf.Execu
     """What a computation's ``executor`` argument means: an ``Executor`` or ``None`` (this
     process) as given; ``"default"``: every setting checked (small work too), then this process
     for ``small`` work, else :func:`default_executor`."""
-    if isinstance(executor, str):
-        if executor != "default":
-            raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
-                             "'default'")
+    if isinstance(executor, str) and executor == "default":
         check_settings()
         return None if small else default_executor()
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise ValueError(f"executor={executor!r} is invalid: allowed an Executor, None or "
+                         "'default'")
     return executor
 
 
