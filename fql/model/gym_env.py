@@ -18,7 +18,7 @@ any planner as a policy.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import gymnasium
@@ -32,6 +32,7 @@ from fql.model.config import FIELD_CHECKS, PAPER
 from fql.model.env import (
     DT,
     INITIAL_DISTANCE,
+    MAX_OBSTACLE_SIZE,
     MAX_STEPS,
     MAX_VELOCITY,
     OUTCOMES,
@@ -40,6 +41,7 @@ from fql.model.env import (
     STEP_MIN,
     SUCCESS,
     BatchStepOverEnv,
+    check_batch,
     check_duration_set,
     check_obstacle_size,
 )
@@ -164,7 +166,8 @@ class StepOverEnv(gymnasium.Env):
         top = max(velocity_bound(self.velocity), MAX_VELOCITY)
         if v_max is None:
             v_max = top
-        elif not (np.isfinite(v_max) and v_max >= velocity_bound(self.velocity) and v_max > 0):
+        elif not (checks.is_real(v_max) and np.isfinite(v_max)
+                  and v_max >= velocity_bound(self.velocity) and v_max > 0):
             raise ValueError(f"v_max={v_max!r} is invalid: allowed a finite velocity > 0 m/s and "
                              f">= the velocity process's top {velocity_bound(self.velocity)} m/s")
         self.v_max = float(v_max)
@@ -187,21 +190,15 @@ class StepOverEnv(gymnasium.Env):
               ) -> tuple[np.ndarray, dict]:
         """Start an episode; ``options`` (``"velocity"`` m/s, ``"obstacle_size"`` m) apply to this
         episode only (later resets without them use the constructor's values again)."""
-        options = dict(options or {})
-        unknown = sorted(set(options) - {"velocity", "obstacle_size"})
-        if unknown:
-            raise ValueError(f"options={unknown} is invalid: allowed keys 'velocity', "
-                             "'obstacle_size'")
+        options = check_options(options)
         velocity = self.velocity
         if "velocity" in options:
-            v = float(options["velocity"])
-            if not 0.0 <= v <= self.v_max:
-                raise ValueError(f"options['velocity']={v!r} is invalid: allowed [0, "
-                                 f"{self.v_max}] m/s (v_max)")
-            velocity = ConstantVelocity(v)
-        size = check_obstacle_size(float(options.get("obstacle_size", self.obstacle_size)),
+            velocity = ConstantVelocity(checks.number(
+                options["velocity"], "options['velocity']", 0.0, self.v_max, unit="m/s",
+                why="v_max"))
+        size = check_obstacle_size(options.get("obstacle_size", self.obstacle_size),
                                    "options['obstacle_size']")
-        super().reset(seed=int(seed) if isinstance(seed, np.integer) else seed)
+        super().reset(seed=None if seed is None else checks.nonnegative_int(seed, "seed"))
         self._batch.velocity = velocity
         self._batch.obstacle_size[:] = size
         self._batch.np_random = self.np_random  # one generator: the one gymnasium seeds
@@ -238,6 +235,21 @@ class StepOverEnv(gymnasium.Env):
 
 
 ACTIONS = ("physical", "normalised", "discrete")  # the forms of StepOverEnv's action (Action)
+RESET_OPTIONS = ("velocity", "obstacle_size")  # what reset(options=...) may fix for an episode
+
+
+def check_options(options: Any) -> dict:
+    """``reset``'s ``options`` as a dict: None, or a mapping with keys of
+    :data:`RESET_OPTIONS` only."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        checks.fail("options", options, "None or a dict with keys 'velocity', 'obstacle_size'")
+    unknown = sorted(map(str, set(options) - set(RESET_OPTIONS)))
+    if unknown:
+        raise ValueError(f"options={unknown} is invalid: allowed keys 'velocity', "
+                         "'obstacle_size'")
+    return dict(options)
 
 
 class ActionForm:
@@ -371,8 +383,9 @@ class StepOverVectorEnv(VectorEnv):
         if max_episode_steps is not None:
             max_steps = min(checks.positive_int(max_steps, "max_steps"),
                             checks.positive_int(max_episode_steps, "max_episode_steps"))
-        self._batch = BatchStepOverEnv(num_envs, obstacle_size, velocity, initial_distance,
-                                       max_steps, v_obs_mode, band_unit=band_unit)
+        self._batch = BatchStepOverEnv(check_batch(num_envs, "num_envs"), obstacle_size, velocity,
+                                       initial_distance, max_steps, v_obs_mode,
+                                       band_unit=band_unit)
         self.num_envs = self._batch.n
         self.velocity = self._batch.velocity
         self.obstacle_size = self._batch.obstacle_size.copy()  # m, per sub-environment
@@ -398,8 +411,8 @@ class StepOverVectorEnv(VectorEnv):
                 self._gens[i] = seeding.np_random()[0]
         return np.array([self._gens[i].random() for i in rows])
 
-    def _per_env(self, value: Any, name: str) -> np.ndarray:
-        a = np.asarray(value, dtype=float)
+    def _per_env(self, value: Any, name: str, **bounds: Any) -> np.ndarray:
+        a = checks.array(value, f"options[{name!r}]", **bounds)
         if a.ndim > 1 or (a.ndim == 1 and a.size != self.num_envs):
             raise ValueError(f"options[{name!r}] has shape {a.shape}: allowed one value or "
                              f"{self.num_envs}")
@@ -420,24 +433,25 @@ class StepOverVectorEnv(VectorEnv):
               ) -> tuple[np.ndarray, dict]:
         """Start every sub-environment's episode; ``seed`` an int (``seed + i`` for
         sub-environment ``i``) or one seed per sub-environment."""
-        options = dict(options or {})
-        unknown = sorted(set(options) - {"velocity", "obstacle_size"})
-        if unknown:
-            raise ValueError(f"options={unknown} is invalid: allowed keys 'velocity', "
-                             "'obstacle_size'")
+        options = check_options(options)
         fixed = np.full(self.num_envs, np.nan)
         if "velocity" in options:
-            fixed = self._per_env(options["velocity"], "velocity")
-            if not np.all((fixed >= 0) & (fixed <= self.v_max)):
-                raise ValueError(f"options['velocity']={fixed.tolist()[:5]} is invalid: allowed "
-                                 f"[0, {self.v_max}] m/s (v_max)")
+            fixed = self._per_env(options["velocity"], "velocity", low=0.0, high=self.v_max,
+                                  unit="m/s")
         sizes = self.obstacle_size.copy()
         if "obstacle_size" in options:
-            sizes = self._per_env(options["obstacle_size"], "obstacle_size")
-            BatchStepOverEnv(self.num_envs, sizes)  # validates every size
+            sizes = self._per_env(options["obstacle_size"], "obstacle_size", low=0.0,
+                                  high=MAX_OBSTACLE_SIZE, low_open=True, unit="m")
         if seed is not None:
-            seeds = ([int(seed) + i for i in range(self.num_envs)]
-                     if isinstance(seed, (int, np.integer)) else [int(s) for s in seed])
+            allowed = f"an integer >= 0, or a sequence of {self.num_envs} of them"
+            if checks.is_integer(seed):
+                seeds = [checks.nonnegative_int(seed, "seed") + i for i in range(self.num_envs)]
+            elif isinstance(seed, (Sequence, np.ndarray)) and not isinstance(seed, (str, bytes)):
+                if any(not checks.is_integer(s) or s < 0 for s in seed):  # 1.5 was taken as 1
+                    checks.fail("seed", seed, allowed)
+                seeds = [int(s) for s in seed]
+            else:
+                checks.fail("seed", seed, allowed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed has {len(seeds)} values: allowed an int or "
                                  f"{self.num_envs} seeds")
@@ -455,11 +469,11 @@ class StepOverVectorEnv(VectorEnv):
                                                  np.ndarray, dict]:
         if not self._started:
             raise RuntimeError("step() called before reset()")
-        a = self.action_form.rows(actions, self.num_envs)
+        n = self.num_envs
+        a = self.action_form.rows(actions, n)
         restart = np.flatnonzero(self._autoreset)
         live = np.flatnonzero(~self._autoreset)
         b = self._batch
-        n = self.num_envs
         reward, term, trunc = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
         outcome, v = np.full(n, None, dtype=object), np.zeros(n)
         if live.size:

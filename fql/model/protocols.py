@@ -40,7 +40,13 @@ from fql.model.policy import (
     split_table,
 )
 from fql.model.train import learn_on_test, train_batch
-from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
+from fql.model.velocity import (
+    ConstantVelocity,
+    NoisyVelocity,
+    VelocityProcess,
+    check_uniforms,
+    check_velocity,
+)
 from fql.runtime.seeding import generator, table_generator
 
 
@@ -111,18 +117,20 @@ def evaluate_agents(q: np.ndarray, sizes: np.ndarray, config: FQLConfig,
     """
     q = check_q(q, check_config(config), leading=2)
     vel = test_velocities(config) if velocities is None else checks.array(
-        velocities, "velocities", (None,), low=0.0, unit="m/s", what="a 1-D array of velocities")
+        velocities, "velocities", (None,), low=0.0, unit="m/s",
+        what="a 1-D array of one or more velocities")
+    if vel.size == 0:
+        checks.fail("velocities", velocities, "a 1-D array of one or more velocities")
     ns, nr = q.shape[:2]
-    if np.size(sizes) != ns:
-        raise ValueError(f"sizes has {np.size(sizes)} values: allowed one per row of q ({ns})")
+    sizes = checks.array(sizes, "sizes", (ns,), 0.0, MAX_OBSTACLE_SIZE, low_open=True, unit="m",
+                         what=f"one size per row of q, shape ({ns},)")
     if config.test_learning == "on":  # learning goes on through the sweep (docs/model.md §7.22)
         v = np.repeat(vel[:, None], config.max_steps + 1, axis=1)
-        sz = np.asarray(sizes, dtype=float)
-        return np.array([[learning_outcomes(q[i, j], float(sz[i]), config, v, SWEEP)
+        return np.array([[learning_outcomes(q[i, j], float(sizes[i]), config, v, SWEEP)
                           for j in range(nr)] for i in range(ns)]).reshape(ns, nr, vel.size)
     tables = greedy_table(q, config)
     tables = tables.reshape(ns * nr, *tables.shape[2:])
-    out = evaluate_constant(tables, np.repeat(np.asarray(sizes, dtype=float), nr), vel, config)
+    out = evaluate_constant(tables, np.repeat(sizes, nr), vel, config)
     return out.reshape(ns, nr, vel.size)
 
 
@@ -156,11 +164,8 @@ def random_velocity_trials(q: np.ndarray, size: float, config: FQLConfig,
     >= max_steps + 1)``)."""
     size = check_obstacle_size(size, "size")
     q = check_q(q, check_config(config), leading=1)
-    u = random_velocity_uniforms(config, n_trials) if uniforms is None else np.asarray(uniforms,
-                                                                                       dtype=float)
-    if u.ndim != 2 or u.shape[0] != n_trials or u.shape[1] < config.max_steps + 1:
-        raise ValueError(f"uniforms has shape {u.shape}: allowed (n_trials={n_trials}, >= "
-                         f"max_steps + 1 = {config.max_steps + 1})")
+    u = random_velocity_uniforms(config, n_trials) if uniforms is None else \
+        check_uniforms(uniforms, n_trials, config.max_steps, "n_trials")
     n = q.shape[0]
     if config.test_learning == "on":  # learning goes on through the trials (docs/model.md §7.22)
         v = NoisyVelocity(base, amplitude).step_velocity(np.full(u.shape, float(base)), u)
@@ -207,11 +212,12 @@ def trace_episode(q: np.ndarray, size: float, config: FQLConfig,
     check_config(config)
     size = check_obstacle_size(size, "size")
     process = ConstantVelocity(checks.number(velocity, "velocity", 0.0, unit="m/s")) \
-        if np.isscalar(velocity) else velocity
+        if np.isscalar(velocity) else check_velocity(velocity)
     u = np.zeros(config.max_steps + 1) if uniforms is None else np.asarray(uniforms, dtype=float)
     if u.ndim != 1 or u.size < config.max_steps + 1:
         raise ValueError(f"uniforms has shape {u.shape}: allowed one row of >= max_steps + 1 = "
                          f"{config.max_steps + 1} values")
+    check_uniforms(u[None, :], 1, config.max_steps)
     q = check_q(q, config, leading=0)
     rb = rule_base_for(config)
     steps, durations = split_table(greedy_table(q, config), config)

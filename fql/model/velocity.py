@@ -13,6 +13,7 @@ feeds every agent's uniforms from that agent's own stream). Two calls make an ep
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -133,6 +134,30 @@ class ReplayVelocity:
 
 VelocityProcess = (ConstantVelocity | UniformConstantVelocity | NoisyVelocity | NoisyUniformVelocity
                    | UniformStepVelocity | ReplayVelocity)
+
+
+def check_velocity(velocity: Any, name: str = "velocity") -> VelocityProcess:
+    """``velocity`` if it is a velocity process (``episode_base`` and ``step_velocity``, as the
+    classes above have), else ``ValueError`` (a number is not one: ``ConstantVelocity(v)``)."""
+    if not (callable(getattr(velocity, "episode_base", None))
+            and callable(getattr(velocity, "step_velocity", None))):
+        checks.fail(name, velocity, "a velocity process of fql.model.velocity, e.g. "
+                    "ConstantVelocity(0.2) for a constant 0.2 m/s, or UniformConstantVelocity(0.0, "
+                    "0.4)")
+    return velocity
+
+
+def check_uniforms(uniforms: Any, n: int, max_steps: int, rows: str = "n") -> np.ndarray:
+    """The uniforms of ``n`` episodes as a float array ``(n, >= max_steps + 1)`` (column 0 for
+    the episode's base and the second before the first step, column ``k`` for step ``k``), or
+    ``ValueError`` unless it has that shape and every value is in [0, 1] (``rows`` names ``n`` in
+    the message)."""
+    u = np.asarray(uniforms)
+    if u.ndim != 2 or u.shape[0] != n or u.shape[1] < max_steps + 1:
+        raise ValueError(f"uniforms has shape {u.shape}: allowed ({rows}={n}, >= max_steps + 1 = "
+                         f"{max_steps + 1})")
+    return checks.array(u, "uniforms", low=0.0, high=1.0,
+                        what=f"uniforms, shape ({rows}={n}, >= {max_steps + 1})")
 
 
 def training_velocity(low: float, high: float, noise: float = 0.0, per_step: bool = False
