@@ -35,11 +35,10 @@ from fql.storage.files import markdown_table, write_text
 from fql.storage.paths import ROOT, Paths
 from fql.storage.store import experiment_config
 from fql.studies.comparison import deep_rl_table
-from fql.studies.variants import FINAL_CONSTANT, FINAL_RANDOM, RANDOM, get
+from fql.studies.summaries import DASH, beyond_text, ci, glance_table, open_choices_text, table_of
 
 PACKAGES = ("numpy", "pandas", "matplotlib", "papermill", "nbclient", "nbformat", "ipykernel",
             "rerun-sdk", "tqdm", "pytest", "hypothesis")
-DASH = "–"
 
 
 # ---- fragments -------------------------------------------------------------------------------
@@ -55,13 +54,6 @@ def formatted(df: pd.DataFrame, decimals: int | dict[str, int] | None = 1) -> pd
             fmt = "{:g}" if d is None else f"{{:.{d}f}}"
             out[col] = [DASH if not np.isfinite(x) else fmt.format(x) for x in out[col]]
     return out
-
-
-def ci(low: float, high: float, decimals: int = 1) -> str:
-    """A confidence interval as ``[low, high]``."""
-    if not (np.isfinite(low) and np.isfinite(high)):
-        return DASH
-    return f"[{low:.{decimals}f}, {high:.{decimals}f}]"
 
 
 def table(df: pd.DataFrame, decimals: int | dict[str, int] | None = 1) -> str:
@@ -261,44 +253,6 @@ with the values of this run. Each is a field of `fql.FQLConfig` or a rule of
 """
 
 
-def _csv(paths: Paths, name: str) -> pd.DataFrame | None:
-    f = paths.table(name)
-    return pd.read_csv(f) if f.exists() else None
-
-
-def glance_table(paths: Paths) -> pd.DataFrame | None:
-    """The paper's headline numbers beside ours, read from the tables the paper notebooks
-    wrote (rows whose table is missing are left out; ``None`` if all are missing)."""
-    rows = []
-    t1 = _csv(paths, "03_table1")
-    if t1 is not None:
-        for r in t1.itertuples():
-            rows.append((f"Table 1: success rate, L_obs = {r.size:g} m (%)", f"{r.paper:.1f}",
-                         f"{r.mean:.1f} {ci(r.ci_low, r.ci_high)}", f"{r.seeds}"))
-    f3 = _csv(paths, "04_figure3_threshold")
-    if f3 is not None:
-        for r in f3[np.isfinite(f3["paper"])].itertuples():
-            rows.append((f"Figure 3, L_obs = {r.size:g} m: success above {r.paper:g} m/s (%)",
-                         "0 (no success above it)",
-                         f"{r.success_above_paper_threshold:.1f} (mean over seeds)", f"{r.seeds}"))
-    t2, s2 = _csv(paths, "05_table2"), _csv(paths, "05_table2_seeds")
-    if t2 is not None and s2 is not None:
-        replay = t2["replay_outcome"].fillna("").astype(str)
-        replay = replay[replay != ""]
-        ok = int(s2.loc[s2["outcome"] == "success", "seeds"].sum())
-        rows.append(("Table 2 (v = 0.1 m/s, L_obs = 0.2 m): episode",
-                     f"{replay.iloc[-1]} at step {len(replay)} (replayed in our model)",
-                     f"{ok} of {int(s2['seeds'].sum())} seeds step over", f"{int(s2['seeds'].sum())}"))
-    t3 = _csv(paths, "06_table3_random_velocity")
-    if t3 is not None:
-        for r in t3.itertuples():
-            rows.append((f"Table 3: {r.what}", f"{r.paper:g} (about)",
-                         f"{r.mean:.1f} {ci(r.ci_low, r.ci_high)}", f"{r.seeds}"))
-    if not rows:
-        return None
-    return pd.DataFrame(rows, columns=["what", "paper", "ours (mean [95% CI] over seeds)", "seeds"])
-
-
 def glance(paths: Paths) -> str:
     """The report's "At a glance" section: :func:`glance_table` under a heading ("" if empty)."""
     df = glance_table(paths)
@@ -389,32 +343,17 @@ BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<
                    flags=re.S)
 
 
-def _table(paths: Paths, name: str) -> pd.DataFrame:
-    df = _csv(paths, name)
-    if df is None:
-        raise FileNotFoundError(f"table {name!r} is missing from {paths.tables}: run make reproduce")
-    return df
+# ---- the deep-RL example (examples/sb3_baselines.py) beside the suite's planners -------------
+DEEP_RL = ROOT / "examples" / "sb3_baselines.csv"  # the example's rows, one per trained agent
 
 
-def _pct(x: float) -> str:
-    """A success rate (%) with one decimal, a whole number without it (100, not 100.0)."""
-    return f"{float(x):.1f}".removesuffix(".0")
-
-
-def _slashed(values) -> str:
-    return " / ".join(_pct(v) for v in values)
-
-
-def _lead(cell: str) -> float:
-    """The mean of a ``"mean [low, high]"`` cell."""
-    return float(str(cell).split()[0])
-
-
-def _column(df: pd.DataFrame, prefix: str) -> str:
-    hits = [c for c in df.columns if c.startswith(prefix)]
-    if not hits:
-        raise ValueError(f"no column starting with {prefix!r} in {list(df.columns)}")
-    return hits[0]
+def readme_deep_rl(paths: Paths, example: Path = DEEP_RL) -> str:
+    """README block ``deep-rl``: the deep-RL example's committed rows beside the suite's
+    planners (:func:`fql.studies.comparison.deep_rl_table`)."""
+    if not Path(example).exists():
+        raise FileNotFoundError(f"{example} is missing: run examples/sb3_baselines.py (README)")
+    return markdown_table(deep_rl_table(pd.read_csv(example), table_of(paths, "08_baselines_constant"),
+                                        table_of(paths, "08_baselines_random")))
 
 
 def readme_glance(paths: Paths) -> str:
@@ -425,103 +364,8 @@ def readme_glance(paths: Paths) -> str:
     return markdown_table(df)
 
 
-def readme_open_choices(paths: Paths) -> str:
-    """README block ``open-choices``: where the paper preset stands against the paper, and which
-    reading of the open choices (notebook 10) comes closest to the paper's Table 1."""
-    t1, t3 = _table(paths, "03_table1"), _table(paths, "06_table3_random_velocity")
-    dist = _table(paths, "10_distance_to_paper")
-    above = int((t1["mean"] > t1["paper"]).sum())
-    r3 = t3.iloc[0]
-    rand = "more" if r3["mean"] > r3["paper"] else "less"
-    best = dist.loc[dist["rms gap to paper (pp)"].idxmin()]
-    preset = dist[dist["variant"] == "paper"].iloc[0]
-    n_changes = len(get(str(best["variant"])).changes)
-    combined = (f" That row combines {n_changes} readings and was added after the single-choice "
-                "rows were seen: a reading the data suggested, not a test." if n_changes > 1 else "")
-    return (f"At constant velocity the paper preset's agents succeed more often than the paper's "
-            f"at {above} of the {len(t1)} sizes; against the random velocity {rand} often "
-            f"({_pct(r3['mean'])}% against about {r3['paper']:g}%). Notebook `10_open_choices` "
-            f"retrains the agents under each other reading of what the paper leaves open "
-            f"(docs/model.md §7): closest to the paper's Table 1 is **{best['label']}**, "
-            f"{best['rms gap to paper (pp)']:.1f} points from it (root-mean-square over the sizes), "
-            f"against {preset['rms gap to paper (pp)']:.1f} for the paper preset.{combined}\n")
-
-
-def readme_beyond(paths: Paths) -> str:
-    """README block ``beyond-the-paper``: the bound, the DP optimum, the baselines and the
-    improved FQL (notebooks 08 and 09), in one bullet each."""
-    bound, check = _table(paths, "08_bound"), _table(paths, "08_dp_check")
-    const, rand = _table(paths, "08_baselines_constant"), _table(paths, "08_baselines_random")
-    abl, short = _table(paths, "09_ablation"), _table(paths, "09_ablation_shortfall")
-    kept = _table(paths, "09_not_kept")
-    sizes = " / ".join(f"{s:g}" for s in bound["L_obs (m)"])
-    cont = bound[_column(bound, "continuous")]
-    disc = bound[_column(bound, "discrete")]
-    dp_pred, dp_pol = rand["DP optimum (predicted)"], rand["DP policy"]
-    diff = check["difference (standard errors)"].abs().max()
-    trials = int(check["trials"].iloc[0])
-    search, fql_col = const["A* search"], const[_column(const, "FQL")]
-    tab_name = _column(const, "tabular Q")
-    tab = const[tab_name].map(_lead)
-    grid = tab_name.split()[2]
-    search_text = ("reaches the discrete bound exactly" if (search == const["bound, discrete steps"]).all()
-                   else f"succeeds {_slashed(search)}%")
-    fql_mean = fql_col.map(_lead)
-    beats = ("beats the paper preset's FQL at every size" if (tab > fql_mean).all()
-             else "does not beat the paper preset's FQL at every size")
-    final = abl[(abl["variant"] == FINAL_CONSTANT) & (abl["protocol"] != RANDOM)]
-    final_short = short.loc[short["variant"] == FINAL_CONSTANT, [f"{s:g}" for s in bound["L_obs (m)"]]]
-    noisy = abl[(abl["variant"] == FINAL_RANDOM) & (abl["protocol"] == RANDOM)].iloc[0]
-    noisy_short = float(short.loc[short["variant"] == FINAL_RANDOM, RANDOM].iloc[0])
-    changes = [c.removeprefix("+ ") for c in short["change"].iloc[1:]
-               if short.loc[short["change"] == c, "variant"].iloc[0] != FINAL_RANDOM]
-    base = kept[kept["order"] == 0]
-    base_mean = base.set_index("protocol")["mean"]
-    others = kept[kept["order"] > 0]
-    delta = others["mean"].to_numpy() - base_mean.loc[others["protocol"]].to_numpy()
-    largest = max(others["protocol"][others["protocol"] != RANDOM], key=float)
-    at_largest = delta[(others["protocol"] == largest).to_numpy()]
-    tried = [lab.removeprefix(str(base["label"].iloc[0])).removeprefix(" + ")
-             for lab in others.drop_duplicates("variant")["label"]]
-    n_trials = int(re.search(r"(\d+) trials", " ".join(_table(paths, "08_dp_convergence").columns))[1])
-    worst = float(final_short.max(axis=1).iloc[0])
-    bullets = [
-        f"**The bound** (docs/model.md §8.2). At constant velocity some step sequence steps over "
-        f"the obstacle at {_slashed(cont)}% of the test velocities with continuous steps and "
-        f"{_slashed(disc)}% with the 5 discrete steps, for L_obs = {sizes} m (exact reachability, "
-        f"no sampling). Against the random velocity the best policy on (d_obs, v_obs) (value "
-        f"iteration, grid-converged; §8.3) succeeds in {_slashed(dp_pol)}% of the {n_trials} trials "
-        f"(its predicted success probability: {_slashed(dp_pred)}%; {trials:,} further trials agree "
-        f"with the prediction within {diff:.1f} standard errors).",
-        f"**Baselines.** A* over the discrete steps with a constant-velocity prediction, replanning "
-        f"each step (§8.4), {search_text}; tabular Watkins Q on the FIS's own {grid} grid (§8.5) "
-        f"{beats} ({_slashed(tab)}%).",
-        f"**An FQL that reaches the bound** (§8.1). Adding one change at a time "
-        f"({'; '.join(changes)}) gives {_slashed(final['mean'])}%, at most {worst:.1f} "
-        f"points below the bound at any size; trained on the test's velocity process it reaches "
-        f"{_pct(noisy['mean'])}% at random velocity, {noisy_short:.1f} points below the DP policy. "
-        f"Tried and not kept, each added alone to the row '{base['label'].iloc[0]}' "
-        f"({'; '.join(tried)}): at most {max(delta.max(), 0.0):.1f} points gained anywhere, "
-        f"{at_largest.min():+.1f} to {at_largest.max():+.1f} points at L_obs = {float(largest):g} m.",
-    ]
-    return "".join(f"- {b}\n" for b in bullets)
-
-
-# ---- the deep-RL example (examples/sb3_baselines.py) beside the suite's planners -------------
-DEEP_RL = ROOT / "examples" / "sb3_baselines.csv"  # the example's rows, one per trained agent
-
-
-def readme_deep_rl(paths: Paths, example: Path = DEEP_RL) -> str:
-    """README block ``deep-rl``: the deep-RL example's committed rows beside the suite's
-    planners (:func:`fql.studies.comparison.deep_rl_table`)."""
-    if not Path(example).exists():
-        raise FileNotFoundError(f"{example} is missing: run examples/sb3_baselines.py (README)")
-    return markdown_table(deep_rl_table(pd.read_csv(example), _table(paths, "08_baselines_constant"),
-                                        _table(paths, "08_baselines_random")))
-
-
-README_BLOCKS = {"at-a-glance": readme_glance, "open-choices": readme_open_choices,
-                 "beyond-the-paper": readme_beyond, "deep-rl": readme_deep_rl}
+README_BLOCKS = {"at-a-glance": readme_glance, "open-choices": open_choices_text,
+                 "beyond-the-paper": beyond_text, "deep-rl": readme_deep_rl}
 
 
 def render_readme(text: str, paths: Paths) -> str:
