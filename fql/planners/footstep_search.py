@@ -1,0 +1,310 @@
+"""Time-indexed anytime footstep search on the walkway (docs/model.md §10.7).
+
+ARA* (Likhachev, Gordon and Thrun 2003; the anytime search of the ROS ``footstep_planner`` of
+Garimort, Hornung and Bennewitz 2011) over the footstep lattice of
+:mod:`fql.planners.footstep_lattice`, indexed by time as in Chestnutt et al. (2005): a node is
+``(k, du, dr)``, the stance foot after ``k`` steps of 1 s at ``du`` forward and ``dr`` lateral
+lattice units from the current stance foot, so that every obstacle's predicted position at the
+node's time is known. The obstacles are predicted at constant velocity from what was observed
+during the last step; with a velocity margin ``a`` (m/s) the planner avoids every obstacle whose
+velocity lies within ``a`` of the prediction (the near side moving at ``v + a``, the far side at
+``max(v - a, 0)``, :func:`fql.model.walkway.covers_during`).
+
+Cost of a step: 1 (a second) plus ``lateral_weight |lateral|``; heuristic: the fewest steps that
+could land beyond every predicted far side (each step gains at most ``0.5 + v`` m on an
+obstacle), consistent. ARA* runs weighted A* with the heuristic inflated by ``eps`` from
+``eps_start`` down to 1 in steps of ``eps_step``, each round reusing the previous one's search
+(its open and inconsistent nodes), until the expansion budget is spent: the plan is the best
+found, within a factor ``eps`` of the optimum for the last round completed. Replanned at every
+double support; the first step of the plan is taken. Deterministic: the budget counts
+expansions, not seconds.
+
+Every collision test is the world's own compiled test with the world's floating-point
+operations, so at constant velocity (``a = 0``) a plan's predicted outcome is the world's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fql.model.compiled import jit
+from fql.model.walkway import (
+    LATERALS,
+    PLANE_RUNNING,
+    PLANE_SUCCESS,
+    STANCE_WIDTH,
+    WALKWAY_WIDTH,
+    covers_during,
+    landing_outcome,
+)
+from fql.planners.footstep_lattice import LENGTH_UNITS, LENGTHS, ROW_OFFSETS
+
+DU = 64  # forward lattice units a plan may advance (6.4 m)
+DR_HALF = 80  # lateral lattice units a plan may move either way (2 m)
+DR = 2 * DR_HALF + 1
+HORIZON = 40  # steps a plan may hold
+N_NODES = (HORIZON + 1) * DU * DR
+N_ACT = len(LENGTHS) * len(LATERALS)
+
+
+@jit
+def _h(x, k, far, size, v_far, s_max):
+    """Fewest steps from stance ``x`` at step ``k`` to land beyond every predicted far side."""
+    best = 1.0
+    for i in range(size.size):
+        gap = far[k, i] + size[i] - x
+        n = math.floor(gap / (s_max + v_far[i])) + 1.0
+        if n > best:
+            best = n
+    return best
+
+
+@jit
+def _push(keys, nodes, gs, n, key, node, g):
+    i = n
+    keys[i], nodes[i], gs[i] = key, node, g
+    while i > 0:
+        p = (i - 1) // 2
+        if keys[p] < keys[i] or (keys[p] == keys[i] and nodes[p] <= nodes[i]):
+            break
+        keys[p], keys[i] = keys[i], keys[p]
+        nodes[p], nodes[i] = nodes[i], nodes[p]
+        gs[p], gs[i] = gs[i], gs[p]
+        i = p
+    return n + 1
+
+
+@jit
+def _pop(keys, nodes, gs, n):
+    key, node, g = keys[0], nodes[0], gs[0]
+    n -= 1
+    keys[0], nodes[0], gs[0] = keys[n], nodes[n], gs[n]
+    i = 0
+    while True:
+        c = 2 * i + 1
+        if c >= n:
+            break
+        if c + 1 < n and (keys[c + 1] < keys[c] or (keys[c + 1] == keys[c] and nodes[c + 1] < nodes[c])):
+            c += 1
+        if keys[i] < keys[c] or (keys[i] == keys[c] and nodes[i] <= nodes[c]):
+            break
+        keys[i], keys[c] = keys[c], keys[i]
+        nodes[i], nodes[c] = nodes[c], nodes[i]
+        gs[i], gs[c] = gs[c], gs[i]
+        i = c
+    return key, node, g, n
+
+
+@jit
+def _ara(x0, y0, side0, xo, near, far, size, yl, yh, v, v_near, v_far, v_lat, duration, lengths,
+         laterals, stance_width, half_walkway, lateral_weight, risk_weight, eps_start, eps_step,
+         budget, first_length,
+         g, parent, act, xs, ys, seen, closed, stamp, keys, nodes, gs, incons, plan):
+    """One ARA* plan; returns ``(n_steps, cost, expansions, eps_done, stamp')``, the plan's
+    actions (indices ``length * 5 + lateral``) in ``plan[:n_steps]`` (0 steps: no plan)."""
+    n_len, n_lat = lengths.size, laterals.size
+    s_max = lengths[n_len - 1]
+    stamp += 1
+    plan_id = stamp
+    start = (0 * DU + 0) * DR + DR_HALF
+    seen[start] = plan_id
+    g[start], parent[start], act[start], xs[start], ys[start] = 0.0, -1, -1, x0, y0
+    eps = eps_start
+    n_heap = _push(keys, nodes, gs, 0, eps * _h(x0, 0, xo, size, v, s_max), start, 0.0)
+    n_incons = 0
+    best_cost, best_parent, best_act = np.inf, -1, -1
+    expansions = 0
+    eps_done = np.inf
+    round_id = stamp + 1
+    stamp += 1
+    out_of_budget = False
+    while True:
+        while n_heap > 0:
+            if keys[0] >= best_cost:
+                break
+            key, node, gn, n_heap = _pop(keys, nodes, gs, n_heap)
+            if gn != g[node] or closed[node] == round_id:
+                continue
+            if expansions >= budget:
+                out_of_budget = True
+                break
+            closed[node] = round_id
+            expansions += 1
+            k = node // (DU * DR)
+            rem = node - k * DU * DR
+            du = rem // DR
+            dr = rem - du * DR - DR_HALF
+            px, py = xs[node], ys[node]
+            hit, risky = False, False
+            for i in range(size.size):
+                if covers_during(px, py, xo[k, i], xo[k, i], size[i], yl[k, i], yh[k, i],
+                                 v[i], v[i], v_lat[i], duration):
+                    hit = True
+                    break
+                if not risky and covers_during(px, py, near[k, i], far[k, i], size[i], yl[k, i],
+                                               yh[k, i], v_near[i], v_far[i], v_lat[i], duration):
+                    risky = True
+            if hit:
+                continue
+            base = gn + 1.0 + (risk_weight if risky else 0.0)
+            side = side0 if k % 2 == 0 else -side0
+            side_i = 1 if side > 0 else -1
+            for a_len in range(n_len):
+                qx = px + lengths[a_len]
+                du2 = du + LENGTH_UNITS[a_len]
+                if k == 0 and first_length > 0.0:  # the first step's length is given
+                    if a_len > 0:
+                        break
+                    qx = px + first_length
+                    du2 = np.int64(round(first_length * 10.0))
+                for a_lat in range(n_lat):
+                    qy = py + side * (stance_width + laterals[a_lat])
+                    out = landing_outcome(qx, qy, xo[k + 1], xo[k + 1], size, yl[k + 1],
+                                          yh[k + 1], half_walkway)
+                    c = base + lateral_weight * abs(laterals[a_lat])
+                    if out == PLANE_SUCCESS or out == PLANE_RUNNING:
+                        if landing_outcome(qx, qy, near[k + 1], far[k + 1], size, yl[k + 1],
+                                           yh[k + 1], half_walkway) != out:
+                            c += risk_weight
+                    a = a_len * n_lat + a_lat
+                    if out == PLANE_SUCCESS:
+                        if c < best_cost:
+                            best_cost, best_parent, best_act = c, node, a
+                        continue
+                    if out != PLANE_RUNNING or k + 1 >= HORIZON or du2 >= DU:
+                        continue
+                    dr2 = dr + side_i * ROW_OFFSETS[a_lat] * 2
+                    if dr2 < -DR_HALF or dr2 > DR_HALF:
+                        continue
+                    child = ((k + 1) * DU + du2) * DR + dr2 + DR_HALF
+                    if seen[child] == plan_id and g[child] <= c:
+                        continue
+                    seen[child] = plan_id
+                    g[child], parent[child], act[child], xs[child], ys[child] = c, node, a, qx, qy
+                    if closed[child] == round_id:
+                        incons[n_incons] = child
+                        n_incons += 1
+                    else:
+                        n_heap = _push(keys, nodes, gs, n_heap,
+                                       c + eps * _h(qx, k + 1, xo, size, v, s_max), child, c)
+        if out_of_budget:
+            break
+        eps_done = eps
+        if eps <= 1.0:
+            break
+        eps = max(1.0, eps - eps_step)
+        # OPEN u INCONS with the new keys; a new round (CLOSED empty)
+        stamp += 1
+        round_id = stamp
+        n_old = n_heap
+        m = 0
+        for j in range(n_old):
+            node = nodes[j]
+            if gs[j] == g[node]:
+                nodes[m], gs[m] = node, gs[j]
+                m += 1
+        for j in range(n_incons):
+            nodes[m], gs[m] = incons[j], g[incons[j]]
+            m += 1
+        n_incons = 0
+        n_heap = 0
+        tmp_nodes = nodes[:m].copy()
+        tmp_g = gs[:m].copy()
+        for j in range(m):
+            node = tmp_nodes[j]
+            kk = node // (DU * DR)
+            n_heap = _push(keys, nodes, gs, n_heap,
+                           tmp_g[j] + eps * _h(xs[node], kk, xo, size, v, s_max), node, tmp_g[j])
+    if best_parent < 0:
+        return 0, np.inf, expansions, eps_done, stamp
+    n = 0
+    node = best_parent
+    plan[0] = best_act
+    n = 1
+    while parent[node] >= 0:
+        plan[n] = act[node]
+        n += 1
+        node = parent[node]
+    plan[:n] = plan[:n][::-1].copy()
+    return n, best_cost, expansions, eps_done, stamp
+
+
+class FootstepSearch:
+    """The time-indexed ARA* footstep planner of the walkway (module docstring).
+
+    ``velocity_margin`` (m/s, >= 0): the velocity uncertainty the plans are safe against;
+    ``eps_start`` (>= 1) and ``eps_step`` (> 0): ARA*'s inflation schedule; ``budget``: node
+    expansions per plan; ``lateral_weight`` (per m): the cost of a lateral placement.
+    """
+
+    def __init__(self, velocity_margin: float = 0.0, eps_start: float = 2.0, eps_step: float = 0.5,
+                 budget: int = 5_000, lateral_weight: float = 0.1, risk_weight: float = 5.0,
+                 duration: float = 1.0, walkway: float = WALKWAY_WIDTH) -> None:
+        self.velocity_margin = float(velocity_margin)
+        self.risk_weight = float(risk_weight)
+        self.eps_start, self.eps_step = float(eps_start), float(eps_step)
+        self.budget = int(budget)
+        self.lateral_weight = float(lateral_weight)
+        self.duration = float(duration)
+        self.half_walkway = float(walkway) / 2.0
+        self.lengths = np.array(LENGTHS)
+        self.laterals = np.array(LATERALS)
+        self._g = np.zeros(N_NODES)
+        self._parent = np.zeros(N_NODES, dtype=np.int64)
+        self._act = np.zeros(N_NODES, dtype=np.int64)
+        self._xs = np.zeros(N_NODES)
+        self._ys = np.zeros(N_NODES)
+        self._seen = np.zeros(N_NODES, dtype=np.int64)
+        self._closed = np.zeros(N_NODES, dtype=np.int64)
+        self._stamp = 0
+        cap = 2 * self.budget * N_ACT + 16  # heap entries: at most one per push and per re-push
+        self._keys = np.zeros(cap)
+        self._nodes = np.zeros(cap, dtype=np.int64)
+        self._gs = np.zeros(cap)
+        self._incons = np.zeros(self.budget * N_ACT + 16, dtype=np.int64)
+        self._plan = np.zeros(HORIZON + 1, dtype=np.int64)
+        self.last = None  # (plan actions, cost, expansions, eps) of the last plan
+
+    def predict(self, x_obs, size, y_low, y_high, v, v_lat):
+        """Per-step arrays (HORIZON + 1, m) of the predicted near and far ends and lateral extent."""
+        x_obs, size, y_low, y_high, v, v_lat = (np.atleast_1d(np.asarray(a, dtype=float)) for a in
+                                                (x_obs, size, y_low, y_high, v, v_lat))
+        a = self.velocity_margin
+        v_near = v + a
+        v_far = np.maximum(v - a, 0.0)
+        m = x_obs.size
+        xo = np.empty((HORIZON + 1, m))
+        near = np.empty((HORIZON + 1, m))
+        far = np.empty((HORIZON + 1, m))
+        yl = np.empty((HORIZON + 1, m))
+        yh = np.empty((HORIZON + 1, m))
+        xo[0], near[0], far[0], yl[0], yh[0] = x_obs, x_obs, x_obs, y_low, y_high
+        for k in range(HORIZON):  # sequentially, as the world moves its obstacles
+            xo[k + 1] = xo[k] - v * self.duration
+            near[k + 1] = near[k] - v_near * self.duration
+            far[k + 1] = far[k] - v_far * self.duration
+            yl[k + 1] = yl[k] + v_lat * self.duration
+            yh[k + 1] = yh[k] + v_lat * self.duration
+        return xo, near, far, size, yl, yh, v, v_near, v_far, v_lat
+
+    def plan(self, x, y, side, x_obs, size, y_low, y_high, v, v_lat, first_length: float = -1.0
+             ) -> list[tuple[float, float]]:
+        """The plan from the stance foot ``(x, y)`` with the swing foot on ``side`` (+1 left, -1
+        right), obstacles now at ``x_obs`` .. (m) predicted at ``(v, v_lat)`` (m/s): a list of
+        ``(length, lateral)`` (m), empty if none was found."""
+        pred = self.predict(x_obs, size, y_low, y_high, v, v_lat)
+        n, cost, exp, eps, self._stamp = _ara(
+            float(x), float(y), float(side), *pred,
+            self.duration, self.lengths, self.laterals, STANCE_WIDTH, self.half_walkway,
+            self.lateral_weight, self.risk_weight, self.eps_start, self.eps_step, self.budget,
+            float(first_length), self._g,
+            self._parent, self._act, self._xs, self._ys, self._seen, self._closed, self._stamp,
+            self._keys, self._nodes, self._gs, self._incons, self._plan)
+        steps = [(float(LENGTHS[a // len(LATERALS)]), float(LATERALS[a % len(LATERALS)]))
+                 for a in self._plan[:n].tolist()]
+        if steps and first_length > 0.0:
+            steps[0] = (float(first_length), steps[0][1])
+        self.last = (steps, float(cost), int(exp), float(eps))
+        return steps

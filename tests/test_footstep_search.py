@@ -1,0 +1,59 @@
+"""The time-indexed ARA* footstep planner (docs/model.md §10.7) against the exact reference."""
+
+import numpy as np
+import pytest
+
+from fql.model.walkway import LEFT, PLANE_RUNNING, PLANE_SUCCESS, STANCE_WIDTH, plane_physics
+from fql.planners.footstep_search import FootstepSearch
+from fql.planners.lattice_reach import constant_obstacles, reach_steps
+
+
+def walk(planner, x0, size, y_lo, y_hi, v, v_lat=0.0, max_steps=60):
+    """One walk at constant velocity, replanning at every step: ``(outcome, steps)``."""
+    xs, ys, side = 0.0, -STANCE_WIDTH / 2, LEFT
+    xo, L, lo, hi = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (x0, size, y_lo, y_hi))
+    vv = np.broadcast_to(np.asarray(v, dtype=float), xo.shape).copy()
+    vl = np.broadcast_to(np.asarray(v_lat, dtype=float), xo.shape).copy()
+    for k in range(1, max_steps + 1):
+        p = planner.plan(xs, ys, side, xo, L, lo, hi, vv, vl)
+        s, e = p[0] if p else (0.1, 0.0)
+        xl, yl, xo2, lo2, hi2, out = plane_physics(
+            np.array([xs]), np.array([ys]), np.array([side]), xo[None], lo[None], hi[None],
+            np.array([s]), np.array([e]), vv[None], vl[None], L[None])
+        xs, ys, side = float(xl[0]), float(yl[0]), -side
+        xo, lo, hi = xo2[0], lo2[0], hi2[0]
+        if out[0] != PLANE_RUNNING:
+            return int(out[0]), k
+    return PLANE_RUNNING, max_steps
+
+
+GRID = [(L, W, v) for L in (0.1, 0.4, 0.5, 1.0, 1.5) for W in (0.2, 0.6, 1.2, 2.0)
+        for v in (0.0, 0.13, 0.27, 0.4)]
+
+
+@pytest.mark.parametrize("L, W, v", GRID)
+def test_replanning_walk_passes_wherever_the_reference_does(L, W, v):
+    ref = reach_steps(constant_obstacles(2.5, L, -W / 2, W / 2, v))
+    out, steps = walk(FootstepSearch(), 2.5, L, -W / 2, W / 2, v)
+    if ref:
+        assert out == PLANE_SUCCESS and steps >= ref
+    elif not (L == 0.4 and v in (0.0, 0.4)):  # the sagittal bound's two ties (docs/model.md
+        assert out != PLANE_SUCCESS  # §8.2): crashes for the reference, rounded either way here
+
+
+@pytest.mark.parametrize("L, W, v", GRID[::3])
+def test_optimal_round_plans_the_fewest_steps(L, W, v):
+    ref = reach_steps(constant_obstacles(2.5, L, -W / 2, W / 2, v))
+    pl = FootstepSearch(eps_start=1.0, budget=200_000)
+    plan = pl.plan(0.0, -STANCE_WIDTH / 2, LEFT, [2.5], [L], [-W / 2], [W / 2], [v], [0.0])
+    assert len(plan) == ref
+    assert pl.last[3] == 1.0  # the last round completed is the optimal one
+
+
+def test_plans_are_deterministic_and_keep_the_given_first_length():
+    args = (0.0, -STANCE_WIDTH / 2, LEFT, [2.5, 3.2], [1.0, 0.3], [-0.6, 0.1], [0.6, 0.9],
+            [0.2, 0.1], [0.0, 0.0])
+    a, b = FootstepSearch().plan(*args), FootstepSearch().plan(*args)
+    assert a == b and a
+    c = FootstepSearch().plan(*args, first_length=0.234)
+    assert c[0][0] == 0.234

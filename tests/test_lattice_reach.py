@@ -1,0 +1,98 @@
+"""The exact reference of the walkway (docs/model.md §10.6) against the sagittal bound, its exact
+second engine, and an enumeration through the world's own step."""
+
+import numpy as np
+import pytest
+
+from fql.model.config import PAPER
+from fql.model.protocols import test_velocities
+from fql.model.walkway import (
+    LATERALS,
+    LEFT,
+    PLANE_RUNNING,
+    PLANE_SUCCESS,
+    STANCE_WIDTH,
+    WALKWAY_WIDTH,
+    plane_physics,
+)
+from fql.planners.bound import feasible_discrete, witness_discrete
+from fql.planners.footstep_lattice import LENGTHS
+from fql.planners.lattice_reach import Obstacles, constant_obstacles, reach_exact, reach_steps
+
+HALF = WALKWAY_WIDTH / 2
+
+
+@pytest.mark.parametrize("size", [0.1, 0.2, 0.3, 0.4])
+def test_full_width_obstacle_gives_the_sagittal_discrete_bound(size):
+    v = test_velocities(PAPER)
+    steps = np.array([reach_steps(constant_obstacles(2.5, size, -HALF, HALF, x)) for x in v])
+    assert np.array_equal(steps > 0, feasible_discrete(v, size, PAPER))
+    for x in v[::97]:  # and the fewest steps of the sagittal witness
+        w = witness_discrete(float(x), size, PAPER)
+        assert (0 if w is None else len(w)) == reach_steps(constant_obstacles(2.5, size, -HALF, HALF, x))
+
+
+@pytest.mark.parametrize("size", [0.5, 1.0, 1.5])
+def test_full_width_obstacle_longer_than_a_step_cannot_be_passed(size):
+    for x in test_velocities(PAPER)[::50]:
+        assert reach_steps(constant_obstacles(2.5, size, -HALF, HALF, x)) == 0
+
+
+def cases():
+    rng = np.random.default_rng(7)
+    out = [constant_obstacles(2.5, 0.4, -HALF, HALF, 0.0),  # exact ties at v = 0
+           constant_obstacles(2.5, 1.0, -0.6, 0.6, 0.0), constant_obstacles(2.5, 1.5, -0.1, 0.1, 0.4),
+           constant_obstacles([2.5, 3.0], [1.5, 0.3], [-1.0, 0.2], [0.1, 1.0], [0.3, 0.1]),
+           constant_obstacles(1.2, 0.5, -0.3, 0.5, 0.2, v_lat=-0.15),
+           constant_obstacles(0.6, 1.0, -0.4, 0.4, 0.05)]
+    for _ in range(40):
+        m = int(rng.integers(1, 4))
+        w = rng.uniform(0.2, 1.2, m)
+        yc = rng.uniform(-HALF + w / 2, HALF - w / 2)
+        out.append(Obstacles(rng.uniform(0.5, 3.0, m), rng.uniform(0.1, 1.5, m), yc - w / 2,
+                             yc + w / 2, rng.uniform(0, 0.4, (64, m)),
+                             rng.choice([0.0, 0.1, -0.1], (64, m))))
+    return out
+
+
+@pytest.mark.parametrize("i", range(46))
+def test_floating_point_engine_equals_exact_engine(i):
+    obs = cases()[i]
+    assert reach_steps(obs) == reach_exact(obs)
+
+
+def enumerate_walks(obs: Obstacles, depth: int) -> int:
+    """Every lattice walk up to ``depth`` steps through :func:`plane_physics` itself, states
+    merged on their lattice point (exact integers): the fewest steps of a success, 0 if none."""
+    acts = [(s, e) for s in LENGTHS for e in LATERALS]
+    layer = {(0, -3): (0.0, -STANCE_WIDTH / 2)}
+    x, yl, yh = obs.x0.copy(), obs.y_low.copy(), obs.y_high.copy()
+    for k in range(depth):
+        side = LEFT if k % 2 == 0 else -LEFT
+        nxt = {}
+        for (u, r), (xs, ys) in layer.items():
+            for s, e in acts:
+                xl, yl2, x2, ylo2, yhi2, out = plane_physics(
+                    np.array([xs]), np.array([ys]), np.array([side]), x[None], yl[None], yh[None],
+                    np.array([s]), np.array([e]), obs.v[k][None], obs.v_lat[k][None], obs.size[None])
+                if out[0] == PLANE_SUCCESS:
+                    return k + 1
+                if out[0] == PLANE_RUNNING:
+                    key = (u + round(s * 10), r + int(side) * round((STANCE_WIDTH + e) * 40))
+                    nxt.setdefault(key, (float(xl[0]), float(yl2[0])))
+        x, yl, yh = x2[0], ylo2[0], yhi2[0]
+        layer = nxt
+        if not layer:
+            return 0
+    return -1  # undecided within depth
+
+
+@pytest.mark.parametrize("obs", [
+    constant_obstacles(1.0, 0.8, -0.3, 0.3, 0.2), constant_obstacles(1.0, 0.3, -HALF, HALF, 0.3),
+    constant_obstacles(0.9, 1.5, -0.8, 0.2, 0.4), constant_obstacles([0.8, 1.1], [0.4, 0.9],
+                                                                     [-1.0, 0.0], [0.0, 1.0], [0.2, 0.1]),
+    constant_obstacles(1.0, 0.6, 0.2, 0.7, 0.1, v_lat=-0.2)])
+def test_reference_equals_enumeration_through_the_world(obs):
+    found = enumerate_walks(obs, 6)
+    assert found != -1
+    assert reach_steps(obs) == found
