@@ -47,7 +47,8 @@ def test_optimal_round_plans_the_fewest_steps(L, W, v):
     pl = FootstepSearch(eps_start=1.0, budget=200_000)
     plan = pl.plan(0.0, -STANCE_WIDTH / 2, LEFT, [2.5], [L], [-W / 2], [W / 2], [v], [0.0])
     assert len(plan) == ref
-    assert pl.last[3] == 1.0  # the last round completed is the optimal one
+    if ref:
+        assert pl.last[3] == 1.0  # the last round completed is the optimal one
 
 
 def test_plans_are_deterministic_and_keep_the_given_first_length():

@@ -40,6 +40,7 @@ from fql.model.walkway import (
     landing_outcome,
 )
 from fql.planners.footstep_lattice import LENGTH_UNITS, LENGTHS, ROW_OFFSETS
+from fql.planners.lattice_reach import MAX_LAYERS, TIE, _reach_float
 
 DU = 64  # forward lattice units a plan may advance (6.4 m)
 DR_HALF = 80  # lateral lattice units a plan may move either way (2 m)
@@ -47,6 +48,7 @@ DR = 2 * DR_HALF + 1
 HORIZON = 40  # steps a plan may hold
 N_NODES = (HORIZON + 1) * DU * DR
 N_ACT = len(LENGTHS) * len(LATERALS)
+PRE_ROWS = 40  # lateral rows of 0.05 m either side of the stance foot in the reachability check
 
 
 @jit
@@ -231,6 +233,75 @@ def _ara(x0, y0, side0, xo, near, far, size, yl, yh, v, v_near, v_far, v_lat, du
     return n, best_cost, expansions, eps_done, stamp
 
 
+@jit
+def _predict(x_obs, v, v_lat, y_low, y_high, margin, duration, xo, near, far, yl, yh, v_near, v_far):
+    """The predicted obstacles per step (rows 0..HORIZON), moved step by step as the world moves
+    them: nominal near side ``xo`` at ``v``, the margin's near end at ``v + margin``, its far end
+    at ``max(v - margin, 0)``, the lateral extent at ``v_lat``."""
+    m = x_obs.size
+    for i in range(m):
+        v_near[i] = v[i] + margin
+        v_far[i] = v[i] - margin if v[i] - margin > 0.0 else 0.0
+        xo[0, i], near[0, i], far[0, i] = x_obs[i], x_obs[i], x_obs[i]
+        yl[0, i], yh[0, i] = y_low[i], y_high[i]
+    for k in range(HORIZON):
+        for i in range(m):
+            xo[k + 1, i] = xo[k, i] - v[i] * duration
+            near[k + 1, i] = near[k, i] - v_near[i] * duration
+            far[k + 1, i] = far[k, i] - v_far[i] * duration
+            yl[k + 1, i] = yl[k, i] + v_lat[i] * duration
+            yh[k + 1, i] = yh[k, i] + v_lat[i] * duration
+
+
+@jit
+def _decide(xs, ys, side, x_obs, size, y_low, y_high, v, v_lat, first_length, params, lengths,
+            laterals, g, parent, act, pxs, pys, seen, closed, stamp, keys, nodes, gs, incons, plan,
+            out_plan, out_n, out_exp, out_eps):
+    """One ARA* plan per walk (row ``j`` of the arrays): the plan's actions in ``out_plan[j]``,
+    its length in ``out_n[j]`` (0: none), expansions and last completed ``eps``; returns the
+    counter of stamps."""
+    margin, duration, stance_width, half_walkway = params[0], params[1], params[2], params[3]
+    lateral_weight, risk_weight, eps_start, eps_step = params[4], params[5], params[6], params[7]
+    budget = np.int64(params[8])
+    m = x_obs.shape[1]
+    xo = np.empty((HORIZON + 1, m))
+    near = np.empty((HORIZON + 1, m))
+    far = np.empty((HORIZON + 1, m))
+    yl = np.empty((HORIZON + 1, m))
+    yh = np.empty((HORIZON + 1, m))
+    v_near = np.empty(m)
+    v_far = np.empty(m)
+    n_rows = 2 * PRE_ROWS + 1
+    row_y = np.empty(n_rows)
+    row_ok = np.empty(n_rows, dtype=np.bool_)
+    v_layers = np.empty((MAX_LAYERS, m))
+    vl_layers = np.empty((MAX_LAYERS, m))
+    for j in range(xs.size):
+        # the exact reachability of the nominal prediction first: no walk, no search
+        for r in range(n_rows):
+            row_y[r] = ys[j] + 0.05 * (r - PRE_ROWS)
+            row_ok[r] = abs(row_y[r]) <= half_walkway
+        for k in range(MAX_LAYERS):
+            v_layers[k] = v[j]
+            vl_layers[k] = v_lat[j]
+        steps, tie = _reach_float(x_obs[j], size[j], y_low[j], y_high[j], v_layers, vl_layers,
+                                  duration, row_y, row_ok, PRE_ROWS, np.int64(side[j]), xs[j], TIE)
+        if steps == 0 and not tie:
+            out_n[j], out_exp[j], out_eps[j] = 0, 0, np.inf
+            continue
+        _predict(x_obs[j], v[j], v_lat[j], y_low[j], y_high[j], margin, duration, xo, near, far,
+                 yl, yh, v_near, v_far)
+        n, cost, exp, eps, stamp = _ara(
+            xs[j], ys[j], side[j], xo, near, far, size[j], yl, yh, v[j], v_near, v_far, v_lat[j],
+            duration, lengths, laterals, stance_width, half_walkway, lateral_weight, risk_weight,
+            eps_start, eps_step, budget, first_length[j], g, parent, act, pxs, pys, seen, closed,
+            stamp, keys, nodes, gs, incons, plan)
+        out_n[j], out_exp[j], out_eps[j] = n, exp, eps
+        for t in range(n):
+            out_plan[j, t] = plan[t]
+    return stamp
+
+
 class FootstepSearch:
     """The time-indexed ARA* footstep planner of the walkway (module docstring).
 
@@ -267,44 +338,42 @@ class FootstepSearch:
         self._plan = np.zeros(HORIZON + 1, dtype=np.int64)
         self.last = None  # (plan actions, cost, expansions, eps) of the last plan
 
-    def predict(self, x_obs, size, y_low, y_high, v, v_lat):
-        """Per-step arrays (HORIZON + 1, m) of the predicted near and far ends and lateral extent."""
-        x_obs, size, y_low, y_high, v, v_lat = (np.atleast_1d(np.asarray(a, dtype=float)) for a in
-                                                (x_obs, size, y_low, y_high, v, v_lat))
-        a = self.velocity_margin
-        v_near = v + a
-        v_far = np.maximum(v - a, 0.0)
-        m = x_obs.size
-        xo = np.empty((HORIZON + 1, m))
-        near = np.empty((HORIZON + 1, m))
-        far = np.empty((HORIZON + 1, m))
-        yl = np.empty((HORIZON + 1, m))
-        yh = np.empty((HORIZON + 1, m))
-        xo[0], near[0], far[0], yl[0], yh[0] = x_obs, x_obs, x_obs, y_low, y_high
-        for k in range(HORIZON):  # sequentially, as the world moves its obstacles
-            xo[k + 1] = xo[k] - v * self.duration
-            near[k + 1] = near[k] - v_near * self.duration
-            far[k + 1] = far[k] - v_far * self.duration
-            yl[k + 1] = yl[k] + v_lat * self.duration
-            yh[k + 1] = yh[k] + v_lat * self.duration
-        return xo, near, far, size, yl, yh, v, v_near, v_far, v_lat
+    def plan_batch(self, xs, ys, side, x_obs, size, y_low, y_high, v, v_lat, first_length=None):
+        """One plan per walk (arrays: ``(n,)`` stance feet and swing sides, ``(n, m)``
+        obstacles now and their predicted velocities; ``first_length (n,)``: a given first
+        length per walk, <= 0 for none): ``(plans (n, HORIZON + 1) action indices, lengths (n,),
+        expansions (n,), eps (n,))``."""
+        xs, ys, side = (np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (xs, ys, side))
+        n = xs.size
+        obs = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float).reshape(n, -1),
+                                                    np.shape(np.asarray(x_obs).reshape(n, -1))))
+               for a in (x_obs, size, y_low, y_high, v, v_lat)]
+        first = np.full(n, -1.0) if first_length is None else \
+            np.ascontiguousarray(first_length, dtype=float).reshape(n)
+        params = np.array([self.velocity_margin, self.duration, STANCE_WIDTH, self.half_walkway,
+                           self.lateral_weight, self.risk_weight, self.eps_start, self.eps_step,
+                           float(self.budget)])
+        plans = np.zeros((n, HORIZON + 1), dtype=np.int64)
+        lengths = np.zeros(n, dtype=np.int64)
+        exp = np.zeros(n, dtype=np.int64)
+        eps = np.zeros(n)
+        self._stamp = _decide(xs, ys, side, *obs, first, params, self.lengths, self.laterals,
+                              self._g, self._parent, self._act, self._xs, self._ys, self._seen,
+                              self._closed, self._stamp, self._keys, self._nodes, self._gs,
+                              self._incons, self._plan, plans, lengths, exp, eps)
+        return plans, lengths, exp, eps
 
     def plan(self, x, y, side, x_obs, size, y_low, y_high, v, v_lat, first_length: float = -1.0
              ) -> list[tuple[float, float]]:
         """The plan from the stance foot ``(x, y)`` with the swing foot on ``side`` (+1 left, -1
         right), obstacles now at ``x_obs`` .. (m) predicted at ``(v, v_lat)`` (m/s): a list of
         ``(length, lateral)`` (m), empty if none was found."""
-        pred = self.predict(x_obs, size, y_low, y_high, v, v_lat)
-        n, cost, exp, eps, self._stamp = _ara(
-            float(x), float(y), float(side), *pred,
-            self.duration, self.lengths, self.laterals, STANCE_WIDTH, self.half_walkway,
-            self.lateral_weight, self.risk_weight, self.eps_start, self.eps_step, self.budget,
-            float(first_length), self._g,
-            self._parent, self._act, self._xs, self._ys, self._seen, self._closed, self._stamp,
-            self._keys, self._nodes, self._gs, self._incons, self._plan)
+        plans, n, exp, eps = self.plan_batch([x], [y], [side], [x_obs], [size], [y_low], [y_high],
+                                             [v], [v_lat], [first_length])
         steps = [(float(LENGTHS[a // len(LATERALS)]), float(LATERALS[a % len(LATERALS)]))
-                 for a in self._plan[:n].tolist()]
+                 for a in plans[0, :n[0]].tolist()]
         if steps and first_length > 0.0:
             steps[0] = (float(first_length), steps[0][1])
-        self.last = (steps, float(cost), int(exp), float(eps))
+        cost = float(len(steps)) if steps else np.inf
+        self.last = (steps, cost, int(exp[0]), float(eps[0]))
         return steps

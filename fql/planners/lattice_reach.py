@@ -103,24 +103,28 @@ def _below(n):
 
 
 @jit
-def _reach_float(x0, size, y_low, y_high, v, v_lat, duration, row_y, row_ok, tie):
+def _reach_float(x0, size, y_low, y_high, v, v_lat, duration, row_y, row_ok, start_row, first_side,
+                 x_base, tie):
     """The breadth-first reachability in floating point: ``(steps, tie_seen)``; ``steps`` the
-    fewest steps of a successful walk, 0 if none."""
+    fewest steps of a successful walk, 0 if none. Rows ``row_y`` (m, 0.05 m apart; ``row_ok``:
+    inside the walkway), the stance foot at ``(x_base, row_y[start_row])`` with the swing foot on
+    ``first_side`` (+1 left); forward positions ``x_base + u / 10``."""
     m = x0.size
     n_layers = v.shape[0]
     x = x0.copy()
     yl = y_low.copy()
     yh = y_high.copy()
-    reach = np.zeros(ROWS, dtype=np.uint64)
-    reach[START_ROW] = np.uint64(1)
-    nxt = np.zeros(ROWS, dtype=np.uint64)
+    rows = row_y.size
+    reach = np.zeros(rows, dtype=np.uint64)
+    reach[start_row] = np.uint64(1)
+    nxt = np.zeros(rows, dtype=np.uint64)
     tie_seen = False
     for k in range(min(n_layers, MAX_LAYERS)):
         x_new = x - v[k] * duration
         yl_new = yl + v_lat[k] * duration
         yh_new = yh + v_lat[k] * duration
         # stance crashes during step k + 1
-        for r in range(ROWS):
+        for r in range(rows):
             if reach[r] == 0:
                 continue
             py = row_y[r]
@@ -145,7 +149,7 @@ def _reach_float(x0, size, y_low, y_high, v, v_lat, duration, row_y, row_ok, tie
                         continue
                     near_end = x[i] - v[k, i] * b
                     far_start = (x[i] - v[k, i] * a) + size[i]
-                lo_f, hi_f = 10.0 * near_end, 10.0 * far_start
+                lo_f, hi_f = 10.0 * (near_end - x_base), 10.0 * (far_start - x_base)
                 t_lo, n_lo = _near(lo_f, tie)
                 t_hi, n_hi = _near(hi_f, tie)
                 if t_lo and _has(reach[r], n_lo) or t_hi and _has(reach[r], n_hi):
@@ -157,10 +161,10 @@ def _reach_float(x0, size, y_low, y_high, v, v_lat, duration, row_y, row_ok, tie
             f = x_new[i] + size[i]
             if f > far_all:
                 far_all = f
-        s_f = 10.0 * far_all
+        s_f = 10.0 * (far_all - x_base)
         succ = math.floor(s_f) + 1  # the first unit strictly beyond every far side
         reach_any = np.uint64(0)
-        for r in range(ROWS):
+        for r in range(rows):
             reach_any |= reach[r]
         if reach_any == 0:
             return 0, tie_seen
@@ -170,10 +174,10 @@ def _reach_float(x0, size, y_low, y_high, v, v_lat, duration, row_y, row_ok, tie
         if (reach_any & ~_below(succ - LENGTH_UNITS[-1])) != 0:
             return k + 1, tie_seen
         # landings
-        side = 1 if k % 2 == 0 else -1  # the left foot swings first
-        for r in range(ROWS):
+        side = first_side if k % 2 == 0 else -first_side
+        for r in range(rows):
             nxt[r] = np.uint64(0)
-        for r in range(ROWS):
+        for r in range(rows):
             if reach[r] == 0:
                 continue
             spread = np.uint64(0)
@@ -181,10 +185,10 @@ def _reach_float(x0, size, y_low, y_high, v, v_lat, duration, row_y, row_ok, tie
                 spread |= reach[r] << np.uint64(d)
             for j in range(ROW_OFFSETS.size):
                 r2 = r + side * ROW_OFFSETS[j]
-                if 0 <= r2 < ROWS and row_ok[r2]:
+                if 0 <= r2 < rows and row_ok[r2]:
                     nxt[r2] |= spread
         keep = _below(succ)
-        for r2 in range(ROWS):
+        for r2 in range(rows):
             if nxt[r2] == 0:
                 continue
             m_r = nxt[r2] & keep
@@ -194,7 +198,7 @@ def _reach_float(x0, size, y_low, y_high, v, v_lat, duration, row_y, row_ok, tie
                     tie_seen = True
                 if py < yl_new[i] or py > yh_new[i]:
                     continue
-                lo_f, hi_f = 10.0 * x_new[i], 10.0 * (x_new[i] + size[i])
+                lo_f, hi_f = 10.0 * (x_new[i] - x_base), 10.0 * ((x_new[i] + size[i]) - x_base)
                 t_lo, n_lo = _near(lo_f, tie)
                 t_hi, n_hi = _near(hi_f, tie)
                 if t_lo and _has(m_r, n_lo) or t_hi and _has(m_r, n_hi):
@@ -287,7 +291,8 @@ def reach_steps(obs: Obstacles) -> int:
     steps, tie = _reach_float(np.asarray(obs.x0, float), np.asarray(obs.size, float),
                               np.asarray(obs.y_low, float), np.asarray(obs.y_high, float),
                               np.ascontiguousarray(obs.v, float), np.ascontiguousarray(obs.v_lat, float),
-                              float(obs.duration), _ROW_Y, np.abs(_ROW_Y) <= obs.walkway / 2, TIE)
+                              float(obs.duration), _ROW_Y, np.abs(_ROW_Y) <= obs.walkway / 2,
+                              START_ROW, 1, 0.0, TIE)
     return reach_exact(obs) if tie else int(steps)
 
 
