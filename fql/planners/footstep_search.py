@@ -69,7 +69,7 @@ def _push(keys, nodes, gs, n, key, node, g):
     keys[i], nodes[i], gs[i] = key, node, g
     while i > 0:
         p = (i - 1) // 2
-        if keys[p] < keys[i] or (keys[p] == keys[i] and nodes[p] <= nodes[i]):
+        if keys[p] < keys[i] or (keys[p] == keys[i] and nodes[p] >= nodes[i]):
             break
         keys[p], keys[i] = keys[i], keys[p]
         nodes[p], nodes[i] = nodes[i], nodes[p]
@@ -88,9 +88,9 @@ def _pop(keys, nodes, gs, n):
         c = 2 * i + 1
         if c >= n:
             break
-        if c + 1 < n and (keys[c + 1] < keys[c] or (keys[c + 1] == keys[c] and nodes[c + 1] < nodes[c])):
+        if c + 1 < n and (keys[c + 1] < keys[c] or (keys[c + 1] == keys[c] and nodes[c + 1] > nodes[c])):
             c += 1
-        if keys[i] < keys[c] or (keys[i] == keys[c] and nodes[i] <= nodes[c]):
+        if keys[i] < keys[c] or (keys[i] == keys[c] and nodes[i] >= nodes[c]):
             break
         keys[i], keys[c] = keys[c], keys[i]
         nodes[i], nodes[c] = nodes[c], nodes[i]
@@ -102,7 +102,7 @@ def _pop(keys, nodes, gs, n):
 @jit
 def _ara(x0, y0, side0, xo, near, far, size, yl, yh, v, v_near, v_far, v_lat, duration, lengths,
          laterals, stance_width, half_walkway, lateral_weight, risk_weight, eps_start, eps_step,
-         budget, first_length,
+         budget, risk_steps, first_length,
          g, parent, act, xs, ys, seen, closed, stamp, keys, nodes, gs, incons, plan):
     """One ARA* plan; returns ``(n_steps, cost, expansions, eps_done, stamp')``, the plan's
     actions (indices ``length * 5 + lateral``) in ``plan[:n_steps]`` (0 steps: no plan)."""
@@ -145,7 +145,8 @@ def _ara(x0, y0, side0, xo, near, far, size, yl, yh, v, v_near, v_far, v_lat, du
                                  v[i], v[i], v_lat[i], duration):
                     hit = True
                     break
-                if not risky and covers_during(px, py, near[k, i], far[k, i], size[i], yl[k, i],
+                if not risky and k < risk_steps and covers_during(
+                        px, py, near[k, i], far[k, i], size[i], yl[k, i],
                                                yh[k, i], v_near[i], v_far[i], v_lat[i], duration):
                     risky = True
             if hit:
@@ -166,7 +167,7 @@ def _ara(x0, y0, side0, xo, near, far, size, yl, yh, v, v_near, v_far, v_lat, du
                     out = landing_outcome(qx, qy, xo[k + 1], xo[k + 1], size, yl[k + 1],
                                           yh[k + 1], half_walkway)
                     c = base + lateral_weight * abs(laterals[a_lat])
-                    if out == PLANE_SUCCESS or out == PLANE_RUNNING:
+                    if k < risk_steps and (out == PLANE_SUCCESS or out == PLANE_RUNNING):
                         if landing_outcome(qx, qy, near[k + 1], far[k + 1], size, yl[k + 1],
                                            yh[k + 1], half_walkway) != out:
                             c += risk_weight
@@ -263,6 +264,7 @@ def _decide(xs, ys, side, x_obs, size, y_low, y_high, v, v_lat, first_length, pa
     margin, duration, stance_width, half_walkway = params[0], params[1], params[2], params[3]
     lateral_weight, risk_weight, eps_start, eps_step = params[4], params[5], params[6], params[7]
     budget = np.int64(params[8])
+    risk_steps = np.int64(params[9])
     m = x_obs.shape[1]
     xo = np.empty((HORIZON + 1, m))
     near = np.empty((HORIZON + 1, m))
@@ -294,7 +296,7 @@ def _decide(xs, ys, side, x_obs, size, y_low, y_high, v, v_lat, first_length, pa
         n, cost, exp, eps, stamp = _ara(
             xs[j], ys[j], side[j], xo, near, far, size[j], yl, yh, v[j], v_near, v_far, v_lat[j],
             duration, lengths, laterals, stance_width, half_walkway, lateral_weight, risk_weight,
-            eps_start, eps_step, budget, first_length[j], g, parent, act, pxs, pys, seen, closed,
+            eps_start, eps_step, budget, risk_steps, first_length[j], g, parent, act, pxs, pys, seen, closed,
             stamp, keys, nodes, gs, incons, plan)
         out_n[j], out_exp[j], out_eps[j] = n, exp, eps
         for t in range(n):
@@ -311,8 +313,10 @@ class FootstepSearch:
     """
 
     def __init__(self, velocity_margin: float = 0.0, eps_start: float = 2.0, eps_step: float = 0.5,
-                 budget: int = 5_000, lateral_weight: float = 0.1, risk_weight: float = 5.0,
-                 duration: float = 1.0, walkway: float = WALKWAY_WIDTH) -> None:
+                 budget: int = 2_000, lateral_weight: float = 0.1, risk_weight: float = 5.0,
+                 risk_steps: int = 3, duration: float = 1.0,
+                 walkway: float = WALKWAY_WIDTH) -> None:
+        self.risk_steps = int(risk_steps)
         self.velocity_margin = float(velocity_margin)
         self.risk_weight = float(risk_weight)
         self.eps_start, self.eps_step = float(eps_start), float(eps_step)
@@ -352,7 +356,7 @@ class FootstepSearch:
             np.ascontiguousarray(first_length, dtype=float).reshape(n)
         params = np.array([self.velocity_margin, self.duration, STANCE_WIDTH, self.half_walkway,
                            self.lateral_weight, self.risk_weight, self.eps_start, self.eps_step,
-                           float(self.budget)])
+                           float(self.budget), float(self.risk_steps)])
         plans = np.zeros((n, HORIZON + 1), dtype=np.int64)
         lengths = np.zeros(n, dtype=np.int64)
         exp = np.zeros(n, dtype=np.int64)
