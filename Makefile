@@ -26,6 +26,12 @@ QUICK_ON := $(strip $(if $(word 2,$(QUICK)),$(QUICK_BAD),\
 venv:
 	@if [ "$$(readlink $(VENV))" = "$(BUILT)" ] && [ -f $(BUILT)/.fql-installed ]; then exit 0; fi; \
 	set -e; echo "building the environment in $(BUILT) (environment.txt, pyproject.toml changed)"; \
+	need=$$(sed -n 's/^requires-python = ">=\([0-9.]*\)".*/\1/p' pyproject.toml); \
+	found=$$($(PYTHON) -c 'import sys; print("%d.%d.%d" % sys.version_info[:3])' 2>/dev/null) \
+	  || { echo "error: $(PYTHON) cannot be run; fql needs Python >= $$need: make venv PYTHON=/path/to/python3" >&2; exit 1; }; \
+	echo "$(PYTHON) is Python $$found; fql needs Python >= $$need (pyproject.toml)"; \
+	if [ "$$(printf '%s\n' "$$need" "$$found" | sort -V | head -n 1)" != "$$need" ]; then \
+	  echo "error: $(PYTHON) is Python $$found; fql needs Python >= $$need (pyproject.toml): install one and give it, make venv PYTHON=/path/to/python3" >&2; exit 1; fi; \
 	rm -rf $(BUILT); \
 	trap 'rm -rf $(BUILT); echo "error: building the environment failed; $(VENV) is left as it was" >&2' ERR; \
 	$(PYTHON) -m venv $(BUILT); \
@@ -59,14 +65,13 @@ lint: venv
 ## make bench: throughput and latency figures (not a test).
 bench: venv
 	$(PY) bench/bench.py
-	$(PY) bench/bench_timed.py
-	$(PY) bench/bench_timed_planners.py
 	@if [ -f bench/bench_baselines.py ]; then $(PY) bench/bench_baselines.py; fi
 
-## make lab [LAB_ARGS=...]: serve the notebooks with JupyterLab and print its URL (open it in a
-## browser); as root too, as in most containers.
+## make lab [LAB_ARGS=...]: serve the checkout with JupyterLab (the notebooks in notebooks/, the
+## executed ones in results/notebooks/; a notebook run by hand writes into results/scratch/) and
+## print its URL (open it in a browser); as root too, as in most containers.
 lab: venv
-	$(VENV)/bin/jupyter lab --no-browser $(if $(filter 0,$(shell id -u)),--allow-root,) $(LAB_ARGS) notebooks
+	$(VENV)/bin/jupyter lab --no-browser $(if $(filter 0,$(shell id -u)),--allow-root,) $(LAB_ARGS) .
 
 ## make view [QUICK=1]: open the rerun recordings in the native viewer; make view-web: in the browser.
 view: venv

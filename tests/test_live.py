@@ -1,16 +1,17 @@
 """The runner's live status (fql.pipeline.live) and the trainer's progress file
-(fql.model.progress): line rate off a terminal, redraw in place on one, the training text."""
+(fql.runtime.progress): line rate off a terminal, redraw in place on one, the training text."""
 
 from __future__ import annotations
 
 import json
 
 import numpy as np
+import pytest
 
-from fql.model import progress
 from fql.model.config import FQLConfig
 from fql.model.train import train_batch
 from fql.pipeline.live import PLAIN_INTERVAL, Live, training_text
+from fql.runtime import progress
 
 
 class Clock:
@@ -131,9 +132,21 @@ def test_the_trainer_reports_to_the_file_and_its_results_do_not_change(tmp_path,
     sizes, seeds = np.array([0.2, 0.2]), np.array([0, 1])
     plain = train_batch(cfg, sizes, seeds, progress=False)
     target = tmp_path / "p.json"
-    monkeypatch.setenv(progress.ENV, str(target))
-    watched = train_batch(cfg, sizes, seeds, progress=False)
-    state = progress.read(target)
-    assert state["n"] == state["total"] == 40 and state["done"] is True
+    unregister = progress.register(progress.file_reporter(target))
+    try:
+        watched = train_batch(cfg, sizes, seeds, progress=False)
+        state = progress.read(target)
+        assert state["n"] == state["total"] == 40 and state["done"] is True
+        target.unlink()
+        with progress.silenced():  # a block whose runs no registered reporter hears of
+            train_batch(cfg, sizes, seeds, progress=False)
+        assert not target.exists()
+        timed = cfg.replace(durations=(0.6, 1.4), duration_choice="independent")
+        train_batch(timed, sizes, seeds, progress=False)
+        assert progress.read(target)["desc"] == "training (T in {0.6, 1.4} s, independent)"
+    finally:
+        unregister()
     np.testing.assert_array_equal(plain.q, watched.q)
     np.testing.assert_array_equal(plain.steps, watched.steps)
+    with pytest.raises(ValueError, match="reporter=1 is invalid"):
+        progress.register(1)

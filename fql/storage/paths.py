@@ -1,7 +1,9 @@
 """Every path the project writes, in one place (the showyourwork way).
 
-``Paths()`` is the full run under ``results/``; ``Paths("results/quick")`` the quick one.
-Notebooks take the output folder as a parameter and ask this module for everything inside it.
+``Paths()`` is the full run under ``results/``; ``Paths("results/quick")`` the quick one;
+``Paths("results/scratch")`` (:data:`SCRATCH`, ignored by git) a notebook run by hand.
+Notebooks take the output folder as a parameter (default: the scratch folder; ``make
+reproduce`` passes ``results`` or ``results/quick``) and ask this module for everything inside it.
 """
 
 from __future__ import annotations
@@ -10,13 +12,15 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from fql.runtime.settings import ROOT_ENV
+
 
 def _checkout() -> Path:
     """The checkout the notebooks and results live in: ``$FQL_ROOT`` if set, else the folder
     holding the package when it has ``notebooks/`` (a checkout or an editable install), else the
     current directory (an installed package: importable anywhere, runs need a checkout)."""
-    if os.environ.get("FQL_ROOT"):
-        return Path(os.environ["FQL_ROOT"]).resolve()
+    if os.environ.get(ROOT_ENV):
+        return Path(os.environ[ROOT_ENV]).resolve()
     here = Path(__file__).resolve().parents[2]
     return here if (here / "notebooks").is_dir() else Path.cwd().resolve()
 
@@ -24,6 +28,7 @@ def _checkout() -> Path:
 ROOT = _checkout()
 NOTEBOOKS = ROOT / "notebooks"
 RESULTS = ROOT / "results"
+SCRATCH = RESULTS / "scratch"  # a notebook run by hand writes here unless told otherwise (git-ignored)
 LOCK = ROOT / ".reproduce.lock"  # one reproduce run at a time per checkout
 
 
@@ -48,7 +53,10 @@ class Paths:
 
     @property
     def models(self) -> Path:
-        return self.root / "models"
+        """The model cache, ``<root>/models``; the scratch folder's is the full run's, so that a
+        notebook run by hand loads the agents ``make reproduce`` trained (a model file is keyed by
+        everything it was trained with: sharing the cache changes no result)."""
+        return (RESULTS if self.root == SCRATCH else self.root) / "models"
 
     @property
     def notebooks(self) -> Path:
