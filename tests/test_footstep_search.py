@@ -1,9 +1,9 @@
-"""The time-indexed ARA* footstep planner (docs/model.md §10.7) against the exact reference."""
+"""The time-indexed ARA* footstep planner (docs/model.md §9.7) against the exact reference."""
 
 import numpy as np
 import pytest
 
-from fql.model.walkway import LEFT, PLANE_RUNNING, PLANE_SUCCESS, STANCE_WIDTH, plane_physics
+from fql.model.env import LEFT, RUNNING, STANCE_WIDTH, SUCCESS, walkway_physics
 from fql.planners.footstep_search import FootstepSearch
 from fql.planners.lattice_reach import constant_obstacles, reach_steps
 
@@ -17,14 +17,14 @@ def walk(planner, x0, size, y_lo, y_hi, v, v_lat=0.0, max_steps=60):
     for k in range(1, max_steps + 1):
         p = planner.plan(xs, ys, side, xo, L, lo, hi, vv, vl)
         s, e = p[0] if p else (0.1, 0.0)
-        xl, yl, xo2, lo2, hi2, out = plane_physics(
+        xl, yl, xo2, lo2, hi2, _, out = walkway_physics(
             np.array([xs]), np.array([ys]), np.array([side]), xo[None], lo[None], hi[None],
             np.array([s]), np.array([e]), vv[None], vl[None], L[None])
         xs, ys, side = float(xl[0]), float(yl[0]), -side
         xo, lo, hi = xo2[0], lo2[0], hi2[0]
-        if out[0] != PLANE_RUNNING:
+        if out[0] != RUNNING:
             return int(out[0]), k
-    return PLANE_RUNNING, max_steps
+    return RUNNING, max_steps
 
 
 GRID = [(L, W, v) for L in (0.1, 0.4, 0.5, 1.0, 1.5) for W in (0.2, 0.6, 1.2, 2.0)
@@ -36,9 +36,9 @@ def test_replanning_walk_passes_wherever_the_reference_does(L, W, v):
     ref = reach_steps(constant_obstacles(2.5, L, -W / 2, W / 2, v))
     out, steps = walk(FootstepSearch(), 2.5, L, -W / 2, W / 2, v)
     if ref:
-        assert out == PLANE_SUCCESS and steps >= ref
+        assert out == SUCCESS and steps >= ref
     elif not (L == 0.4 and v in (0.0, 0.4)):  # the sagittal bound's two ties (docs/model.md
-        assert out != PLANE_SUCCESS  # §8.2): crashes for the reference, rounded either way here
+        assert out != SUCCESS  # §8.2): crashes for the reference, rounded either way here
 
 
 @pytest.mark.parametrize("L, W, v", GRID[::3])

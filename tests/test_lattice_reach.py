@@ -1,25 +1,34 @@
-"""The exact reference of the walkway (docs/model.md §10.6) against the sagittal bound, its exact
+"""The exact reference of the walkway (docs/model.md §9.6) against the sagittal bound, its exact
 second engine, and an enumeration through the world's own step."""
+
+from fractions import Fraction
 
 import numpy as np
 import pytest
 
 from fql.model.config import PAPER
-from fql.model.protocols import test_velocities
-from fql.model.walkway import (
+from fql.model.env import (
     LATERALS,
     LEFT,
-    PLANE_RUNNING,
-    PLANE_SUCCESS,
+    RUNNING,
     STANCE_WIDTH,
+    SUCCESS,
     WALKWAY_WIDTH,
-    plane_physics,
+    walkway_physics,
 )
+from fql.model.protocols import test_velocities
 from fql.planners.bound import feasible_discrete, witness_discrete
-from fql.planners.footstep_lattice import LENGTHS
+from fql.planners.footstep_lattice import LENGTHS, ROW_OFFSETS, ROWS, START_ROW, Y_UNIT, row_y
 from fql.planners.lattice_reach import Obstacles, constant_obstacles, reach_exact, reach_steps
 
 HALF = WALKWAY_WIDTH / 2
+
+
+def test_lattice_agrees_with_the_world():
+    dec = Fraction(repr(STANCE_WIDTH))
+    assert dec / 2 == 3 * Y_UNIT and row_y(START_ROW) == -dec / 2
+    assert [(dec + Fraction(repr(e))) / (2 * Y_UNIT) for e in LATERALS] == list(ROW_OFFSETS)
+    assert row_y(ROWS - 1) < Fraction(repr(WALKWAY_WIDTH)) / 2 < row_y(ROWS - 1) + 2 * Y_UNIT
 
 
 @pytest.mark.parametrize("size", [0.1, 0.2, 0.3, 0.4])
@@ -72,12 +81,12 @@ def enumerate_walks(obs: Obstacles, depth: int) -> int:
         nxt = {}
         for (u, r), (xs, ys) in layer.items():
             for s, e in acts:
-                xl, yl2, x2, ylo2, yhi2, out = plane_physics(
+                xl, yl2, x2, ylo2, yhi2, _, out = walkway_physics(
                     np.array([xs]), np.array([ys]), np.array([side]), x[None], yl[None], yh[None],
                     np.array([s]), np.array([e]), obs.v[k][None], obs.v_lat[k][None], obs.size[None])
-                if out[0] == PLANE_SUCCESS:
+                if out[0] == SUCCESS:
                     return k + 1
-                if out[0] == PLANE_RUNNING:
+                if out[0] == RUNNING:
                     key = (u + round(s * 10), r + int(side) * round((STANCE_WIDTH + e) * 40))
                     nxt.setdefault(key, (float(xl[0]), float(yl2[0])))
         x, yl, yh = x2[0], ylo2[0], yhi2[0]

@@ -1,41 +1,41 @@
-"""The walkway world (docs/model.md §10): its rules, their exactness, and the sagittal world as its
+"""The walkway world (docs/model.md §9): its rules, their exactness, and the sagittal world as its
 case of a full-width obstacle with no lateral placement."""
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fql.model.env import step_physics
-from fql.model.walkway import (
+from fql.model.compiled import covers_during, landing_outcome
+from fql.model.env import (
+    CRASH_LANDING,
+    CRASH_STANCE,
     LEFT,
-    PLANE_CRASH_LANDING,
-    PLANE_CRASH_STANCE,
-    PLANE_OFF_WALKWAY,
-    PLANE_RUNNING,
-    PLANE_SUCCESS,
+    OFF_WALKWAY,
     RIGHT,
+    RUNNING,
     STANCE_WIDTH,
+    SUCCESS,
     WALKWAY_WIDTH,
-    covers_during,
-    landing_outcome,
-    plane_physics,
+    step_physics,
+    walkway_physics,
 )
 
 HALF = WALKWAY_WIDTH / 2
 
 
-def one(x_rob, y_st, side, x_obs, y_lo, y_hi, s, e, v, vl, size, duration=1.0):
-    """plane_physics of one walk with one obstacle, as Python numbers."""
-    out = plane_physics(np.array([x_rob]), np.array([y_st]), np.array([side]), np.array([[x_obs]]),
-                        np.array([[y_lo]]), np.array([[y_hi]]), np.array([s]), np.array([e]),
-                        np.array([[v]]), np.array([[vl]]), np.array([[size]]), duration)
-    return [float(a.ravel()[0]) for a in out[:5]] + [int(out[5][0])]
+def one(x_rob, y_st, side, x_obs, y_lo, y_hi, s, e, v, vl, size, duration=1.0, band_at="after"):
+    """walkway_physics of one walk with one obstacle: positions, reward, outcome as numbers."""
+    out = walkway_physics(np.array([x_rob]), np.array([y_st]), np.array([side]),
+                          np.array([[x_obs]]), np.array([[y_lo]]), np.array([[y_hi]]),
+                          np.array([s]), np.array([e]), np.array([[v]]), np.array([[vl]]),
+                          np.array([[size]]), band_at, duration)
+    return [float(a.ravel()[0]) for a in out[:6]] + [int(out[6][0])]
 
 
 def compiled(x_rob, y_st, side, x_obs, y_lo, y_hi, s, e, v, vl, size, duration=1.0):
     """The same step through the compiled one-walk functions."""
     if covers_during(x_rob, y_st, x_obs, x_obs, size, y_lo, y_hi, v, v, vl, duration):
-        return PLANE_CRASH_STANCE
+        return CRASH_STANCE
     x_new = np.array([x_obs - v * duration])
     return landing_outcome(x_rob + s, y_st + side * (STANCE_WIDTH + e), x_new, x_new,
                            np.array([size]), np.array([y_lo + vl * duration]),
@@ -47,12 +47,17 @@ def compiled(x_rob, y_st, side, x_obs, y_lo, y_hi, s, e, v, vl, size, duration=1
        size=st.floats(0.01, 0.4), x_rob=st.floats(0.0, 3.0))
 def test_full_width_obstacle_without_lateral_steps_is_the_sagittal_world(gap, s, v, size, x_rob):
     x_obs = x_rob + gap
-    xr, xo, _, out = step_physics(np.float64(x_rob), np.float64(x_obs), s, v, size)
-    for side, y_st in ((LEFT, -STANCE_WIDTH / 2), (RIGHT, STANCE_WIDTH / 2)):
-        xl, yl, xo2, _, _, o = one(x_rob, y_st, side, x_obs, -HALF, HALF, s, 0.0, v, 0.0, size)
-        assert (xl, xo2) == (float(xr), float(xo))  # the same floating-point positions
-        assert o == int(out)  # the same outcome codes for the four sagittal outcomes
-        assert yl == -y_st
+    for band_at in ("after", "before"):
+        for duration in (1.0, 0.6 + 0.8 * (gap % 1.0)):
+            xr, xo, r, out = step_physics(np.float64(x_rob), np.float64(x_obs), s, v, size,
+                                          band_at, duration)
+            for side, y_st, y_lo in ((LEFT, -STANCE_WIDTH / 2, -HALF), (RIGHT, STANCE_WIDTH / 2,
+                                                                        -STANCE_WIDTH / 2)):
+                xl, yl, xo2, _, _, r2, o = one(x_rob, y_st, side, x_obs, y_lo, HALF, s, 0.0, v,
+                                               0.0, size, duration, band_at)
+                assert (xl, xo2) == (float(xr), float(xo))  # the same floating-point positions
+                assert (r2, o) == (float(r), int(out))  # the same reward and outcome
+                assert yl == -y_st
 
 
 @settings(max_examples=300, deadline=None)
@@ -78,25 +83,25 @@ def test_stance_test_is_the_continuous_time_test(px, py, x_obs, size, y_lo, w, v
 def test_batch_and_compiled_forms_agree(x_rob, y_st, left, x_obs, size, y_lo, w, s, e, v, vl):
     side = LEFT if left else RIGHT
     args = (x_rob, y_st, side, x_obs, y_lo, y_lo + w, s, e, v, vl, size)
-    assert one(*args)[5] == compiled(*args)
+    assert one(*args)[6] == compiled(*args)
 
 
 def test_outcomes_of_known_steps():
     # an obstacle beside the walk does not touch it; one in the lane does
     lane = dict(x_obs=1.0, y_lo=0.3, y_hi=0.8, v=0.4, vl=0.0, size=1.0)
-    assert one(0.8, -0.075, LEFT, s=0.5, e=0.0, **lane)[5] == PLANE_RUNNING
-    assert one(0.8, 0.4, RIGHT, s=0.5, e=0.0, **lane)[5] == PLANE_CRASH_STANCE
+    assert one(0.8, -0.075, LEFT, s=0.5, e=0.0, **lane)[6] == RUNNING
+    assert one(0.8, 0.4, RIGHT, s=0.5, e=0.0, **lane)[6] == CRASH_STANCE
     # a landing on the obstacle, beside it, beyond it, off the walkway
     ahead = dict(x_obs=1.3, y_lo=-0.2, y_hi=0.2, v=0.0, vl=0.0, size=0.2)
-    assert one(1.0, -0.075, LEFT, s=0.4, e=0.0, **ahead)[5] == PLANE_CRASH_LANDING
-    assert one(1.0, -0.075, LEFT, s=0.4, e=0.3, **ahead)[5] == PLANE_RUNNING
-    assert one(1.0, -0.075, LEFT, s=0.55 - 1e-12, e=0.0, **ahead)[5] == PLANE_SUCCESS
-    assert one(1.0, 0.9, LEFT, s=0.5, e=0.3, **ahead)[5] == PLANE_OFF_WALKWAY
+    assert one(1.0, -0.075, LEFT, s=0.4, e=0.0, **ahead)[6] == CRASH_LANDING
+    assert one(1.0, -0.075, LEFT, s=0.4, e=0.3, **ahead)[6] == RUNNING
+    assert one(1.0, -0.075, LEFT, s=0.55 - 1e-12, e=0.0, **ahead)[6] == SUCCESS
+    assert one(1.0, 0.9, LEFT, s=0.5, e=0.3, **ahead)[6] == OFF_WALKWAY
     # a lateral drift brings the obstacle onto the stance foot during the step
     drift = dict(x_obs=0.9, y_lo=0.2, y_hi=0.6, v=0.0, vl=-0.2, size=0.4)
-    assert one(1.0, -0.3, LEFT, s=0.1, e=-0.1, **drift)[5] == PLANE_RUNNING
-    assert one(1.0, -0.075, LEFT, s=0.1, e=0.0, **drift)[5] == PLANE_CRASH_LANDING  # it came under
-    assert one(1.0, 0.05, RIGHT, s=0.1, e=0.0, **drift)[5] == PLANE_CRASH_STANCE
+    assert one(1.0, -0.3, LEFT, s=0.1, e=-0.1, **drift)[6] == RUNNING
+    assert one(1.0, -0.075, LEFT, s=0.1, e=0.0, **drift)[6] == CRASH_LANDING  # it came under
+    assert one(1.0, 0.05, RIGHT, s=0.1, e=0.0, **drift)[6] == CRASH_STANCE
 
 
 def test_closed_rectangle_touching_counts_as_cover():

@@ -36,6 +36,7 @@ from fql.model.env import (  # noqa: E402
     CRASH_LANDING,
     CRASH_STANCE,
     DT,
+    OFF_WALKWAY,
     R_CLOSE,
     R_CRASH,
     R_FAR,
@@ -192,6 +193,53 @@ def _step(x_rob, x_obs, s, v, size, duration=DT, band_step=False):
     if x_rob_new >= x_obs_new:
         return x_rob_new, x_obs_new, R_CRASH, CRASH_LANDING
     return x_rob_new, x_obs_new, _band(x_obs_new - x_rob_new, _unit(v, duration, band_step)), RUNNING
+
+
+@jit
+def covers_during(px, py, x_near, x_far, size, y_low, y_high, v_near, v_far, v_lat, duration):
+    """The stance rule of :func:`fql.model.env.walkway_physics` for one foot and one obstacle:
+    whether the obstacle covers ``(px, py)`` at some instant of a step (docs/model.md §9.3).
+
+    At time ``t`` in ``[0, duration]`` the obstacle's ``x`` extent is ``[x_near - v_near t,
+    x_far - v_far t + size]`` and its ``y`` extent ``[y_low + v_lat t, y_high + v_lat t]``. The
+    world's obstacle has ``x_near = x_far = x_obs`` and ``v_near = v_far = v``; a planner passes
+    ``v_near >= v_far`` for the union of the obstacles its velocity margin allows. Both ends of
+    the ``x`` extent only decrease and the near one never overtakes the far one, so ``px`` is
+    inside it during one closed interval of time, which meets a part ``[a, b]`` of the step iff
+    ``x_near - v_near b <= px <= (x_far - v_far a) + size``; ``[a, b]`` is the part of the step
+    at which ``py`` is inside the ``y`` extent (the whole step with ``v_lat = 0``)."""
+    if v_lat == 0.0:
+        if py < y_low or py > y_high:
+            return False
+        return x_near - v_near * duration <= px and px <= x_far + size
+    t0 = (py - y_high) / v_lat
+    t1 = (py - y_low) / v_lat
+    if t0 > t1:
+        t0, t1 = t1, t0
+    a = t0 if t0 > 0.0 else 0.0
+    b = t1 if t1 < duration else duration
+    if a > b:
+        return False
+    return x_near - v_near * b <= px and px <= (x_far - v_far * a) + size
+
+
+@jit
+def landing_outcome(qx, qy, near_new, far_new, size, y_low_new, y_high_new, half_walkway):
+    """The landing rules of :func:`fql.model.env.walkway_physics` once the stance foot was safe,
+    for a landing at ``(qx, qy)`` among obstacles (arrays) at their end-of-step positions (the
+    world's: ``near_new = far_new = x_obs'``): ``CRASH_LANDING`` inside one (``near_new <= qx
+    <= far_new + size``, ``y_low_new <= qy <= y_high_new``), ``OFF_WALKWAY``, ``SUCCESS`` beyond
+    every far side (``qx > far_new + size``), else ``RUNNING``."""
+    beyond = True
+    for i in range(near_new.size):
+        far_side = far_new[i] + size[i]
+        if not qx > far_side:
+            beyond = False
+            if qx >= near_new[i] and y_low_new[i] <= qy and qy <= y_high_new[i]:
+                return CRASH_LANDING
+    if qy < -half_walkway or qy > half_walkway:
+        return OFF_WALKWAY
+    return SUCCESS if beyond else RUNNING
 
 
 @jit

@@ -21,15 +21,16 @@ from fql.model import checks
 
 @dataclass(frozen=True)
 class ConstantVelocity:
-    """The obstacle moves at ``velocity`` m/s for the whole episode (scalar or one per row)."""
+    """The obstacle moves at ``velocity`` m/s for the whole episode (scalar or one per row; on
+    the walkway also one per row and obstacle, ``(n, m)``, docs/model.md §9.1)."""
 
     velocity: float | np.ndarray
 
     def __post_init__(self) -> None:
-        v = checks.array(self.velocity, "velocity", low=0.0, unit="m/s",
-                         what="one velocity or one per episode (a 1-D array)")
-        if v.ndim > 1:
-            checks.fail("velocity", checks.shaped(v), "one velocity or one per episode (a 1-D array)")
+        what = "one velocity, one per episode (a 1-D array) or one per episode and obstacle (2-D)"
+        v = checks.array(self.velocity, "velocity", low=0.0, unit="m/s", what=what)
+        if v.ndim > 2:
+            checks.fail("velocity", checks.shaped(v), what)
 
     def episode_base(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
         v = np.asarray(self.velocity, dtype=float)

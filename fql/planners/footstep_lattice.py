@@ -1,7 +1,7 @@
-"""The footstep lattice of the walkway's planners (docs/model.md §10.5).
+"""The footstep lattice of the walkway's planners (docs/model.md §9.5).
 
 Steps of the lattice: a forward length in ``LENGTHS`` (the paper's 5 step lengths, 0.1 m apart)
-and a lateral placement in ``fql.model.walkway.LATERALS`` (0.1 m apart): 25 footsteps. From the
+and a lateral placement in ``fql.model.env.LATERALS`` (0.1 m apart): 25 footsteps. From the
 start (feet at ``x = 0``, ``y = -/+ STANCE_WIDTH / 2``) every foot of a lattice walk stands on a
 point ``(u X_UNIT, r Y_UNIT)`` with integers ``u >= 0`` and ``r`` odd: the right foot's ``r`` is
 ``1 mod 4`` and the left foot's ``3 mod 4``, since ``STANCE_WIDTH / 2 = 3 Y_UNIT`` and every
@@ -16,8 +16,6 @@ from __future__ import annotations
 from fractions import Fraction
 
 import numpy as np
-
-from fql.model.walkway import LATERALS, STANCE_WIDTH, WALKWAY_WIDTH
 
 LENGTHS = (0.1, 0.2, 0.3, 0.4, 0.5)  # m, forward lengths of the lattice's steps
 X_UNIT = Fraction(1, 10)  # m, the lattice's forward unit
@@ -37,14 +35,3 @@ def row_y(row: int) -> Fraction:
 def row_y_float(rows: np.ndarray) -> np.ndarray:
     """The lateral positions (m) of row indices, as floats."""
     return (2.0 * np.asarray(rows, dtype=float) - 39.0) / 40.0
-
-
-def _check() -> None:
-    # the lattice's definitions agree with the world's constants
-    assert Fraction(repr(STANCE_WIDTH)) / 2 == 3 * Y_UNIT
-    assert tuple(int((Fraction(repr(STANCE_WIDTH)) + Fraction(repr(e))) / (2 * Y_UNIT))
-                 for e in LATERALS) == tuple(ROW_OFFSETS.tolist())
-    assert row_y(ROWS - 1) < Fraction(repr(WALKWAY_WIDTH)) / 2
-
-
-_check()

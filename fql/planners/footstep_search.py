@@ -1,4 +1,4 @@
-"""Time-indexed anytime footstep search on the walkway (docs/model.md §10.7).
+"""Time-indexed anytime footstep search on the walkway (docs/model.md §9.7).
 
 ARA* (Likhachev, Gordon and Thrun 2003; the anytime search of the ROS ``footstep_planner`` of
 Garimort, Hornung and Bennewitz 2011) over the footstep lattice of
@@ -8,7 +8,7 @@ lattice units from the current stance foot, so that every obstacle's predicted p
 node's time is known. The obstacles are predicted at constant velocity from what was observed
 during the last step; with a velocity margin ``a`` (m/s) the planner avoids every obstacle whose
 velocity lies within ``a`` of the prediction (the near side moving at ``v + a``, the far side at
-``max(v - a, 0)``, :func:`fql.model.walkway.covers_during`).
+``max(v - a, 0)``, :func:`fql.model.env.covers_during`).
 
 Cost of a step: 1 (a second) plus ``lateral_weight |lateral|``; heuristic: the fewest steps that
 could land beyond every predicted far side (each step gains at most ``0.5 + v`` m on an
@@ -29,16 +29,8 @@ import math
 
 import numpy as np
 
-from fql.model.compiled import jit
-from fql.model.walkway import (
-    LATERALS,
-    PLANE_RUNNING,
-    PLANE_SUCCESS,
-    STANCE_WIDTH,
-    WALKWAY_WIDTH,
-    covers_during,
-    landing_outcome,
-)
+from fql.model.compiled import covers_during, jit, landing_outcome
+from fql.model.env import LATERALS, RUNNING, STANCE_WIDTH, SUCCESS, WALKWAY_WIDTH
 from fql.planners.footstep_lattice import LENGTH_UNITS, LENGTHS, ROW_OFFSETS
 from fql.planners.lattice_reach import MAX_LAYERS, TIE, _reach_float
 
@@ -167,16 +159,16 @@ def _ara(x0, y0, side0, xo, near, far, size, yl, yh, v, v_near, v_far, v_lat, du
                     out = landing_outcome(qx, qy, xo[k + 1], xo[k + 1], size, yl[k + 1],
                                           yh[k + 1], half_walkway)
                     c = base + lateral_weight * abs(laterals[a_lat])
-                    if k < risk_steps and (out == PLANE_SUCCESS or out == PLANE_RUNNING):
+                    if k < risk_steps and (out == SUCCESS or out == RUNNING):
                         if landing_outcome(qx, qy, near[k + 1], far[k + 1], size, yl[k + 1],
                                            yh[k + 1], half_walkway) != out:
                             c += risk_weight
                     a = a_len * n_lat + a_lat
-                    if out == PLANE_SUCCESS:
+                    if out == SUCCESS:
                         if c < best_cost:
                             best_cost, best_parent, best_act = c, node, a
                         continue
-                    if out != PLANE_RUNNING or k + 1 >= HORIZON or du2 >= DU:
+                    if out != RUNNING or k + 1 >= HORIZON or du2 >= DU:
                         continue
                     dr2 = dr + side_i * ROW_OFFSETS[a_lat] * 2
                     if dr2 < -DR_HALF or dr2 > DR_HALF:

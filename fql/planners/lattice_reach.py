@@ -1,4 +1,4 @@
-"""The exact reference in the plane: can ANY lattice walk pass the obstacles? (docs/model.md §10.6)
+"""The exact reference in the plane: can ANY lattice walk pass the obstacles? (docs/model.md §9.6)
 
 The obstacles' motion is known in advance (constant velocity, or any given velocity per step:
 the clairvoyant reference of the random-velocity protocol). After ``k`` steps the stance foot of
@@ -13,10 +13,10 @@ lands beyond every obstacle's far side with a longest step. The first such ``k +
 fewest steps of any successful lattice walk. ``R_k`` is held as one 64-bit word of forward
 positions per lateral row.
 
-Every rule of :mod:`fql.model.walkway` becomes a range of forward positions per row and step
+Every rule of :mod:`fql.model.env` becomes a range of forward positions per row and step
 (integers): the stance foot at ``(u, r)`` is covered during step ``k + 1`` iff ``u`` is in
 ``[ceil(10 (X_k - v b)), floor(10 (X_k - v a + L))]`` (``[a, b]`` the part of the step at which
-row ``r`` is inside the obstacle's lateral extent, :func:`fql.model.walkway.covers_during`), a
+row ``r`` is inside the obstacle's lateral extent, :func:`fql.model.env.covers_during`), a
 landing at ``(u, r)`` crashes iff ``u`` is in ``[ceil(10 X_{k+1}), floor(10 (X_{k+1} + L))]`` and
 row ``r`` inside the extent at the end of the step, and succeeds iff ``u > 10 max_i (X_{i,k+1} +
 L_i)``. These ranges are computed in floating point; wherever one of their ends is within
@@ -34,7 +34,7 @@ from fractions import Fraction
 import numpy as np
 
 from fql.model.compiled import jit
-from fql.model.walkway import LEFT, RIGHT, WALKWAY_WIDTH
+from fql.model.env import WALKWAY_WIDTH
 from fql.planners.footstep_lattice import (
     LENGTH_UNITS,
     ROW_OFFSETS,
@@ -306,4 +306,4 @@ def constant_obstacles(x0, size, y_low, y_high, v, v_lat=None, layers: int = MAX
                      duration, walkway)
 
 
-__all__ = ["LEFT", "RIGHT", "Obstacles", "constant_obstacles", "reach_exact", "reach_steps"]
+__all__ = ["Obstacles", "constant_obstacles", "reach_exact", "reach_steps"]
