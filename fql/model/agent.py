@@ -25,27 +25,37 @@ import numpy as np
 from fql.model import checks
 from fql.model.config import FQLConfig
 from fql.model.env import DT, STEP_MIN
-from fql.model.fis import RuleBase, paper_rule_base
+from fql.model.fis import RuleBase, StrongPartition, paper_rule_base
 from fql.runtime.seeding import table_generator
 
 
 def rule_base_for(config: FQLConfig) -> RuleBase:
-    """The two-input rule base ``(v_obs, d_obs)`` of ``config``'s partitions (docs/model.md §3)."""
-    return paper_rule_base(config.v_sets, config.v_range, config.d_sets, config.d_range,
-                           config.d_centres, config.set_ends)
+    """The two-input rule base ``(v_obs, d_obs)`` of ``config``'s partitions (docs/model.md §3),
+    with the lateral input as the third with ``lateral_sets`` (rule ``(i_v * d_sets + i_d) *
+    lateral_sets + i_y``, §9.9)."""
+    rb = paper_rule_base(config.v_sets, config.v_range, config.d_sets, config.d_range,
+                         config.d_centres, config.set_ends)
+    if not config.lateral_sets:
+        return rb
+    return RuleBase([*rb.partitions, StrongPartition.uniform(*config.lateral_range,
+                                                             config.lateral_sets, config.set_ends)])
 
 
 def pick_tied(best: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Index along axis 0 of one ``True`` of ``best`` ``(A, ...)``, uniformly chosen by ``u``.
 
     ``u`` in [0, 1) has the shape of ``best[0]``; the ``floor(u * count)``-th tie is taken.
-    (Running counts by a small matrix product: much faster than ``cumsum`` on tiny axes.)
+    (Running counts by a small matrix product for a few actions, much faster than ``cumsum``
+    on tiny axes; by ``cumsum`` for more, such as the 25 (length, lateral) pairs, where the
+    product's cost grows as ``A**2``. The same index either way.)
     """
     n = best.shape[0]
     flat = best.reshape(n, -1).astype(float)
-    rank = _lower_ones(n) @ flat  # rank[a] = number of ties among actions 0..a
+    rank = _lower_ones(n) @ flat if n <= 8 else np.cumsum(flat, axis=0)  # ties among 0..a
     count = rank[-1]
     target = np.minimum(np.floor(u.reshape(-1) * count), count - 1) + 1.0
+    if n > 8:  # the first action whose running count reaches the target is that tie
+        return np.argmax(rank >= target, axis=0).reshape(best.shape[1:])
     chosen = np.arange(n, dtype=float) @ (flat * (rank == target))
     return chosen.astype(np.int64).reshape(best.shape[1:])
 
@@ -74,16 +84,17 @@ def q_columns(config: FQLConfig) -> tuple[tuple[int, int], ...]:
     the lengths then the durations (docs/model.md §4.2)."""
     n_s = len(config.actions)
     if config.two_tables:
-        return (0, n_s), (n_s, len(config.durations))
+        return (0, n_s), (n_s, len(config.second_output))
     return ((0, config.q_width),)
 
 
 def column_outputs(config: FQLConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The step length (m) and duration (s) of every column of the first q-table: the lengths
-    and ``DT`` (one output), the pairs' components, or with two tables the lengths (their
-    durations are the second table's columns, ``durations``)."""
+    """The step length (m) and second output of every column of the first q-table: the lengths
+    and ``DT`` (one output), the pairs' components (the duration in s, or the lateral placement
+    in m, :attr:`fql.model.config.FQLConfig.second_output`), or with two tables the lengths
+    (their durations are the second table's columns, ``durations``)."""
     lengths = np.asarray(config.actions, dtype=float)
-    durations = np.asarray(config.durations, dtype=float)
+    durations = np.asarray(config.second_output, dtype=float)
     if config.two_tables:
         return lengths, durations
     return np.repeat(lengths, durations.size), np.tile(durations, lengths.size)
@@ -92,7 +103,8 @@ def column_outputs(config: FQLConfig) -> tuple[np.ndarray, np.ndarray]:
 def test_steps(q: np.ndarray, config: FQLConfig) -> np.ndarray:
     """The greedy action of every rule at test time, ``q (..., rules, q_width) -> (...,
     rules)`` step lengths (m), or ``(..., rules, 2)`` (length m, duration s) pairs when the
-    configuration has durations (``config.with_durations``): each rule's best (with two
+    configuration has durations (``config.with_durations``), (length, lateral) pairs (m) when it
+    has lateral placements (``config.with_laterals``): each rule's best (with two
     tables, each table's best), on ties the first (``test_ties = "first"``) or one drawn
     uniformly (``"random"``, docs/model.md §7.8) with the ``k``-th uniform of the table's own
     stream :func:`fql.runtime.seeding.table_generator` for rule ``k`` (the next ``rules``
@@ -107,7 +119,7 @@ def test_steps(q: np.ndarray, config: FQLConfig) -> np.ndarray:
     lengths, durations = column_outputs(config)
     (lo, n), *second = q_columns(config)
     first = best_index(q[..., lo:lo + n], u[0])
-    if not config.with_durations:
+    if not (config.with_durations or config.with_laterals):
         return lengths[first]
     if second:
         lo, n = second[0]
@@ -144,6 +156,7 @@ class BatchFQL:
         self.rule_base = rule_base_for(config)
         self.lengths, self.durations = column_outputs(config)
         self.with_durations = config.with_durations
+        self.with_laterals = config.with_laterals
         self.tables = q_columns(config)
         self.width = config.q_width
         self.q = np.full((n_agents, self.rule_base.n_rules, self.width), config.q_init)
@@ -153,9 +166,19 @@ class BatchFQL:
         self._agent_base = (np.arange(n_agents) * self.rule_base.n_rules)[None, :]
         self._offsets = [np.arange(lo, lo + n)[:, None, None] for lo, n in self.tables]
 
-    def observe(self, d_obs: np.ndarray, v_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Eq. (2): firing rules and strengths ``(R, n)`` of the states ``(d_obs, v_obs)``."""
+    def observe(self, d_obs: np.ndarray, v_obs: np.ndarray, lateral: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. (2): firing rules and strengths ``(R, n)`` of the states ``(d_obs, v_obs)``, and
+        ``lateral`` (m) the third input with a lateral input (docs/model.md §9.9)."""
+        if self.config.lateral_sets:
+            return self.rule_base.fire_columns(v_obs, d_obs, lateral)
         return self.rule_base.fire_columns(v_obs, d_obs)
+
+    def observe_env(self, env) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`observe` of every episode of a batched environment (its lateral offset as
+        the third input when there is one)."""
+        lateral = env.lateral_offset() if self.config.lateral_sets else None
+        return self.observe(env.d_obs(), env.v_obs, lateral)
 
     def _cells(self, rules: np.ndarray) -> np.ndarray:
         return (self._agent_base + rules) * self.width  # flat index of a rule's first cell
@@ -169,7 +192,8 @@ class BatchFQL:
         explore-or-not, ``R`` random action, ``R`` tie-break (:mod:`fql.model.train`).
         ``p_greedy`` (per agent, or one number) overrides ``config.p_greedy`` (schedules).
         Returns the chosen column per firing rule ``(R, n)`` of each table, the global action
-        ``Y`` (m), its duration ``T`` (s; ``DT`` without durations) and its quality ``Q`` per
+        ``Y`` (m), its second output (the duration ``T`` in s, ``DT`` without durations; with
+        lateral placements the placement ``sum_k alpha_k e_k`` in m) and its quality ``Q`` per
         agent.
         """
         p_greedy = self.config.p_greedy if p_greedy is None else p_greedy
@@ -188,6 +212,8 @@ class BatchFQL:
         if self.with_durations:  # eq. (3) for the duration, 1 + sum_k alpha_k (T_k - 1)
             t_local = self.durations[local[-1] - self.tables[-1][0]]
             t = DT + np.sum(alpha * (t_local - DT), axis=0)
+        elif self.with_laterals:  # eq. (3) for the lateral placement (docs/model.md §9.9)
+            t = np.sum(alpha * self.durations[local[-1] - self.tables[-1][0]], axis=0)
         q = np.sum(alpha * self._q_flat[cells + local[0]], axis=0)  # eq. (4)
         if len(local) == 2:  # the mean of the two tables' eq. (4)
             q = 0.5 * (q + np.sum(alpha * self._q_flat[cells + local[1]], axis=0))

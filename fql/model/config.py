@@ -25,8 +25,10 @@ from fql.model.env import (
     D_OBS_SIDES,
     DT,
     INITIAL_DISTANCE,
-    MAX_OBSTACLE_SIZE,
+    LATERAL_MAX,
+    LATERAL_MIN,
     MAX_STEPS,
+    MAX_WALKWAY_LENGTH,
     STEP_MAX,
     STEP_MIN,
     TRAIN_VELOCITIES,
@@ -34,6 +36,7 @@ from fql.model.env import (
     V_OBS_STARTS,
     check_duration_set,
     check_obstacle_size,
+    check_walkway_length,
 )
 from fql.model.fis import D_CENTRES, SET_ENDS
 
@@ -61,9 +64,13 @@ READING_DEFAULTS = {"v_obs_start": "moving", "d_obs_side": "near", "band_at": "a
                     "train_velocity": "episode"}
 # The step-duration axis (docs/model.md §1.2, §4.2), at its default: every step lasts 1 s.
 DURATION_DEFAULTS = {"durations": (DT,), "duration_choice": "joint", "band_unit": "nominal"}
+# The lateral axis (docs/model.md §9.9), at its default: the sagittal world, no lateral input
+# or output.
+WALKWAY_DEFAULTS = {"obstacle_width": None, "lateral_sets": 0, "lateral_range": (-1.0, 1.0),
+                    "laterals": (0.0,)}
 EXTRA_LEARNER_DEFAULTS = {"p_greedy_final": None, "beta_final": None, "trace_lambda": 0.0,
                           "q_init": 0.0, "v_obs_mode": "previous", "train_noise": 0.0,
-                          **READING_DEFAULTS, **DURATION_DEFAULTS}
+                          **READING_DEFAULTS, **DURATION_DEFAULTS, **WALKWAY_DEFAULTS}
 
 
 @dataclass(frozen=True)
@@ -156,12 +163,30 @@ class FQLConfig:
     several make the duration an output of eq. (3), chosen as ``duration_choice`` says."""
     duration_choice: str = "joint"
     """How a rule chooses its length and its duration among several candidate durations
-    (§4.2): "joint" (one q per (length, duration) pair, epsilon-greedy over the pairs) or
-    "independent" (one q-table per output, each with its own epsilon-greedy draws, and one
-    shared TD error, eqs. 4-6 the mean of the two tables'); no effect with one duration."""
+    (§4.2), or its length and its lateral placement among several ``laterals`` (§9.9):
+    "joint" (one q per pair, epsilon-greedy over the pairs) or "independent" (one q-table per
+    output, each with its own epsilon-greedy draws, and one shared TD error, eqs. 4-6 the mean
+    of the two tables'); no effect with one candidate."""
     band_unit: str = "nominal"
     """The unit of eq. (8)'s band (§1.4): "nominal" (``v * 1 s``, the paper's nominal step)
     or "step" (``v T``, the duration of the step just taken); the same number with 1-s steps."""
+    # --- the lateral axis (docs/model.md §9.9) ---------------------------------------------
+    obstacle_width: float | None = None
+    """m: the width of the obstacle the agents train against, centred on the walkway (§9.1);
+    ``None``: the sagittal world of §1 (an obstacle as wide as the walkway, no lateral axis).
+    A finite number in (0, 2]; with a width (or a lateral input or output) the training world is
+    the walkway and obstacle lengths go up to 2 m."""
+    lateral_sets: int = 0
+    """Fuzzy sets of the third input, the lateral offset from the stance foot to the obstacle's
+    centre line towards the swing foot's side (m, §9.9), evenly over ``lateral_range``; 0: no
+    lateral input (the paper's two inputs); else an integer in [2, 1000]."""
+    lateral_range: tuple[float, float] = (-1.0, 1.0)
+    """m: centres of the first and last lateral sets; ``(low, high)``, low < high."""
+    laterals: tuple[float, ...] = (0.0,)
+    """m: candidate lateral placements of every rule's step (the swing foot lands
+    ``STANCE_WIDTH + lateral`` to its own side of the stance foot, §9.2), increasing, in
+    [-0.1, 0.3]; ``(0.0,)``: no lateral output. Several make the placement an output of eq. (3),
+    chosen with the length as ``duration_choice`` says; not with several durations."""
     # --- protocols (docs/model.md §5) ------------------------------------------------------
     episodes: int = 10_000
     """Training episodes per agent (§5.1); an integer in [1, 10**7]."""
@@ -174,7 +199,8 @@ class FQLConfig:
     max_steps: int = MAX_STEPS
     """Steps before an episode is truncated (§1.5); an integer in [1, 10 000]."""
     obstacle_sizes: tuple[float, ...] = PAPER_SIZES
-    """m: the obstacle sizes trained and tested; 1 to 100 distinct sizes in (0, 0.4]."""
+    """m: the obstacle sizes trained and tested; 1 to 100 distinct sizes in (0, 0.4] (in (0, 2]
+    on the walkway, :attr:`on_walkway`)."""
     n_seeds: int = 30
     """Agents (seed indices ``0..n_seeds-1``) per obstacle size (§5.5); an integer in [1, 10 000]."""
     n_test_velocities: int = 1000
@@ -206,9 +232,21 @@ class FQLConfig:
         if self.train_velocity == "step" and self.train_noise > 0:
             checks.fail("train_noise", self.train_noise, "0 with train_velocity='step' (the "
                         "velocity is then redrawn every second from the training range)")
-        cells = self.v_sets * self.d_sets * self.q_width
+        if self.with_laterals and len(self.durations) > 1:
+            checks.fail("laterals", self.laterals, "(0.0,) with several durations (one second "
+                        "output: the duration or the lateral placement)")
+        if not self.on_walkway:
+            for size in self.obstacle_sizes:
+                check_obstacle_size(size, "obstacle_sizes")
+        else:  # the walkway's learner (docs/model.md §9.9): the default world's readings
+            refuse_readings(self, "the walkway's learner", allowed=("test_ties",))
+            for name in ("trace_lambda", "durations", "v_obs_mode"):
+                if getattr(self, name) != EXTRA_LEARNER_DEFAULTS[name]:
+                    checks.fail(name, getattr(self, name), f"{EXTRA_LEARNER_DEFAULTS[name]!r} "
+                                "on the walkway (docs/model.md §9.9)")
+        cells = self.n_rules * self.q_width
         if cells > MAX_Q_CELLS:
-            checks.fail("v_sets x d_sets x q_width", cells,
+            checks.fail("rules x q_width", cells,
                         f"<= {MAX_Q_CELLS} (one agent's q-table; {MAX_Q_CELLS} cells are 8 MB)")
 
     def p_greedy_at(self, episode: int | np.ndarray) -> float | np.ndarray:
@@ -234,22 +272,51 @@ class FQLConfig:
         return self.durations != (DT,)
 
     @property
+    def with_laterals(self) -> bool:
+        """Whether the lateral placement is an output of this configuration (``laterals``
+        other than ``(0.0,)``): the greedy action of a rule is then a (length, lateral) pair."""
+        return self.laterals != (0.0,)
+
+    @property
+    def on_walkway(self) -> bool:
+        """Whether the agents train on the walkway (docs/model.md §9): an obstacle width, a
+        lateral input or a lateral output."""
+        return self.obstacle_width is not None or self.lateral_sets > 0 or self.with_laterals
+
+    @property
+    def second_output(self) -> tuple[float, ...]:
+        """The candidates of the second output of eq. (3): the durations (s, ``(1.0,)`` when
+        there is none) or, with laterals, the lateral placements (m)."""
+        return self.laterals if self.with_laterals else self.durations
+
+    @property
+    def n_firing(self) -> int:
+        """Rules that fire at every state: the corners of the cell of the inputs' grid (4 for
+        two inputs, 8 with the lateral input)."""
+        return 8 if self.lateral_sets else 4
+
+    def obstacle_length(self, size: Any, name: str = "sizes") -> float:
+        """An obstacle length (m) this configuration's world takes: in (0, 0.4] in the
+        sagittal world, (0, 2] on the walkway."""
+        return (check_walkway_length if self.on_walkway else check_obstacle_size)(size, name)
+
+    @property
     def two_tables(self) -> bool:
         """Whether every rule has two q-tables, one per output (``duration_choice =
-        "independent"`` with several candidate durations)."""
-        return self.duration_choice == "independent" and len(self.durations) > 1
+        "independent"`` with several candidate durations or lateral placements)."""
+        return self.duration_choice == "independent" and len(self.second_output) > 1
 
     @property
     def q_width(self) -> int:
         """q-cells per rule: the lengths, the (length, duration) pairs (pair ``i_s * n_T +
         i_T``), or with two tables the lengths then the durations."""
-        n_s, n_t = len(self.actions), len(self.durations)
+        n_s, n_t = len(self.actions), len(self.second_output)
         return n_s + n_t if self.two_tables else n_s * n_t
 
     @property
     def n_rules(self) -> int:
-        """Number of fuzzy rules, one per pair of sets (66 in the paper preset)."""
-        return self.v_sets * self.d_sets
+        """Number of fuzzy rules, one per combination of sets (66 in the paper preset)."""
+        return self.v_sets * self.d_sets * max(self.lateral_sets, 1)
 
     def replace(self, **changes: Any) -> FQLConfig:
         """A copy with some fields changed (validated like a new instance)."""
@@ -342,9 +409,38 @@ def _actions(value: Any, name: str) -> tuple[float, ...]:
 
 
 def _sizes(value: Any, name: str) -> tuple[float, ...]:
-    sizes = checks.numbers(value, name, 0.0, MAX_OBSTACLE_SIZE, low_open=True, max_len=MAX_SIZES,
+    # (0, 2] m here; (0, 0.4] outside the walkway, checked once every field is known
+    sizes = checks.numbers(value, name, 0.0, MAX_WALKWAY_LENGTH, low_open=True, max_len=MAX_SIZES,
                            distinct=True, tol=checks.SIZE_TOL, unit="m")
-    return tuple(check_obstacle_size(x, name) for x in sizes)
+    return tuple(check_walkway_length(x, name) for x in sizes)
+
+
+def _lateral_sets(value: Any, name: str) -> int:
+    if value == 0 and checks.is_integer(value):
+        return 0
+    return checks.integer(value, name, 2, MAX_SETS, "0 (no lateral input) or a partition")
+
+
+def _lateral_range(value: Any, name: str) -> tuple[float, float]:
+    allowed = "a sequence (low, high) with low < high, both finite (m)"
+    try:
+        low, high = checks.numbers(value, name, min_len=2, max_len=2)
+    except ValueError:
+        checks.fail(name, value, allowed)
+    if low >= high:
+        checks.fail(name, value, allowed)
+    return low, high
+
+
+def _laterals(value: Any, name: str) -> tuple[float, ...]:
+    allowed = f"one or more increasing lateral placements in [{LATERAL_MIN:g}, {LATERAL_MAX:g}] m"
+    try:
+        e = checks.numbers(value, name, LATERAL_MIN, LATERAL_MAX, max_len=MAX_ACTIONS, unit="m")
+    except ValueError:
+        checks.fail(name, value, allowed)
+    if any(b <= a for a, b in zip(e[:-1], e[1:], strict=True)):
+        checks.fail(name, value, allowed)
+    return e
 
 
 # One check per field, in declaration order: each returns the normalised value (ints for
@@ -376,6 +472,10 @@ FIELD_CHECKS: dict[str, Callable[[Any, str], Any]] = {
     "durations": check_duration_set,
     "duration_choice": lambda v, n: checks.one_of(v, n, DURATION_CHOICES),
     "band_unit": lambda v, n: checks.one_of(v, n, BAND_UNITS),
+    "obstacle_width": _optional(lambda v, n: check_walkway_length(v, n)),
+    "lateral_sets": _lateral_sets,
+    "lateral_range": _lateral_range,
+    "laterals": _laterals,
     "episodes": lambda v, n: checks.positive_int(v, n, MAX_EPISODES, "1000 x the paper's 10 000"),
     "train_v_low": _velocity,
     "train_v_high": lambda v, n: checks.number(v, n, unit="m/s"),  # >= train_v_low: below

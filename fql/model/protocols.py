@@ -22,6 +22,7 @@ from fql.model.config import FQLConfig, check_config
 from fql.model.env import (
     DT,
     MAX_OBSTACLE_SIZE,
+    MAX_WALKWAY_LENGTH,
     OUTCOMES,
     RUNNING,
     SUCCESS,
@@ -67,9 +68,9 @@ def train_agents(config: FQLConfig, sizes: tuple[float, ...] | None = None,
     """Train ``sizes`` (m) x ``seeds`` (indices) agents (default: ``config.obstacle_sizes`` x
     ``range(n_seeds)``); ``executor`` as in :func:`fql.model.train.train_batch`."""
     check_config(config)
+    top = MAX_WALKWAY_LENGTH if config.on_walkway else MAX_OBSTACLE_SIZE
     sizes_a = np.asarray(config.obstacle_sizes if sizes is None else checks.numbers(
-        sizes, "sizes", 0.0, MAX_OBSTACLE_SIZE, low_open=True, distinct=True, tol=checks.SIZE_TOL,
-        unit="m"))
+        sizes, "sizes", 0.0, top, low_open=True, distinct=True, tol=checks.SIZE_TOL, unit="m"))
     seeds_a = checks.seed_indices(range(config.n_seeds) if seeds is None else seeds, "seeds")
     ns, nr = sizes_a.size, seeds_a.size
     res = train_batch(config, np.repeat(sizes_a, nr), np.tile(seeds_a, ns), snapshot_every,

@@ -37,9 +37,9 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import BatchFQL
-from fql.model.compiled import draws_per_step, train_compiled
+from fql.model.compiled import draws_per_step, train_compiled, train_walk_compiled
 from fql.model.config import FQLConfig, check_config
-from fql.model.env import RUNNING, BatchStepOverEnv, check_obstacle_size
+from fql.model.env import RUNNING, BatchStepOverEnv, BatchWalkwayEnv
 from fql.model.velocity import training_velocity
 from fql.runtime.parallel import chosen_executor, executor_workers, run_chunks, split
 from fql.runtime.progress import reported
@@ -87,8 +87,10 @@ def training_text(config: FQLConfig) -> str:
     return f"training (T in {text}" + (", band v T)" if config.band_unit == "step" else ")")
 
 
-def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One row per agent: obstacle sizes (m, each in (0, 0.4]) and seed indices, checked."""
+def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray, config: FQLConfig | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """One row per agent: obstacle sizes (m, each in (0, 0.4], or (0, 2] on ``config``'s
+    walkway) and seed indices, checked."""
     sizes = checks.array(sizes, "sizes", unit="m").ravel()
     raw = np.asarray(seed_indices)
     if raw.dtype.kind not in "iu" and raw.size:  # 1.5 must not become seed 1
@@ -99,8 +101,9 @@ def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray,
     seed_indices = raw.astype(np.int64).ravel()
     if sizes.shape != seed_indices.shape or sizes.size == 0:
         raise ValueError("sizes and seed_indices must be non-empty and of the same length")
+    length = (config or FQLConfig()).obstacle_length
     for s in np.unique(sizes):
-        check_obstacle_size(float(s), "sizes")
+        length(float(s), "sizes")
     return sizes, seed_indices
 
 
@@ -113,7 +116,7 @@ def check_inputs(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     """A trainer's inputs checked (the configuration, one row per agent, the snapshot interval,
     one stream per agent): the agents' sizes and seed indices."""
     check_config(config)
-    sizes, seed_indices = agent_rows(sizes, seed_indices)
+    sizes, seed_indices = agent_rows(sizes, seed_indices, config)
     if snapshot_every is not None and not 1 <= snapshot_every <= config.episodes:
         raise ValueError(f"snapshot_every={snapshot_every!r} is invalid: allowed "
                          f"[1, episodes={config.episodes}]")
@@ -157,6 +160,8 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     process pool, dask's ``Client.get_executor()``), ``None`` for this process, or
     ``"default"``: :func:`fql.runtime.parallel.default_executor` (this process for small jobs).
     The result does not depend on it. The progress bar advances as chunks of agents finish.
+    A configuration on the walkway (``config.on_walkway``, docs/model.md §9.9) runs the
+    walkway's compiled loop (:func:`fql.model.compiled.train_walk_compiled`).
     """
     sizes, seed_indices = check_inputs(config, sizes, seed_indices, snapshot_every, generators)
 
@@ -164,7 +169,8 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
         gens = None if generators is None else generators[c.start:c.stop]
         return config, sizes[c.start:c.stop], seed_indices[c.start:c.stop], snapshot_every, gens
 
-    parts = run_agents(train_compiled, sizes.size, config.episodes, args_of, executor, progress,
+    engine = train_walk_compiled if config.on_walkway else train_compiled
+    parts = run_agents(engine, sizes.size, config.episodes, args_of, executor, progress,
                        training_text(config))
     q = np.concatenate([p["q"] for p in parts])
     steps = np.concatenate([p["steps"] for p in parts])
@@ -187,7 +193,8 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     agent = BatchFQL(config, n)
     velocity = training_velocity(config.train_v_low, config.train_v_high, config.train_noise,
                                  config.train_velocity == "step")
-    env = BatchStepOverEnv.for_config(config, n, sizes, velocity)
+    env = (BatchWalkwayEnv if config.on_walkway else BatchStepOverEnv).for_config(
+        config, n, sizes, velocity)
     first = np.array([g.random(2) for g in gens])
     env.reset_rows(np.arange(n), first[:, 0], first[:, 1])
 
@@ -203,23 +210,24 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     draws = DrawBuffer(gens, draws_per_step(config), BLOCK)
     bar = progress_bar(n * config.episodes, progress, training_text(config))
 
-    rules, alpha = agent.observe(env.d_obs(), env.v_obs)
+    second = "lateral" if config.with_laterals else "duration"  # eq. (3)'s second output
+    rules, alpha = agent.observe_env(env)
     while active.any():
         u = draws.next()
         p_now = None if config.p_greedy_final is None else config.p_greedy_at(episodes)
         beta_now = None if config.beta_final is None else config.beta_at(episodes)
         local, y, t, q = agent.act(rules, alpha, u, p_now)
-        reward, outcome, truncated, _ = env.advance(y, u[-3], duration=t)
+        reward, outcome, truncated, _ = env.advance(y, u[-3], **{second: t})
         terminal = outcome != RUNNING
         ended = terminal | truncated
         idx = np.flatnonzero(ended)
         # V(t+1) (eq. 6) is needed from the state before the reset only where an episode was
         # truncated, or bootstraps at its end; elsewhere it is 0 for ended episodes.
         pre = truncated | terminal if config.terminal_bootstrap else truncated
-        v_pre = agent.value(*agent.observe(env.d_obs(), env.v_obs)) if pre.any() else None
+        v_pre = agent.value(*agent.observe_env(env)) if pre.any() else None
         if idx.size:
             env.reset_rows(idx, u[-2, idx], u[-1, idx])
-        rules2, alpha2 = agent.observe(env.d_obs(), env.v_obs)
+        rules2, alpha2 = agent.observe_env(env)
         v_next = agent.value(rules2, alpha2)
         if v_pre is not None:
             v_next = np.where(pre, v_pre, v_next)
