@@ -2,10 +2,12 @@
 case of a full-width obstacle with no lateral placement."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fql.model.compiled import covers_during, landing_outcome
+from fql.model.config import PAPER
 from fql.model.env import (
     CRASH_LANDING,
     CRASH_STANCE,
@@ -16,9 +18,16 @@ from fql.model.env import (
     STANCE_WIDTH,
     SUCCESS,
     WALKWAY_WIDTH,
+    Walkway,
+    simulate_sequence,
     step_physics,
     walkway_physics,
 )
+from fql.model.policy import GreedyPlanner, TablesOnWalkway, greedy_table, run_greedy, run_policy
+from fql.model.protocols import random_velocity_uniforms
+from fql.model.train import train_batch
+from fql.model.velocity import ConstantVelocity, NoisyVelocity
+from fql.studies import paper as pp
 
 HALF = WALKWAY_WIDTH / 2
 
@@ -110,3 +119,33 @@ def test_closed_rectangle_touching_counts_as_cover():
     # exactly on the lateral edge at the start, moving away: covered at t = 0 only
     assert covers_during(1.0, 0.5, 0.9, 0.9, 0.3, -0.5, 0.5, 0.0, 0.0, -0.1, 1.0)
     assert not covers_during(1.0, 0.5 + 1e-9, 0.9, 0.9, 0.3, -0.5, 0.5, 0.0, 0.0, -0.1, 1.0)
+
+
+# -- the batched walkway, its runner and the replay, against the sagittal world ---------------
+def test_replay_on_the_walkway_without_lateral_steps_is_the_sagittal_replay():
+    for steps, v, size in ((pp.TABLE2_STEPS, pp.TABLE2_V, pp.TABLE2_SIZE),
+                           (pp.TABLE3_STEPS, list(pp.TABLE3_V_OBS), pp.TABLE3_SIZE)):
+        a = simulate_sequence(steps, v, size)
+        for walkway in (None, Walkway(obstacle_width=0.2)):
+            b = simulate_sequence(steps, v, size, laterals=0.0, walkway=walkway)
+            assert a.equals(b[a.columns])
+    c = simulate_sequence([0.5] * 6, 0.3, 1.0, laterals=[0.3, -0.1, 0.3, -0.1, 0.0, 0.0],
+                          walkway=Walkway(obstacle_width=0.6))
+    assert c["outcome"].iloc[-1] == "success" and len(c) == 5  # around a 1 m long obstacle
+
+
+@pytest.mark.parametrize("width", [2.0, 0.6, 0.2])
+def test_sagittal_agents_walk_the_walkway_as_in_the_sagittal_world(width):
+    cfg = PAPER.replace(episodes=300)
+    q = train_batch(cfg, np.full(3, 0.2), np.arange(3), executor=None).q
+    tables = np.repeat(greedy_table(q, cfg), 400, axis=0)
+    v = np.tile(np.linspace(0, 0.4, 400), 3)
+    walkway = Walkway(obstacle_width=width)
+    a = run_greedy(tables, 0.2, ConstantVelocity(v), cfg)
+    b = run_policy(TablesOnWalkway(tables, cfg), v.size, 0.2, ConstantVelocity(v), cfg,
+                   walkway=walkway)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    u = random_velocity_uniforms(cfg, 400)
+    a = run_greedy(tables[:400], 0.2, NoisyVelocity(), cfg, u)
+    b = run_policy(GreedyPlanner(q[0], cfg), 400, 0.2, NoisyVelocity(), cfg, u, walkway=walkway)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])

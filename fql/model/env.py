@@ -420,6 +420,32 @@ class Walkway:
         return size, yc - w / 2.0, yc + w / 2.0, x0, vl
 
 
+@dataclass(frozen=True)
+class WalkView:
+    """What a planner sees of walks on the walkway at a double support (docs/model.md §9.8):
+    the walks ``rows``; their stance foot ``(x_rob, y_stance)`` and the side of the foot that
+    swings next (``side``, +1 left); every obstacle now (``x_obs``, ``size``, ``y_low``,
+    ``y_high``, m, shape (k, m)) with the velocity it moved at during the last step (``v_obs``,
+    ``v_lat``, m/s); the sagittal observation of the lane obstacle (``d_obs`` m, ``v_lane``
+    m/s) and the lateral offset of the learner's third input (``lateral``, m); the walkway's
+    half width (m)."""
+
+    rows: np.ndarray
+    x_rob: np.ndarray
+    y_stance: np.ndarray
+    side: np.ndarray
+    x_obs: np.ndarray
+    size: np.ndarray
+    y_low: np.ndarray
+    y_high: np.ndarray
+    v_obs: np.ndarray
+    v_lat: np.ndarray
+    d_obs: np.ndarray
+    v_lane: np.ndarray
+    lateral: np.ndarray
+    half_width: float
+
+
 class BatchWalkwayEnv:
     """:class:`BatchStepOverEnv` with the lateral axis (docs/model.md §9): ``n`` walks on the
     walkway, each among ``m`` obstacles, advanced together by :func:`walkway_physics`.
@@ -530,6 +556,17 @@ class BatchWalkwayEnv:
         off = self._pick(centre - self.y_stance[:, None], j, r, 0.0)
         return np.where(j >= 0, self.side[r] * off, 0.0)
 
+    def view(self, rows: np.ndarray) -> WalkView:
+        """What a planner sees of the walks ``rows`` (:class:`WalkView`)."""
+        rows = np.asarray(rows, dtype=np.int64)
+        j = self.lane_obstacle(rows)
+        return WalkView(rows, self.x_rob[rows], self.y_stance[rows], self.side[rows],
+                        self.x_obs[rows], self.obstacle_size[rows], self.y_low[rows],
+                        self.y_high[rows], self.v_obs_all[rows], self.v_lat[rows],
+                        self._pick(self.x_obs - self.x_rob[:, None], j, rows, NO_OBSTACLE_GAP),
+                        self._pick(self.v_obs_all, j, rows, 0.0), self.lateral_offset(rows),
+                        self.half_width)
+
     def reset_rows(self, rows: np.ndarray, u_base: np.ndarray, u_pre: np.ndarray) -> None:
         """Start new walks in ``rows`` (indices) from the given uniforms (one per row)."""
         base = np.broadcast_to(self.velocity.episode_base(u_base, rows).reshape(len(rows), -1),
@@ -600,7 +637,8 @@ class BatchWalkwayEnv:
 
 def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
                       initial_distance: float = INITIAL_DISTANCE, durations: Any = None,
-                      band_unit: str = "nominal") -> pd.DataFrame:
+                      band_unit: str = "nominal", laterals: Any = None,
+                      walkway: Walkway | None = None) -> pd.DataFrame:
     """Replay a given sequence of steps; one row per step actually taken.
 
     ``velocities`` (m/s) is one constant or one value per step (the velocity during that
@@ -611,11 +649,19 @@ def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
     ``duration``, ``t_start`` and ``t_end`` (s: lift-off and landing of the swing foot) follow
     ``step_length``. Stops at the step that ends the episode. An empty sequence is refused (an
     episode has at least one step).
+
+    With ``laterals`` (m: one for every step, or one per step) or ``walkway`` (one obstacle,
+    :class:`Walkway`; default as wide as the walkway) the steps are replayed on the walkway
+    (docs/model.md §9) through :func:`walkway_physics`, the left foot swinging first, and the
+    columns ``lateral`` (after ``step_length``), ``y_rob`` (the landing foot's ``y``, m, after
+    ``x_rob``) are added; ``obstacle_size`` may then be up to 2 m. With every lateral 0 and an
+    obstacle covering both feet's lanes the other columns are those of the sagittal replay.
     """
     steps = np.atleast_1d(check_step_lengths(step_lengths, "step_lengths"))
     if steps.ndim != 1 or steps.size == 0:
         checks.fail("step_lengths", step_lengths, "a sequence of one or more step lengths (m)")
-    size = check_obstacle_size(obstacle_size)
+    on_walk = laterals is not None or walkway is not None
+    size = (check_walkway_length if on_walk else check_obstacle_size)(obstacle_size)
     vel = checks.array(velocities, "velocities", low=0.0, unit="m/s")
     vel = np.full(len(steps), float(vel)) if vel.ndim == 0 else vel
     initial_distance = check_initial_distance(initial_distance)
@@ -629,6 +675,14 @@ def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
         checks.fail("durations", checks.shaped(times), f"one duration (s), or one per step "
                     f"(shape ({steps.size},))")
     checks.one_of(band_unit, "band_unit", BAND_UNITS)
+    if on_walk:
+        lat = check_laterals(0.0 if laterals is None else laterals, "laterals")
+        lat = np.full(len(steps), float(lat)) if lat.ndim == 0 else lat
+        if lat.shape != steps.shape:
+            checks.fail("laterals", checks.shaped(lat), f"one lateral placement (m), or one per "
+                        f"step (shape ({steps.size},))")
+        return _replay_walk(steps, vel, times, lat, size, initial_distance, with_durations,
+                            band_unit, walkway or Walkway())
     rows = []
     x_rob, x_obs, t = 0.0, float(initial_distance), 0.0
     for k, (s, v, dur) in enumerate(zip(steps, vel, times, strict=True), start=1):
@@ -643,5 +697,33 @@ def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
         rows.append(row)
         t += float(dur)
         if o != RUNNING:
+            break
+    return pd.DataFrame(rows)
+
+
+def _replay_walk(steps: np.ndarray, vel: np.ndarray, times: np.ndarray, lat: np.ndarray,
+                 size: float, initial_distance: float, with_durations: bool, band_unit: str,
+                 walkway: Walkway) -> pd.DataFrame:
+    """:func:`simulate_sequence` on the walkway: one walk among ``walkway``'s obstacle."""
+    sizes, y_lo, y_hi, x0, v_lat = walkway.arrays(1, size, initial_distance)
+    if sizes.shape[1] != 1:
+        checks.fail("walkway", walkway, "one obstacle (a replay follows one obstacle's gap)")
+    x_rob, y_st, side, t = np.zeros(1), np.array([-STANCE_WIDTH / 2.0]), np.array([LEFT]), 0.0
+    x_obs, rows = x0.copy(), []
+    for k, (s, v, dur, e) in enumerate(zip(steps, vel, times, lat, strict=True), start=1):
+        d_before = float(x_obs[0, 0] - x_rob[0])
+        x_land, y_land, x_obs, y_lo, y_hi, r, o = walkway_physics(
+            x_rob, y_st, side, x_obs, y_lo, y_hi, np.array([s]), np.array([e]),
+            np.array([[v]]), v_lat, sizes, "after", dur, band_unit, walkway.width)
+        x_rob, y_st, side = x_land, y_land, -side
+        row = {"step": k, "v": float(v), "step_length": float(s), "lateral": float(e)}
+        if with_durations:
+            row.update({"duration": float(dur), "t_start": t, "t_end": t + float(dur)})
+        row.update({"d_before": d_before, "x_rob": float(x_rob[0]), "y_rob": float(y_st[0]),
+                    "x_obs": float(x_obs[0, 0]), "d_obs": float(x_obs[0, 0] - x_rob[0]),
+                    "reward": float(r[0]), "outcome": WALKWAY_OUTCOMES[int(o[0])]})
+        rows.append(row)
+        t += float(dur)
+        if o[0] != RUNNING:
             break
     return pd.DataFrame(rows)

@@ -32,10 +32,15 @@ from fql.model.env import (
     T_MAX,
     T_MIN,
     BatchStepOverEnv,
+    BatchWalkwayEnv,
+    WalkView,
+    Walkway,
     check_durations,
+    check_laterals,
     check_obstacle_size,
     check_step_lengths,
 )
+from fql.model.fis import RuleBase
 from fql.model.velocity import ConstantVelocity, NoisyVelocity, VelocityProcess
 
 
@@ -109,9 +114,10 @@ def greedy_table(q: np.ndarray, config: FQLConfig) -> np.ndarray:
 
 def split_table(tables: np.ndarray, config: FQLConfig) -> tuple[np.ndarray, np.ndarray | None]:
     """Greedy tables (:func:`greedy_table`) as the lengths ``(..., rules)`` (m) and the
-    durations (s, or ``None`` without durations), contiguous."""
+    durations (s; the lateral placements in m with ``laterals``; ``None`` without a second
+    output), contiguous."""
     tables = np.asarray(tables, dtype=float)
-    if not config.with_durations:
+    if not (config.with_durations or config.with_laterals):
         return np.ascontiguousarray(tables), None
     return np.ascontiguousarray(tables[..., 0]), np.ascontiguousarray(tables[..., 1])
 
@@ -120,10 +126,13 @@ def eq3(alpha: np.ndarray, lengths: np.ndarray, durations: np.ndarray | None, co
         ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Eq. (3) of greedy local actions ``(R, n)`` with strengths ``alpha``: the step length (m)
     as taken (:func:`at_least_shortest`), and with ``durations`` the pair (length, duration
-    ``1 + sum_k alpha_k (T_k - 1)`` s)."""
+    ``1 + sum_k alpha_k (T_k - 1)`` s), or with lateral placements (``config.with_laterals``:
+    ``durations`` holds them) the pair (length, lateral ``sum_k alpha_k e_k`` m)."""
     y = at_least_shortest(np.sum(alpha * lengths, axis=0), config)
     if durations is None:
         return y
+    if config.with_laterals:  # the second output is the lateral placement (docs/model.md §9.9)
+        return y, np.sum(alpha * durations, axis=0)
     return y, DT + np.sum(alpha * (durations - DT), axis=0)
 
 
@@ -165,9 +174,18 @@ class GreedyPlanner:
         return ((1.0 - wv) * ((1.0 - wd) * t[k] + wd * t[k + 1])
                 + wv * ((1.0 - wd) * t[k + n_d] + wd * t[k + n_d + 1]))
 
+    def decide_walk(self, view: WalkView) -> tuple[np.ndarray, np.ndarray]:
+        """Greedy decisions on the walkway (docs/model.md §9.8): the lane observation, and the
+        lateral offset as the third input with a lateral input; ``(lengths, laterals)`` (m),
+        the laterals 0 without a lateral output."""
+        return _walk_decision(self.rule_base, self.table, self.durations, view, self.config)
+
     def decide_batch(self, d_obs: np.ndarray, v_obs: np.ndarray
                      ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Greedy decisions for arrays of states (same shape), vectorised."""
+        if self.config.lateral_sets:
+            checks.fail("decide_batch", "(d_obs, v_obs)", "decide_walk(view): this agent's "
+                        "third input is the lateral offset (docs/model.md §9.9)")
         d, v = check_observations(d_obs, v_obs)
         rules, alpha = self.rule_base.fire_columns(v.ravel(), d.ravel())
         out = eq3(alpha, self.table[rules], None if self.durations is None
@@ -177,12 +195,44 @@ class GreedyPlanner:
         return out.reshape(d.shape)
 
 
+def _walk_decision(rule_base: RuleBase, lengths: np.ndarray, seconds: np.ndarray | None,
+                   view: WalkView, config: FQLConfig, rows: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Eqs. (2)-(3) of greedy tables on the walkway: ``lengths (rules,)`` (or ``(n, rules)``
+    indexed by ``rows``) and the second output's ``seconds``; ``(lengths, laterals)``."""
+    inputs = (view.v_lane, view.d_obs) + ((view.lateral,) if config.lateral_sets else ())
+    rules, alpha = rule_base.fire_columns(*inputs)
+    cells = rules if rows is None else rows[None, :] * lengths.shape[-1] + rules
+    flat = lengths.reshape(-1)
+    out = eq3(alpha, flat[cells], None if seconds is None else seconds.reshape(-1)[cells], config)
+    if config.with_laterals:
+        return out
+    y = out[0] if isinstance(out, tuple) else out
+    return y, np.zeros_like(y)
+
+
+class TablesOnWalkway:
+    """Greedy FQL tables ``(n, rules)`` (or ``(n, rules, 2)`` with a second output), one per walk
+    row, as a planner on the walkway (``decide_walk``): many trained agents tested side by side
+    by :func:`run_policy`."""
+
+    def __init__(self, tables: np.ndarray, config: FQLConfig) -> None:
+        self.config = check_config(config)
+        self.lengths, self.seconds = split_table(tables, config)
+        self.rule_base = rule_base_for(config)
+
+    def decide_walk(self, view: WalkView) -> tuple[np.ndarray, np.ndarray]:
+        return _walk_decision(self.rule_base, self.lengths, self.seconds, view, self.config,
+                              view.rows)
+
+
 # decide(rows, d_obs, v_obs) -> step lengths (m), or (lengths, durations) (m, s)
 Decide = Callable[[np.ndarray, np.ndarray, np.ndarray], Any]
 
 
 def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
-               velocity: VelocityProcess, config: FQLConfig, uniforms: np.ndarray | None = None
+               velocity: VelocityProcess, config: FQLConfig, uniforms: np.ndarray | None = None,
+               walkway: Walkway | None = None, keep: dict | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
     """Run one episode per row with one planner, vectorised over rows: the one runner of every
     planner, with or without durations.
@@ -198,9 +248,20 @@ def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
     band unit); ``uniforms (n, max_steps + 1)`` feed the velocity process (column 0: the
     episode's base and the second before the first step; column k: step k); constant
     velocities need none. Returns the final outcome codes and the number of steps per episode.
+
+    On the walkway (``walkway``, :class:`fql.model.env.Walkway`, or a configuration on the
+    walkway; docs/model.md §9) the episodes are walks of :class:`fql.model.env.BatchWalkwayEnv`:
+    a planner with ``decide_walk(view) -> (lengths, laterals)`` sees every obstacle
+    (:class:`fql.model.env.WalkView`), any other planner (or ``decide``) the sagittal
+    observation of the lane obstacle, its steps landing with the lateral placement 0.
+    ``keep`` (a dict) receives the environment at the end (``keep["env"]``: times, detours).
     """
     check_config(config)
-    if isinstance(planner, Planner):
+    on_walk = walkway is not None or config.on_walkway
+    walker = on_walk and hasattr(planner, "decide_walk")
+    if walker:
+        decide = None
+    elif isinstance(planner, Planner):
         if not isinstance(planner, GreedyPlanner):  # the other planners read the default world
             refuse_readings(config, f"the planner {type(planner).__name__}")
 
@@ -211,7 +272,8 @@ def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
     else:
         checks.fail("planner", planner, "an object with decide(d_obs, v_obs) and "
                     "decide_batch(d_obs, v_obs) (fql.model.policy.Planner), or a function "
-                    "decide(rows, d_obs, v_obs)")
+                    "decide(rows, d_obs, v_obs); on the walkway also an object with "
+                    "decide_walk(view)")
     n = checks.positive_int(n, "n")
     if uniforms is None:
         uniforms = np.zeros((n, config.max_steps + 1))
@@ -219,7 +281,8 @@ def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
     if uniforms.ndim != 2 or uniforms.shape[0] != n or uniforms.shape[1] < config.max_steps + 1:
         raise ValueError(f"uniforms has shape {uniforms.shape}: allowed (n={n}, >= max_steps + 1 = "
                          f"{config.max_steps + 1})")
-    env = BatchStepOverEnv.for_config(config, n, sizes, velocity)
+    env = (BatchWalkwayEnv.for_config(config, n, sizes, velocity, walkway) if on_walk
+           else BatchStepOverEnv.for_config(config, n, sizes, velocity))
     env.reset_rows(np.arange(n), uniforms[:, 0], uniforms[:, 0])
     outcome = np.zeros(n, dtype=np.int64)
     n_steps = np.zeros(n, dtype=np.int64)
@@ -227,17 +290,26 @@ def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
     k = 0
     while live.size:
         k += 1
-        out = decide(live, env.d_obs(live), env.v_obs[live])
-        if isinstance(out, tuple):
-            y = check_step_lengths(out[0], "decide(...) step length")
-            t = check_durations(out[1], "decide(...) duration")
+        lateral = 0.0
+        if walker:
+            out = planner.decide_walk(env.view(live))
+            y = check_step_lengths(out[0], "decide_walk(...) step length")
+            lateral, t = check_laterals(out[1], "decide_walk(...) lateral"), DT
         else:
-            y, t = check_step_lengths(out, "decide(...)"), DT
-        _, out, trunc, _ = env.advance(y, uniforms[live, k], rows=live, duration=t)
+            out = decide(live, env.d_obs(live), env.v_obs[live])
+            if isinstance(out, tuple):
+                y = check_step_lengths(out[0], "decide(...) step length")
+                t = check_durations(out[1], "decide(...) duration")
+            else:
+                y, t = check_step_lengths(out, "decide(...)"), DT
+        step = {"lateral": lateral} if on_walk else {}
+        _, out, trunc, _ = env.advance(y, uniforms[live, k], rows=live, duration=t, **step)
         n_steps[live] += 1
         done = (out != RUNNING) | trunc
         outcome[live[done]] = out[done]
         live = live[~done]
+    if keep is not None:
+        keep["env"] = env
     return outcome, n_steps
 
 
