@@ -58,3 +58,27 @@ def test_plans_are_deterministic_and_keep_the_given_first_length():
     assert a == b and a
     c = FootstepSearch().plan(*args, first_length=0.234)
     assert c[0][0] == 0.234
+
+
+def test_planners_walk_through_the_one_runner():
+    from fql.model.config import PAPER
+    from fql.model.env import Walkway
+    from fql.model.policy import GreedyPlanner, run_policy
+    from fql.model.train import train_batch
+    from fql.model.velocity import ConstantVelocity
+    from fql.planners.local_global import LocalGlobalPlanner
+
+    v = np.linspace(0.0, 0.4, 60)
+    refs = [reach_steps(constant_obstacles(2.5, 1.0, -0.6, 0.6, x)) for x in v]
+    search = FootstepSearch()
+    search.timed, search.recorded = True, []
+    out, steps = run_policy(search, v.size, 1.0, ConstantVelocity(v), PAPER,
+                            walkway=Walkway(obstacle_width=1.2))
+    assert np.all((out == SUCCESS) == (np.array(refs) > 0)) and np.all(steps >= refs)
+    assert len(search.seconds) == steps.sum() and len(search.recorded) == steps.max()
+    cfg = PAPER.replace(episodes=300)
+    agent = GreedyPlanner(train_batch(cfg, np.array([0.4]), np.array([0]), executor=None).q[0], cfg)
+    lg = LocalGlobalPlanner({0.4: agent}, FootstepSearch())
+    out, _ = run_policy(lg, v.size, 1.0, ConstantVelocity(v), PAPER,
+                        walkway=Walkway(obstacle_width=1.2))
+    assert np.all(out == SUCCESS) and lg.steps_fql > 0

@@ -426,9 +426,9 @@ class WalkView:
     the walks ``rows``; their stance foot ``(x_rob, y_stance)`` and the side of the foot that
     swings next (``side``, +1 left); every obstacle now (``x_obs``, ``size``, ``y_low``,
     ``y_high``, m, shape (k, m)) with the velocity it moved at during the last step (``v_obs``,
-    ``v_lat``, m/s); the sagittal observation of the lane obstacle (``d_obs`` m, ``v_lane``
-    m/s) and the lateral offset of the learner's third input (``lateral``, m); the walkway's
-    half width (m)."""
+    ``v_lat``, m/s); the lane obstacle (``lane``, its index, -1 for none) and its sagittal
+    observation (``d_obs`` m, ``v_lane`` m/s); the lateral offset of the learner's third input
+    (``lateral``, m); the walkway's half width (m)."""
 
     rows: np.ndarray
     x_rob: np.ndarray
@@ -440,10 +440,16 @@ class WalkView:
     y_high: np.ndarray
     v_obs: np.ndarray
     v_lat: np.ndarray
+    lane: np.ndarray
     d_obs: np.ndarray
     v_lane: np.ndarray
     lateral: np.ndarray
     half_width: float
+
+    def subset(self, mask: np.ndarray) -> WalkView:
+        """The walks of this view where ``mask`` holds."""
+        return WalkView(*(getattr(self, f)[mask] if f != "half_width" else self.half_width
+                          for f in self.__dataclass_fields__))
 
 
 class BatchWalkwayEnv:
@@ -562,7 +568,7 @@ class BatchWalkwayEnv:
         j = self.lane_obstacle(rows)
         return WalkView(rows, self.x_rob[rows], self.y_stance[rows], self.side[rows],
                         self.x_obs[rows], self.obstacle_size[rows], self.y_low[rows],
-                        self.y_high[rows], self.v_obs_all[rows], self.v_lat[rows],
+                        self.y_high[rows], self.v_obs_all[rows], self.v_lat[rows], j,
                         self._pick(self.x_obs - self.x_rob[:, None], j, rows, NO_OBSTACLE_GAP),
                         self._pick(self.v_obs_all, j, rows, 0.0), self.lateral_offset(rows),
                         self.half_width)

@@ -26,11 +26,22 @@ operations, so at constant velocity (``a = 0``) a plan's predicted outcome is th
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
+from fql.model import checks
 from fql.model.compiled import covers_during, jit, landing_outcome
-from fql.model.env import LATERALS, RUNNING, STANCE_WIDTH, SUCCESS, WALKWAY_WIDTH
+from fql.model.env import (
+    LATERALS,
+    RUNNING,
+    STANCE_WIDTH,
+    SUCCESS,
+    T_MAX,
+    T_MIN,
+    WALKWAY_WIDTH,
+    WalkView,
+)
 from fql.planners.footstep_lattice import LENGTH_UNITS, LENGTHS, ROW_OFFSETS
 from fql.planners.lattice_reach import MAX_LAYERS, TIE, _reach_float
 
@@ -249,7 +260,7 @@ def _predict(x_obs, v, v_lat, y_low, y_high, margin, duration, xo, near, far, yl
 @jit
 def _decide(xs, ys, side, x_obs, size, y_low, y_high, v, v_lat, first_length, params, lengths,
             laterals, g, parent, act, pxs, pys, seen, closed, stamp, keys, nodes, gs, incons, plan,
-            out_plan, out_n, out_exp, out_eps):
+            out_plan, out_n, out_exp, out_eps, out_cost):
     """One ARA* plan per walk (row ``j`` of the arrays): the plan's actions in ``out_plan[j]``,
     its length in ``out_n[j]`` (0: none), expansions and last completed ``eps``; returns the
     counter of stamps."""
@@ -281,7 +292,7 @@ def _decide(xs, ys, side, x_obs, size, y_low, y_high, v, v_lat, first_length, pa
         steps, tie = _reach_float(x_obs[j], size[j], y_low[j], y_high[j], v_layers, vl_layers,
                                   duration, row_y, row_ok, PRE_ROWS, np.int64(side[j]), xs[j], TIE)
         if steps == 0 and not tie:
-            out_n[j], out_exp[j], out_eps[j] = 0, 0, np.inf
+            out_n[j], out_exp[j], out_eps[j], out_cost[j] = 0, 0, np.inf, np.inf
             continue
         _predict(x_obs[j], v[j], v_lat[j], y_low[j], y_high[j], margin, duration, xo, near, far,
                  yl, yh, v_near, v_far)
@@ -290,7 +301,7 @@ def _decide(xs, ys, side, x_obs, size, y_low, y_high, v, v_lat, first_length, pa
             duration, lengths, laterals, stance_width, half_walkway, lateral_weight, risk_weight,
             eps_start, eps_step, budget, risk_steps, first_length[j], g, parent, act, pxs, pys, seen, closed,
             stamp, keys, nodes, gs, incons, plan)
-        out_n[j], out_exp[j], out_eps[j] = n, exp, eps
+        out_n[j], out_exp[j], out_eps[j], out_cost[j] = n, exp, eps, cost
         for t in range(n):
             out_plan[j, t] = plan[t]
     return stamp
@@ -308,14 +319,15 @@ class FootstepSearch:
                  budget: int = 2_000, lateral_weight: float = 0.1, risk_weight: float = 5.0,
                  risk_steps: int = 3, duration: float = 1.0,
                  walkway: float = WALKWAY_WIDTH) -> None:
-        self.risk_steps = int(risk_steps)
-        self.velocity_margin = float(velocity_margin)
-        self.risk_weight = float(risk_weight)
-        self.eps_start, self.eps_step = float(eps_start), float(eps_step)
-        self.budget = int(budget)
-        self.lateral_weight = float(lateral_weight)
-        self.duration = float(duration)
-        self.half_walkway = float(walkway) / 2.0
+        self.velocity_margin = checks.number(velocity_margin, "velocity_margin", 0.0, unit="m/s")
+        self.eps_start = checks.number(eps_start, "eps_start", 1.0)
+        self.eps_step = checks.number(eps_step, "eps_step", 0.0, low_open=True)
+        self.budget = checks.positive_int(budget, "budget", 10**7, "expansions per plan")
+        self.lateral_weight = checks.number(lateral_weight, "lateral_weight", 0.0, unit="per m")
+        self.risk_weight = checks.number(risk_weight, "risk_weight", 0.0)
+        self.risk_steps = checks.nonnegative_int(risk_steps, "risk_steps", HORIZON)
+        self.duration = checks.number(duration, "duration", T_MIN, T_MAX, unit="s")
+        self.half_walkway = checks.number(walkway, "walkway", 0.0, low_open=True, unit="m") / 2.0
         self.lengths = np.array(LENGTHS)
         self.laterals = np.array(LATERALS)
         self._g = np.zeros(N_NODES)
@@ -333,6 +345,9 @@ class FootstepSearch:
         self._incons = np.zeros(self.budget * N_ACT + 16, dtype=np.int64)
         self._plan = np.zeros(HORIZON + 1, dtype=np.int64)
         self.last = None  # (plan actions, cost, expansions, eps) of the last plan
+        self.timed = False  # decide_walk plans walk by walk and records each plan's seconds
+        self.seconds: list[float] = []  # wall-clock seconds of every plan while timed
+        self.recorded: list[tuple[np.ndarray, list[list[tuple[float, float]]]]] | None = None
 
     def plan_batch(self, xs, ys, side, x_obs, size, y_low, y_high, v, v_lat, first_length=None):
         """One plan per walk (arrays: ``(n,)`` stance feet and swing sides, ``(n, m)``
@@ -352,11 +367,12 @@ class FootstepSearch:
         plans = np.zeros((n, HORIZON + 1), dtype=np.int64)
         lengths = np.zeros(n, dtype=np.int64)
         exp = np.zeros(n, dtype=np.int64)
+        self.costs = np.zeros(n)
         eps = np.zeros(n)
         self._stamp = _decide(xs, ys, side, *obs, first, params, self.lengths, self.laterals,
                               self._g, self._parent, self._act, self._xs, self._ys, self._seen,
                               self._closed, self._stamp, self._keys, self._nodes, self._gs,
-                              self._incons, self._plan, plans, lengths, exp, eps)
+                              self._incons, self._plan, plans, lengths, exp, eps, self.costs)
         return plans, lengths, exp, eps
 
     def plan(self, x, y, side, x_obs, size, y_low, y_high, v, v_lat, first_length: float = -1.0
@@ -373,3 +389,47 @@ class FootstepSearch:
         cost = float(len(steps)) if steps else np.inf
         self.last = (steps, cost, int(exp[0]), float(eps[0]))
         return steps
+
+    def decide_walk(self, view: WalkView, first_length: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """The first step of a fresh plan for every walk of ``view`` (the planner interface on
+        the walkway, :func:`fql.model.policy.run_policy`): ``(lengths, laterals)`` (m); with
+        no plan the shortest straight step (0.1 m, lateral 0)."""
+        lengths, laterals, _ = self.first_steps(view, first_length)
+        return lengths, laterals
+
+    def first_steps(self, view: WalkView, first_length: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`decide_walk` and whether a plan was found for each walk; ``first_length``
+        (m, one per walk, <= 0 for none): the plans' first lengths are given (local + global
+        planning, :mod:`fql.planners.local_global`). Timed (``timed``): walk by walk, the
+        seconds of each plan appended to ``seconds``; recorded (``recorded`` a list): the
+        walks' rows and full plans appended. The plans' costs stay in ``costs``."""
+        first = np.full(view.rows.size, -1.0) if first_length is None else np.asarray(
+            first_length, dtype=float)
+        args = (view.x_rob, view.y_stance, view.side, view.x_obs, view.size, view.y_low,
+                view.y_high, view.v_obs, view.v_lat)
+        if self.timed:
+            parts, costs = [], []
+            for j in range(view.rows.size):
+                t0 = time.perf_counter()
+                parts.append(self.plan_batch(*(a[j:j + 1] for a in args), first[j:j + 1]))
+                self.seconds.append(time.perf_counter() - t0)
+                costs.append(self.costs)
+            plans, n = (np.concatenate([p[i] for p in parts]) for i in (0, 1))
+            self.costs = np.concatenate(costs)
+        else:
+            plans, n, _, _ = self.plan_batch(*args, first)
+        a = plans[:, 0]
+        found = n > 0
+        lengths = np.where(found, np.asarray(LENGTHS)[a // len(LATERALS)], LENGTHS[0])
+        lengths = np.where(found & (first > 0), first, lengths)
+        laterals = np.where(found, np.asarray(LATERALS)[a % len(LATERALS)], 0.0)
+        if self.recorded is not None:
+            steps = [[(float(LENGTHS[b // len(LATERALS)]), float(LATERALS[b % len(LATERALS)]))
+                      for b in plans[j, :n[j]].tolist()] for j in range(view.rows.size)]
+            for j in range(view.rows.size):
+                if steps[j] and first[j] > 0:
+                    steps[j][0] = (float(first[j]), steps[j][0][1])
+            self.recorded.append((view.rows.copy(), steps))
+        return lengths, laterals, found

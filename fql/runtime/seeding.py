@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 PURPOSES = {"train": 1, "random_velocity": 2, "trace": 3, "dp": 4, "baseline": 5,
-            "test_ties": 6}
+            "test_ties": 6, "walkway": 7}
 
 
 def size_key(size: float) -> int:
