@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from fql.model.env import LEFT, RUNNING, STANCE_WIDTH, SUCCESS, walkway_physics
+from fql.model.env import FIRST_SIDE, RUNNING, START_Y, SUCCESS, walkway_physics
 from fql.planners.footstep_search import FootstepSearch
 from fql.planners.lattice_reach import constant_obstacles, reach_steps
 
 
 def walk(planner, x0, size, y_lo, y_hi, v, v_lat=0.0, max_steps=60):
     """One walk at constant velocity, replanning at every step: ``(outcome, steps)``."""
-    xs, ys, side = 0.0, -STANCE_WIDTH / 2, LEFT
+    xs, ys, side = 0.0, START_Y, FIRST_SIDE
     xo, L, lo, hi = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (x0, size, y_lo, y_hi))
     vv = np.broadcast_to(np.asarray(v, dtype=float), xo.shape).copy()
     vl = np.broadcast_to(np.asarray(v_lat, dtype=float), xo.shape).copy()
@@ -45,14 +45,14 @@ def test_replanning_walk_passes_wherever_the_reference_does(L, W, v):
 def test_optimal_round_plans_the_fewest_steps(L, W, v):
     ref = reach_steps(constant_obstacles(2.5, L, -W / 2, W / 2, v))
     pl = FootstepSearch(eps_start=1.0, budget=200_000)
-    plan = pl.plan(0.0, -STANCE_WIDTH / 2, LEFT, [2.5], [L], [-W / 2], [W / 2], [v], [0.0])
+    plan = pl.plan(0.0, START_Y, FIRST_SIDE, [2.5], [L], [-W / 2], [W / 2], [v], [0.0])
     assert len(plan) == ref
     if ref:
         assert pl.last[3] == 1.0  # the last round completed is the optimal one
 
 
 def test_plans_are_deterministic_and_keep_the_given_first_length():
-    args = (0.0, -STANCE_WIDTH / 2, LEFT, [2.5, 3.2], [1.0, 0.3], [-0.6, 0.1], [0.6, 0.9],
+    args = (0.0, START_Y, FIRST_SIDE, [2.5, 3.2], [1.0, 0.3], [-0.6, 0.1], [0.6, 0.9],
             [0.2, 0.1], [0.0, 0.0])
     a, b = FootstepSearch().plan(*args), FootstepSearch().plan(*args)
     assert a == b and a

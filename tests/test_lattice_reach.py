@@ -8,10 +8,11 @@ import pytest
 
 from fql.model.config import PAPER
 from fql.model.env import (
+    FIRST_SIDE,
     LATERALS,
-    LEFT,
     RUNNING,
     STANCE_WIDTH,
+    START_Y,
     SUCCESS,
     WALKWAY_WIDTH,
     walkway_physics,
@@ -26,7 +27,7 @@ HALF = WALKWAY_WIDTH / 2
 
 def test_lattice_agrees_with_the_world():
     dec = Fraction(repr(STANCE_WIDTH))
-    assert dec / 2 == 3 * Y_UNIT and row_y(START_ROW) == -dec / 2
+    assert dec / 2 == 3 * Y_UNIT and row_y(START_ROW) == Fraction(repr(START_Y))
     assert [(dec + Fraction(repr(e))) / (2 * Y_UNIT) for e in LATERALS] == list(ROW_OFFSETS)
     assert row_y(ROWS - 1) < Fraction(repr(WALKWAY_WIDTH)) / 2 < row_y(ROWS - 1) + 2 * Y_UNIT
 
@@ -74,10 +75,10 @@ def enumerate_walks(obs: Obstacles, depth: int) -> int:
     """Every lattice walk up to ``depth`` steps through :func:`plane_physics` itself, states
     merged on their lattice point (exact integers): the fewest steps of a success, 0 if none."""
     acts = [(s, e) for s in LENGTHS for e in LATERALS]
-    layer = {(0, -3): (0.0, -STANCE_WIDTH / 2)}
+    layer = {(0, 3): (0.0, START_Y)}
     x, yl, yh = obs.x0.copy(), obs.y_low.copy(), obs.y_high.copy()
     for k in range(depth):
-        side = LEFT if k % 2 == 0 else -LEFT
+        side = FIRST_SIDE if k % 2 == 0 else -FIRST_SIDE
         nxt = {}
         for (u, r), (xs, ys) in layer.items():
             for s, e in acts:

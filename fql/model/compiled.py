@@ -36,7 +36,7 @@ from fql.model.env import (  # noqa: E402
     CRASH_LANDING,
     CRASH_STANCE,
     DT,
-    LEFT,
+    FIRST_SIDE,
     NO_OBSTACLE_GAP,
     OFF_WALKWAY,
     R_CLOSE,
@@ -48,6 +48,7 @@ from fql.model.env import (  # noqa: E402
     READY_LOW,
     RUNNING,
     STANCE_WIDTH,
+    START_Y,
     STEP_MAX,
     STEP_MIN,
     SUCCESS,
@@ -785,8 +786,7 @@ def walk_run(u, state, count, q, td_sum, td_cnt, snaps, lengths, seconds, n_s, t
         if terminal or truncated:
             base = lo + (hi - lo) * ut[k_vel + 1]
             v_step = _velocity(base, ut[k_vel + 2], noise)
-            x_rob, y_st, y_sw, side, x_obs, n_steps = (0.0, -STANCE_WIDTH / 2.0,
-                                                      STANCE_WIDTH / 2.0, LEFT, d0, 0)
+            x_rob, y_st, y_sw, side, x_obs, n_steps = 0.0, START_Y, -START_Y, FIRST_SIDE, d0, 0
         td = reward + gamma * v_next - big_q
         dq = beta * td  # eq. (5)
         for c in range(r_n):
@@ -856,7 +856,7 @@ def train_walk_compiled(config: FQLConfig, sizes: np.ndarray, seed_indices: np.n
         first = g.random(2)
         base = velocity.episode_base(first[:1], np.zeros(1, dtype=np.int64))
         v_step = velocity.step_velocity(base, first[1:])
-        state = np.array([0.0, -STANCE_WIDTH / 2.0, STANCE_WIDTH / 2.0, LEFT,
+        state = np.array([0.0, START_Y, -START_Y, FIRST_SIDE,
                           config.initial_distance, base[0], v_step[0]])
         count = np.zeros(3, dtype=np.int64)
         snap_i = np.zeros((n_blocks, n_rules, width))

@@ -53,6 +53,8 @@ LATERALS = (-0.1, 0.0, 0.1, 0.2, 0.3)  # m, the lateral placements of the lattic
 LATERAL_SLACK = 1e-12  # m, rounding of eq. (3) for the lateral placement tolerated at both ends
 MAX_WALKWAY_LENGTH = 2.0  # m, longest obstacle on the walkway (the sagittal world's: 0.4 m)
 LEFT, RIGHT = 1.0, -1.0  # the side of a foot: the sign of its lateral offset from the other
+FIRST_SIDE = RIGHT  # the right foot swings first (as fql.views.biped draws the walk), §9.1
+START_Y = -FIRST_SIDE * STANCE_WIDTH / 2.0  # m, the first step's stance foot (the left, +0.075)
 NO_OBSTACLE_GAP = 10.0  # m, the d_obs observed when no obstacle is ahead in the lane (§9.8)
 
 # outcome codes of a step
@@ -462,8 +464,8 @@ class BatchWalkwayEnv:
     velocity process gives every obstacle of a walk its velocity along ``x`` from the walk's
     uniforms (so several obstacles of different velocities come from a
     :class:`fql.model.velocity.ConstantVelocity` of shape ``(n, m)``). At the start both feet
-    stand at ``x = 0``, the right one at ``y = -STANCE_WIDTH / 2`` (the stance foot of the first
-    step) and the left one at ``+STANCE_WIDTH / 2``; the left foot swings first.
+    stand at ``x = 0``, the left one at ``y = +STANCE_WIDTH / 2`` (``START_Y``, the stance foot of
+    the first step) and the right one at ``-STANCE_WIDTH / 2``; the right foot swings first.
 
     The sagittal observation (``d_obs``, ``v_obs``; docs/model.md §9.8) is of the lane obstacle:
     the nearest near side among the obstacles whose far side is still ahead of the stance foot
@@ -501,10 +503,10 @@ class BatchWalkwayEnv:
         self.x_obs, self.y_low, self.y_high = self.x0.copy(), self.y_low0.copy(), self.y_high0.copy()
         self.base, self.v_obs_all = np.zeros(shape), np.zeros(shape)
         self.x_rob = np.zeros(self.n)  # the stance foot (the front foot after a step)
-        self.y_stance = np.full(self.n, -STANCE_WIDTH / 2.0)
+        self.y_stance = np.full(self.n, START_Y)
         self.x_swing = np.zeros(self.n)  # the other foot, which swings next
-        self.y_swing = np.full(self.n, STANCE_WIDTH / 2.0)
-        self.side = np.full(self.n, LEFT)  # the side of the foot that swings next
+        self.y_swing = np.full(self.n, -START_Y)
+        self.side = np.full(self.n, FIRST_SIDE)  # the side of the foot that swings next
         self.steps = np.zeros(self.n, dtype=np.int64)
         self.time = np.zeros(self.n)
         self.detour = np.zeros(self.n)  # m, the largest |y| of the feet's midpoint so far
@@ -583,8 +585,8 @@ class BatchWalkwayEnv:
         self.x_obs[rows], self.y_low[rows], self.y_high[rows] = (self.x0[rows], self.y_low0[rows],
                                                                  self.y_high0[rows])
         self.x_rob[rows], self.x_swing[rows] = 0.0, 0.0
-        self.y_stance[rows], self.y_swing[rows] = -STANCE_WIDTH / 2.0, STANCE_WIDTH / 2.0
-        self.side[rows] = LEFT
+        self.y_stance[rows], self.y_swing[rows] = START_Y, -START_Y
+        self.side[rows] = FIRST_SIDE
         self.steps[rows], self.time[rows], self.detour[rows] = 0, 0.0, 0.0
 
     def advance(self, step_length: np.ndarray, u_step: np.ndarray, rows: np.ndarray | None = None,
@@ -658,7 +660,7 @@ def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
 
     With ``laterals`` (m: one for every step, or one per step) or ``walkway`` (one obstacle,
     :class:`Walkway`; default as wide as the walkway) the steps are replayed on the walkway
-    (docs/model.md §9) through :func:`walkway_physics`, the left foot swinging first, and the
+    (docs/model.md §9) through :func:`walkway_physics`, the right foot swinging first, and the
     columns ``lateral`` (after ``step_length``), ``y_rob`` (the landing foot's ``y``, m, after
     ``x_rob``) are added; ``obstacle_size`` may then be up to 2 m. With every lateral 0 and an
     obstacle covering both feet's lanes the other columns are those of the sagittal replay.
@@ -714,7 +716,7 @@ def _replay_walk(steps: np.ndarray, vel: np.ndarray, times: np.ndarray, lat: np.
     sizes, y_lo, y_hi, x0, v_lat = walkway.arrays(1, size, initial_distance)
     if sizes.shape[1] != 1:
         checks.fail("walkway", walkway, "one obstacle (a replay follows one obstacle's gap)")
-    x_rob, y_st, side, t = np.zeros(1), np.array([-STANCE_WIDTH / 2.0]), np.array([LEFT]), 0.0
+    x_rob, y_st, side, t = np.zeros(1), np.array([START_Y]), np.array([FIRST_SIDE]), 0.0
     x_obs, rows = x0.copy(), []
     for k, (s, v, dur, e) in enumerate(zip(steps, vel, times, lat, strict=True), start=1):
         d_before = float(x_obs[0, 0] - x_rob[0])

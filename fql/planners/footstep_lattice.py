@@ -21,7 +21,7 @@ LENGTHS = (0.1, 0.2, 0.3, 0.4, 0.5)  # m, forward lengths of the lattice's steps
 X_UNIT = Fraction(1, 10)  # m, the lattice's forward unit
 Y_UNIT = Fraction(1, 40)  # m, the lattice's lateral unit (0.025 m)
 ROWS = 40  # lateral rows r = -39, -37, ..., 39 (|y| <= 0.975 m, inside the 2 m walkway)
-START_ROW = 18  # the right foot at y = -0.075 m (r = -3), the stance foot of the first step
+START_ROW = 21  # the left foot at y = +0.075 m (r = 3), the stance foot of the first step
 LENGTH_UNITS = np.array([1, 2, 3, 4, 5], dtype=np.int64)  # LENGTHS in X_UNIT
 ROW_OFFSETS = np.array([1, 3, 5, 7, 9], dtype=np.int64)  # STANCE_WIDTH + LATERALS, in rows
 X_BITS = 64  # forward positions u in [0, 64) are held as the bits of one uint64

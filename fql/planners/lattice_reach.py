@@ -34,7 +34,7 @@ from fractions import Fraction
 import numpy as np
 
 from fql.model.compiled import jit
-from fql.model.env import WALKWAY_WIDTH
+from fql.model.env import FIRST_SIDE, WALKWAY_WIDTH
 from fql.planners.footstep_lattice import (
     LENGTH_UNITS,
     ROW_OFFSETS,
@@ -259,7 +259,7 @@ def reach_exact(obs: Obstacles) -> int:
             return 0
         if any(reach[r] >> max(succ - int(LENGTH_UNITS[-1]), 0) for r in range(ROWS)):
             return k + 1
-        side = 1 if k % 2 == 0 else -1
+        side = int(FIRST_SIDE) if k % 2 == 0 else -int(FIRST_SIDE)
         nxt = [0] * ROWS
         for r in range(ROWS):
             if reach[r]:
@@ -292,7 +292,7 @@ def reach_steps(obs: Obstacles) -> int:
                               np.asarray(obs.y_low, float), np.asarray(obs.y_high, float),
                               np.ascontiguousarray(obs.v, float), np.ascontiguousarray(obs.v_lat, float),
                               float(obs.duration), _ROW_Y, np.abs(_ROW_Y) <= obs.walkway / 2,
-                              START_ROW, 1, 0.0, TIE)
+                              START_ROW, np.int64(FIRST_SIDE), 0.0, TIE)
     return reach_exact(obs) if tie else int(steps)
 
 
