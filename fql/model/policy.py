@@ -232,7 +232,8 @@ Decide = Callable[[np.ndarray, np.ndarray, np.ndarray], Any]
 
 def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
                velocity: VelocityProcess, config: FQLConfig, uniforms: np.ndarray | None = None,
-               walkway: Walkway | None = None, keep: dict | None = None
+               walkway: Walkway | None = None, keep: dict | None = None,
+               on_step: Callable[[Any, np.ndarray], None] | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
     """Run one episode per row with one planner, vectorised over rows: the one runner of every
     planner, with or without durations.
@@ -254,7 +255,8 @@ def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
     a planner with ``decide_walk(view) -> (lengths, laterals)`` sees every obstacle
     (:class:`fql.model.env.WalkView`), any other planner (or ``decide``) the sagittal
     observation of the lane obstacle, its steps landing with the lateral placement 0.
-    ``keep`` (a dict) receives the environment at the end (``keep["env"]``: times, detours).
+    ``keep`` (a dict) receives the environment at the end (``keep["env"]``: times, detours);
+    ``on_step(env, rows)`` is called after every step with the rows just stepped (traces).
     """
     check_config(config)
     on_walk = walkway is not None or config.on_walkway
@@ -304,6 +306,8 @@ def run_policy(planner: Planner | Decide, n: int, sizes: np.ndarray | float,
                 y, t = check_step_lengths(out, "decide(...)"), DT
         step = {"lateral": lateral} if on_walk else {}
         _, out, trunc, _ = env.advance(y, uniforms[live, k], rows=live, duration=t, **step)
+        if on_step is not None:
+            on_step(env, live)
         n_steps[live] += 1
         done = (out != RUNNING) | trunc
         outcome[live[done]] = out[done]
