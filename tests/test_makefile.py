@@ -50,6 +50,26 @@ def test_quick_refuses_anything_else_before_running(tmp_path, value):
     assert "fql.pipeline.reproduce" not in r.stdout
 
 
+# ---- TEST_WORKERS ---------------------------------------------------------------------------
+@pytest.mark.parametrize(("value", "n"), [("", "logical"), ("logical", "logical"), ("auto", "auto"),
+                                          ("0", "0"), ("3", "3")])
+def test_test_workers_accepts_a_whole_number_auto_or_logical(tmp_path, value, n):
+    r = make(scratch(tmp_path), "-n", "test", f"TEST_WORKERS={value}")
+    assert r.returncode == 0, r.stderr
+    (line,) = [x for x in r.stdout.splitlines() if "-m pytest" in x]
+    assert f" -n {n} " in line
+
+
+@pytest.mark.parametrize("value", ["abc", "-1", "2 3", "1.5", "all"])
+def test_test_workers_refuses_anything_else_before_any_work(tmp_path, value):
+    # pytest-xdist refused them after the lint had run, in its own words ("2 3" made "3" a test)
+    r = make(scratch(tmp_path), "-n", "test", f"TEST_WORKERS={value}")
+    assert r.returncode != 0
+    assert f"TEST_WORKERS={value} is invalid: allowed a whole number of pytest-xdist workers" \
+        in r.stderr
+    assert "ruff" not in r.stdout and "pytest" not in r.stdout
+
+
 # ---- the environment -----------------------------------------------------------------------
 FAKE_PYTHON = """#!/bin/sh
 # stands in for python: "-c CODE" prints $FAKE_PYTHON_VERSION (the version check);
@@ -290,3 +310,17 @@ print(sorted(m for m in ("matplotlib", "rerun", "papermill", "IPython", "nbforma
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["success", "True", "True", "[]"], r.stdout
+
+
+def test_make_passes_lanes_through(tmp_path):
+    folder = scratch(tmp_path)
+
+    def line(*args: str) -> list[str]:
+        r = make(folder, "-n", "reproduce", *args)
+        assert r.returncode == 0, r.stderr
+        (cmd,) = [x for x in r.stdout.splitlines() if "-m fql.pipeline.reproduce" in x]
+        return cmd.split()
+
+    assert "--lanes" not in line()  # the runner's default: every core
+    assert line("LANES=1")[-2:] == ["--lanes", "'1'"]
+    assert line("LANES=2", "QUICK=1")[-3:] == ["--quick", "--lanes", "'2'"]

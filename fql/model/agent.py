@@ -32,13 +32,19 @@ from fql.runtime.seeding import table_generator
 def rule_base_for(config: FQLConfig) -> RuleBase:
     """The two-input rule base ``(v_obs, d_obs)`` of ``config``'s partitions (docs/model.md §3),
     with the lateral input as the third with ``lateral_sets`` (rule ``(i_v * d_sets + i_d) *
-    lateral_sets + i_y``, §9.9)."""
-    rb = paper_rule_base(config.v_sets, config.v_range, config.d_sets, config.d_range,
-                         config.d_centres, config.set_ends)
-    if not config.lateral_sets:
-        return rb
-    return RuleBase([*rb.partitions, StrongPartition.uniform(*config.lateral_range,
-                                                             config.lateral_sets, config.set_ends)])
+    lateral_sets + i_y``, §9.9); built once per partition (rule bases are read, never written)."""
+    key = (config.v_sets, config.v_range, config.d_sets, config.d_range, config.d_centres,
+           config.set_ends, config.lateral_sets, config.lateral_range)
+    if key not in _RULE_BASES:
+        rb = paper_rule_base(*key[:6])
+        if config.lateral_sets:
+            rb = RuleBase([*rb.partitions, StrongPartition.uniform(
+                *config.lateral_range, config.lateral_sets, config.set_ends)])
+        _RULE_BASES[key] = rb
+    return _RULE_BASES[key]
+
+
+_RULE_BASES: dict[tuple, RuleBase] = {}
 
 
 def pick_tied(best: np.ndarray, u: np.ndarray) -> np.ndarray:
