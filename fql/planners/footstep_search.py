@@ -345,6 +345,8 @@ class FootstepSearch:
         self._incons = np.zeros(self.budget * N_ACT + 16, dtype=np.int64)
         self._plan = np.zeros(HORIZON + 1, dtype=np.int64)
         self.last = None  # (plan actions, cost, expansions, eps) of the last plan
+        self.expansions = 0  # node expansions of every plan so far (deterministic effort)
+        self.plans = 0  # plans made so far
         self.timed = False  # decide_walk plans walk by walk and records each plan's seconds
         self.seconds: list[float] = []  # wall-clock seconds of every plan while timed
         self.recorded: list[tuple[np.ndarray, list[list[tuple[float, float]]]]] | None = None
@@ -373,6 +375,8 @@ class FootstepSearch:
                               self._g, self._parent, self._act, self._xs, self._ys, self._seen,
                               self._closed, self._stamp, self._keys, self._nodes, self._gs,
                               self._incons, self._plan, plans, lengths, exp, eps, self.costs)
+        self.expansions += int(exp.sum())
+        self.plans += n
         return plans, lengths, exp, eps
 
     def plan(self, x, y, side, x_obs, size, y_low, y_high, v, v_lat, first_length: float = -1.0

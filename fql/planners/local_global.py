@@ -50,9 +50,8 @@ class LocalGlobalPlanner:
         self.seconds: list[float] = []
 
     def agent_index(self, length: np.ndarray) -> np.ndarray:
-        """Index of the agent of every obstacle length (m)."""
-        j = np.searchsorted(self.lengths, np.asarray(length, dtype=float) - 1e-9, side="left")
-        return np.minimum(j, self.lengths.size - 1)
+        """Index of the agent of every obstacle length (m) (:func:`agent_index`)."""
+        return agent_index(self.lengths, length)
 
     def decide_walk(self, view: WalkView) -> tuple[np.ndarray, np.ndarray]:
         """``(lengths, laterals)`` (m) for every walk of ``view``."""
@@ -94,6 +93,13 @@ class LocalGlobalPlanner:
         return lengths, laterals
 
 
+def agent_index(trained: np.ndarray, length: np.ndarray | float) -> np.ndarray:
+    """Index in the increasing ``trained`` lengths (m) of the agent for every obstacle
+    ``length`` (m): the shortest trained length ``>= length``, the longest when none is."""
+    j = np.searchsorted(trained, np.asarray(length, dtype=float) - 1e-9, side="left")
+    return np.minimum(j, np.asarray(trained).size - 1)
+
+
 def fewest_steps(view: WalkView) -> np.ndarray:
     """A lower bound on the steps before every obstacle of ``view`` is passed (each step gains
     at most ``0.5 + v`` m on an obstacle coming at ``v``): the start's heuristic of
@@ -103,4 +109,4 @@ def fewest_steps(view: WalkView) -> np.ndarray:
     return np.maximum(n.max(axis=1), 1.0)
 
 
-__all__ = ["LocalGlobalPlanner", "fewest_steps"]
+__all__ = ["LocalGlobalPlanner", "agent_index", "fewest_steps"]
