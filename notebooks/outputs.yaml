@@ -89,3 +89,7 @@
     - 13_stage2_seeds
     - 13_threshold_seeds
   figures: [13_confirmation, 13_search, 13_threshold]
+14_walkway:
+  tables: [14_effort, 14_example_walks, 14_goal, 14_success]
+  csv_tables: [14_walks]
+  figures: [14_success_vs_length, 14_top_view]

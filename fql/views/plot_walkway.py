@@ -1,0 +1,140 @@
+"""Notebook 14's figures (docs/model.md §9.10): success against the obstacle's length per
+planner, one panel per width and protocol, and a top view of example walks."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.patches import Rectangle
+
+from fql.model.env import STEP_MAX, WALKWAY_WIDTH
+from fql.views.style import LEFT_COLOUR, RIGHT_COLOUR, WIDTH, legend_below, planner_colour
+
+MARKERS = ("o", "s", "D", "^", "v", "P")
+DODGE = 0.012  # m, the offset along L between two planners' markers
+
+
+def success_vs_length(success: pd.DataFrame, protocols: list[str], planners: list[str],
+                      reference: str) -> plt.Figure:
+    """Success (%) against the obstacle's length ``L``: a row of panels per protocol, a column
+    per width ``W``; one line per planner (its colour the same in every panel; the markers
+    offset by ``DODGE`` along ``L`` so that equal rates stay visible), the 95% CI over seeds as a
+    band, the planner ``reference`` (the best possible) as a wide light line under the others;
+    the longest step (0.5 m) dotted: from it on the obstacle can only be walked round."""
+    widths = sorted(set(success["W (m)"]))
+    fig, axes = plt.subplots(len(protocols), len(widths), squeeze=False, sharex=True, sharey=True,
+                             figsize=(WIDTH, 2.9 * len(protocols) + 1.1))
+    names = [p for p in planners if p in set(success["planner"])]
+    for r, prot in enumerate(protocols):
+        for c, W in enumerate(widths):
+            ax = axes[r, c]
+            g = success[(success["protocol"] == prot) & np.isclose(success["W (m)"], W)]
+            for k, name in enumerate(names):
+                h = g[g["planner"] == name].sort_values("L (m)")
+                if h.empty:
+                    continue
+                col = planner_colour(name, names)
+                if name == reference:  # the best possible: a wide light line under the others
+                    ax.plot(h["L (m)"], h["success (%)"], color=col, lw=6, alpha=0.3, zorder=1,
+                            solid_capstyle="round")
+                    continue
+                x = h["L (m)"] + (k - (len(names) - 2) / 2) * DODGE
+                ax.plot(x, h["success (%)"], marker=MARKERS[k % len(MARKERS)], ms=4.5,
+                        color=col, lw=1.3, zorder=3 + k)
+                band = h.dropna(subset=["ci_low", "ci_high"])
+                if len(band):
+                    ax.fill_between(x[band.index], band["ci_low"], band["ci_high"], color=col,
+                                    alpha=0.15, lw=0)
+            ax.axvline(STEP_MAX, color="0.5", ls=":", lw=1.0)
+            ax.set_ylim(-4, 104)
+            ax.grid(alpha=0.3)
+            ax.set_title(f"{prot}, W = {W:g} m", fontsize=9.5)
+            if r == len(protocols) - 1:
+                ax.set_xlabel("obstacle length L (m)")
+            if c == 0:
+                ax.set_ylabel("success (%)")
+    handles = [plt.Line2D([], [], color=planner_colour(n, names), lw=6, alpha=0.3)
+               if n == reference else
+               plt.Line2D([], [], color=planner_colour(n, names), marker=MARKERS[k % len(MARKERS)],
+                          lw=1.3, ms=4.5) for k, n in enumerate(names)]
+    handles.append(plt.Line2D([], [], color="0.5", ls=":", lw=1.0))
+    labels = [*names, f"longest step ({STEP_MAX:g} m)"]
+    fig.suptitle("Walking round what cannot be stepped over: success against the obstacle's "
+                 "length, per width and protocol\n(markers offset slightly along L where rates "
+                 "are equal)", fontsize=10.5)
+    legend_below(fig, handles, labels, ncol=3, height=0.12, fontsize=8.5)
+    return fig
+
+
+def top_view(traces: pd.DataFrame, title: str) -> plt.Figure:
+    """Top view of one walk per planner (a panel each, two per row): the footprints (left foot
+    blue, right orange, numbered by step), the path of the feet's midpoints, and the obstacle
+    at the start (dashed), after every step (dotted, fainter) and after the walk's last step
+    (filled); the walkway's edges grey."""
+    names = list(dict.fromkeys(traces["planner"]))
+    n_rows = (len(names) + 1) // 2
+    fig, axes = plt.subplots(n_rows, 2, squeeze=False, sharex=True, sharey=True,
+                             figsize=(WIDTH, 2.45 * n_rows + 1.2))
+    x_max = float(max(traces["x"].max(), (traces["x_obs"] + traces["L (m)"]).max())) + 0.2
+    for ax, name in zip(axes.ravel(), names, strict=False):
+        t = traces[traces["planner"] == name].sort_values("step", kind="stable")
+        first, last = t.iloc[0], t.iloc[-1]
+        L = float(first["L (m)"])
+        for _, row in t[(t["step"] > 0) & (t["step"] < last["step"])].iterrows():
+            ax.add_patch(Rectangle((row["x_obs"], row["y_low"]), L, row["y_high"] - row["y_low"],
+                                   fill=False, ls=":", ec="0.7", lw=0.8))
+        ax.add_patch(Rectangle((first["x_obs"], first["y_low"]), L,
+                               first["y_high"] - first["y_low"], fill=False, ls="--", ec="0.45",
+                               lw=1.0))
+        ax.add_patch(Rectangle((last["x_obs"], last["y_low"]), L, last["y_high"] - last["y_low"],
+                               fc="0.8", ec="0.3", lw=1.0, alpha=0.8))
+        mid = _midpoints(t)
+        ax.plot(mid[:, 0], mid[:, 1], color="0.35", lw=0.9, zorder=2)
+        for foot, col in (("left", LEFT_COLOUR), ("right", RIGHT_COLOUR)):
+            f = t[t["foot"] == foot]
+            ax.plot(f["x"], f["y"], "o", color=col, ms=5.5, mec="k", mew=0.4, zorder=3)
+            for _, row in f[f["step"] > 0].iterrows():
+                ax.annotate(str(int(row["step"])), (row["x"], row["y"]), fontsize=7,
+                            xytext=(0, 5 if foot == "left" else -10), textcoords="offset points",
+                            ha="center", zorder=4)
+        for y in (-WALKWAY_WIDTH / 2, WALKWAY_WIDTH / 2):
+            ax.axhline(y, color="0.6", lw=1.2)
+        steps = int(t["step"].max())
+        ax.set_title(f"{name}:\n{last['outcome'].replace('_', ' ')} after {steps} steps",
+                     fontsize=9)
+        ax.set_xlim(-0.2, x_max)
+        ax.set_ylim(-WALKWAY_WIDTH / 2 - 0.1, WALKWAY_WIDTH / 2 + 0.1)
+        ax.grid(alpha=0.25)
+    for ax in axes.ravel()[len(names):]:
+        ax.set_visible(False)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y (m), left +")
+    for ax in axes[-1, :]:
+        ax.set_xlabel("x (m), forward")
+    handles = [plt.Line2D([], [], marker="o", color=c, ms=5.5, mec="k", mew=0.4, ls="none")
+               for c in (LEFT_COLOUR, RIGHT_COLOUR)]
+    handles += [Rectangle((0, 0), 1, 1, fill=False, ls="--", ec="0.45"),
+                Rectangle((0, 0), 1, 1, fill=False, ls=":", ec="0.7"),
+                Rectangle((0, 0), 1, 1, fc="0.8", ec="0.3"),
+                plt.Line2D([], [], color="0.35", lw=0.9), plt.Line2D([], [], color="0.6", lw=1.2)]
+    labels = ["left foot (number: the step)", "right foot", "obstacle at the start",
+              "obstacle after each step", "obstacle after the last step", "midpoint of the feet",
+              "walkway's edges"]
+    fig.suptitle(title, fontsize=10.5)
+    legend_below(fig, handles, labels, ncol=4, height=0.13, fontsize=8.5)
+    return fig
+
+
+def _midpoints(feet: pd.DataFrame) -> np.ndarray:
+    """The midpoint of the two feet after every step (the start's two feet first)."""
+    pos = {"left": None, "right": None}
+    out = []
+    for _, row in feet.iterrows():
+        pos[row["foot"]] = (row["x"], row["y"])
+        if pos["left"] is not None and pos["right"] is not None:
+            out.append(((pos["left"][0] + pos["right"][0]) / 2, (pos["left"][1] + pos["right"][1]) / 2))
+    return np.array(out)
+
+
+__all__ = ["success_vs_length", "top_view"]
