@@ -82,7 +82,7 @@ class Plan:
     n_trials: int = 1000
     base: float = 0.1
     amplitude: float = 0.1
-    lg_seeds: int = 5
+    lg_seeds: int = 10
     lateral_widths: tuple[float, ...] = (0.2, 0.6, 1.2)
     lateral_seeds: int = 5
     lateral_episodes: int = 50_000
@@ -138,9 +138,10 @@ def budget_text(plan: Plan, n_seeds: int) -> str:
             f"over {PROTOCOL_BUDGET['seeds']} seeds. This run: {plan.n_velocities} velocities and "
             f"{plan.n_trials} trials per obstacle for every planner; the sagittal FQL over its "
             f"{n_seeds} seeds, local + global over the first {plan.lg_seeds}, the lateral FQL "
-            f"over {plan.lateral_seeds} seeds of {plan.lateral_episodes} episodes"
-            + (f" at W = {', '.join(f'{w:g}' for w in plan.lateral_widths)} m only"
-               if plan.lateral_widths else " (not trained)")
+            f"over {plan.lateral_seeds} seeds of {plan.lateral_episodes:,} episodes"
+            + (" (not trained)" if not plan.lateral_widths else
+               " at every width" if len(plan.lateral_widths) == len(plan.widths) else
+               f" at W = {', '.join(f'{w:g}' for w in plan.lateral_widths)} m only")
             + "; the footstep search and the reference are deterministic (one run each).")
 
 
