@@ -135,7 +135,7 @@ def test_absurd_sizes_refused_stating_the_bound_and_why(field, value, bound):
 
 
 def test_q_table_size_bounded_across_fields():
-    with pytest.raises(ValueError, match=r"v_sets x d_sets x q_width=1250000 is invalid: "
+    with pytest.raises(ValueError, match=r"rules x q_width=1250000 is invalid: "
                                          r"allowed <= 1000000"):
         FQLConfig(v_sets=1000, d_sets=250)
 
@@ -274,8 +274,8 @@ def test_initial_distance_must_be_finite_and_positive(make, bad):
 
 
 def test_two_dimensional_velocities_refused():
-    with pytest.raises(ValueError, match=r"^velocity=array of shape \(2, 2\) is invalid"):
-        ConstantVelocity(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match=r"^velocity=array of shape \(2, 2, 2\) is invalid"):
+        ConstantVelocity(np.zeros((2, 2, 2)))  # (walks, obstacles) is the walkway's (§9.1)
     with pytest.raises(ValueError, match=r"^velocities=array of shape \(2, 3\) is invalid"):
         evaluate_agents(np.zeros((1, 1, 66, 5)), [0.2], PAPER, np.zeros((2, 3)))
     with pytest.raises(ValueError, match=r"^velocities=array of shape \(2, 1\) is invalid"):

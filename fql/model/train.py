@@ -37,9 +37,20 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.agent import BatchFQL
-from fql.model.compiled import draws_per_step, learn_on_test_compiled, train_compiled
+from fql.model.compiled import (
+    draws_per_step,
+    learn_on_test_compiled,
+    train_compiled,
+    train_walk_compiled,
+)
 from fql.model.config import FQLConfig, check_config
-from fql.model.env import MAX_OBSTACLE_SIZE, RUNNING, BatchStepOverEnv, check_obstacle_size
+from fql.model.env import (
+    MAX_OBSTACLE_SIZE,
+    RUNNING,
+    BatchStepOverEnv,
+    BatchWalkwayEnv,
+    check_obstacle_size,
+)
 from fql.model.velocity import ReplayVelocity, training_velocity
 from fql.runtime.parallel import chosen_executor, executor_workers, run_chunks, split
 from fql.runtime.progress import reported
@@ -87,8 +98,10 @@ def training_text(config: FQLConfig) -> str:
     return f"training (T in {text}" + (", band v T)" if config.band_unit == "step" else ")")
 
 
-def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One row per agent: obstacle sizes (m, each in (0, 0.4]) and seed indices, checked."""
+def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray, config: FQLConfig | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """One row per agent: obstacle sizes (m, each in (0, 0.4], or (0, 2] on ``config``'s
+    walkway) and seed indices, checked."""
     sizes = checks.array(sizes, "sizes", unit="m").ravel()
     raw = np.asarray(seed_indices)
     if raw.dtype.kind not in "iu" and raw.size:  # 1.5 must not become seed 1
@@ -99,8 +112,9 @@ def agent_rows(sizes: np.ndarray, seed_indices: np.ndarray) -> tuple[np.ndarray,
     seed_indices = raw.astype(np.int64).ravel()
     if sizes.shape != seed_indices.shape or sizes.size == 0:
         raise ValueError("sizes and seed_indices must be non-empty and of the same length")
+    length = (config or FQLConfig()).obstacle_length
     for s in np.unique(sizes):
-        check_obstacle_size(float(s), "sizes")
+        length(float(s), "sizes")
     return sizes, seed_indices
 
 
@@ -113,7 +127,7 @@ def check_inputs(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     """A trainer's inputs checked (the configuration, one row per agent, the snapshot interval,
     one stream per agent): the agents' sizes and seed indices."""
     check_config(config)
-    sizes, seed_indices = agent_rows(sizes, seed_indices)
+    sizes, seed_indices = agent_rows(sizes, seed_indices, config)
     if snapshot_every is not None:
         checks.integer(snapshot_every, "snapshot_every", 1, config.episodes,
                        f"episodes between two snapshots: at most episodes={config.episodes}")
@@ -157,6 +171,8 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
     process pool, dask's ``Client.get_executor()``), ``None`` for this process, or
     ``"default"``: :func:`fql.runtime.parallel.default_executor` (this process for small jobs).
     The result does not depend on it. The progress bar advances as chunks of agents finish.
+    A configuration on the walkway (``config.on_walkway``, docs/model.md §9.9) runs the
+    walkway's compiled loop (:func:`fql.model.compiled.train_walk_compiled`).
     """
     sizes, seed_indices = check_inputs(config, sizes, seed_indices, snapshot_every, generators)
 
@@ -164,7 +180,8 @@ def train_batch(config: FQLConfig, sizes: np.ndarray, seed_indices: np.ndarray,
         gens = None if generators is None else generators[c.start:c.stop]
         return config, sizes[c.start:c.stop], seed_indices[c.start:c.stop], snapshot_every, gens
 
-    parts = run_agents(train_compiled, sizes.size, config.episodes, args_of, executor, progress,
+    engine = train_walk_compiled if config.on_walkway else train_compiled
+    parts = run_agents(engine, sizes.size, config.episodes, args_of, executor, progress,
                        training_text(config))
     q = np.concatenate([p["q"] for p in parts])
     steps = np.concatenate([p["steps"] for p in parts])
@@ -206,8 +223,8 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     # one agent over all sizes: every episode's obstacle (docs/model.md §7.11)
     ep_sizes = np.array([episode_sizes(config.seed, int(i), n_episodes, MAX_OBSTACLE_SIZE)
                          for i in seed_indices]) if all_sizes and given is None else None
-    env = BatchStepOverEnv.for_config(config, n, sizes if ep_sizes is None else ep_sizes[:, 0],
-                                      velocity)
+    env = (BatchWalkwayEnv if config.on_walkway else BatchStepOverEnv).for_config(
+        config, n, sizes if ep_sizes is None else ep_sizes[:, 0], velocity)
     first = np.array([g.random(2) for g in gens])
     if given is not None:
         first[:, 1] = given_v[:, 0, 0]
@@ -225,7 +242,8 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
     draws = DrawBuffer(gens, draws_per_step(config), BLOCK)
     bar = progress_bar(n * n_episodes, progress, training_text(config)) if given is None else None
 
-    rules, alpha = agent.observe(env.d_obs(), env.v_obs)
+    second = "lateral" if config.with_laterals else "duration"  # eq. (3)'s second output
+    rules, alpha = agent.observe_env(env)
     while active.any():
         u = draws.next()
         if given is None:
@@ -238,14 +256,14 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
             u_step = given_v[rows, np.minimum(episodes, n_episodes - 1), env.steps + 1]
         else:
             u_step = u[-3]
-        reward, outcome, truncated, _ = env.advance(y, u_step, duration=t)
+        reward, outcome, truncated, _ = env.advance(y, u_step, **{second: t})
         terminal = outcome != RUNNING
         ended = terminal | truncated
         idx = np.flatnonzero(ended)
         # V(t+1) (eq. 6) is needed from the state before the reset only where an episode was
         # truncated, or bootstraps at its end; elsewhere it is 0 for ended episodes.
         pre = truncated | terminal if config.terminal_bootstrap else truncated
-        v_pre = agent.value(*agent.observe(env.d_obs(), env.v_obs)) if pre.any() else None
+        v_pre = agent.value(*agent.observe_env(env)) if pre.any() else None
         if idx.size:
             u_pre = u[-1, idx]
             if given is not None:
@@ -256,7 +274,7 @@ def train_batch_numpy(config: FQLConfig, sizes: np.ndarray, seed_indices: np.nda
             if ep_sizes is not None:  # the next episode's obstacle
                 env.obstacle_size[idx] = ep_sizes[idx, np.minimum(episodes[idx] + 1,
                                                                   n_episodes - 1)]
-        rules2, alpha2 = agent.observe(env.d_obs(), env.v_obs)
+        rules2, alpha2 = agent.observe_env(env)
         v_next = agent.value(rules2, alpha2)
         if v_pre is not None:
             v_next = np.where(pre, v_pre, v_next)
