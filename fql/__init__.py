@@ -7,8 +7,8 @@ fuzzy Q-learning agent and trainer (:mod:`fql.model.agent`, :mod:`fql.model.trai
 The names below load with the module that defines them, on first use (``fql.FQLConfig``, ``from
 fql import train_agents``): ``import fql`` itself imports only gymnasium and the world's modules
 (numpy), to register the Gymnasium environments (``"fql/StepOver-v0"``,
-``"fql/StepOverDiscrete-v0"``: :func:`fql.model.gym_env.register_envs`), and not numba, pandas,
-matplotlib, rerun or dask.
+``"fql/StepOverDiscrete-v0"``, ``"fql/Walkway-v0"``: :func:`fql.model.gym_env.register_envs`),
+and not numba, pandas, matplotlib, rerun or dask.
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ _SOURCES = {
     "fql.model.policy": ("GreedyPlanner",),
     "fql.model.protocols": ("TrainedAgents", "evaluate_agents", "random_velocity_trials",
                             "success_rate", "test_velocities", "trace_episode", "train_agents"),
-    "fql.model.gym_env": ("ENV_ID", "StepOverEnv", "StepOverVectorEnv", "register_envs"),
+    "fql.model.gym_env": ("ENV_ID", "StepOverEnv", "StepOverVectorEnv", "WalkwayEnv",
+                          "register_envs"),
     "fql.model.velocity": ("ConstantVelocity", "NoisyVelocity", "UniformConstantVelocity"),
     "fql.storage.model_files": ("SavedModels", "load_models", "save_models"),
 }
@@ -34,7 +35,7 @@ __all__ = [
     "RuleBase", "StrongPartition", "SavedModels", "load_models", "save_models", "GreedyPlanner",
     "TrainedAgents", "evaluate_agents", "random_velocity_trials", "success_rate",
     "test_velocities", "trace_episode", "train_agents", "ConstantVelocity", "NoisyVelocity",
-    "UniformConstantVelocity", "ENV_ID", "StepOverVectorEnv",
+    "UniformConstantVelocity", "ENV_ID", "StepOverVectorEnv", "WalkwayEnv",
 ]
 __version__ = "0.1.0"
 

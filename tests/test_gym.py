@@ -479,7 +479,8 @@ def test_a_planner_of_pairs_drives_both_environments():
 
 # ---- the forms of the action, the registered variants, what RL libraries read -------------
 # Every registered variant, and the action forms as options of the one class: (id, keywords).
-MADE = [(env_id, {}) for env_id in VARIANTS] + [
+STEP_OVER = [env_id for env_id, (entry, _) in VARIANTS.items() if entry == "StepOverEnv"]
+MADE = [(env_id, {}) for env_id in STEP_OVER] + [
     (ENV_ID, {"action": "normalised"}), (ENV_ID, {"action": "normalised", **DURATIONS_ENV}),
     (DISCRETE_ID, DURATIONS_ENV), (DISCRETE_ID, {"steps": (0.1, 0.3, 0.5), "obstacle_size": 0.4})]
 
@@ -495,7 +496,7 @@ def test_gymnasium_check_env_passes_on_every_variant(env_id, kw):
 
 
 def test_registered_variants_and_their_spaces():
-    assert set(VARIANTS) == {ENV_ID, DISCRETE_ID} and all(i in gymnasium.registry for i in VARIANTS)
+    assert set(STEP_OVER) == {ENV_ID, DISCRETE_ID} and all(i in gymnasium.registry for i in VARIANTS)
     assert gymnasium.spec(DISCRETE_ID).kwargs == {"action": "discrete"}
     assert gymnasium.make(DISCRETE_ID).action_space == gymnasium.spaces.Discrete(5)
     box = gymnasium.make(ENV_ID, action="normalised").action_space

@@ -4,8 +4,12 @@ any planner as a policy.
 - :class:`StepOverEnv`: one biped stepping over one obstacle, a ``gymnasium.Env`` registered as
   ``"fql/StepOver-v0"`` and, with the paper's five discrete steps, ``"fql/StepOverDiscrete-v0"``
   when :mod:`fql` is imported (:func:`register_envs`, :data:`VARIANTS`);
-- :class:`ActionForm`: how an action reads as a step length and a duration: in the world's units,
-  normalised to [-1, 1], or an index of discrete candidates (the ``action`` option);
+- :class:`WalkwayEnv`: the same biped on the walkway of docs/model.md §9, stepping over or
+  around obstacles with a width, its action the step length and the lateral placement,
+  registered as ``"fql/Walkway-v0"``;
+- :class:`ActionForm`: how an action reads as a step length, a lateral placement and a duration:
+  in the world's units, normalised to [-1, 1], or an index of discrete candidates (the
+  ``action`` option);
 - :class:`StepOverVectorEnv`: ``num_envs`` episodes together on the arrays of one
   :class:`fql.model.env.BatchStepOverEnv`, with Gymnasium's next-step autoreset
   (``gymnasium.make_vec("fql/StepOver-v0", num_envs=8)``);
@@ -18,6 +22,7 @@ any planner as a policy.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -32,15 +37,23 @@ from fql.model.config import FIELD_CHECKS, PAPER
 from fql.model.env import (
     DT,
     INITIAL_DISTANCE,
+    LATERAL_MAX,
+    LATERAL_MIN,
+    LATERALS,
     MAX_OBSTACLE_SIZE,
     MAX_STEPS,
     MAX_VELOCITY,
+    MAX_WALKWAY_LENGTH,
     OUTCOMES,
     RUNNING,
+    STANCE_WIDTH,
     STEP_MAX,
     STEP_MIN,
     SUCCESS,
+    WALKWAY_OUTCOMES,
     BatchStepOverEnv,
+    BatchWalkwayEnv,
+    Walkway,
     check_batch,
     check_duration_set,
     check_obstacle_size,
@@ -49,8 +62,10 @@ from fql.model.velocity import (
     ConstantVelocity,
     NoisyUniformVelocity,
     NoisyVelocity,
+    UniformConstantVelocity,
     UniformStepVelocity,
     VelocityProcess,
+    check_velocity,
 )
 
 if TYPE_CHECKING:  # the planner interface, for the annotations only (no numba at import)
@@ -68,6 +83,27 @@ def velocity_bound(velocity: VelocityProcess) -> float:
     if isinstance(velocity, UniformStepVelocity):
         return float(velocity.high)
     return float(velocity.high)
+
+
+def check_render_mode(render_mode: Any, metadata: dict) -> str | None:
+    """``render_mode`` if it is None or one of ``metadata["render_modes"]``, else ``ValueError``."""
+    if render_mode not in (None, *metadata["render_modes"]):
+        raise ValueError(f"render_mode={render_mode!r} is invalid: allowed None or "
+                         f"one of {metadata['render_modes']}")
+    return render_mode
+
+
+def check_v_max(v_max: Any, velocity: VelocityProcess) -> float:
+    """The observation space's top velocity (m/s): ``v_max``, or by default the top of
+    ``velocity``'s range and at least 0.4; ``ValueError`` unless it is a finite number > 0 and
+    at least the process's top."""
+    if v_max is None:
+        return float(max(velocity_bound(velocity), MAX_VELOCITY))
+    if not (checks.is_real(v_max) and np.isfinite(v_max) and v_max >= velocity_bound(velocity)
+            and v_max > 0):
+        raise ValueError(f"v_max={v_max!r} is invalid: allowed a finite velocity > 0 m/s and "
+                         f">= the velocity process's top {velocity_bound(velocity)} m/s")
+    return float(v_max)
 
 
 class StepOverEnv(gymnasium.Env):
@@ -159,18 +195,8 @@ class StepOverEnv(gymnasium.Env):
         self.durations = self.action_form.durations
         self.velocity = self._batch.velocity  # the process used when reset() gets no velocity
         self.obstacle_size = float(self._batch.obstacle_size[0])
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode={render_mode!r} is invalid: allowed None or "
-                             f"one of {self.metadata['render_modes']}")
-        self.render_mode = render_mode
-        top = max(velocity_bound(self.velocity), MAX_VELOCITY)
-        if v_max is None:
-            v_max = top
-        elif not (checks.is_real(v_max) and np.isfinite(v_max)
-                  and v_max >= velocity_bound(self.velocity) and v_max > 0):
-            raise ValueError(f"v_max={v_max!r} is invalid: allowed a finite velocity > 0 m/s and "
-                             f">= the velocity process's top {velocity_bound(self.velocity)} m/s")
-        self.v_max = float(v_max)
+        self.render_mode = check_render_mode(render_mode, self.metadata)
+        self.v_max = check_v_max(v_max, self.velocity)
         d_low = -(self.v_max * self.durations[-1] + STEP_MAX) - 1e-9  # 1e-9 m of slack for rounding
         self.observation_space = gymnasium.spaces.Box(
             low=np.array([d_low, 0.0]), high=np.array([self._batch.initial_distance, self.v_max]),
@@ -253,43 +279,55 @@ def check_options(options: Any) -> dict:
 
 
 class ActionForm:
-    """How an action of :class:`StepOverEnv` reads as a step length (m) and a duration (s).
+    """How an action of :class:`StepOverEnv` or :class:`WalkwayEnv` reads as a step length (m),
+    a lateral placement (m, on the walkway) and a duration (s).
 
-    ``durations`` (s): the candidate durations (one: every step lasts it, and the action is the
-    length alone); ``action``: "physical" (the world's units, ``Box`` float64 over [0.1, 0.5] m
-    and the durations' range), "normalised" (``Box(-1, 1)`` float32, mapped linearly onto those
-    ranges) or "discrete" (``Discrete``: an index of ``steps``, or of the (length, duration)
-    pairs, length-major); ``steps`` (m): the discrete candidates. ``space`` is the action space
-    of one episode. :meth:`rows` checks the shape of one action or of ``n``, :meth:`decode`
-    their values and turns them into lengths and durations, Box actions clipped to the Box.
+    ``durations`` (s): the candidate durations (one: every step lasts it, and the action holds
+    no duration); ``action``: "physical" (the world's units, ``Box`` float64 over [0.1, 0.5] m,
+    the lateral range [-0.1, 0.3] m and the durations' range), "normalised" (``Box(-1, 1)``
+    float32, mapped linearly onto those ranges) or "discrete" (``Discrete``: an index of the
+    candidates' combinations, length-major, then the lateral placement, then the duration);
+    ``steps`` (m): the discrete candidate lengths; ``laterals`` (m): the discrete candidate
+    lateral placements, and with them the lateral placement is a component of the action
+    (``None``: the sagittal world's action, no lateral component). ``space`` is the action space
+    of one episode. :meth:`rows` checks the shape of one action or of ``n``, :meth:`decode` and
+    :meth:`decode_walk` their values and turn them into the step's components, Box actions
+    clipped to the Box.
     """
 
     def __init__(self, durations: tuple[float, ...] = (DT,), action: str = "physical",
-                 steps: tuple[float, ...] = PAPER.actions) -> None:
+                 steps: tuple[float, ...] = PAPER.actions,
+                 laterals: tuple[float, ...] | None = None) -> None:
         self.durations = check_duration_set(durations)
         self.action = checks.one_of(action, "action", ACTIONS)
         self.steps = FIELD_CHECKS["actions"](steps, "steps")
-        self.width = 1 if len(self.durations) == 1 else 2  # a length, or (length, duration)
-        self.low = np.array([STEP_MIN, self.durations[0]][:self.width])
-        self.high = np.array([STEP_MAX, self.durations[-1]][:self.width])
-        t = self.durations if self.width == 2 else self.durations[:1]
-        self.pairs = np.array([(x, y) for x in self.steps for y in t])  # the discrete actions
+        self.laterals = None if laterals is None else FIELD_CHECKS["laterals"](laterals, "laterals")
+        self.timed = len(self.durations) > 1  # the duration is a component of the action
+        parts = [("step_length", "m", STEP_MIN, STEP_MAX, self.steps)]
+        if self.laterals is not None:
+            parts.append(("lateral", "m", LATERAL_MIN, LATERAL_MAX, self.laterals))
+        if self.timed:
+            parts.append(("duration", "s", self.durations[0], self.durations[-1], self.durations))
+        self.names = [f"{name} {unit}" for name, unit, *_ in parts]
+        self.width = len(parts)
+        self.low = np.array([p[2] for p in parts])
+        self.high = np.array([p[3] for p in parts])
+        self.pairs = np.array(list(itertools.product(*(p[4] for p in parts))))  # discrete actions
         if self.action == "discrete":
             self.space: gymnasium.spaces.Space = gymnasium.spaces.Discrete(len(self.pairs))
         elif self.action == "normalised":
             self.space = gymnasium.spaces.Box(-1.0, 1.0, (self.width,), np.float32)
-        elif self.width == 1:
-            self.space = gymnasium.spaces.Box(STEP_MIN, STEP_MAX, (1,), np.float64)
         else:
-            self.space = gymnasium.spaces.Box(self.low, self.high, (2,), np.float64)
+            self.space = gymnasium.spaces.Box(self.low, self.high, (self.width,), np.float64)
 
     def _shape_text(self, n: int, single: bool) -> str:
         if self.action == "discrete":
             return "an integer or an array of shape (1,)" if single else f"an array of shape ({n},)"
         if self.width == 1:
             return "a number or an array of shape (1,)" if single else f"({n},) or ({n}, 1)"
-        return "[step_length m, duration s], shape (2,)" if single else \
-            f"rows (step_length m, duration s), shape ({n}, 2)"
+        names = ", ".join(self.names)
+        return f"[{names}], shape ({self.width},)" if single else \
+            f"rows ({names}), shape ({n}, {self.width})"
 
     def rows(self, actions: Any, n: int, name: str = "actions", single: bool = False) -> np.ndarray:
         """``n`` actions (one episode's with ``single``) as an array of ``n`` rows, ``(n,)`` for
@@ -301,33 +339,51 @@ class ActionForm:
         if self.action == "discrete" or self.width == 1:
             shapes = ((), (1,)) if single else ((n,), (n, 1)) if self.action != "discrete" else ((n,),)
         else:
-            shapes = ((2,),) if single else ((n, 2),)
+            shapes = ((self.width,),) if single else ((n, self.width),)
         if a.shape not in shapes:
             checks.fail(name, checks.shaped(a), self._shape_text(n, single))
         return a.reshape(n) if self.action == "discrete" else a.astype(float).reshape(n, self.width)
 
-    def decode(self, rows: np.ndarray, name: str = "actions") -> tuple[np.ndarray, np.ndarray]:
-        """Step lengths (m) and durations (s), each ``(n,)``, of ``rows`` (:meth:`rows`), or
-        ``ValueError`` naming ``name``: discrete indices must be integers in the space, Box
-        components finite (NaN and infinities refused); Box actions are clipped to the Box."""
+    def _values(self, rows: np.ndarray, name: str) -> np.ndarray:
+        """The components ``(n, width)`` in the world's units of ``rows`` (:meth:`rows`)."""
         if self.action == "discrete":
             k = len(self.pairs)
             if rows.dtype.kind not in "iu" or np.any((rows < 0) | (rows >= k)):
                 checks.fail(name, checks.short(rows.tolist()), f"integers in [0, {k - 1}] "
                             f"(Discrete({k}): indices of the candidate steps)")
-            pair = self.pairs[rows.astype(np.int64)]
-            return pair[:, 0], pair[:, 1]
-        a = checks.array(rows, name, unit="m" if self.width == 1 else "m, s")  # finite
+            return self.pairs[rows.astype(np.int64)]
+        a = checks.array(rows, name, unit=", ".join(u.split()[-1] for u in self.names))  # finite
         if self.action == "normalised":
             a = self.low + (np.clip(a, -1.0, 1.0) + 1.0) / 2.0 * (self.high - self.low)
-        a = np.clip(a, self.low, self.high)
-        n = a.shape[0]
-        return a[:, 0], (a[:, 1] if self.width == 2 else np.full(n, self.durations[0]))
+        return np.clip(a, self.low, self.high)
+
+    def _duration(self, a: np.ndarray) -> np.ndarray:
+        return a[:, -1] if self.timed else np.full(a.shape[0], self.durations[0])
+
+    def decode(self, rows: np.ndarray, name: str = "actions") -> tuple[np.ndarray, np.ndarray]:
+        """Step lengths (m) and durations (s), each ``(n,)``, of ``rows`` (:meth:`rows`), or
+        ``ValueError`` naming ``name``: discrete indices must be integers in the space, Box
+        components finite (NaN and infinities refused); Box actions are clipped to the Box."""
+        a = self._values(rows, name)
+        return a[:, 0], self._duration(a)
+
+    def decode_walk(self, rows: np.ndarray, name: str = "actions"
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`decode` with the lateral placement: ``(lengths m, laterals m, durations s)``,
+        the laterals 0 without a lateral component."""
+        a = self._values(rows, name)
+        e = a[:, 1] if self.laterals is not None else np.zeros(a.shape[0])
+        return a[:, 0], e, self._duration(a)
 
 
 ENV_ID = "fql/StepOver-v0"  # the action in the world's units
 DISCRETE_ID = "fql/StepOverDiscrete-v0"  # the paper's five discrete steps, Discrete(5)
-VARIANTS = {ENV_ID: {}, DISCRETE_ID: {"action": "discrete"}}  # registered id: StepOverEnv keywords
+WALKWAY_ID = "fql/Walkway-v0"  # the walkway (docs/model.md §9), the action (length, lateral)
+WALKWAY_SCENE = Walkway(obstacle_width=0.6)  # WalkwayEnv's default: one obstacle 0.6 m wide
+# registered id: (class, its keywords); classes with a vector environment are in VECTOR_ENVS
+VARIANTS = {ENV_ID: ("StepOverEnv", {}), DISCRETE_ID: ("StepOverEnv", {"action": "discrete"}),
+            WALKWAY_ID: ("WalkwayEnv", {})}
+VECTOR_ENVS = {"StepOverEnv": "StepOverVectorEnv"}  # the others vectorise by SyncVectorEnv
 
 
 class StepOverVectorEnv(VectorEnv):
@@ -515,13 +571,226 @@ class StepOverVectorEnv(VectorEnv):
         return obs, reward, term, trunc, info
 
 
+class WalkwayEnv(gymnasium.Env):
+    """One biped walking a walkway among flat obstacles that come towards it, stepping over them
+    or around them (docs/model.md §9): :class:`StepOverEnv` with the lateral axis, on one walk
+    of :class:`fql.model.env.BatchWalkwayEnv`.
+
+    A ``gymnasium.Env``, registered as ``"fql/Walkway-v0"`` when :mod:`fql` is imported:
+    ``gymnasium.make("fql/Walkway-v0", obstacle_size=1.0)`` (a 1 m long obstacle 0.6 m wide,
+    centred on the 2 m walkway: it can only be walked around).
+
+    ## Observation
+    A float64 vector of ``6 m + 2`` numbers for ``m`` obstacles (``m = 1`` by default). First
+    the sagittal part, two per obstacle ``i``: ``d_i`` (m) the gap from the stance foot (the
+    front foot) to the obstacle's near side, ``x_obs_i - x_rob``, and ``v_i`` (m/s) the
+    distance it covered along ``x`` during the previous step over its duration, as
+    :class:`StepOverEnv` observes its obstacle. Then the stance foot's lateral position
+    ``y_rob`` (m, positive to the left, the walkway's centre line at 0) and the side of the foot
+    that swings next (``side``, +1 left, -1 right). Then four per obstacle: its length ``L_i``
+    (m), its lateral edges from the stance foot ``y_low_i - y_rob`` and ``y_high_i - y_rob`` (m),
+    and its lateral velocity ``v_lat_i`` (m/s). ``observation_space`` bounds each number by
+    what a walk can reach within ``max_steps`` steps (the gaps from ``-(2 + v_max T_max + 0.5)``
+    m with one obstacle, the near side only approaches; the stance foot at most one step of
+    0.45 m off the walkway, where the walk ends).
+
+    ## Action
+    ``action="physical"`` (the default), in the world's units: ``[step_length, lateral]`` (m),
+    the swing foot landing at ``(x_rob + step_length, y_rob + side (0.15 + lateral))`` from the
+    stance foot (docs/model.md §9.2), ``step_length`` in [0.1, 0.5] and ``lateral`` in
+    [-0.1, 0.3] m (the feet 0.05 to 0.45 m apart after the step: the legs never cross);
+    ``action_space`` is ``Box([0.1, -0.1], [0.5, 0.3], (2,), float64)``. With several candidate
+    ``durations``: ``[step_length, lateral, duration]`` (m, m, s), ``Box([0.1, -0.1, T_min],
+    [0.5, 0.3, T_max], (3,), float64)``.
+
+    ``action="normalised"``: the same action mapped linearly onto ``[-1, 1]``, each component on
+    its own; ``action_space`` is ``Box(-1, 1, (2,) or (3,), float32)``.
+
+    ``action="discrete"``: an integer index of the footstep lattice (docs/model.md §9.5), the
+    candidate lengths ``steps`` (m; default the paper's five) times the candidate lateral
+    placements ``laterals`` (m; default the lattice's five, -0.1, 0, 0.1, 0.2 and 0.3 m),
+    length-major (index ``i_length * len(laterals) + i_lateral``, the footstep planner's own
+    order), ``Discrete(len(steps) * len(laterals))``, 25 by default; with several candidate
+    durations, times ``len(durations)`` (the duration's index last).
+
+    Out-of-range Box actions are clipped to the Box; NaN and infinite components are refused
+    with ``ValueError``, and so is an index outside the Discrete space.
+
+    ## Reward
+    +2 on success, -2 on either crash or off the walkway (eq. 9); otherwise eq. (8) on the gap
+    after the step to the nearest obstacle ahead in the lane between the feet (0 when none is),
+    the band in units of ``v * 1 s`` (``band_unit="nominal"``) or ``v T`` (``"step"``;
+    docs/model.md §9.3).
+
+    ## Starting state
+    Both feet at ``x = 0``, the left one at ``y = +0.075`` m (the stance foot of the first step)
+    and the right one at ``-0.075`` m; the right foot swings first. The obstacles' near sides at
+    ``walkway.x0`` (default ``initial_distance``, 2.5 m), their lateral extents from
+    ``walkway``. The velocity process draws the walk's base velocity and the velocity of the
+    second before the first step, the first ``v_i``; every obstacle of the walk shares the
+    walk's draws (different velocities per obstacle: a ``ConstantVelocity`` of shape ``(1, m)``).
+    ``reset(seed=s)`` seeds the environment's generator (the only source of randomness);
+    ``options={"velocity": v}`` fixes a constant velocity (m/s, in [0, v_max]; one, or one per
+    obstacle) and ``options={"obstacle_size": L}`` the obstacles' lengths (m, in (0, 2]; one, or
+    one per obstacle), for that episode only.
+
+    ## Episode end
+    Terminated with ``info["outcome"]`` ``"success"`` (the swing foot lands beyond the far side
+    of every obstacle), ``"crash_stance"`` (an obstacle covers the stance foot during the step),
+    ``"crash_landing"`` (the swing foot lands on an obstacle) or ``"off_walkway"`` (the swing
+    foot lands outside the walkway). Truncated after ``max_steps`` steps (100), which the
+    registered id says as its ``spec.max_episode_steps``. The last step's ``info["is_success"]``
+    is whether the walk ended in success. Every step's ``info`` also holds ``v`` (m/s, the
+    obstacles' velocities during the step, shape ``(m,)``), ``x_rob`` and ``y_rob`` (m, the
+    stance foot after the step), ``x_obs`` (m, the near sides, ``(m,)``), ``detour`` (m, the
+    largest ``|y|`` of the feet's midpoint so far) and, with durations, ``time`` (s).
+
+    ## Arguments
+    ``obstacle_size`` (m, (0, 2]: one length, or one per obstacle), ``walkway`` (a
+    :class:`fql.model.env.Walkway`: the walkway's width and the obstacles' widths, lateral
+    centres, starts and lateral velocities; default one obstacle 0.6 m wide centred on the
+    walkway; ``Walkway()`` makes it as wide as the walkway, the sagittal world of
+    :class:`StepOverEnv`, docs/model.md §9.4), ``velocity`` (a process of
+    :mod:`fql.model.velocity`; default U[0, 0.4] m/s per walk), ``initial_distance`` (m, > 0),
+    ``max_steps`` (>= 1), ``v_max`` (m/s, the observation space's top velocity; default the
+    process's top and at least 0.4), ``render_mode`` (None or "ansi"), ``durations`` (s, as
+    :class:`StepOverEnv`), ``band_unit`` ("nominal" or "step"), ``action`` ("physical",
+    "normalised" or "discrete"), ``steps`` (m, the discrete candidate lengths) and ``laterals``
+    (m, the discrete candidate lateral placements: 1 to 1000 increasing values in [-0.1, 0.3]).
+    """
+
+    metadata = {"render_modes": ["ansi"], "render_fps": 1}  # one step per second (DT)
+
+    def __init__(self, obstacle_size: Any = 1.0, walkway: Walkway = WALKWAY_SCENE,
+                 velocity: VelocityProcess | None = None,
+                 initial_distance: float = INITIAL_DISTANCE, max_steps: int = MAX_STEPS,
+                 v_max: float | None = None, render_mode: str | None = None,
+                 durations: tuple[float, ...] = (DT,), band_unit: str = "nominal",
+                 action: str = "physical", steps: tuple[float, ...] = PAPER.actions,
+                 laterals: tuple[float, ...] = LATERALS) -> None:
+        velocity = UniformConstantVelocity() if velocity is None else check_velocity(velocity)
+        if not isinstance(walkway, Walkway):
+            checks.fail("walkway", walkway, "a fql.model.env.Walkway")
+        sizes = self._lengths(obstacle_size, "obstacle_size")
+        self._batch = BatchWalkwayEnv(1, sizes.reshape(1, -1), velocity, initial_distance,
+                                      max_steps, band_unit=band_unit, walkway=walkway)
+        self.action_form = ActionForm(durations, action, steps, laterals)
+        self.durations = self.action_form.durations
+        self.velocity = velocity  # the process used when reset() gets no velocity
+        self.walkway = walkway
+        self.m = self._batch.m
+        self.obstacle_size = self._batch.obstacle_size[0].copy()  # m, per obstacle
+        self.render_mode = check_render_mode(render_mode, self.metadata)
+        self.v_max = check_v_max(v_max, self.velocity)
+        self.observation_space = self._space()
+        self.action_space = self.action_form.space
+        self._done = True
+
+    @staticmethod
+    def _lengths(value: Any, name: str) -> np.ndarray:
+        sizes = checks.array(value, name, low=0.0, high=MAX_WALKWAY_LENGTH, low_open=True, unit="m")
+        if sizes.ndim > 1 or sizes.size == 0:
+            checks.fail(name, value, "one length (m), or one per obstacle")
+        return sizes.reshape(-1)
+
+    def _space(self) -> gymnasium.spaces.Box:
+        b, m = self._batch, self.m
+        t_max, slack = self.durations[-1], 1e-9  # m of slack for rounding
+        reach = STEP_MAX + self.v_max * t_max  # m: a step's gain on an obstacle
+        d_low = -(MAX_WALKWAY_LENGTH + reach) if m == 1 else \
+            -(MAX_WALKWAY_LENGTH + b.max_steps * reach)  # passed obstacles keep coming
+        y_top = b.half_width + STANCE_WIDTH + LATERAL_MAX + slack
+        drift = np.abs(b.v_lat[0]) * t_max * b.max_steps
+        edge_low, edge_high = b.y_low0[0] - drift - y_top, b.y_high0[0] + drift + y_top
+        v_lat = max(float(np.max(np.abs(b.v_lat[0]))), MAX_VELOCITY)
+        low = np.concatenate([np.ravel(np.column_stack([np.full(m, d_low - slack), np.zeros(m)])),
+                              [-y_top, -1.0],
+                              np.ravel(np.column_stack([np.zeros(m), edge_low, edge_low,
+                                                        np.full(m, -v_lat)]))])
+        high = np.concatenate([np.ravel(np.column_stack([b.x0[0], np.full(m, self.v_max)])),
+                               [y_top, 1.0],
+                               np.ravel(np.column_stack([np.full(m, MAX_WALKWAY_LENGTH), edge_high,
+                                                         edge_high, np.full(m, v_lat)]))])
+        return gymnasium.spaces.Box(low=low, high=high, dtype=np.float64)
+
+    def observation(self) -> np.ndarray:
+        """The observation of the walk now (see Observation)."""
+        b = self._batch
+        x, y = b.x_rob[0], b.y_stance[0]
+        sagittal = np.column_stack([b.x_obs[0] - x, b.v_obs_all[0]]).ravel()
+        lateral = np.column_stack([b.obstacle_size[0], b.y_low[0] - y, b.y_high[0] - y,
+                                   b.v_lat[0]]).ravel()
+        return np.concatenate([sagittal, [y, float(b.side[0])], lateral])
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict]:
+        """Start a walk; ``options`` (``"velocity"`` m/s, ``"obstacle_size"`` m, one or one per
+        obstacle) apply to this walk only."""
+        options = check_options(options)
+        velocity = self.velocity
+        if "velocity" in options:
+            v = checks.array(options["velocity"], "options['velocity']", low=0.0, high=self.v_max,
+                             unit="m/s")
+            if v.ndim > 1 or v.size not in (1, self.m):
+                checks.fail("options['velocity']", options["velocity"],
+                            f"one velocity (m/s), or one per obstacle ({self.m})")
+            velocity = ConstantVelocity(np.broadcast_to(v.reshape(-1), (self.m,)).reshape(1, -1))
+        size = self.obstacle_size
+        if "obstacle_size" in options:
+            size = self._lengths(options["obstacle_size"], "options['obstacle_size']")
+            if size.size not in (1, self.m):
+                checks.fail("options['obstacle_size']", options["obstacle_size"],
+                            f"one length (m), or one per obstacle ({self.m})")
+        super().reset(seed=None if seed is None else checks.nonnegative_int(seed, "seed"))
+        b = self._batch
+        b.velocity = velocity
+        b.obstacle_size[0] = size
+        b.np_random = self.np_random  # one generator: the one gymnasium seeds
+        b.reset()
+        self._done = False
+        obs = self.observation()
+        return obs, {"v_obs": b.v_obs_all[0].copy()}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One step: ``action`` ``[step_length, lateral]`` (m), with a duration (s) last with
+        several candidate durations, in the form ``action`` chose (see Action)."""
+        if self._done:
+            raise RuntimeError("step() called on a finished episode: call reset() first")
+        form = self.action_form
+        s, e, t = form.decode_walk(form.rows(action, 1, "action", single=True), "action")
+        b = self._batch
+        _, reward, term, trunc, info = b.step(s, e, t)
+        self._done = bool(term[0] or trunc[0])
+        out = {"outcome": WALKWAY_OUTCOMES[int(info["outcome"][0])], "v": info["v"][0].copy(),
+               "x_rob": float(b.x_rob[0]), "y_rob": float(b.y_stance[0]),
+               "x_obs": b.x_obs[0].copy(), "detour": float(b.detour[0])}
+        if self.durations != (DT,):
+            out["time"] = float(info["time"][0])
+        if self._done:
+            out["is_success"] = bool(info["outcome"][0] == SUCCESS)
+        return self.observation(), float(reward[0]), bool(term[0]), bool(trunc[0]), out
+
+    def render(self) -> str | None:
+        """``"ansi"``: the stance foot and the obstacles as one line of text (m)."""
+        if self.render_mode is None:
+            return None
+        b = self._batch
+        parts = [f"[{x:.3f}, {x + L:.3f}] x [{lo:.3f}, {hi:.3f}]" for x, L, lo, hi in zip(
+            b.x_obs[0], b.obstacle_size[0], b.y_low[0], b.y_high[0], strict=True)]
+        return (f"step {int(b.steps[0])}: stance foot ({float(b.x_rob[0]):.3f}, "
+                f"{float(b.y_stance[0]):.3f}) m, next swing "
+                f"{'left' if b.side[0] > 0 else 'right'}; obstacles " + ", ".join(parts) + " m")
+
+
 def register_envs() -> None:
-    """Register every variant of :data:`VARIANTS` once (single and vector entry points), each
-    with ``spec.max_episode_steps`` the environments' own truncation, ``MAX_STEPS``."""
-    for env_id, kwargs in VARIANTS.items():
+    """Register every variant of :data:`VARIANTS` once (its class, and the vector environment of
+    :data:`VECTOR_ENVS` where there is one), each with ``spec.max_episode_steps`` the
+    environments' own truncation, ``MAX_STEPS``."""
+    for env_id, (entry, kwargs) in VARIANTS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(env_id, entry_point="fql.model.gym_env:StepOverEnv",
-                               vector_entry_point="fql.model.gym_env:StepOverVectorEnv",
+            vector = VECTOR_ENVS.get(entry)
+            gymnasium.register(env_id, entry_point=f"fql.model.gym_env:{entry}",
+                               vector_entry_point=vector and f"fql.model.gym_env:{vector}",
                                max_episode_steps=MAX_STEPS, kwargs=dict(kwargs))
 
 
@@ -590,7 +859,7 @@ class PolicyPlanner:
         if not callable(policy):
             checks.fail("policy", policy, "a function of observations (n, 2) to n actions")
         form = getattr(getattr(env, "unwrapped", None), "action_form", None)
-        if not isinstance(form, ActionForm):
+        if not isinstance(form, ActionForm) or form.laterals is not None:
             checks.fail("env", env, "a StepOverEnv or a wrapper of one")
         self.policy, self.action_form = policy, form
 
