@@ -14,11 +14,18 @@
 (c) Decision latency of a trained planner (``fql.model.policy.GreedyPlanner``): one ``decide`` for one
     state, and ``decide_batch`` on 10,000 states (per state).
 
+(d) The walkway (docs/model.md §9): the planning time per step (median and 90th percentile, ms,
+    each plan timed alone on one core) of the global footstep planner and of local + global
+    planning over a fixed set of walks (4 lengths x 3 widths at 9 constant velocities and 10
+    random-velocity trials each), and the walkway trainer's throughput beside the sagittal
+    trainer's on the same agents (``--only walkway`` runs this part alone).
+
 Times are wall-clock (``time.perf_counter``), medians over repeats. Targets: the 120 agents in
 <= 1.0 s on one core and >= 1.8 x that speed on 2 workers; one decision <= 20 us; <= 1 us per
-state in a batch.
+state in a batch; planning <= 10 ms per step on one core.
 
     python bench/bench.py [--episodes N] [--repeats R] [--ref-agents A] [--ref-episodes E]
+                          [--only all|walkway]
 """
 
 from __future__ import annotations
@@ -215,6 +222,127 @@ def bench_durations(episodes: int, repeats: int, numpy_repeats: int, pool) -> tu
     return rows, ok and same_eval
 
 
+# -- (d) the walkway (docs/model.md §9): planning time per step, the walkway trainer ----------
+PLAN_LENGTHS = (0.2, 0.5, 1.0, 1.5)  # m, the bench's obstacle lengths (two only walked around)
+PLAN_WIDTHS = (0.2, 0.6, 1.2)  # m, obstacle widths, centred on the 2 m walkway
+PLAN_VELOCITIES = 9  # constant velocities, linspace(0, 0.4, 9) m/s
+PLAN_TRIALS = 10  # random-velocity walks (NoisyVelocity(0.1, 0.1)) per length and width
+WALK_LENGTHS = (0.3, 1.0, 1.5)  # m, obstacles of the walkway learner (0.6 m wide)
+TARGET_PLAN_MS = 10.0  # ms of planning per step on one core (both planners, 90th percentile)
+
+
+def walk_set(cfg=PAPER):
+    """The fixed set of walks: every length x width at the constant velocities, and the same
+    lengths x widths under random velocity (the trials' common uniforms): ``(name, sizes,
+    walkway, velocity, uniforms, margin)`` per protocol."""
+    from fql.model.env import Walkway
+
+    grid = [(L, W) for L in PLAN_LENGTHS for W in PLAN_WIDTHS]
+    v = np.linspace(0.0, 0.4, PLAN_VELOCITIES)
+    sizes = np.repeat([g[0] for g in grid], v.size)
+    widths = np.repeat([g[1] for g in grid], v.size)
+    const = ("constant velocity", sizes, Walkway(obstacle_width=widths.reshape(-1, 1)),
+             ConstantVelocity(np.tile(v, len(grid))), None, 0.0)
+    sizes_r = np.repeat([g[0] for g in grid], PLAN_TRIALS)
+    widths_r = np.repeat([g[1] for g in grid], PLAN_TRIALS)
+    u = np.tile(random_velocity_uniforms(cfg, PLAN_TRIALS), (len(grid), 1))
+    noisy = ("random velocity", sizes_r, Walkway(obstacle_width=widths_r.reshape(-1, 1)),
+             NoisyVelocity(0.1, 0.1), u, 0.1)
+    return [const, noisy]
+
+
+def plan_times(planner, seconds: list[float], walks) -> tuple[np.ndarray, float, int, int]:
+    """Run ``walks`` (one protocol of :func:`walk_set`) with the timed ``planner`` through the
+    suite's runner: the per-step planning times (s), the success rate (%), the walks, the steps."""
+    from fql.model.policy import run_policy
+
+    _, sizes, walkway, velocity, u, _ = walks
+    seconds.clear()
+    out, steps = run_policy(planner, sizes.size, sizes, velocity, PAPER, u, walkway=walkway)
+    return np.array(seconds), 100.0 * float(np.mean(out == 1)), sizes.size, int(steps.sum())
+
+
+def bench_walkway(episodes: int, repeats: int, targets: list) -> list[tuple[str, str, str]]:
+    """Rows of the walkway: the planning time per step (median and 90th percentile, ms) of the
+    global footstep planner (:class:`fql.planners.footstep_search.FootstepSearch`) and of local
+    + global planning (:class:`fql.planners.local_global.LocalGlobalPlanner`, the paper's FQL
+    agents trained for the four paper sizes) over :func:`walk_set`, each plan timed alone on
+    this core; then the walkway trainer's throughput beside the sagittal one's on the same
+    agents (one core): the full-width walkway (the sagittal world through the walkway's loop)
+    and the learner with the lateral input and output on obstacles 0.6 m wide. ``targets``
+    receives ``(what, 90th percentile ms)`` of every planner and protocol."""
+    from fql.model.env import LATERALS, Walkway
+    from fql.planners.footstep_search import FootstepSearch
+    from fql.planners.local_global import LocalGlobalPlanner
+
+    cfg = PAPER.replace(episodes=episodes)
+    fql_agents = train_batch(cfg, np.array(cfg.obstacle_sizes), np.zeros(4, dtype=np.int64),
+                             executor=None)
+    rows = []
+    for walks in walk_set():
+        name, margin = walks[0], walks[5]
+        search = FootstepSearch(velocity_margin=margin)
+        local = LocalGlobalPlanner({float(s): GreedyPlanner(q, cfg) for s, q in
+                                    zip(cfg.obstacle_sizes, fql_agents.q, strict=True)},
+                                   FootstepSearch(velocity_margin=margin))
+        search.timed = local.timed = True
+        warm = ("warm-up", np.array([1.0, 0.3]), Walkway(obstacle_width=0.6),
+                ConstantVelocity(np.array([0.1, 0.3])), None, margin)
+        for planner, seconds in ((search, search.seconds), (local, local.seconds)):
+            plan_times(planner, seconds, warm)  # compile / load the search
+            local.steps_fql = local.steps_global = 0
+            t, rate, n, steps = plan_times(planner, seconds, walks)
+            label = "global footstep planner" if planner is search else "local + global"
+            fql_share = (f"; the FQL's length in {100.0 * local.steps_fql / steps:.0f} % of the "
+                         "steps" if planner is local else "")
+            rows.append((f"walkway, {name}: {label}, planning per step",
+                         f"{np.median(t) * 1e3:.2f} ms",
+                         f"90th percentile {np.percentile(t, 90) * 1e3:.2f} ms, max "
+                         f"{t.max() * 1e3:.1f} ms; {steps} steps of {n} walks (success "
+                         f"{rate:.1f} %){fql_share}; one core"))
+            targets.append((f"{name}, {label}", float(np.percentile(t, 90)) * 1e3))
+    sizes = np.repeat(WALK_LENGTHS, 4)
+    seeds = np.tile(np.arange(4), len(WALK_LENGTHS))
+    sag_sizes = np.repeat(np.array(cfg.obstacle_sizes[1:]), 4)  # the sagittal world's (<= 0.4 m)
+    learners = (("sagittal world", cfg, sag_sizes),
+                ("walkway, full-width obstacle (the sagittal world)", cfg.replace(
+                    obstacle_width=2.0), sag_sizes),
+                ("walkway, lateral input and output, obstacles 0.6 m wide, L 0.3-1.5 m",
+                 cfg.replace(obstacle_width=0.6, lateral_sets=5, laterals=LATERALS,
+                             obstacle_sizes=WALK_LENGTHS), sizes))
+    rate0 = None
+    for label, c, s in learners:
+        train_batch(c.replace(episodes=2), s[:1], seeds[:1], executor=None)  # compile / load
+        k, k_cpu, r = timed(lambda c=c, s=s: train_batch(c, s, seeds, executor=None), repeats)
+        rate = s.size * episodes / k
+        rate0 = rate0 or rate
+        rows.append((f"trainer, {label}: {s.size} agents, compiled, 1 core",
+                     f"{rate:,.0f} agent-episodes/s",
+                     f"median of {repeats}: {k:.3f} s (CPU {k_cpu:.3f} s), "
+                     f"{float(np.sum(r.steps)) / k:,.0f} steps/s; {rate / rate0:.2f} x the "
+                     "sagittal trainer's agent-episodes/s"))
+    return rows
+
+
+def print_table(rows: list[tuple[str, str, str]]) -> None:
+    """The rows ``(measure, value, note)`` as a Markdown table."""
+    w0, w1 = max(len(r[0]) for r in rows), max(len(r[1]) for r in rows)
+    print()
+    print(f"| {'measure':<{w0}} | {'value':>{w1}} | note")
+    print(f"|{'-' * (w0 + 2)}|{'-' * (w1 + 2)}|------")
+    for name, value, note in rows:
+        print(f"| {name:<{w0}} | {value:>{w1}} | {note}")
+    print()
+
+
+def print_plan_targets(targets: list[tuple[str, float]]) -> None:
+    """The planning target of every planner and protocol of :func:`bench_walkway`."""
+    for what, p90 in targets:
+        verdict = "met" if p90 <= TARGET_PLAN_MS else "NOT met"
+        print(f"target {verdict}: planning <= {TARGET_PLAN_MS:.0f} ms per step at the 90th "
+              f"percentile, one core, walkway {what} (measured {p90:.3g} ms)")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=PAPER.episodes, help="episodes per agent (a)")
@@ -223,11 +351,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ref-agents", type=int, default=2, help="agents of the scalar reference")
     ap.add_argument("--ref-episodes", type=int, default=2000, help="episodes per reference agent")
     ap.add_argument("--latency-repeats", type=int, default=15, help="repeats of each latency run")
+    ap.add_argument("--only", choices=("all", "walkway"), default="all",
+                    help="every part, or the walkway's (d) alone")
     args = ap.parse_args(argv)
     for name in ("episodes", "repeats", "numpy_repeats", "ref_agents", "ref_episodes",
                  "latency_repeats"):
         if getattr(args, name) < 1:
             ap.error(f"--{name.replace('_', '-')}={getattr(args, name)} is invalid: allowed >= 1")
+    plan_targets: list[tuple[str, float]] = []
+    if args.only == "walkway":
+        print(f"machine at start: {machine()}")
+        print_table(bench_walkway(args.episodes, args.repeats, plan_targets))
+        print(f"machine at end: {machine()}")
+        print_plan_targets(plan_targets)
+        return 0
 
     cfg, sizes, seeds = agents(args.episodes)
     n_agents = sizes.size
@@ -291,14 +428,9 @@ def main(argv: list[str] | None = None) -> int:
         ("GreedyPlanner.decide_batch, per state", f"{per_state * 1e9:.0f} ns",
          f"10,000 states, median of {args.latency_repeats}"),
         *duration_rows,
+        *bench_walkway(args.episodes, args.repeats, plan_targets),
     ]
-    w0, w1 = max(len(r[0]) for r in rows_out), max(len(r[1]) for r in rows_out)
-    print()
-    print(f"| {'measure':<{w0}} | {'value':>{w1}} | note")
-    print(f"|{'-' * (w0 + 2)}|{'-' * (w1 + 2)}|------")
-    for name, value, note in rows_out:
-        print(f"| {name:<{w0}} | {value:>{w1}} | {note}")
-    print()
+    print_table(rows_out)
     print(f"machine at end: {machine()}")
     if k1_cpu < 0.8 * k1:
         print(f"note: the machine is shared: the one-core compiled loop got {k1_cpu:.2f} s of CPU in "
@@ -320,6 +452,7 @@ def main(argv: list[str] | None = None) -> int:
     for text, value, target, unit_, below in checks:
         verdict = "met" if (value <= target if below else value >= target) else "NOT met"
         print(f"target {verdict}: {text} (measured {value:.3g} {unit_})")
+    print_plan_targets(plan_targets)
     return 0 if identical and same_eval and durations_ok else 1
 
 
