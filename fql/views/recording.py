@@ -36,6 +36,16 @@ Entities (:data:`EPISODE_ENTITIES`):
 - ``events/steps`` and ``events/outcome`` (``TextLog``; the outcome event's text starts with the
   outcome name, e.g. ``crash_landing:``), ``description`` (static ``TextDocument``).
 
+A walk on the walkway (docs/model.md §9) is recorded from above (:func:`trace_walk` walks once
+through the suite's runner and traces every step from its ``on_step``; :func:`record_walk`
+writes it): ``top`` (a ``Transform3D`` flipping y, so that the robot's left is up on screen)
+holds the walkway's edges (``top/walkway``, static), the goal line (``top/goal``, the far side of
+the farthest obstacle, moving with it), the obstacles' rectangles (``top/obstacles``, moving
+within every step), both feet (``top/feet/left``, ``top/feet/right``), every footprint so far
+(``top/footprints``), and, when the footstep planner keeps its plans, the plan made at each
+double support (``top/plan``) and every plan so far (``top/replans``); ``walk/step_length`` and
+``walk/lateral`` (``Scalars``, m) and the events (:data:`WALK_ENTITIES`).
+
 Every recording is named after what it shows (``send_recording_name``: the episode's title,
 or "training curves ..."), stored under :data:`PROPERTIES`. Determinism: no
 ``log_time``/``log_tick`` timelines, recording ids derived from the name
@@ -50,6 +60,7 @@ from __future__ import annotations
 import os
 import uuid
 from collections.abc import Callable
+from dataclasses import dataclass
 from datetime import timedelta
 from pathlib import Path
 
@@ -60,11 +71,13 @@ import pandas as pd  # noqa: E402
 import rerun as rr  # noqa: E402
 import rerun.blueprint as rrb  # noqa: E402
 
+from fql.model import checks  # noqa: E402
 from fql.model.config import FQLConfig  # noqa: E402
 from fql.model.env import (  # noqa: E402
     DT,
     MAX_OBSTACLE_SIZE,
     OUTCOMES,
+    STANCE_WIDTH,
     STEP_MAX,
     SUCCESS,
     T_MAX,
@@ -654,3 +667,291 @@ def read_blueprint(path: Path) -> dict[str, dict[str, list]]:
                 if ":" in k:  # components, not row ids or timelines
                     comps[k] = v[-1]
     return out
+
+
+# -- walks on the walkway, seen from above (docs/model.md §9) ----------------------------------
+
+APP_WALKS = "fql-walks"  # walkway recordings: the top view's blueprint
+TOP = "top"  # the top view: x forward, y lateral (left up on screen: the flip on /top)
+TOP_COLOURS = {"edge": (90, 90, 90), "goal": (44, 160, 44), "plan": (148, 103, 189),
+               "replans": (200, 185, 225)}
+WALK_SERIES = {  # entity -> (legend name, colour)
+    "walk/step_length": ("step length (m)", (31, 119, 180)),
+    "walk/lateral": ("lateral placement (m)", (255, 127, 14)),
+}
+WALK_ENTITIES = (
+    PROPERTIES, "/description", "/top", "/top/walkway", "/top/goal", "/top/obstacles",
+    "/top/feet/left", "/top/feet/right", "/top/footprints", "/top/plan", "/top/replans",
+    *(f"/{e}" for e in WALK_SERIES), "/events/steps", "/events/outcome",
+)
+WALK_OUTCOME_TEXT = OUTCOME_TEXT | {
+    "success": "the swing foot landed beyond the far side of every obstacle",
+    "crash_stance": "an obstacle covered the stance foot during the step",
+    "crash_landing": "the swing foot landed on an obstacle",
+    "off_walkway": "the swing foot landed outside the walkway"}
+
+
+@dataclass(frozen=True)
+class WalkTrace:
+    """One walk on the walkway, step by step (:func:`trace_walk`): ``steps`` one row per step
+    ``k`` (1-based) with the feet before it (``x_stance``, ``y_stance``, ``x_swing``,
+    ``y_swing``, m), the swing foot's ``side`` ("left"/"right"), the landing (``x_land``,
+    ``y_land``, m), the step (``step_length``, ``lateral``, m), the obstacles at its start
+    (``x_obs``, ``size``, ``y_low``, ``y_high``, m, one list entry per obstacle) and their
+    velocities during it (``v``, ``v_lat``, m/s), and ``plan``, the planner's plan at its start
+    (a list of ``(length, lateral)`` m, its first step the one taken; ``None`` when the planner
+    keeps none); ``half_width`` (m) the walkway's; ``outcome`` the walk's end."""
+
+    steps: pd.DataFrame
+    half_width: float
+    outcome: str
+
+
+def trace_walk(planner, obstacle_size, velocity, walkway, config: FQLConfig | None = None,
+               uniforms: np.ndarray | None = None) -> WalkTrace:
+    """Walk once with ``planner`` through the suite's runner (:func:`fql.model.policy.run_policy`
+    on ``walkway``, :class:`fql.model.env.Walkway`; one walk: ``velocity`` a process of one walk,
+    ``uniforms (1, max_steps + 1)`` for a random one) and trace it from ``run_policy``'s
+    ``on_step``. The plans are the footstep planner's when it keeps them: a
+    :class:`fql.planners.footstep_search.FootstepSearch`, or a planner holding one as
+    ``search`` (local + global), is set to record (``recorded = []``), and of its plans at each
+    step the one whose first step is the step taken is kept."""
+    from fql.model.config import PAPER
+    from fql.model.env import START_Y, WALKWAY_OUTCOMES
+
+    config = PAPER if config is None else config
+    search = planner if hasattr(planner, "recorded") else getattr(planner, "search", None)
+    if search is not None and hasattr(search, "recorded"):
+        search.recorded = []
+    else:
+        search = None
+    rows: list[dict] = []
+    before = {"x_stance": 0.0, "y_stance": START_Y, "x_swing": 0.0, "y_swing": -START_Y,
+              "side": -1.0}
+    seen = [0]
+
+    def on_step(env, live) -> None:
+        if live.size == 0:
+            return
+        b = before.copy()
+        side = b["side"]
+        x_land, y_land = float(env.x_rob[0]), float(env.y_stance[0])
+        lateral = side * (y_land - b["y_stance"]) - STANCE_WIDTH
+        plan = None
+        if search is not None:
+            made = [steps[0] for _, steps in search.recorded[seen[0]:] if steps]
+            seen[0] = len(search.recorded)
+            taken = [p for p in made if p and abs(p[0][0] - (x_land - b["x_stance"])) < 1e-9
+                     and abs(p[0][1] - lateral) < 1e-9]
+            plan = (taken or made or [None])[-1 if not taken else 0]
+        k = len(rows)
+        obs = history[k]
+        rows.append({"step": k + 1, **{n: b[n] for n in ("x_stance", "y_stance", "x_swing",
+                                                          "y_swing")},
+                     "side": LEFT if side > 0 else RIGHT, "x_land": x_land, "y_land": y_land,
+                     "step_length": x_land - b["x_stance"], "lateral": lateral, **obs,
+                     "v": env.v_obs_all[0].tolist(), "v_lat": env.v_lat[0].tolist(),
+                     "plan": plan})
+        before.update(x_stance=x_land, y_stance=y_land, x_swing=float(env.x_swing[0]),
+                      y_swing=float(env.y_swing[0]), side=float(env.side[0]))
+        history.append(obstacles(env))
+
+    def obstacles(env) -> dict:
+        return {"x_obs": env.x_obs[0].tolist(), "size": env.obstacle_size[0].tolist(),
+                "y_low": env.y_low[0].tolist(), "y_high": env.y_high[0].tolist()}
+
+    from fql.model.env import BatchWalkwayEnv
+    from fql.model.policy import run_policy
+
+    start = BatchWalkwayEnv.for_config(config, 1, obstacle_size, velocity, walkway)
+    history = [obstacles(start)]
+    keep: dict = {}
+    outcome, _ = run_policy(planner, 1, obstacle_size, velocity, config, uniforms,
+                            walkway=walkway, keep=keep, on_step=on_step)
+    return WalkTrace(pd.DataFrame(rows), float(keep["env"].half_width),
+                     WALKWAY_OUTCOMES[int(outcome[0])])
+
+
+def _check_walk(walk: WalkTrace) -> None:
+    if not isinstance(walk, WalkTrace) or len(walk.steps) == 0:
+        checks.fail("walk", type(walk).__name__, "a WalkTrace of one or more steps "
+                    "(fql.views.recording.trace_walk)")
+
+
+def plan_footprints(x: float, y: float, side: float, plan: list[tuple[float, float]]
+                    ) -> list[list[float]]:
+    """The stance foot ``(x, y)`` and the landings of ``plan`` from it, the swing foot on
+    ``side`` (+1 left) first (docs/model.md §9.2)."""
+    out = [[x, y]]
+    for length, lateral in plan:
+        x, y = x + length, y + side * (STANCE_WIDTH + lateral)
+        out.append([x, y])
+        side = -side
+    return out
+
+
+def walk_samples(walk: WalkTrace) -> pd.DataFrame:
+    """The top view, one row per sample: step 0 at ``t = 0``, then :data:`SUBSTEPS` samples per
+    step ``k`` at ``t = k - 1 + j / SUBSTEPS`` s; columns ``step``, ``j``, ``t`` (s),
+    ``x_left``, ``y_left``, ``x_right``, ``y_right`` (m; the swing foot moves in a straight line
+    from lift-off to landing), and the obstacles' ``x_obs``, ``y_low``, ``y_high`` (lists, m)
+    moved at their velocities within the step. At ``j = SUBSTEPS`` the feet and obstacles are
+    the world's after the step."""
+    _check_walk(walk)
+    out = []
+    first = walk.steps.iloc[0]
+    feet = {LEFT: (first["x_stance"], first["y_stance"]), RIGHT: (first["x_swing"],
+                                                                first["y_swing"])}
+    out.append({"step": 0, "j": 0, "t": 0.0, **{f"{a}_{f}": feet[f][i] for f in feet
+                                               for i, a in enumerate("xy")},
+                "x_obs": first["x_obs"], "y_low": first["y_low"], "y_high": first["y_high"]})
+    for r in walk.steps.itertuples(index=False):
+        swing = r.side
+        fixed = LEFT if swing == RIGHT else RIGHT
+        v, vl = np.asarray(r.v), np.asarray(r.v_lat)
+        for j in range(1, SUBSTEPS + 1):
+            s = j / SUBSTEPS
+            pos = {fixed: (r.x_stance, r.y_stance),
+                   swing: (r.x_swing + s * (r.x_land - r.x_swing),
+                           r.y_swing + s * (r.y_land - r.y_swing))}
+            if j == SUBSTEPS:
+                pos[swing] = (r.x_land, r.y_land)
+            out.append({"step": int(r.step), "j": j, "t": r.step - 1 + s,
+                        **{f"{a}_{f}": pos[f][i] for f in pos for i, a in enumerate("xy")},
+                        "x_obs": (np.asarray(r.x_obs) - v * s).tolist(),
+                        "y_low": (np.asarray(r.y_low) + vl * s).tolist(),
+                        "y_high": (np.asarray(r.y_high) + vl * s).tolist()})
+    return pd.DataFrame(out)
+
+
+def walk_x_end(walk: WalkTrace) -> float:
+    """The top view's right end (m): 0.5 m past the last landing and the obstacles' far sides at
+    the start."""
+    first = walk.steps.iloc[0]
+    far = max(x + L for x, L in zip(first["x_obs"], first["size"], strict=True))
+    return float(max(walk.steps["x_land"].max(), far)) + 0.5
+
+
+def walk_blueprint(half_width: float, x_end: float) -> rrb.Blueprint:
+    """The top view beside the step's two series, the events and the description under it."""
+    top = rrb.Spatial2DView(
+        origin="/", contents=["/top/**"],
+        name="walkway, top view (m; left is up; blue: left foot, orange: right foot)",
+        visual_bounds=rrb.VisualBounds2D(x_range=(-0.3, x_end),
+                                         y_range=(-half_width - 0.3, half_width + 0.3)))
+    series = series_view("the step: length and lateral placement (m)",
+                         [f"/{e}" for e in WALK_SERIES], (-0.2, 0.9))
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Horizontal(top, series, column_shares=[3, 1]),
+            rrb.Tabs(rrb.TextLogView(origin="events", name="events"),
+                     rrb.TextDocumentView(origin="description", name="description")),
+            row_shares=[3, 1]),
+        rrb.TimePanel(timeline="time", expanded=True),
+        rrb.SelectionPanel(state="collapsed"),
+        collapse_panels=False)
+
+
+def _walk_text(name: str, title: str, walk: WalkTrace, notes: str) -> str:
+    s, last = walk.steps, walk.steps.iloc[-1]
+    lines = [f"# {title or name}", "", f"{len(s['x_obs'].iloc[0])} obstacle(s) on a walkway "
+             f"{2 * walk.half_width:.2f} m wide; outcome **{walk.outcome}** after {len(s)} steps "
+             f"({WALK_OUTCOME_TEXT[walk.outcome]}); stance foot at the end ({last['x_land']:.3f}, "
+             f"{last['y_land']:.3f}) m.", ""]
+    if notes:
+        lines += [notes, ""]
+    lines += ["| step | foot | length (m) | lateral (m) | landing (m) | plan steps |",
+              "|---|---|---|---|---|---|"]
+    for r in s.itertuples(index=False):
+        lines.append(f"| {r.step} | {r.side} | {r.step_length:.3f} | {r.lateral:+.3f} | "
+                     f"({r.x_land:.3f}, {r.y_land:+.3f}) | "
+                     f"{'' if r.plan is None else len(r.plan)} |")
+    return "\n".join(lines) + "\n"
+
+
+def log_walk(rec: rr.RecordingStream, walk: WalkTrace, name: str = "walk", title: str = "",
+             notes: str = "") -> None:
+    """Log one traced walk (:func:`trace_walk`) into ``rec``: the top view (entities
+    :data:`WALK_ENTITIES`): the walkway's edges (static), the goal line (the far side of the
+    farthest obstacle, docs/model.md §9.1) and the obstacles' rectangles moving within every
+    step, both feet and every footprint so far, the plan made at each double support
+    (``top/plan``) and every plan so far (``top/replans``); the step's length and lateral
+    placement as series, and the events."""
+    _check_walk(walk)
+    samples = walk_samples(walk)
+    half = walk.half_width
+
+    def at(step: int, seconds: float) -> None:
+        rec.set_time("step", sequence=step)
+        rec.set_time("time", duration=_ns(seconds))
+
+    rec.send_recording_name(title or name)
+    rec.log("description", rr.TextDocument(_walk_text(name, title, walk, notes),
+                                           media_type=rr.MediaType.MARKDOWN), static=True)
+    rec.log(TOP, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)  # left up on screen
+    x_end = walk_x_end(walk)
+    rec.log("top/walkway", rr.LineStrips2D([[[-0.3, -half], [x_end, -half]],
+                                            [[-0.3, half], [x_end, half]]],
+                                           colors=TOP_COLOURS["edge"], radii=0.01,
+                                           labels=["walkway edge", "walkway edge"]), static=True)
+    for ent, (label, colour) in WALK_SERIES.items():
+        rec.log(ent, rr.SeriesLines(names=label, colors=colour, widths=2.0), static=True)
+        rec.log(ent, rr.SeriesPoints(names=label, colors=colour, marker_sizes=4.0), static=True)
+    sizes = walk.steps["size"].iloc[0]
+    landed = [[samples["x_left"].iloc[0], samples["y_left"].iloc[0]],
+              [samples["x_right"].iloc[0], samples["y_right"].iloc[0]]]
+    landed_colours = [COLORS[LEFT], COLORS[RIGHT]]
+    for s in samples.itertuples(index=False):
+        at(int(s.step), float(s.t))
+        rec.log("top/obstacles", rr.Boxes2D(
+            mins=[[x, lo] for x, lo in zip(s.x_obs, s.y_low, strict=True)],
+            sizes=[[L, hi - lo] for L, lo, hi in zip(sizes, s.y_low, s.y_high, strict=True)],
+            colors=COLORS["obstacle"], labels=[f"obstacle {L:.2f} m" for L in sizes]))
+        goal = max(x + L for x, L in zip(s.x_obs, sizes, strict=True))
+        rec.log("top/goal", rr.LineStrips2D([[[goal, -half], [goal, half]]],
+                                            colors=TOP_COLOURS["goal"], radii=0.008,
+                                            labels="goal line"))
+        for foot in (LEFT, RIGHT):
+            rec.log(f"top/feet/{foot}", rr.Points2D([[getattr(s, f"x_{foot}"),
+                                                      getattr(s, f"y_{foot}")]],
+                                                    colors=COLORS[foot], radii=0.03))
+        if s.j == SUBSTEPS:
+            r = walk.steps.iloc[int(s.step) - 1]
+            landed.append([r["x_land"], r["y_land"]])
+            landed_colours.append(COLORS[r["side"]])
+        if s.j in (0, SUBSTEPS):
+            rec.log("top/footprints", rr.Points2D(landed, colors=landed_colours, radii=0.018))
+    plans: list[list[list[float]]] = []
+    for r in walk.steps.itertuples(index=False):
+        k = int(r.step)
+        at(k, k - 1.0)
+        rec.log("walk/step_length", rr.Scalars(float(r.step_length)))
+        rec.log("walk/lateral", rr.Scalars(float(r.lateral)))
+        text = (f"step {k}: the {r.side} foot {r.step_length:.3f} m forward, lateral "
+                f"{r.lateral:+.3f} m, lands at ({r.x_land:.3f}, {r.y_land:+.3f}) m")
+        if r.plan is not None:
+            strip = plan_footprints(r.x_stance, r.y_stance, 1.0 if r.side == LEFT else -1.0,
+                                    r.plan)
+            plans.append(strip)
+            rec.log("top/plan", rr.LineStrips2D([strip], colors=TOP_COLOURS["plan"], radii=0.008))
+            rec.log("top/plan", rr.Points2D(strip[1:], colors=TOP_COLOURS["plan"], radii=0.015))
+            rec.log("top/replans", rr.LineStrips2D(plans, colors=TOP_COLOURS["replans"],
+                                                   radii=0.004))
+            text += f"; plan of {len(r.plan)} steps"
+        rec.log("events/steps", rr.TextLog(text, level=rr.TextLogLevel.INFO))
+    last = len(walk.steps)
+    at(last, float(last))
+    rec.log("events/outcome", rr.TextLog(
+        f"{walk.outcome}: {WALK_OUTCOME_TEXT[walk.outcome]} (step {last})",
+        level=rr.TextLogLevel.INFO if walk.outcome == "success" else rr.TextLogLevel.ERROR))
+
+
+def record_walk(path: Path, walk: WalkTrace, name: str | None = None, title: str = "",
+                notes: str = "") -> Path:
+    """Write the walk ``walk`` (:func:`trace_walk`) to ``path`` (``.rrd``) with its top view's
+    blueprint (:func:`walk_blueprint`); the recording is named after the file unless ``name``
+    is given."""
+    _check_walk(walk)
+    name = name or Path(path).stem
+    return write_rrd(path, name, APP_WALKS, walk_blueprint(walk.half_width, walk_x_end(walk)),
+                     lambda rec: log_walk(rec, walk, name, title, notes))
