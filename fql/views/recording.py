@@ -836,7 +836,8 @@ def walk_blueprint(half_width: float, x_end: float) -> rrb.Blueprint:
     """The top view beside the step's two series, the events and the description under it."""
     top = rrb.Spatial2DView(
         origin="/", contents=["/top/**"],
-        name="walkway, top view (m; left is up; blue: left foot, orange: right foot)",
+        name="walkway, top view (m; left is up; feet: blue left, orange right; green: goal "
+             "line; purple: plan, light: earlier plans)",
         visual_bounds=rrb.VisualBounds2D(x_range=(-0.3, x_end),
                                          y_range=(-half_width - 0.3, half_width + 0.3)))
     series = series_view("the step: length and lateral placement (m)",
@@ -909,8 +910,7 @@ def log_walk(rec: rr.RecordingStream, walk: WalkTrace, name: str = "walk", title
             colors=COLORS["obstacle"], labels=[f"obstacle {L:.2f} m" for L in sizes]))
         goal = max(x + L for x, L in zip(s.x_obs, sizes, strict=True))
         rec.log("top/goal", rr.LineStrips2D([[[goal, -half], [goal, half]]],
-                                            colors=TOP_COLOURS["goal"], radii=0.008,
-                                            labels="goal line"))
+                                            colors=TOP_COLOURS["goal"], radii=0.008))
         for foot in (LEFT, RIGHT):
             rec.log(f"top/feet/{foot}", rr.Points2D([[getattr(s, f"x_{foot}"),
                                                       getattr(s, f"y_{foot}")]],
