@@ -216,3 +216,10 @@ def test_render_ansi_is_one_line():
     text = env.render()
     assert "\n" not in text and text.startswith("step 0: stance foot (0.000, 0.075) m")
     assert text.count("] x [") == 2 and WalkwayEnv().render() is None
+
+
+def test_a_sagittal_policy_planner_refuses_the_walkway():
+    from fql.model.gym_env import PolicyPlanner
+
+    with pytest.raises(ValueError, match=r"^env=.* is invalid: allowed a StepOverEnv"):
+        PolicyPlanner(lambda obs: np.zeros((len(obs), 2)), gymnasium.make(WALKWAY_ID))
