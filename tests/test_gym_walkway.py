@@ -174,7 +174,8 @@ def test_reset_options_apply_to_one_walk():
     ({"action": "metres"}, "action='metres' is invalid: allowed one of"),
     ({"velocity": 0.2}, "velocity=0.2 is invalid: allowed a velocity process"),
     ({"v_max": "0.8"}, "v_max='0.8' is invalid: allowed a finite velocity"),
-    ({"render_mode": "human"}, "render_mode='human' is invalid: allowed None or"),
+    pytest.param({"render_mode": "human"}, "render_mode='human' is invalid: allowed None or",
+                 marks=pytest.mark.filterwarnings("ignore:.*render_mode='human'")),  # gymnasium's
     ({"max_steps": 0}, "max_steps=0 is invalid"),
 ])
 def test_bad_arguments_are_refused_in_the_package_s_form(kwargs, says):

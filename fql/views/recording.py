@@ -741,8 +741,8 @@ def trace_walk(planner, obstacle_size, velocity, walkway, config: FQLConfig | No
         if search is not None:
             made = [steps[0] for _, steps in search.recorded[seen[0]:] if steps]
             seen[0] = len(search.recorded)
-            taken = [p for p in made if p and abs(p[0][0] - (x_land - b["x_stance"])) < 1e-9
-                     and abs(p[0][1] - lateral) < 1e-9]
+            taken = [p for p in made if p and checks.same_size(p[0][0], x_land - b["x_stance"])
+                     and checks.same_size(p[0][1], lateral)]
             plan = (taken or made or [None])[-1 if not taken else 0]
         k = len(rows)
         obs = history[k]
