@@ -1,6 +1,7 @@
-"""The walkway's top view in rerun (fql.views.recording.trace_walk, record_walk): the trace is
-the world's walk, and the recording logs the walkway, the moving obstacles, the feet, the
-footprints and the plans with their replans. No viewer is spawned."""
+"""The walkway's top view in rerun (fql.planners.episodes.trace_walk,
+fql.views.recording.record_walk): the trace is the world's walk, and the recording logs the
+walkway, the moving obstacles, the feet, the footprints and the plans with their replans. No
+viewer is spawned."""
 
 import numpy as np
 import pytest
@@ -11,16 +12,15 @@ from fql.model.policy import GreedyPlanner, run_policy
 from fql.model.protocols import random_velocity_uniforms
 from fql.model.train import train_batch
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
+from fql.planners.episodes import WalkTrace, trace_walk
 from fql.planners.footstep_search import FootstepSearch
 from fql.planners.local_global import LocalGlobalPlanner
 from fql.views.biped import SUBSTEPS
 from fql.views.recording import (
     WALK_ENTITIES,
-    WalkTrace,
     plan_footprints,
     read_recording,
     record_walk,
-    trace_walk,
     walk_samples,
 )
 

@@ -51,6 +51,7 @@ from fql.model.env import (
 from fql.model.policy import GreedyPlanner, TablesOnWalkway, greedy_table, run_policy
 from fql.model.protocols import TrainedAgents, random_velocity_uniforms, train_agents
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
+from fql.planners.episodes import trace_walk
 from fql.planners.footstep_search import FootstepSearch
 from fql.planners.lattice_reach import MAX_LAYERS, Obstacles, constant_obstacles, reach_steps
 from fql.planners.local_global import LocalGlobalPlanner, agent_index
@@ -406,33 +407,29 @@ def goal_table(study: Study) -> pd.DataFrame:
 
 
 # -- example walks (the top view) ----------------------------------------------------------------
-def trace_walk(planner: Any, config: FQLConfig, L: float, W: float, velocity: float,
+def walk_steps(planner: Any, config: FQLConfig, L: float, W: float, velocity: float,
                name: str) -> pd.DataFrame:
     """One walk at constant ``velocity`` (m/s) among an obstacle ``L x W`` (m) centred on the
-    walkway, step by step: the foot that lands (``foot``: left or right, ``x``, ``y`` m), the
-    obstacle after the step (``x_obs``, ``y_low``, ``y_high`` m) and the outcome; step 0 is the
-    start (both feet)."""
+    walkway (:func:`fql.planners.episodes.trace_walk`), as the top view draws it: per step the
+    foot that lands (``foot``: left or right, ``x``, ``y`` m), the obstacle after the step
+    (``x_obs``, ``y_low``, ``y_high`` m) and the outcome; step 0 is the start (both feet)."""
+    trace = trace_walk(planner, L, ConstantVelocity(np.array([float(velocity)])),
+                       Walkway(obstacle_width=W), config, np.zeros((1, config.max_steps + 1)))
     rows = [{"planner": name, "step": 0, "foot": f, "x": 0.0, "y": y, "x_obs":
              config.initial_distance, "y_low": -W / 2.0, "y_high": W / 2.0, "L (m)": L,
              "outcome": "running"} for f, y in (("left", START_Y), ("right", -START_Y))]
-
-    def record(env: Any, live: np.ndarray) -> None:
-        k = int(env.steps[0])
-        rows.append({"planner": name, "step": k, "foot": "left" if env.side[0] < 0 else "right",
-                     "x": float(env.x_rob[0]), "y": float(env.y_stance[0]),
-                     "x_obs": float(env.x_obs[0, 0]), "y_low": float(env.y_low[0, 0]),
-                     "y_high": float(env.y_high[0, 0]), "L (m)": L, "outcome": "running"})
-
-    w = walk(planner, config, L, W, ConstantVelocity(np.array([float(velocity)])),
-             np.zeros((1, config.max_steps + 1)), on_step=record)
-    rows[-1]["outcome"] = WALKWAY_OUTCOMES[int(w.outcome[0])]
+    for r in trace.steps.itertuples():
+        rows.append({"planner": name, "step": int(r.step), "foot": r.side, "x": r.x_land,
+                     "y": r.y_land, "x_obs": r.x_obs_after[0], "y_low": r.y_low_after[0],
+                     "y_high": r.y_high_after[0], "L (m)": L, "outcome": "running"})
+    rows[-1]["outcome"] = trace.outcome
     return pd.DataFrame(rows)
 
 
 def example_walks(config: FQLConfig, plan: Plan, agents: TrainedAgents,
                   lateral: dict[float, TrainedAgents] | None = None, seed: int = 0
                   ) -> pd.DataFrame:
-    """:func:`trace_walk` of every planner (the learned ones with seed index ``seed``) in the
+    """:func:`walk_steps` of every planner (the learned ones with seed index ``seed``) in the
     example scene ``plan.example`` (L m, W m, v m/s)."""
     L, W, v = plan.example
     walks = [(SAGITTAL, GreedyPlanner(agents.q[int(agent_index(agents.sizes, L)), seed], config),
@@ -443,7 +440,7 @@ def example_walks(config: FQLConfig, plan: Plan, agents: TrainedAgents,
     if trained is not None:
         i = int(np.flatnonzero(np.isclose(trained.sizes, L))[0])
         walks.append((LATERAL, GreedyPlanner(trained.q[i, seed], trained.config), trained.config))
-    return pd.concat([trace_walk(p, cfg, L, W, v, name) for name, p, cfg in walks],
+    return pd.concat([walk_steps(p, cfg, L, W, v, name) for name, p, cfg in walks],
                      ignore_index=True)
 
 

@@ -60,7 +60,6 @@ from __future__ import annotations
 import os
 import uuid
 from collections.abc import Callable
-from dataclasses import dataclass
 from datetime import timedelta
 from pathlib import Path
 
@@ -86,6 +85,7 @@ from fql.model.env import (  # noqa: E402
     check_obstacle_size,
 )
 from fql.model.protocols import TrainedAgents, evaluate_agents, test_velocities  # noqa: E402
+from fql.planners.episodes import LEFT, RIGHT, WalkTrace  # noqa: E402
 from fql.storage.model_files import atomic_write  # noqa: E402
 from fql.studies.experiments import learning_curve  # noqa: E402
 from fql.views.biped import (  # noqa: E402
@@ -107,7 +107,6 @@ MAX_BYTES = 5 * 1024 * 1024  # every .rrd must stay below 5 MB
 NS = 1_000_000_000  # nanoseconds per second
 assert SUBSTEPS == int(round(DT / SAMPLE_DT))  # the biped's sampling: SAMPLE_DT s, one step DT
 
-LEFT, RIGHT = "left", "right"
 COLORS = {LEFT: (31, 119, 180), RIGHT: (255, 127, 14), "obstacle": (200, 40, 40),
           "ground": (120, 120, 120), "path": (90, 90, 90), "footprint": (160, 160, 160)}
 SCALARS = {  # entity -> (legend name, colour)
@@ -691,91 +690,10 @@ WALK_OUTCOME_TEXT = OUTCOME_TEXT | {
     "off_walkway": "the swing foot landed outside the walkway"}
 
 
-@dataclass(frozen=True)
-class WalkTrace:
-    """One walk on the walkway, step by step (:func:`trace_walk`): ``steps`` one row per step
-    ``k`` (1-based) with the feet before it (``x_stance``, ``y_stance``, ``x_swing``,
-    ``y_swing``, m), the swing foot's ``side`` ("left"/"right"), the landing (``x_land``,
-    ``y_land``, m), the step (``step_length``, ``lateral``, m), the obstacles at its start
-    (``x_obs``, ``size``, ``y_low``, ``y_high``, m, one list entry per obstacle) and their
-    velocities during it (``v``, ``v_lat``, m/s), and ``plan``, the planner's plan at its start
-    (a list of ``(length, lateral)`` m, its first step the one taken; ``None`` when the planner
-    keeps none); ``half_width`` (m) the walkway's; ``outcome`` the walk's end."""
-
-    steps: pd.DataFrame
-    half_width: float
-    outcome: str
-
-
-def trace_walk(planner, obstacle_size, velocity, walkway, config: FQLConfig | None = None,
-               uniforms: np.ndarray | None = None) -> WalkTrace:
-    """Walk once with ``planner`` through the suite's runner (:func:`fql.model.policy.run_policy`
-    on ``walkway``, :class:`fql.model.env.Walkway`; one walk: ``velocity`` a process of one walk,
-    ``uniforms (1, max_steps + 1)`` for a random one) and trace it from ``run_policy``'s
-    ``on_step``. The plans are the footstep planner's when it keeps them: a
-    :class:`fql.planners.footstep_search.FootstepSearch`, or a planner holding one as
-    ``search`` (local + global), is set to record (``recorded = []``), and of its plans at each
-    step the one whose first step is the step taken is kept."""
-    from fql.model.config import PAPER
-    from fql.model.env import START_Y, WALKWAY_OUTCOMES
-
-    config = PAPER if config is None else config
-    search = planner if hasattr(planner, "recorded") else getattr(planner, "search", None)
-    if search is not None and hasattr(search, "recorded"):
-        search.recorded = []
-    else:
-        search = None
-    rows: list[dict] = []
-    before = {"x_stance": 0.0, "y_stance": START_Y, "x_swing": 0.0, "y_swing": -START_Y,
-              "side": -1.0}
-    seen = [0]
-
-    def on_step(env, live) -> None:
-        if live.size == 0:
-            return
-        b = before.copy()
-        side = b["side"]
-        x_land, y_land = float(env.x_rob[0]), float(env.y_stance[0])
-        lateral = side * (y_land - b["y_stance"]) - STANCE_WIDTH
-        plan = None
-        if search is not None:
-            made = [steps[0] for _, steps in search.recorded[seen[0]:] if steps]
-            seen[0] = len(search.recorded)
-            taken = [p for p in made if p and checks.same_size(p[0][0], x_land - b["x_stance"])
-                     and checks.same_size(p[0][1], lateral)]
-            plan = (taken or made or [None])[-1 if not taken else 0]
-        k = len(rows)
-        obs = history[k]
-        rows.append({"step": k + 1, **{n: b[n] for n in ("x_stance", "y_stance", "x_swing",
-                                                          "y_swing")},
-                     "side": LEFT if side > 0 else RIGHT, "x_land": x_land, "y_land": y_land,
-                     "step_length": x_land - b["x_stance"], "lateral": lateral, **obs,
-                     "v": env.v_obs_all[0].tolist(), "v_lat": env.v_lat[0].tolist(),
-                     "plan": plan})
-        before.update(x_stance=x_land, y_stance=y_land, x_swing=float(env.x_swing[0]),
-                      y_swing=float(env.y_swing[0]), side=float(env.side[0]))
-        history.append(obstacles(env))
-
-    def obstacles(env) -> dict:
-        return {"x_obs": env.x_obs[0].tolist(), "size": env.obstacle_size[0].tolist(),
-                "y_low": env.y_low[0].tolist(), "y_high": env.y_high[0].tolist()}
-
-    from fql.model.env import BatchWalkwayEnv
-    from fql.model.policy import run_policy
-
-    start = BatchWalkwayEnv.for_config(config, 1, obstacle_size, velocity, walkway)
-    history = [obstacles(start)]
-    keep: dict = {}
-    outcome, _ = run_policy(planner, 1, obstacle_size, velocity, config, uniforms,
-                            walkway=walkway, keep=keep, on_step=on_step)
-    return WalkTrace(pd.DataFrame(rows), float(keep["env"].half_width),
-                     WALKWAY_OUTCOMES[int(outcome[0])])
-
-
 def _check_walk(walk: WalkTrace) -> None:
     if not isinstance(walk, WalkTrace) or len(walk.steps) == 0:
         checks.fail("walk", type(walk).__name__, "a WalkTrace of one or more steps "
-                    "(fql.views.recording.trace_walk)")
+                    "(fql.planners.episodes.trace_walk)")
 
 
 def plan_footprints(x: float, y: float, side: float, plan: list[tuple[float, float]]
