@@ -93,3 +93,4 @@
   tables: [14_effort, 14_example_walks, 14_goal, 14_success]
   csv_tables: [14_walks]
   figures: [14_success_vs_length, 14_top_view]
+  recordings: [14_walk_local_global, 14_walk_search]

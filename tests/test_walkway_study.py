@@ -104,7 +104,9 @@ def test_lateral_learner_and_example_walks(agents):
     assert trained.q.shape[:2] == (2, 1)
     study = wk.run_study(CFG, plan, agents, lateral)
     assert (study.long["planner"] == wk.LATERAL).sum() == 2 * 2
-    traces = wk.example_walks(CFG, plan, agents, lateral)
+    examples = wk.example_traces(CFG, plan, agents, lateral)
+    assert [name for name, _ in examples] == list(dict.fromkeys(name for name, _ in examples))
+    traces = wk.example_walks(examples, plan, CFG)
     assert list(dict.fromkeys(traces["planner"])) == [wk.SAGITTAL, wk.SEARCH, wk.LOCAL_GLOBAL,
                                                       wk.LATERAL]
     search = traces[traces["planner"] == wk.SEARCH]
@@ -116,6 +118,9 @@ def test_lateral_learner_and_example_walks(agents):
     sagittal = traces[traces["planner"] == wk.SAGITTAL]
     assert (sagittal["y"].abs() == 0.075).all()  # lateral 0: the feet stay in their lanes
     assert isinstance(GreedyPlanner(agents.q[0, 0], CFG), GreedyPlanner)
+    plans = dict(examples)[wk.SEARCH].steps["plan"]  # the search's plans, kept for the recording
+    assert plans.notna().all() and all(len(p) >= 1 for p in plans)
+    assert set(wk.RECORDED) <= set(dict(examples))
 
 
 def test_figures_draw_the_study(agents):
@@ -129,6 +134,6 @@ def test_figures_draw_the_study(agents):
                                list(wk.PLANNERS), wk.REFERENCE)
     assert len(fig.axes) == 2 and fig.axes[0].get_xlabel() == ""
     plt.close(fig)
-    fig = pw.top_view(wk.example_walks(CFG, plan, agents), "example")
+    fig = pw.top_view(wk.example_walks(wk.example_traces(CFG, plan, agents), plan, CFG), "example")
     assert sum(ax.get_visible() for ax in fig.axes) == 3
     plt.close(fig)

@@ -51,7 +51,7 @@ from fql.model.env import (
 from fql.model.policy import GreedyPlanner, TablesOnWalkway, greedy_table, run_policy
 from fql.model.protocols import TrainedAgents, random_velocity_uniforms, train_agents
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
-from fql.planners.episodes import trace_walk
+from fql.planners.episodes import WalkTrace, trace_walk
 from fql.planners.footstep_search import FootstepSearch
 from fql.planners.lattice_reach import MAX_LAYERS, Obstacles, constant_obstacles, reach_steps
 from fql.planners.local_global import LocalGlobalPlanner, agent_index
@@ -407,17 +407,19 @@ def goal_table(study: Study) -> pd.DataFrame:
 
 
 # -- example walks (the top view) ----------------------------------------------------------------
-def walk_steps(planner: Any, config: FQLConfig, L: float, W: float, velocity: float,
-               name: str) -> pd.DataFrame:
-    """One walk at constant ``velocity`` (m/s) among an obstacle ``L x W`` (m) centred on the
-    walkway (:func:`fql.planners.episodes.trace_walk`), as the top view draws it: per step the
-    foot that lands (``foot``: left or right, ``x``, ``y`` m), the obstacle after the step
-    (``x_obs``, ``y_low``, ``y_high`` m) and the outcome; step 0 is the start (both feet)."""
-    trace = trace_walk(planner, L, ConstantVelocity(np.array([float(velocity)])),
-                       Walkway(obstacle_width=W), config, np.zeros((1, config.max_steps + 1)))
-    rows = [{"planner": name, "step": 0, "foot": f, "x": 0.0, "y": y, "x_obs":
-             config.initial_distance, "y_low": -W / 2.0, "y_high": W / 2.0, "L (m)": L,
-             "outcome": "running"} for f, y in (("left", START_Y), ("right", -START_Y))]
+RECORDED = {SEARCH: "14_walk_search", LOCAL_GLOBAL: "14_walk_local_global"}  # .rrd per planner
+
+
+def walk_steps(trace: WalkTrace, name: str, L: float, W: float, initial_distance: float
+               ) -> pd.DataFrame:
+    """A walk among an obstacle ``L x W`` (m) centred on the walkway
+    (:func:`fql.planners.episodes.trace_walk`), as the top view draws it: per step the foot that
+    lands (``foot``: left or right, ``x``, ``y`` m), the obstacle after the step (``x_obs``,
+    ``y_low``, ``y_high`` m) and the outcome; step 0 is the start (both feet, the obstacle's
+    near side at ``initial_distance`` m)."""
+    rows = [{"planner": name, "step": 0, "foot": f, "x": 0.0, "y": y, "x_obs": initial_distance,
+             "y_low": -W / 2.0, "y_high": W / 2.0, "L (m)": L, "outcome": "running"}
+            for f, y in (("left", START_Y), ("right", -START_Y))]
     for r in trace.steps.itertuples():
         rows.append({"planner": name, "step": int(r.step), "foot": r.side, "x": r.x_land,
                      "y": r.y_land, "x_obs": r.x_obs_after[0], "y_low": r.y_low_after[0],
@@ -426,11 +428,12 @@ def walk_steps(planner: Any, config: FQLConfig, L: float, W: float, velocity: fl
     return pd.DataFrame(rows)
 
 
-def example_walks(config: FQLConfig, plan: Plan, agents: TrainedAgents,
-                  lateral: dict[float, TrainedAgents] | None = None, seed: int = 0
-                  ) -> pd.DataFrame:
-    """:func:`walk_steps` of every planner (the learned ones with seed index ``seed``) in the
-    example scene ``plan.example`` (L m, W m, v m/s)."""
+def example_traces(config: FQLConfig, plan: Plan, agents: TrainedAgents,
+                   lateral: dict[float, TrainedAgents] | None = None, seed: int = 0
+                   ) -> list[tuple[str, WalkTrace]]:
+    """One walk of every planner (the learned ones with seed index ``seed``) in the example
+    scene ``plan.example`` (L m, W m, v m/s at constant velocity), traced with the footstep
+    planner's plans (:func:`fql.planners.episodes.trace_walk`)."""
     L, W, v = plan.example
     walks = [(SAGITTAL, GreedyPlanner(agents.q[int(agent_index(agents.sizes, L)), seed], config),
               config),
@@ -440,7 +443,16 @@ def example_walks(config: FQLConfig, plan: Plan, agents: TrainedAgents,
     if trained is not None:
         i = int(np.flatnonzero(np.isclose(trained.sizes, L))[0])
         walks.append((LATERAL, GreedyPlanner(trained.q[i, seed], trained.config), trained.config))
-    return pd.concat([walk_steps(p, cfg, L, W, v, name) for name, p, cfg in walks],
+    return [(name, trace_walk(p, L, ConstantVelocity(np.array([float(v)])),
+                              Walkway(obstacle_width=W), cfg, np.zeros((1, cfg.max_steps + 1))))
+            for name, p, cfg in walks]
+
+
+def example_walks(traces: list[tuple[str, WalkTrace]], plan: Plan, config: FQLConfig
+                  ) -> pd.DataFrame:
+    """:func:`walk_steps` of every walk of :func:`example_traces`, one table."""
+    L, W, _ = plan.example
+    return pd.concat([walk_steps(t, name, L, W, config.initial_distance) for name, t in traces],
                      ignore_index=True)
 
 
