@@ -111,7 +111,7 @@ def test_a_file_under_a_key_it_does_not_hold_is_retrained_not_loaded(tmp_path, m
     assert len(calls) == 1 and got.snapshot_every == 20 and got.snapshots.shape[0] == 2
     assert load_or_train(cfg, paths, snapshot_every=20, progress=False).snapshot_every == 20
     assert len(calls) == 1  # the retrained file replaced the wrong one and is reused
-    # the training code's digest: a model trained by other code under today's name
+    # the training code's digest: a model trained by other code under the key's name of the current code
     monkeypatch.setattr(store, "training_code_digest", lambda: "other training code")
     store.save_models(want, store.SavedModels(got.q, got.sizes, got.seeds, cfg, got.snapshots,
                                               got.td_abs, 20, key=store.key_fields(
