@@ -247,7 +247,7 @@ def walk_set(cfg=PAPER):
     widths_r = np.repeat([g[1] for g in grid], PLAN_TRIALS)
     u = np.tile(random_velocity_uniforms(cfg, PLAN_TRIALS), (len(grid), 1))
     noisy = ("random velocity", sizes_r, Walkway(obstacle_width=widths_r.reshape(-1, 1)),
-             NoisyVelocity(0.1, 0.1), u, 0.1)
+             NoisyVelocity(0.1, 0.1), u, NoisyVelocity(0.1, 0.1).largest_change)
     return [const, noisy]
 
 

@@ -82,3 +82,36 @@ def test_planners_walk_through_the_one_runner():
     out, _ = run_policy(lg, v.size, 1.0, ConstantVelocity(v), PAPER,
                         walkway=Walkway(obstacle_width=1.2))
     assert np.all(out == SUCCESS) and lg.steps_fql > 0
+
+
+def test_random_velocity_margin_covers_every_later_velocity():
+    # NoisyVelocity's velocities lie in [base - a, base + a]: the margin 2a around the velocity
+    # observed during one step holds the velocity of every later step (docs/model.md §9.7)
+    from fql.model.velocity import NoisyVelocity
+
+    noisy = NoisyVelocity(0.1, 0.1)
+    u = np.random.default_rng(7).random((500, 12))
+    v = noisy.step_velocity(noisy.episode_base(u[:, 0], np.arange(500))[:, None], u)
+    change = np.abs(v[:, 1:] - v[:, :1])
+    assert noisy.largest_change == 0.2 and change.max() <= noisy.largest_change
+    assert change.max() > noisy.amplitude  # the amplitude alone would not cover them
+
+
+def test_search_with_the_largest_change_as_margin_does_not_crash_under_random_velocity():
+    # the hardest scene of notebook 14 under random velocity (a short, wide obstacle): with the
+    # margin of the largest velocity change every walk passes; with the amplitude some crash
+    from fql.model.config import PAPER
+    from fql.model.env import Walkway
+    from fql.model.policy import run_policy
+    from fql.model.protocols import random_velocity_uniforms
+    from fql.model.velocity import NoisyVelocity
+
+    noisy = NoisyVelocity(0.1, 0.1)
+    u = random_velocity_uniforms(PAPER, 200)
+    outcomes = {}
+    for margin in (noisy.amplitude, noisy.largest_change):
+        out, _ = run_policy(FootstepSearch(velocity_margin=margin), 200, 0.2, noisy, PAPER, u,
+                            walkway=Walkway(obstacle_width=1.2))
+        outcomes[margin] = out
+    assert np.all(outcomes[noisy.largest_change] == SUCCESS)
+    assert np.mean(outcomes[noisy.amplitude] == SUCCESS) < 0.95

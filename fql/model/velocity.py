@@ -80,6 +80,12 @@ class NoisyVelocity:
     def step_velocity(self, base: np.ndarray, u: np.ndarray) -> np.ndarray:
         return np.asarray(base, dtype=float) + self.amplitude * (2.0 * np.asarray(u, dtype=float) - 1.0)
 
+    @property
+    def largest_change(self) -> float:
+        """The largest change of velocity from one step to any later one (m/s): every ``v_k``
+        lies in ``[base - amplitude, base + amplitude]``, so ``|v_j - v_k| <= 2 amplitude``."""
+        return 2.0 * float(self.amplitude)
+
 
 @dataclass(frozen=True)
 class NoisyUniformVelocity:

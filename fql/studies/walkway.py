@@ -11,8 +11,9 @@ the one runner (:func:`fql.model.policy.run_policy` on the walkway):
   where stepping over is impossible. For an obstacle no trained size covers, the agent trained
   for the longest size.
 - ``footstep search`` — the time-indexed ARA* of §9.7 (:mod:`fql.planners.footstep_search`),
-  replanning at every step, its velocity margin the random process's amplitude under random
-  velocity (0 at constant velocity).
+  replanning at every step, its velocity margin under random velocity the largest change of
+  the process's velocity from one step to a later one (twice its amplitude: every future
+  velocity lies within it of the one observed), 0 at constant velocity.
 - ``local + global`` — the FQL's step lengths under the footstep search's route and lateral
   placements (:mod:`fql.planners.local_global`), one seed of the FQL agents at a time.
 - ``FQL, lateral`` — the one FQL with the lateral placement as a second output and the offset
@@ -174,10 +175,11 @@ def protocols(config: FQLConfig, plan: Plan) -> list[Protocol]:
     """The constant-velocity protocol (``n_velocities`` evenly over the test range) and the
     random-velocity one (the common trials of :func:`fql.model.protocols.random_velocity_uniforms`)."""
     v = np.linspace(config.test_v_low, config.test_v_high, plan.n_velocities)
+    noisy = NoisyVelocity(plan.base, plan.amplitude)
     return [Protocol(CONSTANT, ConstantVelocity(v), np.zeros((v.size, config.max_steps + 1)),
                      0.0, v),
-            Protocol(RANDOM, NoisyVelocity(plan.base, plan.amplitude),
-                     random_velocity_uniforms(config, plan.n_trials), plan.amplitude)]
+            Protocol(RANDOM, noisy, random_velocity_uniforms(config, plan.n_trials),
+                     noisy.largest_change)]
 
 
 def trial_velocities(protocol: Protocol, layers: int = MAX_LAYERS) -> np.ndarray:
