@@ -1,4 +1,5 @@
-"""What the notebooks compute (fql.studies.experiments) and the plots drawn from it (fql.views.plots)."""
+"""What the notebooks compute (fql.studies.experiments) and the figures drawn from it
+(fql.views.figures.paper)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 import fql.studies.experiments as ex  # noqa: E402
-import fql.views.plots as fp  # noqa: E402
+import fql.views.figures.paper as fp  # noqa: E402
 from fql.model.config import FQLConfig  # noqa: E402
 from fql.model.env import CRASH_LANDING, CRASH_STANCE, SUCCESS  # noqa: E402
 from fql.model.protocols import (  # noqa: E402

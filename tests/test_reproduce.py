@@ -163,12 +163,12 @@ def test_parameter_values_are_json_or_python_literals():
 
 def test_the_rules_read_parameters_imports_and_outputs_from_the_notebook(tmp_path):
     nb = rules.read(write_notebook(tmp_path / "a.ipynb", "output_dir = 'r'\nquick, x = False, 1",
-                                   "%matplotlib inline\nimport fql.views.plot_variants as pv\n"
+                                   "%matplotlib inline\nimport fql.views.figures.variants as pv\n"
                                    "from fql.model import checks\nfrom numpy import array"))
     assert rules.parameters(nb) == {"output_dir", "quick", "x"}
     mods = rules.modules(nb)
-    assert {"fql.views.plot_variants", "fql.model.checks", "fql.model", "fql"} <= set(mods)
-    assert "fql.views.plots" not in mods and not [m for m in mods if not m.startswith("fql")]
+    assert {"fql.views.figures.variants", "fql.model.checks", "fql.model", "fql"} <= set(mods)
+    assert "fql.views.figures.paper" not in mods and not [m for m in mods if not m.startswith("fql")]
 
 
 # ---- reruns --------------------------------------------------------------------------------
@@ -200,7 +200,7 @@ def test_a_run_writes_what_it_declares_and_reruns_only_on_a_change(tmp_path):
 
 def test_dry_run_after_a_package_edit_lists_exactly_the_notebooks_that_import_it(tmp_path):
     """In a copy of the sources (imported first, through PYTHONPATH), three notebooks: one
-    drawing with ``fql.views.plot_variants``, one using ``fql.planners.bound``, one neither; all
+    drawing with ``fql.views.figures.variants``, one using ``fql.planners.bound``, one neither; all
     write with ``fql.storage.files``. A comment edit reruns no notebook (only the report, whose
     source digest covers every byte); an edit of code reruns exactly the notebooks whose imports
     reach it."""
@@ -209,7 +209,7 @@ def test_dry_run_after_a_package_edit_lists_exactly_the_notebooks_that_import_it
         shutil.copytree(ROOT / name, copy / name, ignore=shutil.ignore_patterns("__pycache__"))
     for name in ("environment.txt", "Makefile", "README.md"):
         shutil.copy(ROOT / name, copy / name)
-    books = {"00_plots": "import fql.views.plot_variants", "01_bound": "import fql.planners.bound",
+    books = {"00_plots": "import fql.views.figures.variants", "01_bound": "import fql.planners.bound",
              "02_plain": ""}
     for stem, line in books.items():
         write_notebook(copy / "notebooks" / f"{stem}.ipynb", 'output_dir = "results"\nquick = False',
@@ -233,8 +233,8 @@ def test_dry_run_after_a_package_edit_lists_exactly_the_notebooks_that_import_it
 
     reproduce_()
     assert (copy / "results" / "quick" / "README.md").is_file() and edit("model.checks", "") == []
-    assert edit("views.plot_variants", "# a comment\n", docstring="Edited. ") == ["report"]
-    assert edit("views.plot_variants", "EXTRA = 1\n") == ["00_plots", "report"]
+    assert edit("views.figures.variants", "# a comment\n", docstring="Edited. ") == ["report"]
+    assert edit("views.figures.variants", "EXTRA = 1\n") == ["00_plots", "report"]
     assert edit("planners.bound", "EXTRA = 1\n") == ["00_plots", "01_bound", "report"]
     assert edit("model.checks", "EXTRA = 1\n") == ["00_plots", "01_bound", "02_plain", "report"]
     reproduce_()

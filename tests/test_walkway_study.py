@@ -126,7 +126,7 @@ def test_lateral_learner_and_example_walks(agents):
 def test_figures_draw_the_study(agents):
     import matplotlib.pyplot as plt
 
-    import fql.views.plot_walkway as pw
+    import fql.views.figures.walkway as pw
 
     plan = tiny(n_velocities=4, n_trials=4)
     study = wk.run_study(CFG, plan, agents)

@@ -24,7 +24,7 @@ def test_the_committed_results_are_what_the_notebooks_declare():
 
 def test_a_notebook_depends_on_the_modules_its_imports_reach():
     mods = {p.stem: rules.modules(rules.read(p)) for p in BOOKS}
-    assert [s for s, m in mods.items() if "fql.views.plot_variants" in m] == \
+    assert [s for s, m in mods.items() if "fql.views.figures.variants" in m] == \
         ["09_improved_fql", "10_open_choices", "11_curves_robustness"]
     assert all("fql.storage.files" in m and "fql.model.env" in m for m in mods.values())
     assert all(m == sorted(set(m)) and all(x.startswith("fql") for x in m) for m in mods.values())

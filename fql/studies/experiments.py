@@ -2,7 +2,7 @@
 
 Each function takes trained agents (:class:`fql.model.protocols.TrainedAgents`) or outcome codes and
 returns a ``pandas.DataFrame`` (or arrays), so the notebooks only wire calls and plotting
-(:mod:`fql.views.plots`) never simulates. Success rates are in percent, velocities in m/s,
+(:mod:`fql.views.figures.paper`) never simulates. Success rates are in percent, velocities in m/s,
 positions and lengths in metres. The paper's own numbers come from :mod:`fql.studies.paper`.
 """
 
@@ -376,7 +376,7 @@ def curve_milestones(summary: pd.DataFrame, fractions: tuple[float, ...] = (0, 0
 
 
 def step_labels(trace: pd.DataFrame, with_v: bool = False) -> list[str]:
-    """Row labels for :func:`fql.views.plots.footstep_sequences`: nothing at the start, then each
+    """Row labels for :func:`fql.views.figures.paper.footstep_sequences`: nothing at the start, then each
     step's length (and the velocity during it), and the outcome at the last step."""
     labels = [""]
     for k in range(len(trace)):
