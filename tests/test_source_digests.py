@@ -49,7 +49,7 @@ def test_an_edit_in_a_subpackage_changes_the_digests_it_should(tmp_path):
     before = digests(root)
     assert before == digests(root)  # deterministic
 
-    append_comment(root / "fql" / "views" / "plots.py")  # a view: not part of training
+    append_comment(root / "fql" / "views" / "figures" / "paper.py")  # a view: not part of training
     after_view = digests(root)
     assert after_view["source"] != before["source"]
     assert after_view["model_key"] == before["model_key"]
