@@ -20,3 +20,29 @@ def random_tables():
         return np.stack([lengths, t], axis=-1)
 
     return make
+
+
+@pytest.fixture
+def blueprint_activations():
+    """``blueprint_activations(path)``: the blueprint activation commands of the ``.rrd`` at
+    ``path`` as the pinned rerun reads them (``rerun rrd print``; the SDK's reader does not
+    return them): a list of ``(application id, blueprint store id, make_active,
+    make_default)``."""
+    import os
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    rerun = Path(sys.executable).with_name("rerun")
+    pattern = re.compile(r'BlueprintActivationCommand\(StoreId\(Blueprint, "([^"]*)", "([^"]*)"\), '
+                         r"make_active: (true|false), make_default: (true|false)\)")
+
+    def read(path) -> list[tuple[str, str, bool, bool]]:
+        out = subprocess.run([str(rerun), "rrd", "print", str(path)], capture_output=True,
+                             text=True, timeout=120, env=dict(os.environ, RERUN_ANALYTICS="false"),
+                             check=True).stdout
+        return [(app, store, active == "true", default == "true")
+                for app, store, active, default in pattern.findall(out)]
+
+    return read

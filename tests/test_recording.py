@@ -137,6 +137,23 @@ def test_no_wall_clock_timelines_fixed_id_and_a_blueprint(episodes):
             assert set(chunk.timeline_names) <= {"step", "time"}, chunk.timeline_names
 
 
+def test_the_viewer_opens_every_recording_in_its_blueprint(episodes, small, tmp_path,
+                                                           blueprint_activations):
+    """The stream announces the recording before the blueprint (rerun's binary stream has no
+    default blueprint to send first), so the viewer has given the recording its automatic layout
+    when the blueprint arrives: only a blueprint made active replaces it. Every recording holds
+    one activation, of the blueprint it stores, active and default."""
+    cfg, agents = small
+    training = rec.record_training(tmp_path / "training.rrd", rec.training_curves(agents, cfg),
+                                   cfg, agents.seeds.size)
+    for path in [*episodes[2].values(), training]:
+        reader = RrdReader(str(path))
+        (blueprint,) = reader.blueprints()
+        (recording,) = reader.recordings()
+        assert blueprint_activations(path) == [(recording.application_id, blueprint.recording_id,
+                                                True, True)], path.name
+
+
 def test_planner_scalars_equal_the_trace(episodes):
     cfg, traces, files = episodes
     series = [("step_length", "step_length"), ("d_obs", "d_obs"), ("v_obs", "v_obs"),

@@ -51,8 +51,9 @@ or "training curves ..."), stored under :data:`PROPERTIES`. Determinism: no
 ``log_time``/``log_tick`` timelines, recording ids derived from the name
 (:func:`recording_id`), no automatic recording properties (they carry a wall-clock start
 time), so two
-writes of the same data compare identical with ``rerun rrd compare``. Nothing here spawns a
-viewer.
+writes of the same data compare identical with ``rerun rrd compare``. Every recording carries its
+blueprint made active as well as default (:func:`write_rrd`), so the viewer opens it in that
+layout, not its automatic one. Nothing here spawns a viewer.
 """
 
 from __future__ import annotations
@@ -246,7 +247,12 @@ def write_rrd(path: Path, name: str, application_id: str, blueprint: rrb.Bluepri
         # flush or at exit (or says only "File-writer thread shut down prematurely")
         stream = rec.binary_stream()
         if blueprint is not None:
-            rec.send_blueprint(blueprint, make_active=False, make_default=True)
+            # active, not only default: the stream announces the recording before the blueprint
+            # (binary_stream has no default blueprint to send first, as rerun's file writer
+            # does), so a viewer opening the file has already given the recording its automatic
+            # layout when the blueprint arrives, and a default that is not made active would
+            # stay behind it (only "reset to default" would show it)
+            rec.send_blueprint(blueprint, make_active=True, make_default=True)
         fill(rec)
         data = stream.read(flush=True) or b""
         rec.disconnect()
