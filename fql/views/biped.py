@@ -115,8 +115,16 @@ def step_times(trace: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate([[0.0], np.cumsum(durations)[:-1]]), durations
 
 
-def walk(trace: pd.DataFrame, initial_distance: float, size: float | None,
-         legs: Legs | None = Legs()) -> pd.DataFrame:
+def swing_phase(s: float) -> float:
+    """How far the swing foot has gone at phase ``s`` (0..1) of its step, 0..1: a cycloid, zero
+    speed at lift-off and at touch-down."""
+    return s - np.sin(2 * np.pi * s) / (2 * np.pi)
+
+
+LATERAL = ("y_stance", "y_swing", "y_land", "y_low", "y_high", "v_lat")  # walks in the plane
+
+
+def walk(trace: pd.DataFrame, initial_distance, size, legs: Legs | None = Legs()) -> pd.DataFrame:
     """The biped walking the footsteps of ``trace`` (one row per step: ``step``, ``v`` (m/s),
     ``x_rob``, ``x_obs`` (m, after the step), ``outcome``, and optionally ``duration`` (s,
     docs/model.md §1.2)), obstacle ``size`` m (None: no obstacle to clear), one row per sample:
@@ -124,32 +132,71 @@ def walk(trace: pd.DataFrame, initial_distance: float, size: float | None,
     SAMPLE_DT`` (``j = 1..``), or with durations at ``t = t_k + j * T_k / SUBSTEPS``
     (:func:`step_times`; the obstacle moves ``v T_k`` over the step).
 
-    Columns: ``step``, ``j``, ``t`` (s), ``t_ns``, ``x_obs`` (near side, m), ``swing`` (the foot
-    in the air, or ``""``), ``swing_from``, ``swing_to`` (m), ``over_obstacle`` (the swing
-    foot is above the obstacle), ``x_left``, ``y_left``, ``x_right``, ``y_right`` (feet, m,
-    y up), and with ``legs``: ``hip_x``, ``hip_y``, ``knee_x_<foot>``, ``knee_y_<foot>`` (m),
-    ``hip_<foot>``, ``knee_<foot>`` (rad). At ``j = SUBSTEPS`` the feet are where the trace
-    puts them. Raises :class:`UnreachableStep` naming the step a leg cannot reach.
+    Several obstacles (a walk on the walkway, docs/model.md §9): ``initial_distance`` and
+    ``size`` one entry per obstacle, and per row ``v`` and ``x_obs`` lists; the side view is then
+    the walk seen along ``y``. With the lateral columns :data:`LATERAL` (the stance foot's,
+    the swing foot's and the landing's ``y``, m; the obstacles' ``y_low``, ``y_high`` at the
+    step's start, m, and their ``v_lat``, m/s, lists), the swing foot clears only an obstacle it
+    passes over in the plane (one it walks beside is not stepped over), and the output has
+    ``lateral_left``, ``lateral_right`` (the feet's ``y``, m: the swing foot moves with the same
+    phase as along ``x``) and ``lateral_low``, ``lateral_high`` (lists, m).
+
+    Columns: ``step``, ``j``, ``t`` (s), ``t_ns``, ``x_obs`` (near side, m; a list with several
+    obstacles), ``swing`` (the foot in the air, or ``""``), ``swing_from``, ``swing_to`` (m),
+    ``over_obstacle`` (the swing foot is above an obstacle), ``x_left``, ``y_left``,
+    ``x_right``, ``y_right`` (feet, m, y up), and with ``legs``: ``hip_x``, ``hip_y``,
+    ``knee_x_<foot>``, ``knee_y_<foot>`` (m), ``hip_<foot>``, ``knee_<foot>`` (rad). At ``j =
+    SUBSTEPS`` the feet are where the trace puts them. Raises :class:`UnreachableStep` naming
+    the step a leg cannot reach.
     """
     _check_trace(trace)
+    several = np.ndim(initial_distance) > 0
+    sizes = None if size is None else np.atleast_1d(np.asarray(size, dtype=float))
+    lateral = set(LATERAL) <= set(trace.columns)
     feet = {LEFT: 0.0, RIGHT: 0.0}
-    x_obs = float(initial_distance)
-    rows = [{"step": 0, "j": 0, "t_ns": 0, "x_obs": x_obs, "swing": "", "swing_from": 0.0,
+    x_obs = np.atleast_1d(np.asarray(initial_distance, dtype=float))
+
+    def near(xo: np.ndarray):
+        return xo.tolist() if several else float(xo[0])
+
+    rows = [{"step": 0, "j": 0, "t_ns": 0, "x_obs": near(x_obs), "swing": "", "swing_from": 0.0,
              "swing_to": 0.0, "over_obstacle": False, "x_left": 0.0, "y_left": 0.0,
              "x_right": 0.0, "y_right": 0.0}]
+    if lateral:
+        first = trace.iloc[0]
+        swing = swing_foot(int(first["step"]))
+        rows[0] |= {f"lateral_{swing}": float(first["y_swing"]),
+                    f"lateral_{LEFT if swing == RIGHT else RIGHT}": float(first["y_stance"]),
+                    "lateral_low": list(first["y_low"]), "lateral_high": list(first["y_high"])}
     starts, durations = step_times(trace)
     with_durations = "duration" in trace.columns
     for r, t0, dur in zip(trace.itertuples(index=False), starts, durations, strict=True):
         k, foot = int(r.step), swing_foot(int(r.step))
-        start, end, v = feet[foot], float(r.x_rob), float(r.v) * dur  # v: m per step
+        start, end = feet[foot], float(r.x_rob)
+        v = np.atleast_1d(np.asarray(r.v, dtype=float)) * dur  # m per step
+        after = np.atleast_1d(np.asarray(r.x_obs, dtype=float))
         landed_on = size is not None and str(r.outcome) == "crash_landing"  # on its top
+        if lateral:
+            y_low, y_high = np.asarray(r.y_low, dtype=float), np.asarray(r.y_high, dtype=float)
+            v_lat = np.asarray(r.v_lat, dtype=float) * dur
         for j in range(1, SUBSTEPS + 1):
             s = j / SUBSTEPS  # phase of the step, 0..1
             last = j == SUBSTEPS
-            x = end if last else start + (end - start) * (s - np.sin(2 * np.pi * s) / (2 * np.pi))
-            xo = float(r.x_obs) if last else x_obs - v * s
+            x = end if last else start + (end - start) * swing_phase(s)
+            xo = after if last else x_obs - v * s
             y = 0.0 if last else SWING_HEIGHT * float(np.sin(np.pi * s))
-            over = size is not None and xo - FOOT_MARGIN <= x <= xo + size + FOOT_MARGIN
+            above = np.zeros(xo.size, bool) if sizes is None \
+                else (xo - FOOT_MARGIN <= x) & (x <= xo + sizes + FOOT_MARGIN)
+            row = {}
+            if lateral:
+                lat = float(r.y_land) if last \
+                    else r.y_swing + (r.y_land - r.y_swing) * swing_phase(s)
+                lo, hi = y_low + v_lat * s, y_high + v_lat * s
+                above &= (lo - FOOT_MARGIN <= lat) & (lat <= hi + FOOT_MARGIN)
+                row = {f"lateral_{foot}": lat,
+                       f"lateral_{LEFT if foot == RIGHT else RIGHT}": float(r.y_stance),
+                       "lateral_low": lo.tolist(), "lateral_high": hi.tolist()}
+            over = bool(above.any())
             if last and landed_on:
                 y = OBSTACLE_HEIGHT
             elif over and not last:
@@ -159,11 +206,11 @@ def walk(trace: pd.DataFrame, initial_distance: float, size: float | None,
             t_ns = int(round((t0 + s * dur) * NS)) if with_durations \
                 else (k - 1) * NS + j * (NS // SUBSTEPS)
             rows.append({"step": k, "j": j, "t_ns": t_ns,
-                         "x_obs": xo, "swing": foot, "swing_from": start, "swing_to": end,
-                         "over_obstacle": bool(over), "x_left": pos[LEFT], "y_left": height[LEFT],
-                         "x_right": pos[RIGHT], "y_right": height[RIGHT]})
+                         "x_obs": near(xo), "swing": foot, "swing_from": start, "swing_to": end,
+                         "over_obstacle": over, "x_left": pos[LEFT], "y_left": height[LEFT],
+                         "x_right": pos[RIGHT], "y_right": height[RIGHT]} | row)
         feet[foot] = end
-        x_obs = float(r.x_obs)
+        x_obs = after
     out = pd.DataFrame(rows)
     out.insert(2, "t", out["t_ns"] / NS)
     if legs is None:

@@ -36,15 +36,19 @@ Entities (:data:`EPISODE_ENTITIES`):
 - ``events/steps`` and ``events/outcome`` (``TextLog``; the outcome event's text starts with the
   outcome name, e.g. ``crash_landing:``), ``description`` (static ``TextDocument``).
 
-A walk on the walkway (docs/model.md §9) is recorded from above (:func:`trace_walk` walks once
-through the suite's runner and traces every step from its ``on_step``; :func:`record_walk`
-writes it): ``top`` (a ``Transform3D`` flipping y, so that the robot's left is up on screen)
-holds the walkway's edges (``top/walkway``, static), the goal line (``top/goal``, the far side of
-the farthest obstacle, moving with it), the obstacles' rectangles (``top/obstacles``, moving
-within every step), both feet (``top/feet/left``, ``top/feet/right``), every footprint so far
-(``top/footprints``), and, when the footstep planner keeps its plans, the plan made at each
-double support (``top/plan``) and every plan so far (``top/replans``); ``walk/step_length`` and
-``walk/lateral`` (``Scalars``, m) and the events (:data:`WALK_ENTITIES`).
+A walk on the walkway (docs/model.md §9) is recorded from above and from the side
+(:func:`trace_walk` walks once through the suite's runner and traces every step from its
+``on_step``; :func:`record_walk` writes it): ``top`` (a ``Transform3D`` flipping y, so that the
+robot's left is up on screen) holds the walkway's edges (``top/walkway``, static), the goal line
+(``top/goal``, the far side of the farthest obstacle, moving with it), the obstacles' rectangles
+(``top/obstacles``, moving within every step), both feet (``top/feet/left``,
+``top/feet/right``), every footprint so far (``top/footprints``), and, when the footstep planner
+keeps its plans, the plan made at each double support (``top/plan``) and every plan so far
+(``top/replans``); ``world`` the side view of the episodes above (:data:`SIDE_ENTITIES`: the
+obstacles seen along y, the biped stepping with each foot's x; its swing foot clears only an
+obstacle it passes over, not one it walks beside; no joint series), on the same samples as the
+top view; ``walk/step_length`` and ``walk/lateral`` (``Scalars``, m) and the events
+(:data:`WALK_ENTITIES`).
 
 Every recording is named after what it shows (``send_recording_name``: the episode's title,
 or "training curves ..."), stored under :data:`PROPERTIES`. Determinism: no
@@ -90,6 +94,7 @@ from fql.planners.episodes import LEFT, RIGHT, WalkTrace  # noqa: E402
 from fql.storage.model_files import atomic_write  # noqa: E402
 from fql.studies.experiments import learning_curve  # noqa: E402
 from fql.views.biped import (  # noqa: E402
+    LATERAL,
     OBSTACLE_HEIGHT,
     SAMPLE_DT,
     SUBSTEPS,
@@ -130,11 +135,15 @@ WORLD = "world"  # y up: the transform on it flips rerun's downward 2-D y axis
 SCALE_STEP = 0.5  # m between the ground's distance ticks
 SCALE_LEVELS = 11  # cells of the colour scale of the rule grids (0, 0.1, ..., 1 of the range)
 PROPERTIES = "/__properties"  # the recording's name (RecordingInfo), shown by the viewer
-EPISODE_ENTITIES = (
-    PROPERTIES, "/description", "/world", "/world/ground", "/world/scale", "/world/obstacle",
-    "/world/feet/left",
+SIDE_ENTITIES = (  # the side view with the biped (log_side_view): episodes and walks
+    "/world", "/world/ground", "/world/scale", "/world/obstacle", "/world/feet/left",
     "/world/feet/right", "/world/legs/left", "/world/legs/right", "/world/hip",
-    "/world/swing_path", "/world/footprints", "/planner/rule_strengths", "/planner/local_actions",
+    "/world/swing_path", "/world/footprints",
+)
+SIDE_Y_RANGE = (-0.95, 0.35)  # m, the side view's y bounds in root coordinates (height h at -h)
+WALK_SIDE_Y_RANGE = (-0.95, 0.45)  # m, the same in a walk's shorter view: the scale's labels in
+EPISODE_ENTITIES = (
+    PROPERTIES, "/description", *SIDE_ENTITIES, "/planner/rule_strengths", "/planner/local_actions",
     "/planner/colour_scale", "/planner/firing_rules", *(f"/{e}" for e in SCALARS),
     *(f"/{e}" for e in JOINTS),
     "/events/steps", "/events/outcome",
@@ -154,6 +163,18 @@ def recording_id(name: str) -> str:
 
 def _ns(seconds: float) -> np.timedelta64:
     return np.timedelta64(int(round(seconds * NS)), "ns")
+
+
+def _clock(rec: rr.RecordingStream) -> Callable[..., None]:
+    """``at(step, seconds=None, t_ns=None)``: set ``rec``'s two timelines, ``step`` and
+    ``time`` (``seconds`` s, or ``t_ns`` ns exactly)."""
+
+    def at(step: int, seconds: float | None = None, t_ns: int | None = None) -> None:
+        rec.set_time("step", sequence=step)
+        rec.set_time("time", duration=np.timedelta64(t_ns, "ns") if t_ns is not None
+                     else _ns(seconds))
+
+    return at
 
 
 def _check_trace(trace: pd.DataFrame) -> None:
@@ -192,18 +213,19 @@ def rule_grid(rules: list[int], values: list[float], config: FQLConfig) -> np.nd
     return grid.reshape(config.v_sets, config.d_sets)
 
 
-def log_ground(rec: rr.RecordingStream, x_end: float, up: float = 1.0) -> None:
-    """The ground ``y = 0`` from -0.5 m to ``x_end`` m (``world/ground``) and its scale
+def log_ground(rec: rr.RecordingStream, x_end: float) -> None:
+    """The side view's frame, static: the flip on ``world`` (heights positive up on screen), the
+    ground ``y = 0`` from -0.5 m to ``x_end`` m (``world/ground``) and its scale
     (``world/scale``): a tick every :data:`SCALE_STEP` m from 0, labelled with its distance in
-    metres under the ground; static. ``up``: 1 under the world's flip (heights positive up), -1
-    for a view drawn in root coordinates (heights drawn at -h)."""
+    metres under the ground."""
+    rec.log(WORLD, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)  # y up on screen
     rec.log("world/ground", rr.LineStrips2D([[[-0.5, 0.0], [x_end, 0.0]]], colors=COLORS["ground"],
                                             radii=0.004), static=True)
     xs = np.arange(0.0, x_end + 1e-9, SCALE_STEP)
-    rec.log("world/scale", rr.LineStrips2D([[[x, 0.0], [x, -0.04 * up]] for x in xs],
+    rec.log("world/scale", rr.LineStrips2D([[[x, 0.0], [x, -0.04]] for x in xs],
                                            colors=COLORS["ground"], radii=0.003), static=True)
     # labels well under the ground, clear of the obstacle's label just under it
-    rec.log("world/scale", rr.Points2D([[x, -0.27 * up] for x in xs], radii=0.0, colors=COLORS["ground"],
+    rec.log("world/scale", rr.Points2D([[x, -0.27] for x in xs], radii=0.0, colors=COLORS["ground"],
                                        labels=[f"{x:g} m" for x in xs], show_labels=True), static=True)
 
 
@@ -279,17 +301,23 @@ def series_view(name: str, contents: list[str], y_range: tuple[float, float],
             end=rrb.TimeRangeBoundary.cursor_relative(seconds=margin))))
 
 
+def side_view(name: str, x_range: tuple[float, float],
+              y_range: tuple[float, float] = SIDE_Y_RANGE) -> rrb.Spatial2DView:
+    """The side view (:data:`SIDE_ENTITIES`) over ``x_range`` m and ``y_range`` (default: heights
+    from the scale's labels under the ground to above the hip). The view sits at the root so that
+    the flip on /world turns heights upwards on screen (its y range is in root coordinates: height
+    h is drawn at -h)."""
+    return rrb.Spatial2DView(origin="/", contents=["/world/**"], name=name,
+                             visual_bounds=rrb.VisualBounds2D(x_range=x_range, y_range=y_range))
+
+
 def episode_blueprint(config: FQLConfig, durations: bool = False) -> rrb.Blueprint:
     """The 2-D world, the time series and the rule strengths side by side; time panel on
     ``time``. The same for every episode (the viewer keeps one per application id), with
     ``durations`` one more series view under the first: the step duration (s)."""
     x_max = float(config.initial_distance) + MAX_OBSTACLE_SIZE + STEP_MAX + 0.1
-    # the view sits at the root so that the flip on /world turns heights upwards on screen
-    # (its y range is in root coordinates: height h is drawn at -h)
-    world = rrb.Spatial2DView(
-        origin="/", contents=["/world/**"],
-        name="world, side view (m, up is up; blue: left leg, orange: right leg)",
-        visual_bounds=rrb.VisualBounds2D(x_range=(-0.25, x_max), y_range=(-0.95, 0.35)))
+    world = side_view("world, side view (m, up is up; blue: left leg, orange: right leg)",
+                      (-0.25, x_max))
     series = rrb.Vertical(
         series_view("step length and d_obs (m)", ["/planner/step_length", "/planner/d_obs"],
                     (0.0, float(config.initial_distance) * 1.5)),
@@ -379,48 +407,36 @@ def _outcome_event(r, start: float, duration: float) -> tuple[float, str, str]:
     return end, text, rr.TextLogLevel.WARN
 
 
-def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig, size: float,
-                name: str = "episode", title: str = "", notes: str = "") -> None:
-    """Log one traced episode (obstacle ``size`` m) into ``rec``; see the module docstring."""
-    _check_trace(trace)
-    size = check_obstacle_size(size, "size")
+def side_motion(trace: pd.DataFrame, initial_distance, size) -> tuple[pd.DataFrame, str]:
+    """The biped walking ``trace`` (:func:`fql.views.biped.walk`, its arguments) and ``""``; if
+    a leg cannot reach a step, the feet only and why (reported, never drawn with a broken
+    leg)."""
     try:
-        motion, reach_error = walk(trace, config.initial_distance, size), ""
-    except UnreachableStep as e:  # reported, never drawn with a broken leg: feet only
-        motion, reach_error = walk(trace, config.initial_distance, size, legs=None), str(e)
+        return walk(trace, initial_distance, size), ""
+    except UnreachableStep as e:
+        return walk(trace, initial_distance, size, legs=None), str(e)
 
-    def at(step: int, seconds: float | None = None, t_ns: int | None = None) -> None:
-        rec.set_time("step", sequence=step)
-        rec.set_time("time", duration=np.timedelta64(t_ns, "ns") if t_ns is not None
-                     else _ns(seconds))
 
-    rec.send_recording_name(title or name)
-    rec.log("description", rr.TextDocument(_describe(name, title, trace, size, notes),
-                                           media_type=rr.MediaType.MARKDOWN), static=True)
-    rec.log(WORLD, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)  # y up on screen
-    x_end = max(float(config.initial_distance) + size, float(trace["x_rob"].max())) + 0.5
-    log_ground(rec, x_end)
-    rec.log("planner/colour_scale", rr.Tensor(np.linspace(0.0, 1.0, SCALE_LEVELS)[None, :],
-                                              dim_names=["", "scale"],
-                                              value_range=(0.0, 1.0)), static=True)
-    starts, durations = step_times(trace)
-    with_durations = "duration" in trace.columns
-    series = SCALARS | DURATION if with_durations else SCALARS
-    for ent, (label, color) in (series | JOINTS).items():
-        rec.log(ent, rr.SeriesLines(names=label, colors=color, widths=2.0), static=True)
-    for ent, (label, color) in series.items():
-        rec.log(ent, rr.SeriesPoints(names=label, colors=color, marker_sizes=4.0), static=True)
-
+def log_side_view(rec: rr.RecordingStream, motion: pd.DataFrame, sizes: list[float],
+                  at: Callable[..., None], reach_error: str = "", joints: bool = True) -> None:
+    """The side view (:data:`SIDE_ENTITIES`, in the frame of :func:`log_ground`) of ``motion``
+    (:func:`side_motion`; obstacles of lengths ``sizes`` m, drawn :data:`OBSTACLE_HEIGHT` m
+    high), sample by sample on the clock ``at`` (:func:`_clock`): the obstacles, the feet, the
+    legs and the hip, the swing foot's path and the footprints; with ``joints`` the joint angles
+    (:data:`JOINTS`, degrees); a warning event at time 0 when the legs are not drawn
+    (``reach_error``)."""
     # the world, sample by sample: labels only where they cannot overlap (the obstacle's above
     # it, the hip's above the hip); the legs and feet are told apart by colour
     landed: list[list[float]] = [[0.0, 0.0]]
     swing_path: list[list[float]] = []
     legs = not reach_error
+    labels = [f"obstacle {L:.2f} m" for L in sizes]
     for s in motion.itertuples(index=False):
         at(int(s.step), t_ns=int(s.t_ns))
         rec.log("world/obstacle", rr.Boxes2D(
-            mins=[[s.x_obs, 0.0]], sizes=[[size, OBSTACLE_HEIGHT]], colors=COLORS["obstacle"],
-            labels=f"obstacle {size:.2f} m", show_labels=True))
+            mins=[[x, 0.0] for x in np.atleast_1d(s.x_obs)],
+            sizes=[[L, OBSTACLE_HEIGHT] for L in sizes], colors=COLORS["obstacle"],
+            labels=labels, show_labels=True))
         for foot in (LEFT, RIGHT):
             x, y = getattr(s, f"x_{foot}"), getattr(s, f"y_{foot}")
             rec.log(f"world/feet/{foot}", rr.Points2D([[x, y]], colors=COLORS[foot], radii=0.025))
@@ -428,7 +444,7 @@ def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig,
                 rec.log(f"world/legs/{foot}", rr.LineStrips2D(
                     [[[s.hip_x, s.hip_y], [getattr(s, f"knee_x_{foot}"), getattr(s, f"knee_y_{foot}")],
                       [x, y]]], colors=COLORS[foot], radii=0.012))
-                for joint in ("hip", "knee"):
+                for joint in ("hip", "knee") if joints else ():
                     rec.log(f"joints/{joint}_{foot}",
                             rr.Scalars(float(np.rad2deg(getattr(s, f"{joint}_{foot}")))))
         if legs:  # the hip, and its label 0.13 m above it (off the joint)
@@ -450,6 +466,32 @@ def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig,
     if reach_error:
         rec.log("events/steps", rr.TextLog(f"the legs cannot reach a step, drawn as feet only: "
                                            f"{reach_error}", level=rr.TextLogLevel.WARN))
+
+
+def log_episode(rec: rr.RecordingStream, trace: pd.DataFrame, config: FQLConfig, size: float,
+                name: str = "episode", title: str = "", notes: str = "") -> None:
+    """Log one traced episode (obstacle ``size`` m) into ``rec``; see the module docstring."""
+    _check_trace(trace)
+    size = check_obstacle_size(size, "size")
+    motion, reach_error = side_motion(trace, config.initial_distance, size)
+    at = _clock(rec)
+
+    rec.send_recording_name(title or name)
+    rec.log("description", rr.TextDocument(_describe(name, title, trace, size, notes),
+                                           media_type=rr.MediaType.MARKDOWN), static=True)
+    x_end = max(float(config.initial_distance) + size, float(trace["x_rob"].max())) + 0.5
+    log_ground(rec, x_end)
+    rec.log("planner/colour_scale", rr.Tensor(np.linspace(0.0, 1.0, SCALE_LEVELS)[None, :],
+                                              dim_names=["", "scale"],
+                                              value_range=(0.0, 1.0)), static=True)
+    starts, durations = step_times(trace)
+    with_durations = "duration" in trace.columns
+    series = SCALARS | DURATION if with_durations else SCALARS
+    for ent, (label, color) in (series | JOINTS).items():
+        rec.log(ent, rr.SeriesLines(names=label, colors=color, widths=2.0), static=True)
+    for ent, (label, color) in series.items():
+        rec.log(ent, rr.SeriesPoints(names=label, colors=color, marker_sizes=4.0), static=True)
+    log_side_view(rec, motion, [size], at, reach_error)
 
     # the planner's decisions and the events
     at(0, 0.0)
@@ -674,9 +716,9 @@ def read_blueprint(path: Path) -> dict[str, dict[str, list]]:
     return out
 
 
-# -- walks on the walkway, seen from above (docs/model.md §9) ----------------------------------
+# -- walks on the walkway, from above and from the side (docs/model.md §9) ---------------------
 
-APP_WALKS = "fql-walks"  # walkway recordings: the top view's blueprint
+APP_WALKS = "fql-walks"  # walkway recordings: the top and side views' blueprint
 TOP = "top"  # the top view: x forward, y lateral (left up on screen: the flip on /top)
 TOP_COLOURS = {"edge": (90, 90, 90), "goal": (44, 160, 44), "plan": (148, 103, 189),
                "replans": (200, 185, 225)}
@@ -687,7 +729,7 @@ WALK_SERIES = {  # entity -> (legend name, colour)
 WALK_ENTITIES = (
     PROPERTIES, "/description", "/top", "/top/walkway", "/top/goal", "/top/obstacles",
     "/top/feet/left", "/top/feet/right", "/top/footprints", "/top/plan", "/top/replans",
-    *(f"/{e}" for e in WALK_SERIES), "/events/steps", "/events/outcome",
+    *SIDE_ENTITIES, *(f"/{e}" for e in WALK_SERIES), "/events/steps", "/events/outcome",
 )
 WALK_OUTCOME_TEXT = OUTCOME_TEXT | {
     "success": "the swing foot landed beyond the far side of every obstacle",
@@ -714,38 +756,44 @@ def plan_footprints(x: float, y: float, side: float, plan: list[tuple[float, flo
     return out
 
 
+def _biped_steps(trace: WalkTrace) -> pd.DataFrame:
+    """The walk's steps as :func:`fql.views.biped.walk` reads them: the landing's ``x`` as
+    ``x_rob``, the obstacles' near sides after the step as ``x_obs``, the walk's outcome on its
+    last step ("running" before it), and the lateral columns (:data:`fql.views.biped.LATERAL`)."""
+    s = trace.steps
+    return pd.DataFrame({"step": s["step"], "v": s["v"], "x_rob": s["x_land"],
+                         "x_obs": s["x_obs_after"],
+                         "outcome": ["running"] * (len(s) - 1) + [trace.outcome],
+                         **{c: s[c] for c in LATERAL}})
+
+
+def walk_motion(trace: WalkTrace) -> tuple[pd.DataFrame, str]:
+    """The biped walking ``trace`` (:func:`side_motion`: the legs, or the feet only and why):
+    every foot's ``x`` and height, and its ``y`` (``lateral_<foot>``), the obstacles moving at
+    their velocities within every step; the swing foot clears only an obstacle it passes over
+    (:func:`fql.views.biped.walk`). The top and the side view both draw it."""
+    _check_walk(trace)
+    first = trace.steps.iloc[0]
+    return side_motion(_biped_steps(trace), list(first["x_obs"]), list(first["size"]))
+
+
+def _top_samples(motion: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({"step": motion["step"], "j": motion["j"], "t": motion["t"],
+                         "t_ns": motion["t_ns"], "x_left": motion["x_left"],
+                         "y_left": motion["lateral_left"], "x_right": motion["x_right"],
+                         "y_right": motion["lateral_right"], "x_obs": motion["x_obs"],
+                         "y_low": motion["lateral_low"], "y_high": motion["lateral_high"]})
+
+
 def walk_samples(walk: WalkTrace) -> pd.DataFrame:
-    """The top view, one row per sample: step 0 at ``t = 0``, then :data:`SUBSTEPS` samples per
-    step ``k`` at ``t = k - 1 + j / SUBSTEPS`` s; columns ``step``, ``j``, ``t`` (s),
-    ``x_left``, ``y_left``, ``x_right``, ``y_right`` (m; the swing foot moves in a straight line
-    from lift-off to landing), and the obstacles' ``x_obs``, ``y_low``, ``y_high`` (lists, m)
-    moved at their velocities within the step. At ``j = SUBSTEPS`` the feet and obstacles are
-    the world's after the step."""
-    _check_walk(walk)
-    out = []
-    first = walk.steps.iloc[0]
-    feet = {LEFT: (first["x_stance"], first["y_stance"]), RIGHT: (first["x_swing"],
-                                                                first["y_swing"])}
-    out.append({"step": 0, "j": 0, "t": 0.0, **{f"{a}_{f}": feet[f][i] for f in feet
-                                               for i, a in enumerate("xy")},
-                "x_obs": first["x_obs"], "y_low": first["y_low"], "y_high": first["y_high"]})
-    for r in walk.steps.itertuples(index=False):
-        swing = r.side
-        fixed = LEFT if swing == RIGHT else RIGHT
-        v, vl = np.asarray(r.v), np.asarray(r.v_lat)
-        for j in range(1, SUBSTEPS + 1):
-            s = j / SUBSTEPS
-            pos = {fixed: (r.x_stance, r.y_stance),
-                   swing: (r.x_swing + s * (r.x_land - r.x_swing),
-                           r.y_swing + s * (r.y_land - r.y_swing))}
-            if j == SUBSTEPS:
-                pos[swing] = (r.x_land, r.y_land)
-            out.append({"step": int(r.step), "j": j, "t": r.step - 1 + s,
-                        **{f"{a}_{f}": pos[f][i] for f in pos for i, a in enumerate("xy")},
-                        "x_obs": (np.asarray(r.x_obs) - v * s).tolist(),
-                        "y_low": (np.asarray(r.y_low) + vl * s).tolist(),
-                        "y_high": (np.asarray(r.y_high) + vl * s).tolist()})
-    return pd.DataFrame(out)
+    """The top view, one row per sample of :func:`walk_motion`: step 0 at ``t = 0``, then
+    :data:`SUBSTEPS` samples per step ``k`` at ``t = k - 1 + j / SUBSTEPS`` s; columns
+    ``step``, ``j``, ``t`` (s), ``t_ns`` (ns), ``x_left``, ``y_left``, ``x_right``, ``y_right``
+    (m; the swing foot moves from lift-off to landing as the biped's does, the same phase along
+    ``x`` and ``y``), and the obstacles' ``x_obs``, ``y_low``, ``y_high`` (lists, m) moved at
+    their velocities within the step. At ``j = SUBSTEPS`` the feet and obstacles are the
+    world's after the step."""
+    return _top_samples(walk_motion(walk)[0])
 
 
 def walk_x_end(walk: WalkTrace) -> float:
@@ -757,21 +805,28 @@ def walk_x_end(walk: WalkTrace) -> float:
 
 
 def walk_blueprint(half_width: float, x_end: float) -> rrb.Blueprint:
-    """The top view beside the step's two series, the events and the description under it."""
+    """The top view over the side view, on the same ``x`` range (-0.3 m to ``x_end`` m) and at
+    the same scale (the rows' shares are their height ranges), beside the step's two series over
+    the events and the description."""
+    top_range = (-half_width - 0.3, half_width + 0.3)
     top = rrb.Spatial2DView(
         origin="/", contents=["/top/**"],
         name="walkway, top view (m; left is up; feet: blue left, orange right; green: goal "
              "line; purple: plan, light: earlier plans)",
-        visual_bounds=rrb.VisualBounds2D(x_range=(-0.3, x_end),
-                                         y_range=(-half_width - 0.3, half_width + 0.3)))
+        visual_bounds=rrb.VisualBounds2D(x_range=(-0.3, x_end), y_range=top_range))
+    side = side_view("walkway, side view (m, up is up; blue: left leg, orange: right leg; "
+                     "obstacles seen along y, drawn 5 cm high)", (-0.3, x_end), WALK_SIDE_Y_RANGE)
     series = series_view("the step: length and lateral placement (m)",
                          [f"/{e}" for e in WALK_SERIES], (-0.2, 0.9))
     return rrb.Blueprint(
-        rrb.Vertical(
-            rrb.Horizontal(top, series, column_shares=[3, 1]),
-            rrb.Tabs(rrb.TextLogView(origin="events", name="events"),
-                     rrb.TextDocumentView(origin="description", name="description")),
-            row_shares=[3, 1]),
+        rrb.Horizontal(
+            rrb.Vertical(top, side, row_shares=[top_range[1] - top_range[0],
+                                                WALK_SIDE_Y_RANGE[1] - WALK_SIDE_Y_RANGE[0]]),
+            rrb.Vertical(series,
+                         rrb.Tabs(rrb.TextLogView(origin="events", name="events"),
+                                  rrb.TextDocumentView(origin="description", name="description")),
+                         row_shares=[1, 1]),
+            column_shares=[1.6, 1]),
         rrb.TimePanel(timeline="time", expanded=True),
         rrb.SelectionPanel(state="collapsed"),
         collapse_panels=False)
@@ -796,19 +851,18 @@ def _walk_text(name: str, title: str, walk: WalkTrace, notes: str) -> str:
 
 def log_walk(rec: rr.RecordingStream, walk: WalkTrace, name: str = "walk", title: str = "",
              notes: str = "") -> None:
-    """Log one traced walk (:func:`trace_walk`) into ``rec``: the top view (entities
-    :data:`WALK_ENTITIES`): the walkway's edges (static), the goal line (the far side of the
-    farthest obstacle, docs/model.md §9.1) and the obstacles' rectangles moving within every
-    step, both feet and every footprint so far, the plan made at each double support
-    (``top/plan``) and every plan so far (``top/replans``); the step's length and lateral
-    placement as series, and the events."""
+    """Log one traced walk (:func:`trace_walk`) into ``rec`` (entities :data:`WALK_ENTITIES`):
+    the top view: the walkway's edges (static), the goal line (the far side of the farthest
+    obstacle, docs/model.md §9.1) and the obstacles' rectangles moving within every step, both
+    feet and every footprint so far, the plan made at each double support (``top/plan``) and
+    every plan so far (``top/replans``); the side view with the biped (:func:`log_side_view`,
+    :func:`walk_motion`), on the same samples; the step's length and lateral placement as
+    series, and the events."""
     _check_walk(walk)
-    samples = walk_samples(walk)
+    motion, reach_error = walk_motion(walk)
+    samples = _top_samples(motion)
     half = walk.half_width
-
-    def at(step: int, seconds: float) -> None:
-        rec.set_time("step", sequence=step)
-        rec.set_time("time", duration=_ns(seconds))
+    at = _clock(rec)
 
     rec.send_recording_name(title or name)
     rec.log("description", rr.TextDocument(_walk_text(name, title, walk, notes),
@@ -819,15 +873,16 @@ def log_walk(rec: rr.RecordingStream, walk: WalkTrace, name: str = "walk", title
                                             [[-0.3, half], [x_end, half]]],
                                            colors=TOP_COLOURS["edge"], radii=0.01,
                                            labels=["walkway edge", "walkway edge"]), static=True)
+    log_ground(rec, x_end)
     for ent, (label, colour) in WALK_SERIES.items():
         rec.log(ent, rr.SeriesLines(names=label, colors=colour, widths=2.0), static=True)
         rec.log(ent, rr.SeriesPoints(names=label, colors=colour, marker_sizes=4.0), static=True)
-    sizes = walk.steps["size"].iloc[0]
+    sizes = list(walk.steps["size"].iloc[0])
     landed = [[samples["x_left"].iloc[0], samples["y_left"].iloc[0]],
               [samples["x_right"].iloc[0], samples["y_right"].iloc[0]]]
     landed_colours = [COLORS[LEFT], COLORS[RIGHT]]
     for s in samples.itertuples(index=False):
-        at(int(s.step), float(s.t))
+        at(int(s.step), t_ns=int(s.t_ns))
         rec.log("top/obstacles", rr.Boxes2D(
             mins=[[x, lo] for x, lo in zip(s.x_obs, s.y_low, strict=True)],
             sizes=[[L, hi - lo] for L, lo, hi in zip(sizes, s.y_low, s.y_high, strict=True)],
@@ -845,6 +900,7 @@ def log_walk(rec: rr.RecordingStream, walk: WalkTrace, name: str = "walk", title
             landed_colours.append(COLORS[r["side"]])
         if s.j in (0, SUBSTEPS):
             rec.log("top/footprints", rr.Points2D(landed, colors=landed_colours, radii=0.018))
+    log_side_view(rec, motion, sizes, at, reach_error, joints=False)
     plans: list[list[list[float]]] = []
     for r in walk.steps.itertuples(index=False):
         k = int(r.step)
@@ -872,9 +928,9 @@ def log_walk(rec: rr.RecordingStream, walk: WalkTrace, name: str = "walk", title
 
 def record_walk(path: Path, walk: WalkTrace, name: str | None = None, title: str = "",
                 notes: str = "") -> Path:
-    """Write the walk ``walk`` (:func:`trace_walk`) to ``path`` (``.rrd``) with its top view's
-    blueprint (:func:`walk_blueprint`); the recording is named after the file unless ``name``
-    is given."""
+    """Write the walk ``walk`` (:func:`trace_walk`) to ``path`` (``.rrd``) with its blueprint,
+    the top view over the side view (:func:`walk_blueprint`); the recording is named after the
+    file unless ``name`` is given."""
     _check_walk(walk)
     name = name or Path(path).stem
     return write_rrd(path, name, APP_WALKS, walk_blueprint(walk.half_width, walk_x_end(walk)),
