@@ -141,7 +141,7 @@ SIDE_ENTITIES = (  # the side view with the biped (log_side_view): episodes and 
     "/world/swing_path", "/world/footprints",
 )
 SIDE_Y_RANGE = (-0.95, 0.35)  # m, the side view's y bounds in root coordinates (height h at -h)
-WALK_SIDE_Y_RANGE = (-0.95, 0.45)  # m, the same in a walk's shorter view: the scale's labels in
+WALK_SIDE_Y_RANGE = (-0.95, 0.45)  # m, the same in a walk's shorter view, the scale's labels inside
 EPISODE_ENTITIES = (
     PROPERTIES, "/description", *SIDE_ENTITIES, "/planner/rule_strengths", "/planner/local_actions",
     "/planner/colour_scale", "/planner/firing_rules", *(f"/{e}" for e in SCALARS),
@@ -815,7 +815,8 @@ def walk_blueprint(half_width: float, x_end: float) -> rrb.Blueprint:
              "line; purple: plan, light: earlier plans)",
         visual_bounds=rrb.VisualBounds2D(x_range=(-0.3, x_end), y_range=top_range))
     side = side_view("walkway, side view (m, up is up; blue: left leg, orange: right leg; "
-                     "obstacles seen along y, drawn 5 cm high)", (-0.3, x_end), WALK_SIDE_Y_RANGE)
+                     f"obstacles seen along y, drawn {OBSTACLE_HEIGHT * 100:g} cm high)",
+                     (-0.3, x_end), WALK_SIDE_Y_RANGE)
     series = series_view("the step: length and lateral placement (m)",
                          [f"/{e}" for e in WALK_SERIES], (-0.2, 0.9))
     return rrb.Blueprint(
