@@ -11,6 +11,10 @@ footsteps, for the viewer and the figures; the model's rules do not change.
   above the obstacle (drawn :data:`OBSTACLE_HEIGHT` m high, moving with the model's velocity)
   it is lifted to at least :data:`OBSTACLE_HEIGHT` + :data:`CLEARANCE` m. A foot that lands
   on the obstacle (``crash_landing``) ends on its top.
+- A walk on the walkway (docs/model.md §9) is drawn by the same biped seen along ``y``: the
+  feet step with their ``x``, several obstacles move at their own velocities, and the swing
+  foot is lifted over an obstacle only where it passes over it in the plane (with the walk's
+  lateral columns, :data:`LATERAL`), not where it walks beside it.
 - Both legs by inverse kinematics at every sample (:func:`inverse_kinematics`): the hip angle
   is the thigh's angle from the downward vertical (rad, positive forward), the knee angle
   the flexion between thigh and shank (rad, >= 0, the knee in front of the hip-foot line).
@@ -121,7 +125,9 @@ def swing_phase(s: float) -> float:
     return s - np.sin(2 * np.pi * s) / (2 * np.pi)
 
 
-LATERAL = ("y_stance", "y_swing", "y_land", "y_low", "y_high", "v_lat")  # walks in the plane
+# a walk's lateral columns (docs/model.md §9): the stance foot's, the swing foot's (at lift-off)
+# and the landing's y (m), the obstacles' y_low, y_high at the step's start (m) and v_lat (m/s)
+LATERAL = ("y_stance", "y_swing", "y_land", "y_low", "y_high", "v_lat")
 
 
 def walk(trace: pd.DataFrame, initial_distance, size, legs: Legs | None = Legs()) -> pd.DataFrame:
