@@ -219,16 +219,45 @@ def _walk_decision(rule_base: RuleBase, lengths: np.ndarray, seconds: np.ndarray
 class TablesOnWalkway:
     """Greedy FQL tables ``(n, rules)`` (or ``(n, rules, 2)`` with a second output), one per walk
     row, as a planner on the walkway (``decide_walk``): many trained agents tested side by side
-    by :func:`run_policy`."""
+    by :func:`run_policy`.
 
-    def __init__(self, tables: np.ndarray, config: FQLConfig) -> None:
+    ``sizes`` (m, increasing; ``None``: one table per walk): the obstacle lengths the agents were
+    trained for, the tables then ``(n, len(sizes), rules)``, and at every step each walk follows
+    the agent of its lane obstacle's length (:func:`agent_index`; the first with no obstacle in
+    the lane), as local + global planning does (docs/model.md §9.8)."""
+
+    def __init__(self, tables: np.ndarray, config: FQLConfig, sizes: Any = None) -> None:
         self.config = check_config(config)
         self.lengths, self.seconds = split_table(tables, config)
         self.rule_base = rule_base_for(config)
+        self.sizes = None
+        if sizes is not None:
+            self.sizes = checks.numbers(sizes, "sizes", 0.0, low_open=True, unit="m",
+                                        distinct=True)
+            if list(self.sizes) != sorted(self.sizes) or self.lengths.ndim != 3 \
+                    or self.lengths.shape[1] != len(self.sizes):
+                checks.fail("sizes", sizes, "increasing lengths (m), one per table of tables "
+                            "(n, len(sizes), rules)")
+            self.sizes = np.asarray(self.sizes, dtype=float)
 
     def decide_walk(self, view: WalkView) -> tuple[np.ndarray, np.ndarray]:
-        return _walk_decision(self.rule_base, self.lengths, self.seconds, view, self.config,
-                              view.rows)
+        if self.sizes is None:
+            return _walk_decision(self.rule_base, self.lengths, self.seconds, view, self.config,
+                                  view.rows)
+        lane = np.maximum(view.lane, 0)
+        length = np.take_along_axis(view.size, lane[:, None], axis=1)[:, 0]
+        which = np.where(view.lane >= 0, agent_index(self.sizes, length), 0)
+        k = self.sizes.size  # the tables as (n * k, rules): walk r's agent j is row r k + j
+        flat = self.lengths.reshape(-1, self.lengths.shape[-1])
+        sec = None if self.seconds is None else self.seconds.reshape(flat.shape)
+        return _walk_decision(self.rule_base, flat, sec, view, self.config, view.rows * k + which)
+
+
+def agent_index(trained: np.ndarray, length: np.ndarray | float) -> np.ndarray:
+    """Index in the increasing ``trained`` lengths (m) of the agent for every obstacle
+    ``length`` (m): the shortest trained length ``>= length``, the longest when none is."""
+    j = np.searchsorted(trained, np.asarray(length, dtype=float) - 1e-9, side="left")
+    return np.minimum(j, np.asarray(trained).size - 1)
 
 
 # decide(rows, d_obs, v_obs) -> step lengths (m), or (lengths, durations) (m, s)

@@ -20,7 +20,7 @@ import numpy as np
 
 from fql.model import checks
 from fql.model.env import WalkView
-from fql.model.policy import GreedyPlanner
+from fql.model.policy import GreedyPlanner, agent_index
 from fql.planners.footstep_lattice import LENGTHS
 from fql.planners.footstep_search import FootstepSearch
 
@@ -91,13 +91,6 @@ class LocalGlobalPlanner:
         self.steps_fql += int(take.sum())
         self.steps_global += int((~take).sum())
         return lengths, laterals
-
-
-def agent_index(trained: np.ndarray, length: np.ndarray | float) -> np.ndarray:
-    """Index in the increasing ``trained`` lengths (m) of the agent for every obstacle
-    ``length`` (m): the shortest trained length ``>= length``, the longest when none is."""
-    j = np.searchsorted(trained, np.asarray(length, dtype=float) - 1e-9, side="left")
-    return np.minimum(j, np.asarray(trained).size - 1)
 
 
 def fewest_steps(view: WalkView) -> np.ndarray:

@@ -10,7 +10,8 @@ import numpy as np
 
 PURPOSES = {"train": 1, "random_velocity": 2, "trace": 3, "dp": 4, "baseline": 5,
             "test_ties": 6, "search": 7, "test_explore": 8, "test_learning": 9, "test_order": 10,
-            "train_size": 11, "walkway": 12}
+            "train_size": 11, "walkway": 12, "walkway_scenes": 13,
+            "walkway_drift": 14}
 
 
 def size_key(size: float) -> int:

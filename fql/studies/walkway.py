@@ -49,18 +49,19 @@ from fql.model.env import (
     WALKWAY_WIDTH,
     Walkway,
 )
-from fql.model.policy import GreedyPlanner, TablesOnWalkway, greedy_table, run_policy
+from fql.model.policy import GreedyPlanner, TablesOnWalkway, agent_index, greedy_table, run_policy
 from fql.model.protocols import TrainedAgents, random_velocity_uniforms, train_agents
 from fql.model.velocity import ConstantVelocity, NoisyVelocity
 from fql.planners.episodes import WalkTrace, trace_walk
 from fql.planners.footstep_search import FootstepSearch
 from fql.planners.lattice_reach import MAX_LAYERS, Obstacles, constant_obstacles, reach_steps
-from fql.planners.local_global import LocalGlobalPlanner, agent_index
+from fql.planners.local_global import LocalGlobalPlanner
+from fql.runtime.seeding import generator
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train
 from fql.studies.stats import summarize
 
-CONSTANT, RANDOM = "constant velocity", "random velocity"
+CONSTANT, RANDOM, DRIFT = "constant velocity", "random velocity", "lateral drift"
 SAGITTAL, SEARCH, LOCAL_GLOBAL, LATERAL, REFERENCE = (
     "FQL, sagittal (lateral 0)", "footstep search (ARA*)", "local + global (FQL + ARA*)",
     "FQL, lateral output", "exact reference")
@@ -76,7 +77,9 @@ class Plan:
     ``lg_seeds`` seeds of the FQL agents under the global planner, the lateral learner's
     ``lateral_widths`` (m, a subset of ``widths``; empty: not trained), ``lateral_seeds``,
     ``lateral_episodes`` and ``lateral_sets``, and the example walks' scene (``example``: L m, W
-    m, v m/s)."""
+    m, v m/s); ``drift`` (m/s): the largest lateral speed of the lateral-drift protocol
+    (:func:`drift_protocol`), and ``n_scenes`` walks of the second scenario, two to four
+    obstacles (:mod:`fql.studies.walkway_scenes`)."""
 
     lengths: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1.5)
     widths: tuple[float, ...] = (0.2, 0.6, 1.2)
@@ -90,6 +93,8 @@ class Plan:
     lateral_episodes: int = 50_000
     lateral_sets: int = 5
     example: tuple[float, float, float] = (1.0, 0.6, 0.2)
+    drift: float = 0.1
+    n_scenes: int = 1000
 
     def scenes(self) -> list[tuple[float, float]]:
         """Every ``(L, W)`` of the grid, lengths first."""
@@ -98,7 +103,7 @@ class Plan:
 
 QUICK_PLAN = {"lengths": (0.3, 0.5, 1.0), "widths": (0.2, 1.2), "n_velocities": 40,
               "n_trials": 40, "lg_seeds": 2, "lateral_widths": (1.2,), "lateral_seeds": 2,
-              "lateral_episodes": 2000, "example": (1.0, 1.2, 0.2)}  # a smoke test in seconds
+              "lateral_episodes": 2000, "example": (1.0, 1.2, 0.2), "n_scenes": 30}  # a smoke test in seconds
 
 
 def plan(quick: bool = False, **params: Any) -> Plan:
@@ -106,7 +111,8 @@ def plan(quick: bool = False, **params: Any) -> Plan:
     in quick mode :data:`QUICK_PLAN` replaces them."""
     if quick:
         params = {**params, **QUICK_PLAN}
-    for name in ("n_velocities", "n_trials", "lg_seeds", "lateral_seeds", "lateral_episodes"):
+    for name in ("n_velocities", "n_trials", "lg_seeds", "lateral_seeds", "lateral_episodes",
+                 "n_scenes"):
         if name in params:
             params[name] = checks.positive_int(params[name], name)
     if "lateral_sets" in params:
@@ -117,7 +123,7 @@ def plan(quick: bool = False, **params: Any) -> Plan:
             params[name] = tuple(checks.numbers(params[name], name, low, high, low_open=True,
                                                 unit="m", distinct=True,
                                                 min_len=0 if name == "lateral_widths" else 1))
-    for name in ("base", "amplitude"):
+    for name in ("base", "amplitude", "drift"):
         if name in params:
             params[name] = checks.number(params[name], name, 0.0, unit="m/s")
     out = Plan(**params)
@@ -144,7 +150,10 @@ def budget_text(plan: Plan, n_seeds: int) -> str:
             + (" (not trained)" if not plan.lateral_widths else
                " at every width" if len(plan.lateral_widths) == len(plan.widths) else
                f" at W = {', '.join(f'{w:g}' for w in plan.lateral_widths)} m only")
-            + "; the footstep search and the reference are deterministic (one run each).")
+            + "; the footstep search and the reference are deterministic (one run each). The "
+            f"lateral-drift protocol: the same {plan.n_velocities} velocities with a lateral "
+            f"velocity per walk up to {plan.drift:g} m/s; the scenario of two to four obstacles: "
+            f"{plan.n_scenes} walks, the learned planners over the same seeds.")
 
 
 # -- the protocols -----------------------------------------------------------------------------
@@ -158,6 +167,7 @@ class Protocol:
     uniforms: np.ndarray
     margin: float
     velocities: np.ndarray | None = None  # m/s, the constant protocol's velocities
+    v_lat: np.ndarray | None = None  # m/s, each walk's constant lateral velocity (None: 0)
 
     @property
     def n(self) -> int:
@@ -170,6 +180,12 @@ class Protocol:
             return ConstantVelocity(np.tile(self.velocities, k)), u
         return self.velocity, u
 
+    def walkway(self, W: float, k: int = 1) -> Walkway:
+        """The walkway of ``k`` copies of the walks among one obstacle of width ``W`` (m)
+        centred on it, drifting at the walks' lateral velocities."""
+        v_lat = 0.0 if self.v_lat is None else np.tile(self.v_lat, k)[:, None]
+        return Walkway(obstacle_width=W, v_lat=v_lat)
+
 
 def protocols(config: FQLConfig, plan: Plan) -> list[Protocol]:
     """The constant-velocity protocol (``n_velocities`` evenly over the test range) and the
@@ -180,6 +196,16 @@ def protocols(config: FQLConfig, plan: Plan) -> list[Protocol]:
                      0.0, v),
             Protocol(RANDOM, noisy, random_velocity_uniforms(config, plan.n_trials),
                      noisy.largest_change)]
+
+
+def drift_protocol(config: FQLConfig, plan: Plan) -> Protocol:
+    """The lateral-drift protocol (docs/model.md §9.10): the constant protocol's
+    ``n_velocities`` velocities along ``x``, and each walk's obstacle drifting sideways at a
+    constant ``v_lat`` uniform on ``[-plan.drift, plan.drift]`` m/s, drawn from the stream
+    ``walkway_drift`` of the root seed (one per walk, in the walks' order)."""
+    base = protocols(config, plan)[0]
+    u = generator(config.seed, "walkway_drift").random(base.n)
+    return replace(base, name=DRIFT, v_lat=plan.drift * (2.0 * u - 1.0))
 
 
 def trial_velocities(protocol: Protocol, layers: int = MAX_LAYERS) -> np.ndarray:
@@ -197,8 +223,10 @@ def reference_steps(config: FQLConfig, L: float, W: float, protocol: Protocol) -
     among one obstacle ``L x W`` (m) centred on the walkway (:func:`reach_steps`)."""
     x0, lo, hi = config.initial_distance, -W / 2.0, W / 2.0
     if protocol.velocities is not None:
-        return np.array([reach_steps(constant_obstacles(x0, L, lo, hi, v))
-                         for v in protocol.velocities], dtype=np.int64)
+        v_lat = np.zeros(protocol.n) if protocol.v_lat is None else protocol.v_lat
+        return np.array([reach_steps(constant_obstacles(x0, L, lo, hi, v, vl))
+                         for v, vl in zip(protocol.velocities, v_lat, strict=True)],
+                        dtype=np.int64)
     vel = trial_velocities(protocol)
     one = [np.array([x]) for x in (x0, L, lo, hi)]
     zero = np.zeros((MAX_LAYERS, 1))
@@ -219,15 +247,15 @@ class Walks:
     expansions: int | None = None
 
 
-def walk(planner: Any, config: FQLConfig, L: float, W: float, velocity: Any, uniforms: np.ndarray,
-         on_step: Callable | None = None) -> Walks:
-    """One walk per row of ``uniforms`` with ``planner`` among one obstacle ``L x W`` (m) centred
-    on the walkway (:func:`fql.model.policy.run_policy`)."""
+def walk(planner: Any, config: FQLConfig, sizes: Any, walkway: Walkway, velocity: Any,
+         uniforms: np.ndarray, on_step: Callable | None = None) -> Walks:
+    """One walk per row of ``uniforms`` with ``planner`` among the obstacles of lengths ``sizes``
+    (m) on ``walkway`` (:func:`fql.model.policy.run_policy`)."""
     keep: dict = {}
     search = getattr(planner, "search", planner if isinstance(planner, FootstepSearch) else None)
     before = search.expansions if search is not None else 0
-    out, steps = run_policy(planner, uniforms.shape[0], L, velocity, config, uniforms,
-                            walkway=Walkway(obstacle_width=W), keep=keep, on_step=on_step)
+    out, steps = run_policy(planner, uniforms.shape[0], sizes, velocity, config, uniforms,
+                            walkway=walkway, keep=keep, on_step=on_step)
     used = None if search is None else search.expansions - before
     return Walks(out, steps, keep["env"].detour.copy(), used)
 
@@ -269,9 +297,16 @@ def lateral_agents(config: FQLConfig, plan: Plan, paths: Paths | None,
 
 
 def _summary(protocol: str, planner: str, L: float, W: float, seed: int, w: Walks) -> dict:
+    return {"protocol": protocol, "planner": planner, "L (m)": L, "W (m)": W, "seed": seed,
+            **walk_metrics(w)}
+
+
+def walk_metrics(w: Walks) -> dict:
+    """The walks' number, success (%), mean steps and detour (m) of the successful walks, the
+    search's expansions per step (NaN without search), and the share (%) of every other
+    outcome."""
     ok = w.outcome == SUCCESS
-    row = {"protocol": protocol, "planner": planner, "L (m)": L, "W (m)": W, "seed": seed,
-           "walks": int(w.outcome.size), "success (%)": 100.0 * float(ok.mean()),
+    row = {"walks": int(w.outcome.size), "success (%)": 100.0 * float(ok.mean()),
            "steps": float(w.steps[ok].mean()) if ok.any() else np.nan,
            "detour (m)": float(w.detour[ok].mean()) if ok.any() else np.nan,
            "expansions per step": (w.expansions / float(w.steps.sum())
@@ -300,17 +335,19 @@ def _split(w: Walks, k: int) -> list[Walks]:
 
 
 def run_study(config: FQLConfig, plan: Plan, agents: TrainedAgents,
-              lateral: dict[float, TrainedAgents] | None = None) -> Study:
+              lateral: dict[float, TrainedAgents] | None = None,
+              protocol_set: Sequence[Protocol] | None = None) -> Study:
     """Every planner on every scene and protocol (module docstring). ``long`` holds, per
     protocol, planner, ``L``, ``W`` and seed (-1: a deterministic planner), the success rate
     (%), the mean steps and lateral detour (m) of the successful walks (a step lasts 1 s: the
     steps are the seconds to the goal), the shares of every other outcome (%) and the search's
     node expansions per step. ``agents``: the paper-preset agents (sizes x seeds); ``lateral``:
-    the lateral learners by width (:func:`lateral_agents`)."""
+    the lateral learners by width (:func:`lateral_agents`); ``protocol_set``: the protocols
+    (default: :func:`protocols`, constant and random velocity)."""
     rows, success = [], {}
     n_sag = int(agents.q.shape[1])
     lg_seeds = min(plan.lg_seeds, n_sag)
-    for prot in protocols(config, plan):
+    for prot in protocols(config, plan) if protocol_set is None else protocol_set:
         n = prot.n
         for L, W in plan.scenes():
             ref = reference_steps(config, L, W, prot)
@@ -320,16 +357,16 @@ def run_study(config: FQLConfig, plan: Plan, agents: TrainedAgents,
                                        np.full(n, np.nan))))
             vel, u = prot.tiled(n_sag)
             tables = np.repeat(sagittal_tables(agents, config, L, n_sag), n, axis=0)
-            w = walk(TablesOnWalkway(tables, config), config, L, W, vel, u)
+            w = walk(TablesOnWalkway(tables, config), config, L, prot.walkway(W, n_sag), vel, u)
             rows += [_summary(prot.name, SAGITTAL, L, W, int(agents.seeds[s]), part)
                      for s, part in enumerate(_split(w, n_sag))]
             rows.append(_summary(prot.name, SEARCH, L, W, -1,
-                                 walk(FootstepSearch(velocity_margin=prot.margin), config, L, W,
-                                      prot.velocity, prot.uniforms)))
+                                 walk(FootstepSearch(velocity_margin=prot.margin), config, L,
+                                      prot.walkway(W), prot.velocity, prot.uniforms)))
             flags = []
             for s in range(lg_seeds):
-                w = walk(local_global(agents, config, s, prot.margin), config, L, W,
-                         prot.velocity, prot.uniforms)
+                w = walk(local_global(agents, config, s, prot.margin), config, L,
+                         prot.walkway(W), prot.velocity, prot.uniforms)
                 flags.append(w.outcome == SUCCESS)
                 rows.append(_summary(prot.name, LOCAL_GLOBAL, L, W, int(agents.seeds[s]), w))
             success[prot.name, LOCAL_GLOBAL, L, W] = np.array(flags)
@@ -340,7 +377,7 @@ def run_study(config: FQLConfig, plan: Plan, agents: TrainedAgents,
                 k = int(trained.q.shape[1])
                 vel, u = prot.tiled(k)
                 tables = np.repeat(greedy_table(trained.q[i], cfg), n, axis=0)
-                w = walk(TablesOnWalkway(tables, cfg), cfg, L, W, vel, u)
+                w = walk(TablesOnWalkway(tables, cfg), cfg, L, prot.walkway(W, k), vel, u)
                 rows += [_summary(prot.name, LATERAL, L, W, int(trained.seeds[s]), part)
                          for s, part in enumerate(_split(w, k))]
     return Study(pd.DataFrame(rows), success)
@@ -356,7 +393,7 @@ def _lateral_of(lateral: dict[float, TrainedAgents] | None, W: float) -> Trained
 # -- tables -------------------------------------------------------------------------------------
 def _ordered(df: pd.DataFrame, keys: Sequence[str]) -> pd.DataFrame:
     order = {p: i for i, p in enumerate(PLANNERS)}
-    prot = {CONSTANT: 0, RANDOM: 1}
+    prot = {CONSTANT: 0, RANDOM: 1, DRIFT: 2}
     return df.sort_values(list(keys), key=lambda c: c.map(order) if c.name == "planner" else (
         c.map(prot) if c.name == "protocol" else c), kind="stable").reset_index(drop=True)
 
@@ -391,8 +428,9 @@ def goal_table(study: Study) -> pd.DataFrame:
     """Local + global where the reference says the obstacle can be passed, per protocol and
     scene: the reference's success (%), local + global's over the walks the reference passes
     (mean over seeds) and over all walks, the shortfall (points: the reference's rate minus
-    local + global's), and the goal: at constant velocity >= 99 % of the passable walks, under
-    random velocity within 2 points of the (clairvoyant) reference."""
+    local + global's), and the goal: at constant velocity (with or without lateral drift) >= 99 %
+    of the passable walks, under random velocity within 2 points of the (clairvoyant)
+    reference."""
     rows = []
     for (prot, planner, L, W), ok in study.success.items():
         if planner != LOCAL_GLOBAL:
@@ -400,7 +438,7 @@ def goal_table(study: Study) -> pd.DataFrame:
         ref = study.success[prot, REFERENCE, L, W][0]
         on = 100.0 * float(ok[:, ref].mean()) if ref.any() else np.nan
         rate, ref_rate = 100.0 * float(ok.mean()), 100.0 * float(ref.mean())
-        met = (np.isnan(on) or on >= 99.0) if prot == CONSTANT else ref_rate - rate <= 2.0
+        met = (np.isnan(on) or on >= 99.0) if prot != RANDOM else ref_rate - rate <= 2.0
         rows.append({"protocol": prot, "W (m)": W, "L (m)": L, "reference (%)": ref_rate,
                      "local + global where passable (%)": on, "local + global (%)": rate,
                      "shortfall (points)": ref_rate - rate, "seeds": int(ok.shape[0]),
@@ -488,14 +526,26 @@ REPORT_TITLE = "14 The plane: walking round what cannot be stepped over"
 FIGURES = (("14_success_vs_length", "Success against the obstacle's length per planner, one "
             "panel per width and protocol; bands: 95% CI over seeds."),
            ("14_top_view", "Example walks of every planner in one scene (seed 0 of the learned "
-            "planners)."))
+            "planners)."),
+           ("14_drift_success_vs_length", "Lateral drift: success against the obstacle's length "
+            "per planner and width; bands: 95% CI over seeds."),
+           ("14_scenes_success", "Two to four obstacles: success and steps to the goal per planner "
+            "and number of obstacles; bars: 95% CI over seeds."))
+DRIFT_TITLE = ("An obstacle drifting sideways (|v_lat| <= drift): success against its length, per "
+               "width")
 
 
 def report_blocks(plan: Plan, n_seeds: int, goal: pd.DataFrame, tables: dict[str, str],
-                  figures: Sequence[str]) -> list[str]:
+                  figures: Sequence[str], drift_goal: pd.DataFrame,
+                  scenes_goal: pd.DataFrame) -> list[str]:
     """The report section's blocks: the protocol, the goal as measured, the tables and the
-    figures (``tables``: Markdown of ``goal``, ``constant``, ``random`` and ``effort``)."""
+    figures (``tables``: Markdown of ``goal``, ``constant``, ``random``, ``effort``, ``drift``,
+    ``drift_goal``, ``scenes`` and ``scenes_goal``; ``drift_goal``: :func:`goal_table` of the
+    lateral-drift protocol; ``scenes_goal``:
+    :func:`fql.studies.walkway_scenes.scenes_goal`)."""
     s = goal_summary(goal)
+    d = drift_goal["local + global where passable (%)"]
+    every = scenes_goal[scenes_goal["obstacles"] == "all"].iloc[0]
     L, W, v = plan.example
     return [
         "One obstacle of length L and width W centred on a 2 m walkway comes towards the robot; "
@@ -520,9 +570,27 @@ def report_blocks(plan: Plan, n_seeds: int, goal: pd.DataFrame, tables: dict[str
         "Success (%) under random velocity (mean over seeds):", tables["random"],
         "Steps (1 s each: the seconds to the goal) and lateral detour of the successful walks, "
         "and the search's expansions per step:", tables["effort"],
-        *figures,
+        *figures[:2],
         f"Example scene of the top view: L = {L:g} m, W = {W:g} m, v = {v:g} m/s.",
+        f"**Lateral drift.** The constant velocities along x, and each walk's obstacle drifting "
+        f"sideways at its own constant velocity, uniform in +/- {plan.drift:g} m/s. Where the "
+        f"(exact) reference passes, local + global succeeds, in its worst scene, in "
+        f"{float(d.min()):.1f}% of the walks ({int((drift_goal['goal met'] == 'yes').sum())} of "
+        f"{len(drift_goal)} scenes reach 99%). Success (%) (mean over seeds):", tables["drift"],
+        "Local + global against the reference under lateral drift:", tables["drift_goal"],
+        *figures[2:3],
+        f"**Two to four obstacles** of random lengths (0.1-1.5 m), widths (0.2-1.2 m), lateral "
+        f"places, staggered starts and constant velocities (0-0.4 m/s), {plan.n_scenes} walks "
+        f"(docs/model.md §9.10). The reference passes {every['reference (%)']:.1f}% of them; "
+        f"local + global {every['local + global where passable (%)']:.1f}% of those (over "
+        f"{int(every['seeds'])} seeds). The lateral FQL is not run: it is trained against one "
+        "centred obstacle of one size and sees the nearest obstacle only.", tables["scenes"],
+        "Local + global against the reference:", tables["scenes_goal"],
+        *figures[3:],
         "Tables: `tables/14_walks.csv` (every planner, scene, protocol and seed), "
         "`tables/14_success.csv`, `tables/14_goal.csv`, `tables/14_effort.csv`, "
-        "`tables/14_example_walks.csv`.",
+        "`tables/14_example_walks.csv`; lateral drift: `tables/14_drift_walks.csv`, "
+        "`tables/14_drift_success.csv`, `tables/14_drift_goal.csv`; two to four obstacles: "
+        "`tables/14_scenes.csv` (every walk's obstacles), `tables/14_scenes_walks.csv`, "
+        "`tables/14_scenes_success.csv`, `tables/14_scenes_goal.csv`.",
     ]

@@ -16,12 +16,13 @@ DODGE = 0.012  # m, the offset along L between two planners' markers
 
 
 def success_vs_length(success: pd.DataFrame, protocols: list[str], planners: list[str],
-                      reference: str) -> plt.Figure:
+                      reference: str, title: str | None = None) -> plt.Figure:
     """Success (%) against the obstacle's length ``L``: a row of panels per protocol, a column
     per width ``W``; one line per planner (its colour the same in every panel; the markers
     offset by ``DODGE`` along ``L`` so that equal rates stay visible), the 95% CI over seeds as a
     band, the planner ``reference`` (the best possible) as a wide light line under the others;
-    the longest step (0.5 m) dotted: from it on the obstacle can only be walked round."""
+    the longest step (0.5 m) dotted: from it on the obstacle can only be walked round;
+    ``title`` the figure's first title line (default: the grid's)."""
     widths = sorted(set(success["W (m)"]))
     fig, axes = plt.subplots(len(protocols), len(widths), squeeze=False, sharex=True, sharey=True,
                              figsize=(WIDTH, 2.9 * len(protocols) + 1.1))
@@ -60,9 +61,9 @@ def success_vs_length(success: pd.DataFrame, protocols: list[str], planners: lis
                           lw=1.3, ms=4.5) for k, n in enumerate(names)]
     handles.append(plt.Line2D([], [], color="0.5", ls=":", lw=1.0))
     labels = [*names, f"longest step ({STEP_MAX:g} m)"]
-    fig.suptitle("Walking round what cannot be stepped over: success against the obstacle's "
-                 "length, per width and protocol\n(markers offset slightly along L where rates "
-                 "are equal)", fontsize=10.5)
+    fig.suptitle((title or "Walking round what cannot be stepped over: success against the "
+                  "obstacle's length, per width and protocol")
+                 + "\n(markers offset slightly along L where rates are equal)", fontsize=10.5)
     legend_below(fig, handles, labels, ncol=3, height=0.12, fontsize=8.5)
     return fig
 
@@ -126,6 +127,41 @@ def top_view(traces: pd.DataFrame, title: str) -> plt.Figure:
     return fig
 
 
+def success_by_count(success: pd.DataFrame, planners: list[str], reference: str, title: str
+                     ) -> plt.Figure:
+    """Two panels against the number of obstacles per walk (and every walk): the success (%) of
+    every planner (a bar each, its 95% CI over seeds as an error bar; the ``reference``, the
+    best possible, lighter), and the mean steps (= seconds) to the goal of its successful walks.
+    ``success``: rows of ``obstacles``, ``planner``, ``success (%)``, ``ci_low``, ``ci_high``,
+    ``steps``."""
+    groups = list(dict.fromkeys(success["obstacles"]))
+    names = [p for p in planners if p in set(success["planner"])]
+    fig, axes = plt.subplots(1, 2, figsize=(WIDTH, 4.0))
+    bar = 0.8 / len(names)
+    for k, name in enumerate(names):
+        h = success[success["planner"] == name].set_index("obstacles").reindex(groups)
+        x = np.arange(len(groups)) + (k - (len(names) - 1) / 2) * bar
+        col = planner_colour(name, names)
+        light = 0.45 if name == reference else 1.0
+        err = np.vstack([h["success (%)"] - h["ci_low"], h["ci_high"] - h["success (%)"]])
+        axes[0].bar(x, h["success (%)"], bar, color=col, alpha=light,
+                    yerr=np.where(np.isfinite(err), err, 0.0), capsize=2, ecolor="0.2")
+        axes[1].bar(x, h["steps"], bar, color=col, alpha=light)
+    for ax, label in zip(axes, ("success (%)", "steps to the goal (1 s each)"), strict=True):
+        ax.set_xticks(np.arange(len(groups)), [f"{g} obstacles" if g != "all" else "every walk"
+                                               for g in groups], fontsize=8.5)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0].set_ylim(0, 105)
+    axes[0].set_title("success (bars: 95% CI over seeds)", fontsize=9.5)
+    axes[1].set_title("steps of the successful walks", fontsize=9.5)
+    handles = [Rectangle((0, 0), 1, 1, color=planner_colour(n, names),
+                         alpha=0.45 if n == reference else 1.0) for n in names]
+    fig.suptitle(title, fontsize=10.5)
+    legend_below(fig, handles, names, ncol=2, height=0.14, fontsize=8.5)
+    return fig
+
+
 def _midpoints(feet: pd.DataFrame) -> np.ndarray:
     """The midpoint of the two feet after every step (the start's two feet first)."""
     pos = {"left": None, "right": None}
@@ -137,4 +173,4 @@ def _midpoints(feet: pd.DataFrame) -> np.ndarray:
     return np.array(out)
 
 
-__all__ = ["success_vs_length", "top_view"]
+__all__ = ["success_by_count", "success_vs_length", "top_view"]
