@@ -3,6 +3,7 @@ on the one runner, the reference, the tables and the figures; the sagittal tie a
 walkway's width."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import fql.studies.walkway as wk
@@ -91,9 +92,14 @@ def test_study_rows_tables_and_goal(agents):
     assert goal.iloc[1]["local + global (%)"] == 100.0 * lg.mean()
     effort = wk.effort_table(long)
     assert set(effort["obstacle"]) == {"L < 0.5 m", "L >= 0.5 m"}
-    text = "\n".join(wk.report_blocks(plan, CFG.n_seeds, goal, {k: "" for k in
-                                      ("goal", "constant", "random", "effort")}, []))
-    assert "The goal, as measured" in text
+    drift = wk.run_study(CFG, plan, agents, protocol_set=[wk.drift_protocol(CFG, plan)])
+    assert set(drift.long["protocol"]) == {wk.DRIFT}
+    scenes_goal = pd.DataFrame([{"obstacles": "all", "reference (%)": 90.0, "seeds": 1,
+                                 "local + global where passable (%)": 99.0}])
+    text = "\n".join(wk.report_blocks(plan, CFG.n_seeds, goal, {k: "" for k in (
+        "goal", "constant", "random", "effort", "drift", "drift_goal", "scenes", "scenes_goal")},
+        [], wk.goal_table(drift), scenes_goal))
+    assert "The goal, as measured" in text and "Lateral drift" in text
 
 
 def test_lateral_learner_and_example_walks(agents):
