@@ -531,8 +531,12 @@ FIGURES = (("14_success_vs_length", "Success against the obstacle's length per p
             "per planner and width; bands: 95% CI over seeds."),
            ("14_scenes_success", "Two to four obstacles: success and steps to the goal per planner "
             "and number of obstacles; bars: 95% CI over seeds."))
-DRIFT_TITLE = ("An obstacle drifting sideways (|v_lat| <= drift): success against its length, per "
-               "width")
+
+
+def drift_title(plan: Plan) -> str:
+    """The lateral-drift figure's title."""
+    return (f"An obstacle drifting sideways at a constant |v_lat| <= {plan.drift:g} m/s: success "
+            "against its length, per width")
 
 
 def report_blocks(plan: Plan, n_seeds: int, goal: pd.DataFrame, tables: dict[str, str],
