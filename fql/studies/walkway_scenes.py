@@ -133,11 +133,14 @@ def reference_steps(scenes: Scenes) -> np.ndarray:
 @dataclass
 class SceneStudy:
     """The scenario's results: ``walks[planner]`` the per-seed walks in the walks' order (a
-    deterministic planner: one), ``seeds[planner]`` their seeds (-1: deterministic)."""
+    deterministic planner: one), ``seeds[planner]`` their seeds (-1: deterministic), and
+    ``expansions[planner, seed index, count]`` the search's node expansions over the walks of
+    that count (planners with a search)."""
 
     scenes: Scenes
     walks: dict[str, list[Walks]]
     seeds: dict[str, list[int]]
+    expansions: dict[tuple[str, int, int], int]
 
 
 def run_scenes(config: FQLConfig, scenes: Scenes, agents: TrainedAgents, lg_seeds: int
@@ -148,9 +151,10 @@ def run_scenes(config: FQLConfig, scenes: Scenes, agents: TrainedAgents, lg_seed
     n_sag = int(agents.q.shape[1])
     lg = min(int(lg_seeds), n_sag)
     n = scenes.n
-    outs = {p: [Walks(np.full(n, RUNNING), np.zeros(n, dtype=np.int64), np.full(n, np.nan), 0)
+    outs = {p: [Walks(np.full(n, RUNNING), np.zeros(n, dtype=np.int64), np.full(n, np.nan))
                 for _ in range(k)] for p, k in ((SAGITTAL, n_sag), (SEARCH, 1),
                                                 (LOCAL_GLOBAL, lg))}
+    expansions: dict[tuple[str, int, int], int] = {}
     sizes = np.asarray(agents.sizes, dtype=float)
     order = np.argsort(sizes, kind="stable")
     tables = np.moveaxis(greedy_table(agents.q[order], config), 0, 1)  # (seeds, sizes, rules)
@@ -159,7 +163,8 @@ def run_scenes(config: FQLConfig, scenes: Scenes, agents: TrainedAgents, lg_seed
         out = outs[name][s]
         out.outcome[rows], out.steps[rows], out.detour[rows] = w.outcome, w.steps, w.detour
         if w.expansions is not None:
-            out.expansions += w.expansions
+            expansions[name, s, m] = w.expansions
+            out.expansions = (out.expansions or 0) + w.expansions
 
     for m in COUNTS:
         rows, size, walkway, velocity = scenes.batch(m, n_sag)
@@ -178,13 +183,11 @@ def run_scenes(config: FQLConfig, scenes: Scenes, agents: TrainedAgents, lg_seed
         for s in range(lg):
             put(LOCAL_GLOBAL, s, rows, walk(local_global(agents, config, s, 0.0), config, size,
                                             walkway, velocity, u))
-    for w in outs[SAGITTAL]:
-        w.expansions = None
     ref = reference_steps(scenes)
     outs[REFERENCE] = [Walks(np.where(ref > 0, SUCCESS, RUNNING), ref, np.full(n, np.nan))]
     seeds = {SAGITTAL: [int(x) for x in agents.seeds], SEARCH: [-1],
              LOCAL_GLOBAL: [int(x) for x in agents.seeds[:lg]], REFERENCE: [-1]}
-    return SceneStudy(scenes, {p: outs[p] for p in PLANNERS}, seeds)
+    return SceneStudy(scenes, {p: outs[p] for p in PLANNERS}, seeds, expansions)
 
 
 def _select(w: Walks, rows: np.ndarray) -> Walks:
@@ -192,22 +195,18 @@ def _select(w: Walks, rows: np.ndarray) -> Walks:
 
 
 def scenes_long(study: SceneStudy) -> pd.DataFrame:
-    """One row per planner, obstacle count (and :data:`ALL`) and seed: :func:`walk_metrics`
-    (the expansions per step over every walk of a count's batch)."""
+    """One row per planner, obstacle count (and :data:`ALL`) and seed: :func:`walk_metrics`."""
     rows = []
     for name in PLANNERS:
-        for seed, w in zip(study.seeds[name], study.walks[name], strict=True):
+        for k, (seed, w) in enumerate(zip(study.seeds[name], study.walks[name], strict=True)):
             for m in (*COUNTS, ALL):
                 sel = np.arange(study.scenes.n) if m == ALL else np.flatnonzero(
                     study.scenes.count == m)
                 if sel.size == 0:
                     continue
                 part = _select(w, sel)
+                part.expansions = w.expansions if m == ALL else study.expansions.get((name, k, m))
                 row = walk_metrics(part)
-                if m != ALL:
-                    row["expansions per step"] = np.nan  # a batch's total: the ALL row only
-                elif w.expansions is not None:
-                    row["expansions per step"] = w.expansions / float(w.steps.sum())
                 rows.append({"planner": name, "obstacles": str(m), "seed": seed, **row})
     return pd.DataFrame(rows)
 
