@@ -87,9 +87,9 @@ class Plan:
     n_trials: int = 1000
     base: float = 0.1
     amplitude: float = 0.1
-    lg_seeds: int = 10
+    lg_seeds: int = 15
     lateral_widths: tuple[float, ...] = (0.2, 0.6, 1.2)
-    lateral_seeds: int = 5
+    lateral_seeds: int = 30
     lateral_episodes: int = 50_000
     lateral_sets: int = 5
     example: tuple[float, float, float] = (1.0, 0.6, 0.2)
@@ -150,7 +150,12 @@ def budget_text(plan: Plan, n_seeds: int) -> str:
             + (" (not trained)" if not plan.lateral_widths else
                " at every width" if len(plan.lateral_widths) == len(plan.widths) else
                f" at W = {', '.join(f'{w:g}' for w in plan.lateral_widths)} m only")
-            + "; the footstep search and the reference are deterministic (one run each). The "
+            + "; the footstep search and the reference are deterministic (one run each)."
+            + (f" Local + global runs {plan.lg_seeds} of the {PROTOCOL_BUDGET['seeds']} seeds: "
+               "its search replans at every step of every walk, the costliest planner by far, "
+               f"and {plan.lg_seeds} is the most that fits this notebook's share of the CI run."
+               if plan.lg_seeds < PROTOCOL_BUDGET["seeds"] else "")
+            + " The "
             f"lateral-drift protocol: the same {plan.n_velocities} velocities with a lateral "
             f"velocity per walk up to {plan.drift:g} m/s; the scenario of two to four obstacles: "
             f"{plan.n_scenes} walks, the learned planners over the same seeds.")
