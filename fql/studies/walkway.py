@@ -593,7 +593,8 @@ def report_blocks(plan: Plan, n_seeds: int, goal: pd.DataFrame, tables: dict[str
         f"(docs/model.md §9.10). The reference passes {every['reference (%)']:.1f}% of them; "
         f"local + global {every['local + global where passable (%)']:.1f}% of those (over "
         f"{int(every['seeds'])} seeds). The lateral FQL is not run: it is trained against one "
-        "centred obstacle of one size and sees the nearest obstacle only.", tables["scenes"],
+        "centred obstacle of one size and sees the nearest obstacle only. Per number of obstacles "
+        "(success: mean over seeds with its 95% CI):", tables["scenes"],
         "Local + global against the reference:", tables["scenes_goal"],
         *figures[3:],
         "Tables: `tables/14_walks.csv` (every planner, scene, protocol and seed), "
