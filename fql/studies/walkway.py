@@ -87,7 +87,7 @@ class Plan:
     n_trials: int = 1000
     base: float = 0.1
     amplitude: float = 0.1
-    lg_seeds: int = 15
+    lg_seeds: int = 30
     lateral_widths: tuple[float, ...] = (0.2, 0.6, 1.2)
     lateral_seeds: int = 30
     lateral_episodes: int = 50_000
