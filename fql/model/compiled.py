@@ -184,6 +184,25 @@ def _pick(q, k, u_tie, lo=0, n=-1):
 
 
 @jit
+def _local_actions(q, rules, u, first, p_greedy, lo, n, out):
+    """The local actions ``l_k`` that eqs. (3)-(4) combine, one per firing rule ``rules[c]``,
+    each chosen epsilon-greedy (docs/model.md §4.1) among the columns ``lo:lo + n`` of ``q``,
+    into ``out``: rule ``c`` takes its best column (:func:`_pick`, the tie broken by its tie
+    uniform) if its explore-or-not uniform is below ``p_greedy``, else the column ``lo +
+    floor(u n)`` of its random-action uniform. The uniforms of one table are ``u[first:first +
+    3 R]`` (``R = rules.size``): ``R`` explore-or-not, ``R`` random action, ``R`` tie-break, in
+    the order of §4.1. Serves the FQL loops (one call per table: the lengths or pairs, then the
+    durations or laterals of a second table) and the tabular learner (one cell, ``R = 1``,
+    docs/model.md §8.5)."""
+    r = rules.size
+    for c in range(r):
+        if u[first + c] < p_greedy:
+            out[c] = _pick(q, rules[c], u[first + 2 * r + c], lo, n)
+        else:
+            out[c] = lo + min(np.int64(u[first + r + c] * n), n - 1)
+
+
+@jit
 def _step(x_rob, x_obs, s, v, size, duration=DT, band_step=False):
     """:func:`fql.model.env.step_physics` of one episode and one step of ``duration`` s, eq.
     (8)'s band in units of ``v * DT`` or, with ``band_step``, of ``v T``: ``(x_rob', x_obs',
@@ -393,17 +412,9 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
             else:
                 _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
         # epsilon-greedy local actions (per table), then eqs. (3) and (4), summed in rule order
-        for c in range(N_FIRE):
-            if ut[c] < p_greedy:
-                local[c] = _pick(q, rules[c], ut[2 * N_FIRE + c], 0, n_a)
-            else:
-                local[c] = min(np.int64(ut[N_FIRE + c] * n_a), n_a - 1)
+        _local_actions(q, rules, ut, 0, p_greedy, 0, n_a, local)
         if two:
-            for c in range(N_FIRE):
-                if ut[3 * N_FIRE + c] < p_greedy:
-                    local_t[c] = _pick(q, rules[c], ut[5 * N_FIRE + c], n_a, n_t)
-                else:
-                    local_t[c] = n_a + min(np.int64(ut[4 * N_FIRE + c] * n_t), n_t - 1)
+            _local_actions(q, rules, ut, 3 * N_FIRE, p_greedy, n_a, n_t, local_t)
         y = alpha[0] * actions[local[0]]
         big_q = alpha[0] * q[rules[0], local[0]]
         for c in range(1, N_FIRE):
@@ -845,18 +856,9 @@ def walk_run(u, state, count, q, td_sum, td_cnt, snaps, lengths, seconds, n_s, t
             d_obs, v_obs, lat = _walk_observe(x_rob, y_st, y_sw, side, x_obs, size, y_low,
                                               y_high, v_step)
             _fire3(v_obs, d_obs, lat, fis, cv, cd, cy, n_inputs, rules, alpha)
-        n_a = n_s if two else n_w
-        for c in range(r_n):
-            if ut[c] < p_greedy:
-                local[c] = _pick(q, rules[c], ut[2 * r_n + c], 0, n_a)
-            else:
-                local[c] = min(np.int64(ut[r_n + c] * n_a), n_a - 1)
+        _local_actions(q, rules, ut, 0, p_greedy, 0, n_s if two else n_w, local)
         if two:
-            for c in range(r_n):
-                if ut[3 * r_n + c] < p_greedy:
-                    local_t[c] = _pick(q, rules[c], ut[5 * r_n + c], n_s, n_t)
-                else:
-                    local_t[c] = n_s + min(np.int64(ut[4 * r_n + c] * n_t), n_t - 1)
+            _local_actions(q, rules, ut, 3 * r_n, p_greedy, n_s, n_t, local_t)
         chosen = local_t if two else local
         first = n_s if two else 0
         y = alpha[0] * lengths[local[0]]
