@@ -7,8 +7,9 @@ feet, obstacles with a width and a lateral velocity, several of them, and the wa
 with one obstacle covering both feet's lanes and no lateral placement it takes every decision of
 ``step_physics`` with the same floating-point operations (docs/model.md §9.4, tests).
 :class:`BatchStepOverEnv` (many independent episodes on numpy arrays) calls the first,
-:class:`BatchWalkwayEnv` (the same environment with the lateral axis) the second, and the
-Gymnasium environments of :mod:`fql.model.gym_env` run on them.
+:class:`BatchWalkwayEnv` (the same environment with the lateral axis) the second (both
+:class:`BatchEpisodes`: one reset, step cap and step result), and the Gymnasium environments of
+:mod:`fql.model.gym_env` run on them.
 """
 
 from __future__ import annotations
@@ -261,7 +262,37 @@ def check_initial_distance(distance: Any, name: str = "initial_distance") -> flo
     return checks.number(distance, name, 0.0, low_open=True, unit="m")
 
 
-class BatchStepOverEnv:
+class BatchEpisodes:
+    """What the two batch worlds share (:class:`BatchStepOverEnv`, :class:`BatchWalkwayEnv`):
+    the step cap of docs/model.md §1.5 and the Gymnasium-style ``reset``/``step`` pair on the
+    environment's own generator ``np_random``. A world holds ``n``, ``max_steps``, ``time`` and
+    ``np_random`` and defines ``reset_rows``, ``advance`` and ``observation``."""
+
+    def _truncated(self, outcome: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """Which episodes the cap cuts (docs/model.md §1.5): still running after ``steps`` >=
+        ``max_steps`` steps."""
+        return (outcome == RUNNING) & (steps >= self.max_steps)
+
+    def reset(self, seed: int | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict]:
+        """Start every episode from two uniforms each of ``np_random`` (reseeded with ``seed``
+        unless ``None``), as :meth:`reset_rows`; ``(observation, {})``."""
+        if seed is not None:
+            self.np_random = np.random.default_rng(seed)
+        self.reset_rows(np.arange(self.n), self.np_random.random(self.n),
+                        self.np_random.random(self.n))
+        return self.observation(), {}
+
+    def _stepped(self, reward: np.ndarray, outcome: np.ndarray, truncated: np.ndarray,
+                 v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """``step``'s result from :meth:`advance`'s for every episode: ``(observation, reward,
+        terminated, truncated, info)``, ``info`` the outcome codes, the velocity during the
+        step and the time elapsed (s)."""
+        info = {"outcome": outcome, "v": v, "time": self.time.copy()}
+        return self.observation(), reward, outcome != RUNNING, truncated, info
+
+
+class BatchStepOverEnv(BatchEpisodes):
     """``n`` independent step-over episodes advanced together on numpy arrays.
 
     Same model as :class:`fql.model.gym_env.StepOverEnv`; ``obstacle_size`` may be one size or
@@ -392,16 +423,7 @@ class BatchStepOverEnv:
             self.steps[rows] += 1
             self.time[rows] += duration
             steps = self.steps[rows]
-        truncated = (outcome == RUNNING) & (steps >= self.max_steps)
-        return reward, outcome, truncated, v
-
-    def reset(self, seed: int | None = None, options: dict | None = None
-              ) -> tuple[np.ndarray, dict]:
-        if seed is not None:
-            self.np_random = np.random.default_rng(seed)
-        self.reset_rows(np.arange(self.n), self.np_random.random(self.n),
-                        self.np_random.random(self.n))
-        return self.observation(), {}
+        return reward, outcome, self._truncated(outcome, steps), v
 
     def step(self, step_length: np.ndarray, duration: Any = DT
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
@@ -410,8 +432,7 @@ class BatchStepOverEnv:
         s = np.broadcast_to(check_step_lengths(step_length), (self.n,))
         t = np.broadcast_to(check_durations(duration), (self.n,))
         reward, outcome, truncated, v = self.advance(s, self.np_random.random(self.n), None, t)
-        info = {"outcome": outcome, "v": v, "time": self.time.copy()}
-        return self.observation(), reward, outcome != RUNNING, truncated, info
+        return self._stepped(reward, outcome, truncated, v)
 
 
 @dataclass(frozen=True)
@@ -492,7 +513,7 @@ class WalkView:
                           for f in self.__dataclass_fields__))
 
 
-class BatchWalkwayEnv:
+class BatchWalkwayEnv(BatchEpisodes):
     """:class:`BatchStepOverEnv` with the lateral axis (docs/model.md §9): ``n`` walks on the
     walkway, each among ``m`` obstacles, advanced together by :func:`walkway_physics`.
 
@@ -655,16 +676,7 @@ class BatchWalkwayEnv:
         mid = np.abs(self.y_stance[r] + self.y_swing[r]) / 2.0
         self.detour[r] = np.maximum(self.detour[r], mid)
         steps = self.steps[r]
-        truncated = (outcome == RUNNING) & (steps >= self.max_steps)
-        return reward, outcome, truncated, v
-
-    def reset(self, seed: int | None = None, options: dict | None = None
-              ) -> tuple[np.ndarray, dict]:
-        if seed is not None:
-            self.np_random = np.random.default_rng(seed)
-        self.reset_rows(np.arange(self.n), self.np_random.random(self.n),
-                        self.np_random.random(self.n))
-        return self.observation(), {}
+        return reward, outcome, self._truncated(outcome, steps), v
 
     def observation(self) -> np.ndarray:
         """``(n, 3)`` array of ``(d_obs, v_obs, lateral_offset)`` (m, m/s, m)."""
@@ -677,8 +689,7 @@ class BatchWalkwayEnv:
         e = np.broadcast_to(check_laterals(lateral), (self.n,))
         t = np.broadcast_to(check_durations(duration), (self.n,))
         reward, outcome, truncated, v = self.advance(s, self.np_random.random(self.n), None, t, e)
-        info = {"outcome": outcome, "v": v, "time": self.time.copy()}
-        return self.observation(), reward, outcome != RUNNING, truncated, info
+        return self._stepped(reward, outcome, truncated, v)
 
 
 def simulate_sequence(step_lengths: Any, velocities: Any, obstacle_size: float,
