@@ -343,6 +343,15 @@ def _schedule(start, final, has_final, episode, episodes):
     return start + (final - start) * frac
 
 
+@jit
+def _ended(outcome, n_steps, max_steps):
+    """Whether a step that brought its episode to ``n_steps`` steps ended it: ``(terminal,
+    truncated)``, terminal on any outcome but ``RUNNING``, truncated by the step cap
+    (docs/model.md §1.5) otherwise (as :meth:`fql.model.env.BatchEpisodes._truncated`)."""
+    terminal = outcome != RUNNING
+    return terminal, not terminal and n_steps >= max_steps
+
+
 # -- FQL training ----------------------------------------------------------------------------
 @jit
 def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions, fis, cv,
@@ -455,8 +464,7 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
         # v_obs after the step: the draw, or the change of d_obs over the step per its duration
         v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / duration if gap else drawn
         n_steps += 1
-        terminal = outcome != RUNNING
-        truncated = not terminal and n_steps >= max_steps
+        terminal, truncated = _ended(outcome, n_steps, max_steps)
         # V(t+1) (eq. 6) from the state before any reset; 0 at a terminal state (no bootstrap)
         if terminal and not bootstrap:
             v_next = 0.0
@@ -879,8 +887,7 @@ def walk_run(u, state, count, q, td_sum, td_cnt, snaps, lengths, seconds, n_s, t
                                                             y_high, y, e, v_step, size, half)
         y_sw, x_rob, y_st, side = y_st, x_land, y_land, -side
         n_steps += 1
-        terminal = outcome != RUNNING
-        truncated = not terminal and n_steps >= max_steps
+        terminal, truncated = _ended(outcome, n_steps, max_steps)
         if terminal and not bootstrap:
             v_next = 0.0
         else:

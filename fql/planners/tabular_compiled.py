@@ -15,9 +15,8 @@ import concurrent.futures as cf
 
 import numpy as np
 
-from fql.model.compiled import _local_actions, _row_max, _step, jit
+from fql.model.compiled import _ended, _local_actions, _row_max, _step, jit
 from fql.model.config import FQLConfig
-from fql.model.env import RUNNING
 from fql.model.velocity import UniformConstantVelocity
 from fql.runtime.parallel import chosen_executor, executor_workers, run_chunks, split
 
@@ -64,8 +63,7 @@ def tabular_run(u, state, count, q, pair_s, pair_t, grid, n_d, n_v, learner, boo
                                               band_step)
         v_obs = drawn
         n_steps += 1
-        terminal = outcome != RUNNING
-        truncated = not terminal and n_steps >= max_steps
+        terminal, truncated = _ended(outcome, n_steps, max_steps)
         if terminal and not bootstrap:
             v_next = 0.0
         else:
