@@ -184,22 +184,27 @@ def _pick(q, k, u_tie, lo=0, n=-1):
 
 
 @jit
-def _local_actions(q, rules, u, first, p_greedy, lo, n, out):
-    """The local actions ``l_k`` that eqs. (3)-(4) combine, one per firing rule ``rules[c]``,
-    each chosen epsilon-greedy (docs/model.md §4.1) among the columns ``lo:lo + n`` of ``q``,
-    into ``out``: rule ``c`` takes its best column (:func:`_pick`, the tie broken by its tie
-    uniform) if its explore-or-not uniform is below ``p_greedy``, else the column ``lo +
-    floor(u n)`` of its random-action uniform. The uniforms of one table are ``u[first:first +
-    3 R]`` (``R = rules.size``): ``R`` explore-or-not, ``R`` random action, ``R`` tie-break, in
-    the order of §4.1. Serves the FQL loops (one call per table: the lengths or pairs, then the
-    durations or laterals of a second table) and the tabular learner (one cell, ``R = 1``,
-    docs/model.md §8.5)."""
-    r = rules.size
+def _local_action(q, k, p_greedy, u_greedy, u_random, u_tie, lo, n):
+    """The local action ``l_k`` of firing rule ``k`` that eqs. (3)-(4) combine, chosen
+    epsilon-greedy (docs/model.md §4.1) among the columns ``lo:lo + n`` of ``q``: its best column
+    (:func:`_pick`, a tie broken by ``u_tie``) if ``u_greedy < p_greedy``, else the column ``lo
+    + floor(u_random n)``. The tabular learner (docs/model.md §8.5) chooses its cell's action
+    with it (``k`` the cell), the FQL loops every rule's through :func:`_local_actions`."""
+    if u_greedy < p_greedy:
+        return _pick(q, k, u_tie, lo, n)
+    return lo + min(np.int64(u_random * n), n - 1)
+
+
+@jit_inline
+def _local_actions(q, rules, r, u, first, p_greedy, lo, n, out):
+    """:func:`_local_action` of the ``r`` firing rules ``rules`` on one table (the columns
+    ``lo:lo + n``), into ``out``. The table's uniforms are ``u[first:first + 3 r]``: ``r``
+    explore-or-not, ``r`` random action, ``r`` tie-break, in the order of docs/model.md §4.1
+    (``first`` 0 for the lengths or pairs, ``3 r`` for the second table's durations or
+    laterals)."""
     for c in range(r):
-        if u[first + c] < p_greedy:
-            out[c] = _pick(q, rules[c], u[first + 2 * r + c], lo, n)
-        else:
-            out[c] = lo + min(np.int64(u[first + r + c] * n), n - 1)
+        out[c] = _local_action(q, rules[c], p_greedy, u[first + c], u[first + r + c],
+                               u[first + 2 * r + c], lo, n)
 
 
 @jit
@@ -421,9 +426,9 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
             else:
                 _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
         # epsilon-greedy local actions (per table), then eqs. (3) and (4), summed in rule order
-        _local_actions(q, rules, ut, 0, p_greedy, 0, n_a, local)
+        _local_actions(q, rules, N_FIRE, ut, 0, p_greedy, 0, n_a, local)
         if two:
-            _local_actions(q, rules, ut, 3 * N_FIRE, p_greedy, n_a, n_t, local_t)
+            _local_actions(q, rules, N_FIRE, ut, 3 * N_FIRE, p_greedy, n_a, n_t, local_t)
         y = alpha[0] * actions[local[0]]
         big_q = alpha[0] * q[rules[0], local[0]]
         for c in range(1, N_FIRE):
@@ -864,9 +869,9 @@ def walk_run(u, state, count, q, td_sum, td_cnt, snaps, lengths, seconds, n_s, t
             d_obs, v_obs, lat = _walk_observe(x_rob, y_st, y_sw, side, x_obs, size, y_low,
                                               y_high, v_step)
             _fire3(v_obs, d_obs, lat, fis, cv, cd, cy, n_inputs, rules, alpha)
-        _local_actions(q, rules, ut, 0, p_greedy, 0, n_s if two else n_w, local)
+        _local_actions(q, rules, r_n, ut, 0, p_greedy, 0, n_s if two else n_w, local)
         if two:
-            _local_actions(q, rules, ut, 3 * r_n, p_greedy, n_s, n_t, local_t)
+            _local_actions(q, rules, r_n, ut, 3 * r_n, p_greedy, n_s, n_t, local_t)
         chosen = local_t if two else local
         first = n_s if two else 0
         y = alpha[0] * lengths[local[0]]

@@ -5,8 +5,8 @@ The same updates, draws and order as the lock-step numpy loop of
 :func:`fql.planners.tabular.train_tabular` (six uniforms per agent and step: explore-or-not,
 random action, tie-break, the step's velocity, two for a reset), so the q-tables are
 bit-identical to it; the draws come from each agent's own stream in blocks. Helpers with numpy's
-exact semantics (ties, ``maximum``) and the epsilon-greedy choice (one cell as one firing rule)
-are those of :mod:`fql.model.compiled`.
+exact semantics (ties, ``maximum``), the epsilon-greedy choice and the episode's end are those of
+:mod:`fql.model.compiled`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import concurrent.futures as cf
 
 import numpy as np
 
-from fql.model.compiled import _ended, _local_actions, _row_max, _step, jit
+from fql.model.compiled import _ended, _local_action, _row_max, _step, jit
 from fql.model.config import FQLConfig
 from fql.model.velocity import UniformConstantVelocity
 from fql.runtime.parallel import chosen_executor, executor_workers, run_chunks, split
@@ -46,17 +46,13 @@ def tabular_run(u, state, count, q, pair_s, pair_t, grid, n_d, n_v, learner, boo
                                          learner[4], learner[5])
     x_rob, x_obs, base, v_obs = state[0], state[1], state[2], state[3]
     n_steps, episode, total = count[0], count[1], count[2]
-    cell = np.empty(1, dtype=np.int64)  # the state's cell and its action, as arrays of one rule
-    chosen = np.empty(1, dtype=np.int64)
     t = 0
     while t < u.shape[0] and episode < episodes:
         ut = u[t]
         t += 1
         c = (_index(v_obs, grid[2], grid[3], n_v) * n_d
              + _index(x_obs - x_rob, grid[0], grid[1], n_d))
-        cell[0] = c
-        _local_actions(q, cell, ut, 0, p_greedy, 0, n_a, chosen)  # one cell: R = 1
-        a = chosen[0]
+        a = _local_action(q, c, p_greedy, ut[0], ut[1], ut[2], 0, n_a)
         drawn = base
         v = v_obs if current else drawn
         x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, pair_s[a], v, size, pair_t[a],
