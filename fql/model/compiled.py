@@ -184,6 +184,30 @@ def _pick(q, k, u_tie, lo=0, n=-1):
 
 
 @jit
+def _local_action(q, k, p_greedy, u_greedy, u_random, u_tie, lo, n):
+    """The local action ``l_k`` of firing rule ``k`` that eqs. (3)-(4) combine, chosen
+    epsilon-greedy (docs/model.md §4.1) among the columns ``lo:lo + n`` of ``q``: its best column
+    (:func:`_pick`, a tie broken by ``u_tie``) if ``u_greedy < p_greedy``, else the column ``lo
+    + floor(u_random n)``. The tabular learner (docs/model.md §8.5) chooses its cell's action
+    with it (``k`` the cell), the FQL loops every rule's through :func:`_local_actions`."""
+    if u_greedy < p_greedy:
+        return _pick(q, k, u_tie, lo, n)
+    return lo + min(np.int64(u_random * n), n - 1)
+
+
+@jit_inline
+def _local_actions(q, rules, r, u, first, p_greedy, lo, n, out):
+    """:func:`_local_action` of the ``r`` firing rules ``rules`` on one table (the columns
+    ``lo:lo + n``), into ``out``. The table's uniforms are ``u[first:first + 3 r]``: ``r``
+    explore-or-not, ``r`` random action, ``r`` tie-break, in the order of docs/model.md §4.1
+    (``first`` 0 for the lengths or pairs, ``3 r`` for the second table's durations or
+    laterals)."""
+    for c in range(r):
+        out[c] = _local_action(q, rules[c], p_greedy, u[first + c], u[first + r + c],
+                               u[first + 2 * r + c], lo, n)
+
+
+@jit
 def _step(x_rob, x_obs, s, v, size, duration=DT, band_step=False):
     """:func:`fql.model.env.step_physics` of one episode and one step of ``duration`` s, eq.
     (8)'s band in units of ``v * DT`` or, with ``band_step``, of ``v T``: ``(x_rob', x_obs',
@@ -324,6 +348,15 @@ def _schedule(start, final, has_final, episode, episodes):
     return start + (final - start) * frac
 
 
+@jit
+def _ended(outcome, n_steps, max_steps):
+    """Whether a step that brought its episode to ``n_steps`` steps ended it: ``(terminal,
+    truncated)``, terminal on any outcome but ``RUNNING``, truncated by the step cap
+    (docs/model.md §1.5) otherwise (as :meth:`fql.model.env.BatchEpisodes._truncated`)."""
+    terminal = outcome != RUNNING
+    return terminal, not terminal and n_steps >= max_steps
+
+
 # -- FQL training ----------------------------------------------------------------------------
 @jit
 def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, actions, fis, cv,
@@ -393,17 +426,9 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
             else:
                 _fire(d_obs, v_obs, fis, cv, cd, rules, alpha)
         # epsilon-greedy local actions (per table), then eqs. (3) and (4), summed in rule order
-        for c in range(N_FIRE):
-            if ut[c] < p_greedy:
-                local[c] = _pick(q, rules[c], ut[2 * N_FIRE + c], 0, n_a)
-            else:
-                local[c] = min(np.int64(ut[N_FIRE + c] * n_a), n_a - 1)
+        _local_actions(q, rules, N_FIRE, ut, 0, p_greedy, 0, n_a, local)
         if two:
-            for c in range(N_FIRE):
-                if ut[3 * N_FIRE + c] < p_greedy:
-                    local_t[c] = _pick(q, rules[c], ut[5 * N_FIRE + c], n_a, n_t)
-                else:
-                    local_t[c] = n_a + min(np.int64(ut[4 * N_FIRE + c] * n_t), n_t - 1)
+            _local_actions(q, rules, N_FIRE, ut, 3 * N_FIRE, p_greedy, n_a, n_t, local_t)
         y = alpha[0] * actions[local[0]]
         big_q = alpha[0] * q[rules[0], local[0]]
         for c in range(1, N_FIRE):
@@ -444,8 +469,7 @@ def _fql_run(u, state, count, q, trace, touched, marked, td_sum, td_cnt, snaps, 
         # v_obs after the step: the draw, or the change of d_obs over the step per its duration
         v_obs = (d_before - _d_obs(x_rob, x_obs, size, far)) / duration if gap else drawn
         n_steps += 1
-        terminal = outcome != RUNNING
-        truncated = not terminal and n_steps >= max_steps
+        terminal, truncated = _ended(outcome, n_steps, max_steps)
         # V(t+1) (eq. 6) from the state before any reset; 0 at a terminal state (no bootstrap)
         if terminal and not bootstrap:
             v_next = 0.0
@@ -845,18 +869,9 @@ def walk_run(u, state, count, q, td_sum, td_cnt, snaps, lengths, seconds, n_s, t
             d_obs, v_obs, lat = _walk_observe(x_rob, y_st, y_sw, side, x_obs, size, y_low,
                                               y_high, v_step)
             _fire3(v_obs, d_obs, lat, fis, cv, cd, cy, n_inputs, rules, alpha)
-        n_a = n_s if two else n_w
-        for c in range(r_n):
-            if ut[c] < p_greedy:
-                local[c] = _pick(q, rules[c], ut[2 * r_n + c], 0, n_a)
-            else:
-                local[c] = min(np.int64(ut[r_n + c] * n_a), n_a - 1)
+        _local_actions(q, rules, r_n, ut, 0, p_greedy, 0, n_s if two else n_w, local)
         if two:
-            for c in range(r_n):
-                if ut[3 * r_n + c] < p_greedy:
-                    local_t[c] = _pick(q, rules[c], ut[5 * r_n + c], n_s, n_t)
-                else:
-                    local_t[c] = n_s + min(np.int64(ut[4 * r_n + c] * n_t), n_t - 1)
+            _local_actions(q, rules, r_n, ut, 3 * r_n, p_greedy, n_s, n_t, local_t)
         chosen = local_t if two else local
         first = n_s if two else 0
         y = alpha[0] * lengths[local[0]]
@@ -877,8 +892,7 @@ def walk_run(u, state, count, q, td_sum, td_cnt, snaps, lengths, seconds, n_s, t
                                                             y_high, y, e, v_step, size, half)
         y_sw, x_rob, y_st, side = y_st, x_land, y_land, -side
         n_steps += 1
-        terminal = outcome != RUNNING
-        truncated = not terminal and n_steps >= max_steps
+        terminal, truncated = _ended(outcome, n_steps, max_steps)
         if terminal and not bootstrap:
             v_next = 0.0
         else:

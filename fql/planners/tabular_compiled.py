@@ -5,7 +5,8 @@ The same updates, draws and order as the lock-step numpy loop of
 :func:`fql.planners.tabular.train_tabular` (six uniforms per agent and step: explore-or-not,
 random action, tie-break, the step's velocity, two for a reset), so the q-tables are
 bit-identical to it; the draws come from each agent's own stream in blocks. Helpers with numpy's
-exact semantics (ties, ``maximum``) are those of :mod:`fql.model.compiled`.
+exact semantics (ties, ``maximum``), the epsilon-greedy choice and the episode's end are those of
+:mod:`fql.model.compiled`.
 """
 
 from __future__ import annotations
@@ -14,9 +15,8 @@ import concurrent.futures as cf
 
 import numpy as np
 
-from fql.model.compiled import _pick, _row_max, _step, jit
+from fql.model.compiled import _ended, _local_action, _row_max, _step, jit
 from fql.model.config import FQLConfig
-from fql.model.env import RUNNING
 from fql.model.velocity import UniformConstantVelocity
 from fql.runtime.parallel import chosen_executor, executor_workers, run_chunks, split
 
@@ -52,18 +52,14 @@ def tabular_run(u, state, count, q, pair_s, pair_t, grid, n_d, n_v, learner, boo
         t += 1
         c = (_index(v_obs, grid[2], grid[3], n_v) * n_d
              + _index(x_obs - x_rob, grid[0], grid[1], n_d))
-        if ut[0] < p_greedy:
-            a = _pick(q, c, ut[2])
-        else:
-            a = min(np.int64(ut[1] * n_a), n_a - 1)
+        a = _local_action(q, c, p_greedy, ut[0], ut[1], ut[2], 0, n_a)
         drawn = base
         v = v_obs if current else drawn
         x_rob, x_obs, reward, outcome = _step(x_rob, x_obs, pair_s[a], v, size, pair_t[a],
                                               band_step)
         v_obs = drawn
         n_steps += 1
-        terminal = outcome != RUNNING
-        truncated = not terminal and n_steps >= max_steps
+        terminal, truncated = _ended(outcome, n_steps, max_steps)
         if terminal and not bootstrap:
             v_next = 0.0
         else:
