@@ -56,7 +56,9 @@ from fql.planners.episodes import WalkTrace, trace_walk
 from fql.planners.footstep_search import FootstepSearch
 from fql.planners.lattice_reach import MAX_LAYERS, Obstacles, constant_obstacles, reach_steps
 from fql.planners.local_global import LocalGlobalPlanner
+from fql.runtime.parallel import default_executor, executor_workers, run_chunks, split
 from fql.runtime.seeding import generator
+from fql.runtime.settings import check_settings
 from fql.storage.paths import Paths
 from fql.storage.store import load_or_train
 from fql.studies.stats import summarize
@@ -348,44 +350,72 @@ def run_study(config: FQLConfig, plan: Plan, agents: TrainedAgents,
     steps are the seconds to the goal), the shares of every other outcome (%) and the search's
     node expansions per step. ``agents``: the paper-preset agents (sizes x seeds); ``lateral``:
     the lateral learners by width (:func:`lateral_agents`); ``protocol_set``: the protocols
-    (default: :func:`protocols`, constant and random velocity)."""
+    (default: :func:`protocols`, constant and random velocity). The scenes are spread over the
+    default executor (:func:`fql.runtime.parallel.default_executor`); the result does not
+    depend on it."""
+    prots = list(protocols(config, plan) if protocol_set is None else protocol_set)
+    items = [(p, L, W) for p in range(len(prots)) for L, W in plan.scenes()]
+    check_settings()  # the runner's settings, before any work
+    executor = default_executor() if len(items) > 1 else None
+    chunks = split(len(items), executor_workers(executor))
+
+    def args_of(c: range) -> tuple:
+        return config, plan, agents, lateral, prots, items[c.start:c.stop]
+
+    rows, success = [], {}
+    for part in run_chunks(_scenes, chunks, args_of, executor):  # in the order of the items
+        for r, f in part:
+            rows += r
+            success.update(f)
+    return Study(pd.DataFrame(rows), success)
+
+
+def _scenes(config: FQLConfig, plan: Plan, agents: TrainedAgents,
+            lateral: dict[float, TrainedAgents] | None, prots: Sequence[Protocol],
+            items: Sequence[tuple[int, float, float]]) -> list[tuple[list[dict], dict]]:
+    """:func:`_scene` of every ``(protocol index, L, W)`` of ``items`` (one chunk of work)."""
+    return [_scene(config, plan, agents, lateral, prots[p], L, W) for p, L, W in items]
+
+
+def _scene(config: FQLConfig, plan: Plan, agents: TrainedAgents,
+           lateral: dict[float, TrainedAgents] | None, prot: Protocol, L: float, W: float
+           ) -> tuple[list[dict], dict]:
+    """Every planner on one scene ``L x W`` (m) and protocol: the rows of :func:`run_study`'s
+    ``long`` and the success flags of the reference and of local + global."""
     rows, success = [], {}
     n_sag = int(agents.q.shape[1])
     lg_seeds = min(plan.lg_seeds, n_sag)
-    for prot in protocols(config, plan) if protocol_set is None else protocol_set:
-        n = prot.n
-        for L, W in plan.scenes():
-            ref = reference_steps(config, L, W, prot)
-            success[prot.name, REFERENCE, L, W] = ref[None, :] > 0
-            rows.append(_summary(prot.name, REFERENCE, L, W, -1,
-                                 Walks(np.where(ref > 0, SUCCESS, RUNNING), ref,
-                                       np.full(n, np.nan))))
-            vel, u = prot.tiled(n_sag)
-            tables = np.repeat(sagittal_tables(agents, config, L, n_sag), n, axis=0)
-            w = walk(TablesOnWalkway(tables, config), config, L, prot.walkway(W, n_sag), vel, u)
-            rows += [_summary(prot.name, SAGITTAL, L, W, int(agents.seeds[s]), part)
-                     for s, part in enumerate(_split(w, n_sag))]
-            rows.append(_summary(prot.name, SEARCH, L, W, -1,
-                                 walk(FootstepSearch(velocity_margin=prot.margin), config, L,
-                                      prot.walkway(W), prot.velocity, prot.uniforms)))
-            flags = []
-            for s in range(lg_seeds):
-                w = walk(local_global(agents, config, s, prot.margin), config, L,
-                         prot.walkway(W), prot.velocity, prot.uniforms)
-                flags.append(w.outcome == SUCCESS)
-                rows.append(_summary(prot.name, LOCAL_GLOBAL, L, W, int(agents.seeds[s]), w))
-            success[prot.name, LOCAL_GLOBAL, L, W] = np.array(flags)
-            trained = _lateral_of(lateral, W)
-            if trained is not None:
-                cfg = trained.config
-                i = int(np.flatnonzero(np.isclose(trained.sizes, L))[0])
-                k = int(trained.q.shape[1])
-                vel, u = prot.tiled(k)
-                tables = np.repeat(greedy_table(trained.q[i], cfg), n, axis=0)
-                w = walk(TablesOnWalkway(tables, cfg), cfg, L, prot.walkway(W, k), vel, u)
-                rows += [_summary(prot.name, LATERAL, L, W, int(trained.seeds[s]), part)
-                         for s, part in enumerate(_split(w, k))]
-    return Study(pd.DataFrame(rows), success)
+    n = prot.n
+    ref = reference_steps(config, L, W, prot)
+    success[prot.name, REFERENCE, L, W] = ref[None, :] > 0
+    rows.append(_summary(prot.name, REFERENCE, L, W, -1,
+                         Walks(np.where(ref > 0, SUCCESS, RUNNING), ref, np.full(n, np.nan))))
+    vel, u = prot.tiled(n_sag)
+    tables = np.repeat(sagittal_tables(agents, config, L, n_sag), n, axis=0)
+    w = walk(TablesOnWalkway(tables, config), config, L, prot.walkway(W, n_sag), vel, u)
+    rows += [_summary(prot.name, SAGITTAL, L, W, int(agents.seeds[s]), part)
+             for s, part in enumerate(_split(w, n_sag))]
+    rows.append(_summary(prot.name, SEARCH, L, W, -1,
+                         walk(FootstepSearch(velocity_margin=prot.margin), config, L,
+                              prot.walkway(W), prot.velocity, prot.uniforms)))
+    flags = []
+    for s in range(lg_seeds):
+        w = walk(local_global(agents, config, s, prot.margin), config, L,
+                 prot.walkway(W), prot.velocity, prot.uniforms)
+        flags.append(w.outcome == SUCCESS)
+        rows.append(_summary(prot.name, LOCAL_GLOBAL, L, W, int(agents.seeds[s]), w))
+    success[prot.name, LOCAL_GLOBAL, L, W] = np.array(flags)
+    trained = _lateral_of(lateral, W)
+    if trained is not None:
+        cfg = trained.config
+        i = int(np.flatnonzero(np.isclose(trained.sizes, L))[0])
+        k = int(trained.q.shape[1])
+        vel, u = prot.tiled(k)
+        tables = np.repeat(greedy_table(trained.q[i], cfg), n, axis=0)
+        w = walk(TablesOnWalkway(tables, cfg), cfg, L, prot.walkway(W, k), vel, u)
+        rows += [_summary(prot.name, LATERAL, L, W, int(trained.seeds[s]), part)
+                 for s, part in enumerate(_split(w, k))]
+    return rows, success
 
 
 def _lateral_of(lateral: dict[float, TrainedAgents] | None, W: float) -> TrainedAgents | None:
