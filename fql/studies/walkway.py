@@ -153,9 +153,8 @@ def budget_text(plan: Plan, n_seeds: int) -> str:
                " at every width" if len(plan.lateral_widths) == len(plan.widths) else
                f" at W = {', '.join(f'{w:g}' for w in plan.lateral_widths)} m only")
             + "; the footstep search and the reference are deterministic (one run each)."
-            + (f" Local + global runs {plan.lg_seeds} of the {PROTOCOL_BUDGET['seeds']} seeds: "
-               "its search replans at every step of every walk, the costliest planner by far, "
-               f"and {plan.lg_seeds} is the most that fits this notebook's share of the CI run."
+            + (f" Local + global runs {plan.lg_seeds} of the {PROTOCOL_BUDGET['seeds']} seeds "
+               "(its search replans at every step of every walk: the costliest planner)."
                if plan.lg_seeds < PROTOCOL_BUDGET["seeds"] else "")
             + " The "
             f"lateral-drift protocol: the same {plan.n_velocities} velocities with a lateral "
@@ -437,16 +436,21 @@ def success_table(long: pd.DataFrame) -> pd.DataFrame:
     """Per protocol, width, length and planner: the mean success (%) over seeds with its 95% CI
     (a deterministic planner: one run, no CI; ``seeds`` 0), the mean steps and detour (m) of
     the successful walks and the expansions per step."""
-    rows = []
-    for (prot, planner, W, L), g in long.groupby(["protocol", "planner", "W (m)", "L (m)"],
-                                                  sort=False):
-        s = summarize(g["success (%)"].to_numpy(), (0.0, 100.0))
-        rows.append({"protocol": prot, "W (m)": W, "L (m)": L, "planner": planner,
-                     "seeds": int(s["n"]) if (g["seed"] >= 0).all() else 0,
-                     "success (%)": s["mean"], "ci_low": s["ci_low"], "ci_high": s["ci_high"],
-                     "steps": float(g["steps"].mean()), "detour (m)": float(g["detour (m)"].mean()),
-                     "expansions per step": float(g["expansions per step"].mean())})
+    rows = [{"protocol": prot, "W (m)": W, "L (m)": L, "planner": planner, **over_seeds(g)}
+            for (prot, planner, W, L), g in long.groupby(["protocol", "planner", "W (m)", "L (m)"],
+                                                          sort=False)]
     return _ordered(pd.DataFrame(rows), ["protocol", "W (m)", "L (m)", "planner"])
+
+
+def over_seeds(g: pd.DataFrame) -> dict:
+    """One planner's rows of a ``long`` table (one per seed) summarised: ``seeds`` (0 for a
+    deterministic planner: one run, no CI), the mean success (%) with its 95% CI, the mean steps
+    and detour (m) of the successful walks and the expansions per step."""
+    s = summarize(g["success (%)"].to_numpy(), (0.0, 100.0))
+    return {"seeds": int(s["n"]) if (g["seed"] >= 0).all() else 0,
+            "success (%)": s["mean"], "ci_low": s["ci_low"], "ci_high": s["ci_high"],
+            "steps": float(g["steps"].mean()), "detour (m)": float(g["detour (m)"].mean()),
+            "expansions per step": float(g["expansions per step"].mean())}
 
 
 def wide_success(success: pd.DataFrame, protocol: str) -> pd.DataFrame:

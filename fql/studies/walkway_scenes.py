@@ -33,7 +33,6 @@ from fql.model.velocity import ConstantVelocity
 from fql.planners.footstep_search import FootstepSearch
 from fql.planners.lattice_reach import constant_obstacles, reach_steps
 from fql.runtime.seeding import generator
-from fql.studies.stats import summarize
 from fql.studies.walkway import (
     LOCAL_GLOBAL,
     REFERENCE,
@@ -41,6 +40,7 @@ from fql.studies.walkway import (
     SEARCH,
     Walks,
     local_global,
+    over_seeds,
     walk,
     walk_metrics,
 )
@@ -215,16 +215,9 @@ def scenes_success(long: pd.DataFrame) -> pd.DataFrame:
     """Per obstacle count (and :data:`ALL`) and planner: the mean success (%) over seeds with
     its 95% CI (a deterministic planner: no CI, ``seeds`` 0), the mean steps and detour (m) of
     the successful walks, and the search's expansions per step."""
-    out = []
-    for (m, name), g in long.groupby(["obstacles", "planner"], sort=False):
-        s = summarize(g["success (%)"].to_numpy(), (0.0, 100.0))
-        out.append({"obstacles": m, "planner": name,
-                    "walks": int(g["walks"].iloc[0]),
-                    "seeds": int(s["n"]) if (g["seed"] >= 0).all() else 0,
-                    "success (%)": s["mean"], "ci_low": s["ci_low"], "ci_high": s["ci_high"],
-                    "steps": float(g["steps"].mean()), "detour (m)": float(g["detour (m)"].mean()),
-                    "expansions per step": float(g["expansions per step"].mean())})
-    df = pd.DataFrame(out)
+    df = pd.DataFrame([{"obstacles": m, "planner": name, "walks": int(g["walks"].iloc[0]),
+                        **over_seeds(g)}
+                       for (m, name), g in long.groupby(["obstacles", "planner"], sort=False)])
     key = {str(m): i for i, m in enumerate((*COUNTS, ALL))}
     rank = {p: i for i, p in enumerate(PLANNERS)}
     return df.sort_values(["obstacles", "planner"], key=lambda c: c.map(
